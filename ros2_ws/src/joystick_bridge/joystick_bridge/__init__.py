@@ -1,0 +1,1 @@
+"""joystick_bridge."""

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+PACKAGE = 'shared_autonomy_planner'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        # Listed as a colcon hook in colcon.meta: puts sa-plan and sa-experiment on PATH.
+        ('share/' + PACKAGE + '/hook', ['hook/cli_path.dsv']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Shared autonomy TO maintainers',
+    maintainer_email='maintainers@shared-autonomy-to.invalid',
+    description=open('package.xml').read().split('<description>')[1].split('</description>')[0],
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+        ],
+    },
+)

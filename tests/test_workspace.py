@@ -1,0 +1,96 @@
+"""The workspace builds what setup.py promises, colcon.meta takes effect, lint is clean."""
+
+import ast
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import xml.etree.ElementTree as ElementTree
+
+import pytest
+from ros_helpers import INSTALL_DIR, installed_executable, REPO_ROOT
+
+PACKAGES = ('joystick_bridge', 'shared_autonomy_planner', 'pusher_sim')
+SRC_DIR = REPO_ROOT / 'ros2_ws' / 'src'
+
+
+def console_scripts(package):
+    """Executable names from the package's setup.py, read without running it."""
+    tree = ast.parse((SRC_DIR / package / 'setup.py').read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values, strict=True):
+                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
+                    return [ast.literal_eval(item).split('=')[0].strip() for item in value.elts]
+    return []
+
+
+ALL_EXECUTABLES = [(pkg, exe) for pkg in PACKAGES for exe in console_scripts(pkg)]
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_package_is_ament_python_format_3(package):
+    root = ElementTree.parse(SRC_DIR / package / 'package.xml').getroot()
+    assert root.get('format') == '3'
+    assert root.findtext('name') == package
+    assert root.find('export/build_type').text == 'ament_python'
+    assert (SRC_DIR / package / 'resource' / package).is_file()
+    depends = {element.text for element in root.findall('exec_depend')}
+    assert 'rclpy' in depends
+    assert (INSTALL_DIR / package / 'share' / package / 'package.xml').exists()
+
+
+@pytest.mark.parametrize(('package', 'executable'), ALL_EXECUTABLES)
+def test_every_console_script_is_installed_where_ros2_run_looks(package, executable):
+    path = installed_executable(package, executable)
+    assert path.is_file(), f'{path} missing after colcon build'
+    assert os.access(path, os.X_OK)
+
+
+def test_colcon_meta_hook_puts_cli_directory_on_path():
+    # colcon.meta adds a hook to shared_autonomy_planner; without colcon-metadata the
+    # file is silently ignored and this directory would not be on PATH.
+    cli_dir = INSTALL_DIR / 'shared_autonomy_planner' / 'lib' / 'shared_autonomy_planner'
+    dsv = INSTALL_DIR / 'shared_autonomy_planner' / 'share' / 'shared_autonomy_planner'
+    assert 'hook/cli_path.dsv' in (dsv / 'package.dsv').read_text()
+    path = subprocess.run(
+        ['bash', '-c', f'source {INSTALL_DIR}/setup.bash && echo "$PATH"'],
+        capture_output=True, text=True, check=True, env={'PATH': '/usr/bin:/bin'},
+    ).stdout
+    assert str(cli_dir) in path.strip().split(':')
+
+
+def test_core_imports_no_ros():
+    """The core library is ROS-free: only nodes/ may import rclpy or message packages."""
+    core = SRC_DIR / 'shared_autonomy_planner' / 'shared_autonomy_planner'
+    ros_modules = ('rclpy', 'sensor_msgs', 'trajectory_msgs', 'geometry_msgs', 'std_msgs',
+                   'diagnostic_msgs', 'visualization_msgs', 'builtin_interfaces',
+                   'pusher_sim', 'joystick_bridge')
+    offenders = []
+    for path in core.rglob('*.py'):
+        if 'nodes' in path.relative_to(core).parts:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            offenders += [f'{path.name}: {n}' for n in names if n.split('.')[0] in ros_modules]
+    assert offenders == []
+
+
+def test_ruff_lint_is_clean():
+    ruff = shutil.which('ruff')
+    assert ruff, 'ruff is pinned in requirements.txt and must be in the venv'
+    result = subprocess.run([ruff, 'check', '--no-cache', str(REPO_ROOT)],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_requirements_are_exact_pins():
+    for name in ('requirements.in', 'requirements.txt'):
+        for line in Path(REPO_ROOT / name).read_text().splitlines():
+            line = line.split('#')[0].strip()
+            if line:
+                assert '==' in line, f'{name}: {line!r} is not pinned to an exact version'
