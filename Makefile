@@ -32,7 +32,8 @@ $(VENV_STAMP): requirements.txt
 venv: $(VENV_STAMP)
 
 $(BUILD_STAMP): $(VENV_STAMP) colcon.meta $(PKG_SOURCES)
-	source $(VENV)/bin/activate && $(COLCON_BUILD)
+	@mkdir -p ros2_ws
+	source $(VENV)/bin/activate && flock ros2_ws/.build.lock $(COLCON_BUILD)
 	@touch $@
 
 build: $(BUILD_STAMP)

@@ -20,6 +20,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'sa-plan = shared_autonomy_planner.cli.plan:main',
+            'sa-experiment = shared_autonomy_planner.cli.experiment:main',
         ],
     },
 )

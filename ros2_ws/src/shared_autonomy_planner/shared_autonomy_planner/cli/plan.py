@@ -1,0 +1,101 @@
+"""``sa-plan``: solve one scenario under one condition and report it.
+
+Exit codes: 0 solved (solver converged and the independent check passed), 1 the solver
+or the check failed, 2 bad input (one line on stderr saying what was wrong).
+"""
+
+import argparse
+from dataclasses import dataclass
+import importlib
+import json
+from pathlib import Path
+import sys
+
+from shared_autonomy_planner.conditions import condition_from_name, Modes, Seed
+from shared_autonomy_planner.errors import InputError, ScenarioError
+from shared_autonomy_planner.scenario_io import load_yaml_mapping
+
+# task name in the scenario file -> module with ``plan(document, options) -> dict``
+TASK_PLANNERS = {
+    'navigation': 'shared_autonomy_planner.problems.navigation.cli',
+    'pushing': 'shared_autonomy_planner.problems.pushing.cli',
+}
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Everything the command line says about how to solve one scenario."""
+
+    scenario_path: Path
+    condition: object         # shared_autonomy_planner.conditions.Condition
+    solver: str | None        # None: the task's documented default
+    paper_settings: bool      # the settings that reproduce the paper, not our defaults
+    session: Path | None      # pushing: operator session overriding the scenario's
+    plot: Path | None         # write a PNG of the plan here
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog='sa-plan', description='Solve one scenario under one condition.')
+    parser.add_argument('scenario', type=Path, help='scenario YAML file')
+    parser.add_argument('--condition', default='C3', help='preset C1..C5 (default C3)')
+    parser.add_argument('--solver', choices=('ipopt', 'fatrop', 'bonmin'), default=None,
+                        help='NLP solver (default: the task default, see README)')
+    parser.add_argument('--seed', dest='seed_kind', choices=[s.value for s in Seed],
+                        default=None, help='override the preset: solver seed')
+    regulariser = parser.add_mutually_exclusive_group()
+    regulariser.add_argument('--regularise', dest='regularise', action='store_true',
+                             default=None, help='override the preset: add the regulariser')
+    regulariser.add_argument('--no-regularise', dest='regularise', action='store_false',
+                             help='override the preset: no regulariser')
+    parser.add_argument('--modes', choices=[m.value for m in Modes], default=None,
+                        help='override the preset: contact modes free, fixed or binary')
+    parser.add_argument('--paper-settings', action='store_true',
+                        help="use the settings that reproduce the paper's numbers")
+    parser.add_argument('--session', type=Path, default=None,
+                        help='pushing: operator session (rosbag2 or demonstration file)')
+    parser.add_argument('--plot', type=Path, default=None, help='write a PNG of the plan')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    return parser
+
+
+def plan_scenario(options):
+    """Load the scenario named in ``options`` and solve it with its task's planner."""
+    document = load_yaml_mapping(options.scenario_path)
+    task = document.get('task')
+    if task not in TASK_PLANNERS:
+        raise ScenarioError(f'{options.scenario_path}: task must be one of '
+                            f'{", ".join(TASK_PLANNERS)}, got {task!r}')
+    planner = importlib.import_module(TASK_PLANNERS[task])
+    return planner.plan(document, options)
+
+
+def summary_lines(result):
+    keys = ('task', 'condition', 'solver', 'success', 'solver_status', 'iterations',
+            'solve_time_s', 'cost')
+    return [f'{key:>14}: {result.get(key)}' for key in keys] + [
+        f'{"failure":>14}: {result["failure_reason"]}'
+        for _ in [0] if result.get('failure_reason')]
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        condition = condition_from_name(args.condition, seed=args.seed_kind,
+                                        regularise=args.regularise, modes=args.modes)
+        options = PlanOptions(
+            scenario_path=args.scenario, condition=condition, solver=args.solver,
+            paper_settings=args.paper_settings, session=args.session, plot=args.plot)
+        result = plan_scenario(options)
+    except InputError as error:
+        print(f'sa-plan: {error}', file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print('\n'.join(summary_lines(result)))
+    return 0 if result['success'] else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

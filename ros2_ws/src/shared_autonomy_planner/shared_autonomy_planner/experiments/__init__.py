@@ -1,0 +1,1 @@
+"""Seeded studies over random worlds and their summaries."""

@@ -1,0 +1,1 @@
+"""Heuristic models H(h): the human's input mapped into decision-variable space."""

@@ -1,0 +1,1 @@
+"""Thin ROS 2 nodes around the core: messages in, core call, messages out."""

@@ -1,0 +1,1 @@
+"""Figures written as PNG (matplotlib, Agg backend)."""

@@ -1,0 +1,1 @@
+"""The science, one subpackage per task: dynamics, costs, constraints, verification."""

@@ -1,0 +1,1 @@
+"""Robot kinematics on Pinocchio, driven by a URDF and configuration only."""

@@ -1,0 +1,1 @@
+"""Solver set-up and normalised statistics shared by every problem."""
