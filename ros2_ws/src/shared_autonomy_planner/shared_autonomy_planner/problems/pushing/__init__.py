@@ -1,0 +1,1 @@
+"""Planar pushing of a box with switching contacts (the paper's second experiment)."""

@@ -1,0 +1,121 @@
+"""The NumPy pushing model: contact from geometry, sticking, sliding and its sign."""
+
+import math
+
+import numpy as np
+import pytest
+
+from shared_autonomy_planner.problems.pushing.physics import (
+    contact_force,
+    FACE_NORMALS,
+    FACE_TANGENTS,
+    limit_surface_radius,
+    push_step,
+    PushParams,
+)
+
+PARAMS = PushParams(half_size=(0.045, 0.045), limit_radius=limit_surface_radius((0.045, 0.045)),
+                    mu_p=0.3, pusher_radius=0.008)
+TOUCH = 0.045 + 0.008   # pusher centre distance from the box centre when touching a face
+
+
+def test_limit_surface_radius_of_a_square_matches_the_closed_form():
+    # mean distance from the centre of a unit square: (sqrt(2) + ln(1 + sqrt(2))) / 6
+    closed_form = (math.sqrt(2.0) + math.log(1.0 + math.sqrt(2.0))) / 6.0
+    assert limit_surface_radius((0.5, 0.5)) == pytest.approx(closed_form, rel=1e-5)
+
+
+@pytest.mark.parametrize('face', [0, 1, 2, 3])
+def test_a_central_sticking_push_translates_the_box_along_the_push(face):
+    pusher = TOUCH * FACE_NORMALS[face]
+    velocity = -0.05 * FACE_NORMALS[face]
+    result = push_step(np.zeros(3), pusher, velocity, 0.1, PARAMS)
+    assert result.in_contact and result.face == face and result.mode == 'stick'
+    np.testing.assert_allclose(result.box_twist, [*velocity, 0.0], atol=1e-12)
+    np.testing.assert_allclose(result.box_pose, [*(0.1 * velocity), 0.0], atol=1e-12)
+    # the pusher stays on the face it pushes
+    np.testing.assert_allclose(result.pusher_xy, pusher + 0.1 * velocity, atol=1e-12)
+
+
+def test_an_off_centre_sticking_push_turns_the_box_and_the_contact_point_does_not_slip():
+    yaw = 0.4
+    box = np.array([0.4, 0.1, yaw])
+    frame = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    pusher = box[:2] + frame @ np.array([-TOUCH, 0.02])
+    velocity = frame @ np.array([0.05, 0.0])
+    result = push_step(box, pusher, velocity, 0.01, PARAMS)
+    assert result.mode == 'stick' and result.face == 2
+    assert result.box_twist[2] < 0.0     # pushed left of centre on the -x face: turns right
+    assert abs(result.slip_velocity) < 1e-12
+    assert result.force[0] > 0.0 and abs(result.force[1]) <= PARAMS.mu_p * result.force[0]
+
+
+@pytest.mark.parametrize('tangential', [0.08, -0.08])
+def test_sliding_puts_the_force_on_the_cone_edge_that_opposes_the_box_surface_slip(tangential):
+    # face 2 (-x): normal push +x, tangent t = (0, -1); a large tangential pusher velocity
+    velocity = np.array([0.02, tangential])
+    result = push_step(np.zeros(3), [-TOUCH, 0.0], velocity, 0.01, PARAMS)
+    assert result.in_contact and result.mode in ('slide_pos', 'slide_neg')
+    f_n, f_t = result.force
+    assert f_n > 0.0
+    assert abs(f_t) == pytest.approx(PARAMS.mu_p * f_n, rel=1e-12)
+    # the pusher slips along t with the sign of the mode ...
+    assert np.sign(result.slip_velocity) == (1.0 if result.mode == 'slide_pos' else -1.0)
+    # ... the friction on the pusher (-f_t) opposes its slip, i.e. the box surface, which
+    # slips by -slip relative to the pusher, feels a friction force opposing that slip
+    assert -f_t * result.slip_velocity < 0.0
+    assert f_t * (-result.slip_velocity) < 0.0
+    # pusher moving along -y on face 2 (t = (0, -1)) slips along +t: slide_pos
+    assert result.mode == ('slide_neg' if tangential > 0 else 'slide_pos')
+    # and the box is dragged the way the pusher slips
+    assert np.sign(result.box_twist[1]) == np.sign(tangential)
+    # the pusher keeps touching: its normal velocity equals the contact point's
+    contact = np.array([-0.045, 0.0])
+    twist = result.box_twist
+    point_velocity = twist[:2] + twist[2] * np.array([-contact[1], contact[0]])
+    assert point_velocity[0] == pytest.approx(velocity[0], rel=1e-9)
+
+
+def test_sliding_dissipates_at_most_what_the_sticking_force_would_transmit():
+    # maximum dissipation: the sliding force is the cone edge, not inside it
+    force, mode = contact_force(2, 0.0, np.array([0.01, 0.09]), PARAMS)
+    assert mode == 'slide_neg'
+    assert force[1] == pytest.approx(-PARAMS.mu_p * force[0])
+
+
+def test_no_contact_leaves_the_box_still():
+    box = np.array([0.4, 0.0, 0.3])
+    result = push_step(box, [0.4, 0.2], [0.0, -0.05], 0.1, PARAMS)
+    assert not result.in_contact and result.face is None and result.mode == 'none'
+    np.testing.assert_array_equal(result.box_pose, box)
+    np.testing.assert_allclose(result.pusher_xy, [0.4, 0.195])
+
+
+def test_a_pusher_touching_a_face_but_moving_away_does_not_push():
+    result = push_step(np.zeros(3), [-TOUCH, 0.0], [-0.05, 0.0], 0.1, PARAMS)
+    assert not result.in_contact
+    np.testing.assert_array_equal(result.box_pose, np.zeros(3))
+
+
+def test_a_pusher_moving_along_a_face_without_pushing_does_not_move_the_box():
+    result = push_step(np.zeros(3), [-TOUCH, 0.0], [0.0, 0.05], 0.1, PARAMS)
+    assert not result.in_contact
+    np.testing.assert_array_equal(result.box_pose, np.zeros(3))
+
+
+def test_a_step_that_would_penetrate_the_box_is_projected_out():
+    # 5 mm away from the -x face, moving 2 cm into it within one step: no contact yet
+    result = push_step(np.zeros(3), [-TOUCH - 0.005, 0.0], [0.2, 0.0], 0.1, PARAMS)
+    assert not result.in_contact
+    np.testing.assert_allclose(result.pusher_xy, [-TOUCH, 0.0], atol=1e-12)
+
+
+def test_projection_out_of_a_corner_keeps_the_pusher_radius_from_the_corner():
+    corner = np.array([0.045, 0.045])
+    result = push_step(np.zeros(3), corner + 0.02, [-0.19, -0.19], 0.1, PARAMS)
+    assert np.linalg.norm(result.pusher_xy - corner) == pytest.approx(0.008, abs=1e-12)
+
+
+def test_the_tangent_of_each_face_is_its_normal_turned_left():
+    for normal, tangent in zip(FACE_NORMALS, FACE_TANGENTS, strict=True):
+        assert normal[0] * tangent[1] - normal[1] * tangent[0] == pytest.approx(1.0)
