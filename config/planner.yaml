@@ -1,0 +1,18 @@
+# planner: plans each demonstration under a condition, then maps it to the Nextage arm.
+# Use from the repository root: planner --ros-args --params-file config/planner.yaml
+planner:
+  ros__parameters:
+    scenario: config/scenarios/fig4_channel.yaml   # the same scene nextage_sim simulates
+    condition: C4                 # C1..C5 (DESIGN.md section 1)
+    solver: ipopt                 # CasADi NLP plugin: ipopt or fatrop (C5 runs bonmin)
+    regularise: false             # add the regulariser towards the demonstration
+    robot_config: config/robot.yaml   # tool offset, IK joints and home posture per arm
+    arm: right
+    table_xyz: [0.0, 0.0, 0.0]    # m, table frame origin in WAIST (as in nextage_sim.yaml)
+    table_yaw: 0.0                # rad
+    approach_height_m: 0.05       # m above the pushing height to arrive and leave
+    approach_time_s: 1.0          # s to descend onto the table and to rise after the push
+    travel_speed_fraction: 0.3    # of the joint velocity limits for the move to the path
+    velocity_limit_fraction: 0.9  # joint speeds stay below this share of their limits
+    robot_description_timeout_s: 30.0
+    status_period_s: 1.0

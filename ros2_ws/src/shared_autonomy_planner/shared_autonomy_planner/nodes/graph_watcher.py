@@ -1,0 +1,200 @@
+"""A node that watches the pushing graph from outside: what arrived, when, and how it ended.
+
+The demo (scripts/demo.py), the graph benchmark and the integration tests use it to know
+when the graph is connected, when each stage has spoken and where the box ended up. It
+publishes nothing.
+"""
+
+import math
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import Joy
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.nodes.messages import (
+    diagnostic_values,
+    duration_seconds,
+    EVENT_QOS,
+    joint_trajectory_lists,
+    LATCHED_QOS,
+    pose_xy_yaw,
+)
+from shared_autonomy_planner.plots.scene_view import SceneState
+from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
+
+# Who must be listening before a session is replayed: topic -> subscribing node.
+REQUIRED_SUBSCRIBERS = {
+    '/joy': 'heuristic_model',
+    '/heuristic/demonstration': 'planner',
+    '/arm_controller/joint_trajectory': 'nextage_sim',
+}
+SETTLE_S = 1.0   # s after the arm trajectory's end at which the push counts as over
+
+
+class GraphWatcher(Node):
+
+    def __init__(self, context, scenario, name='graph_watcher', executed_height_m=0.01):
+        super().__init__(name, context=context)
+        self._scenario = scenario
+        self._executed_height = executed_height_m
+        self._lock = threading.Lock()
+        self.robot_description = None
+        self.last_joy_time = None               # monotonic s of the latest /joy
+        self.joy_count = 0
+        self.demonstration = None                # PushMotion
+        self.demonstration_time = None           # monotonic s of its arrival
+        self.demonstration_message = None
+        self.end_of_input_time = None            # monotonic s of the last /joy before it
+        self.plan = None
+        self.planner_values = {}
+        self.planner_statuses = []               # every status, (time, level, values)
+        self.arm_trajectory = None
+        self.arm_trajectory_time = None
+        self.arm_duration_s = math.nan
+        self.task_values = {}
+        self.box_poses = []                      # (time, x, y, yaw)
+        self.pusher_samples = []                 # (time, x, y, z, in_contact)
+        self.joint_state_count = 0
+        self.create_subscription(String, 'robot_description', self._on_description,
+                                 LATCHED_QOS)
+        self.create_subscription(Joy, 'joy', self._on_joy, 50)
+        self.create_subscription(JointTrajectory, 'heuristic/demonstration',
+                                 self._on_demonstration, EVENT_QOS)
+        self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, EVENT_QOS)
+        self.create_subscription(DiagnosticArray, 'planner/status', self._on_planner_status, 10)
+        self.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
+                                 self._on_arm_trajectory, 10)
+        self.create_subscription(DiagnosticArray, 'task/status', self._on_task_status, 10)
+        self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 50)
+        self.create_subscription(PoseStamped, 'pusher/pose', self._on_pusher_pose, 50)
+
+    def reset_run(self):
+        """Forget the last demonstration and everything after it (for repeated runs)."""
+        with self._lock:
+            self.demonstration = self.demonstration_time = self.demonstration_message = None
+            self.end_of_input_time = None
+            self.plan = None
+            self.planner_values = {}
+            self.arm_trajectory = self.arm_trajectory_time = None
+            self.arm_duration_s = math.nan
+            self.pusher_samples = []
+            self.box_poses = self.box_poses[-1:]
+
+    # Questions the demo and the tests ask.
+
+    def graph_connected(self):
+        for topic, node_name in REQUIRED_SUBSCRIBERS.items():
+            names = {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
+            if node_name not in names:
+                return False
+        return self.robot_description is not None and self.planner_values.get('stage') in (
+            'ready', 'done', 'failed')
+
+    def planner_finished(self):
+        with self._lock:
+            return self.demonstration_time is not None and any(
+                when >= self.demonstration_time and values.get('stage') in ('done', 'failed')
+                for when, _, values in self.planner_statuses)
+
+    def execution_finished(self):
+        if self.arm_trajectory_time is None:
+            return False
+        return time.monotonic() >= self.arm_trajectory_time + self.arm_duration_s + SETTLE_S
+
+    def latency_s(self):
+        """Demonstration arrival to arm trajectory arrival, s."""
+        if self.arm_trajectory_time is None or self.demonstration_time is None:
+            return math.nan
+        return self.arm_trajectory_time - self.demonstration_time
+
+    def box_error_to_goal(self):
+        """(position error m, |yaw error| rad) of the latest box pose to the goal."""
+        if not self.box_poses:
+            return math.nan, math.nan
+        _, x, y, yaw = self.box_poses[-1]
+        goal_x, goal_y, goal_yaw = self._scenario.goal.pose
+        yaw_error = math.atan2(math.sin(yaw - goal_yaw), math.cos(yaw - goal_yaw))
+        return math.hypot(x - goal_x, y - goal_y), abs(yaw_error)
+
+    def executed_scene(self, title=''):
+        """The ``SceneState`` of what happened: plan, demonstration, executed tool path."""
+        with self._lock:
+            start = self.arm_trajectory_time or 0.0
+            on_table = [s for s in self.pusher_samples
+                        if s[0] >= start and s[3] <= self._executed_height]
+            boxes = [pose for pose in self.box_poses if pose[0] >= start] or self.box_poses
+            box_pose = tuple(self.box_poses[-1][1:]) if self.box_poses else None
+        return SceneState(
+            box_pose=box_pose,
+            pusher_xy=tuple(on_table[-1][1:3]) if on_table else None,
+            in_contact=bool(on_table[-1][4]) if on_table else False,
+            demonstration=self.demonstration,
+            plan=self.plan,
+            executed_pusher=np.array([s[1:3] for s in on_table]).reshape(-1, 2),
+            executed_box=np.array([pose[1:] for pose in boxes]).reshape(-1, 3),
+            executed_contact=np.array([s[4] for s in on_table], dtype=bool),
+            title=title)
+
+    # Callbacks: record with the arrival time.
+
+    def _on_description(self, message):
+        self.robot_description = message.data
+
+    def _on_joy(self, message):
+        self.last_joy_time = time.monotonic()
+        self.joy_count += 1
+
+    def _on_demonstration(self, message):
+        now = time.monotonic()
+        try:
+            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+        except InputError as error:
+            self.get_logger().warning(f'malformed demonstration seen: {error}')
+            return
+        with self._lock:
+            self.demonstration, self.demonstration_time = motion, now
+            self.demonstration_message = message
+            self.end_of_input_time = self.last_joy_time
+
+    def _on_plan(self, message):
+        try:
+            self.plan = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+        except InputError as error:
+            self.get_logger().warning(f'malformed plan seen: {error}')
+
+    def _on_planner_status(self, message):
+        now = time.monotonic()
+        for status in message.status:
+            values = diagnostic_values(status)
+            with self._lock:
+                self.planner_values = values
+                self.planner_statuses.append((now, status.level, values))
+
+    def _on_arm_trajectory(self, message):
+        now = time.monotonic()
+        with self._lock:
+            self.arm_trajectory, self.arm_trajectory_time = message, now
+            self.arm_duration_s = (duration_seconds(message.points[-1].time_from_start)
+                                   if message.points else 0.0)
+
+    def _on_task_status(self, message):
+        for status in message.status:
+            self.task_values = diagnostic_values(status)
+
+    def _on_box_pose(self, message):
+        with self._lock:
+            self.box_poses.append((time.monotonic(), *pose_xy_yaw(message.pose)))
+
+    def _on_pusher_pose(self, message):
+        position = message.pose.position
+        contact = self.task_values.get('in_contact', 'false').lower() == 'true'
+        with self._lock:
+            self.pusher_samples.append(
+                (time.monotonic(), position.x, position.y, position.z, contact))

@@ -1,0 +1,233 @@
+"""heuristic_model: the human's joystick drives a virtual pusher and box (the model H).
+
+Subscribes /joy and steps the core JoystickHeuristic at a fixed rate with the latest
+values. A demonstration starts at the first /joy message and ends when the end button is
+pressed or when no /joy message has arrived for ``idle_timeout_s``. Each finished
+demonstration is published once on /heuristic/demonstration (virtual joints) and written
+to a demonstration file in ``output_dir``. /heuristic/preview (MarkerArray) shows the
+virtual box, pusher, its path and the contact state while the human drives.
+"""
+
+from pathlib import Path
+import sys
+import time
+
+from geometry_msgs.msg import Point
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import Joy
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.joystick import (
+    JoyMapping,
+    JoystickHeuristic,
+    save_demonstration,
+)
+from shared_autonomy_planner.nodes.messages import (
+    declare_parameters,
+    EVENT_QOS,
+    joint_trajectory_message,
+    require,
+    yaw_quaternion,
+)
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
+
+PARAMETERS = {
+    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'axis_x': (1, 'Joy axis that moves the pusher +x (forward)'),
+    'axis_y': (0, 'Joy axis that moves the pusher +y (left)'),
+    'axis_rotation': (2, 'Joy axis reserved for rotation'),
+    'trigger_button': (0, 'Joy button held while the pusher is in contact'),
+    'end_button': (1, 'Joy button that ends the demonstration'),
+    'speed': (0.0, 'pusher speed at full deflection (m/s); 0 takes the scenario max_speed'),
+    'rate_hz': (50.0, 'fixed update rate of the heuristic model (Hz)'),
+    'capture_distance': (0.02, 'the trigger snaps the pusher onto a face this near (m)'),
+    'idle_threshold': (0.05, 'axis value below which the stick counts as centred'),
+    'idle_timeout_s': (3.0, 'a demonstration ends when /joy has been silent this long (s)'),
+    'output_dir': ('out/demonstrations', 'where demonstration files go; empty: not written'),
+    'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
+    'frame_id': ('table', 'frame of the preview markers and trajectories'),
+}
+
+
+class HeuristicModelNode(Node):
+
+    def __init__(self):
+        super().__init__('heuristic_model')
+        parameters = declare_parameters(self, PARAMETERS)
+        require(parameters['idle_timeout_s'] > 0.0, 'idle_timeout_s must be positive')
+        require(parameters['preview_rate_hz'] > 0.0, 'preview_rate_hz must be positive')
+        require(parameters['speed'] >= 0.0, 'speed must not be negative')
+        self._scenario = load_push_scenario(parameters['scenario'])
+        self._mapping = JoyMapping(
+            axis_y=parameters['axis_y'], axis_x=parameters['axis_x'],
+            axis_rotation=parameters['axis_rotation'],
+            trigger_button=parameters['trigger_button'], end_button=parameters['end_button'],
+            speed=parameters['speed'] or None, rate_hz=parameters['rate_hz'],
+            capture_distance=parameters['capture_distance'],
+            idle_threshold=parameters['idle_threshold'])
+        self._idle_timeout = parameters['idle_timeout_s']
+        self._output_dir = Path(parameters['output_dir']) if parameters['output_dir'] else None
+        self._frame_id = parameters['frame_id']
+        self.demonstrations_published = 0
+        self._waiting_for_release = False   # after an end press, until buttons are released
+        self._reset()
+
+        self._demonstration_publisher = self.create_publisher(
+            JointTrajectory, 'heuristic/demonstration', EVENT_QOS)
+        self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
+        self.create_subscription(Joy, 'joy', self._on_joy, 50)
+        self.create_timer(1.0 / self._mapping.rate_hz, self._step)
+        self.create_timer(1.0 / parameters['preview_rate_hz'], self._publish_preview)
+        self.get_logger().info(
+            f'heuristic model on {self._scenario.name}: trigger = button '
+            f'{self._mapping.trigger_button}, end = button {self._mapping.end_button}, idle '
+            f'timeout {self._idle_timeout:g} s')
+
+    def _reset(self):
+        self._heuristic = JoystickHeuristic(self._scenario, self._mapping)
+        self._latest = None            # (axes, buttons) of the last valid /joy
+        self._start = None             # monotonic s of the first /joy of this demonstration
+        self._last_joy = None          # monotonic s of the last valid /joy
+        self._path = []                # pusher positions for the preview
+
+    def _on_joy(self, message):
+        axes, buttons = tuple(message.axes), tuple(message.buttons)
+        if len(axes) < self._mapping.min_axes or len(buttons) < self._mapping.min_buttons:
+            self.get_logger().warning(
+                f'dropped /joy with {len(axes)} axes and {len(buttons)} buttons: the mapping '
+                f'needs {self._mapping.min_axes} axes and {self._mapping.min_buttons} buttons')
+            return
+        if not np.all(np.isfinite(axes)):
+            self.get_logger().warning('dropped /joy with NaN or infinite axes')
+            return
+        if self._waiting_for_release:
+            if any(buttons):
+                return   # the end press of the last demonstration is still held
+            self._waiting_for_release = False
+        now = time.monotonic()
+        if self._start is None:
+            self._start = now
+            self.get_logger().info('demonstration started')
+        self._latest, self._last_joy = (axes, buttons), now
+
+    def _step(self):
+        if self._start is None:
+            return
+        now = time.monotonic()
+        axes, buttons = self._latest
+        self._heuristic.step(axes, buttons, now - self._start)
+        self._path.append(tuple(self._heuristic.pusher_xy))
+        if self._heuristic.finished:
+            self._finish('end button')
+        elif now - self._last_joy > self._idle_timeout:
+            self._finish(f'no /joy for {self._idle_timeout:g} s')
+
+    def _finish(self, why):
+        heuristic = self._heuristic
+        self._waiting_for_release = heuristic.finished
+        self._reset()
+        if not heuristic.trigger_pressed_ever:
+            self.get_logger().warning(f'demonstration ended ({why}) without a trigger press: '
+                                      'the pusher never held the box; nothing published')
+            return
+        try:
+            demonstration = heuristic.demonstration()
+            motion = push_motion_of(demonstration)
+        except InputError as error:
+            self.get_logger().warning(f'demonstration ended ({why}) but is unusable: {error}')
+            return
+        self._demonstration_publisher.publish(joint_trajectory_message(
+            virtual_joint_trajectory(motion), stamp=self.get_clock().now().to_msg(),
+            frame_id=self._frame_id))
+        self.demonstrations_published += 1
+        where = self._save(demonstration)
+        self.get_logger().info(
+            f'demonstration ended ({why}): {len(motion.times)} samples, '
+            f'{motion.times[-1]:.2f} s, {len(motion.contact_phases())} contact phases'
+            + (f'; written to {where}' if where else ''))
+
+    def _save(self, demonstration):
+        if self._output_dir is None:
+            return None
+        self._output_dir.mkdir(parents=True, exist_ok=True)
+        path = self._output_dir / f'demonstration_{time.strftime("%Y%m%d_%H%M%S")}_' \
+            f'{self.demonstrations_published}.json'
+        save_demonstration(demonstration, path)
+        return path
+
+    def _publish_preview(self):
+        heuristic = self._heuristic
+        stamp = self.get_clock().now().to_msg()
+        in_contact = heuristic.held_face is not None
+        box = self._marker('box', Marker.CUBE, stamp)
+        box.pose.position.x, box.pose.position.y = map(float, heuristic.box_pose[:2])
+        box.pose.position.z = self._scenario.box.height / 2.0
+        _set_orientation(box, float(heuristic.box_pose[2]))
+        box.scale.x, box.scale.y = self._scenario.box.size
+        box.scale.z = self._scenario.box.height
+        box.color.r, box.color.g, box.color.b, box.color.a = 0.6, 0.4, 0.2, 0.9
+        pusher = self._marker('pusher', Marker.CYLINDER, stamp)
+        pusher.pose.position.x, pusher.pose.position.y = map(float, heuristic.pusher_xy)
+        pusher.pose.position.z = self._scenario.box.height / 2.0
+        pusher.pose.orientation.w = 1.0
+        pusher.scale.x = pusher.scale.y = 2.0 * self._scenario.pusher.radius
+        pusher.scale.z = self._scenario.box.height
+        pusher.color.r, pusher.color.g, pusher.color.b, pusher.color.a = (
+            (0.9, 0.1, 0.1, 1.0) if in_contact else (0.5, 0.5, 0.5, 1.0))
+        contact = self._marker('contact', Marker.TEXT_VIEW_FACING, stamp)
+        contact.text = 'in contact' if in_contact else 'free'
+        contact.pose.position.x, contact.pose.position.y = map(float, heuristic.pusher_xy)
+        contact.pose.position.z = self._scenario.box.height + 0.03
+        contact.pose.orientation.w = 1.0
+        contact.scale.z = 0.02
+        contact.color.r = contact.color.g = contact.color.b = contact.color.a = 1.0
+        path = self._marker('path', Marker.LINE_STRIP, stamp)
+        path.pose.orientation.w = 1.0
+        path.points = [Point(x=float(x), y=float(y), z=0.001) for x, y in self._path[::5]]
+        path.scale.x = 0.002
+        path.color.b, path.color.a = 1.0, 0.8
+        self._preview_publisher.publish(MarkerArray(markers=[box, pusher, contact, path]))
+
+    def _marker(self, namespace, kind, stamp):
+        marker = Marker()
+        marker.header.frame_id = self._frame_id
+        marker.header.stamp = stamp
+        marker.ns = namespace
+        marker.id = 0
+        marker.type = kind
+        marker.action = Marker.ADD
+        return marker
+
+
+def _set_orientation(marker, yaw):
+    q = yaw_quaternion(yaw)
+    (marker.pose.orientation.x, marker.pose.orientation.y, marker.pose.orientation.z,
+     marker.pose.orientation.w) = q
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = HeuristicModelNode()
+        rclpy.spin(node)
+    except InputError as error:
+        sys.stderr.write(f'heuristic_model: {error}\n')
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

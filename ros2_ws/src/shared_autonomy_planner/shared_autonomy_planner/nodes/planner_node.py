@@ -1,0 +1,262 @@
+"""planner: the trajectory optimiser of the shared-autonomy loop, as a node.
+
+Takes each finished demonstration (/heuristic/demonstration), plans the push under the
+configured condition (C1..C5), publishes the optimised virtual-joint trajectory
+(/planner/plan), turns the pusher path into a Nextage arm motion with the robot's own
+kinematics (built from /robot_description) and publishes it on
+/arm_controller/joint_trajectory. /planner/status says what every solve did. Solving runs
+on a worker thread, so the node keeps answering while IPOPT works.
+"""
+
+import queue
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from shared_autonomy_planner.conditions import condition_from_name
+from shared_autonomy_planner.errors import InputError, SolveError
+from shared_autonomy_planner.nodes.messages import (
+    declare_parameters,
+    diagnostic_status,
+    EVENT_QOS,
+    joint_trajectory_lists,
+    joint_trajectory_message,
+    LATCHED_QOS,
+    require,
+)
+from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.push_execution import (
+    arm_motion_for_push,
+    ArmMotionSettings,
+    demonstration_from_push_motion,
+    kinematics_for_arm,
+)
+from shared_autonomy_planner.robot.arm_config import load_arm_config
+from shared_autonomy_planner.robot.kinematics import KinematicsError
+from shared_autonomy_planner.trajectories import (
+    arm_joint_trajectory,
+    push_motion_from_joint_trajectory,
+    push_motion_of,
+    virtual_joint_trajectory,
+)
+
+PARAMETERS = {
+    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'condition': ('C4', 'experimental condition C1..C5'),
+    'solver': ('ipopt', 'NLP solver plugin of CasADi (ipopt, fatrop; C5 uses bonmin)'),
+    'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
+    'robot_config': ('config/robot.yaml', 'robot file: tool, IK joints and home per arm'),
+    'arm': ('right', 'arm that pushes (a key of arms in robot_config)'),
+    'table_xyz': ([0.0, 0.0, 0.0], 'table frame origin in WAIST (m)'),
+    'table_yaw': (0.0, 'table frame yaw in WAIST (rad)'),
+    'approach_height_m': (0.05, 'height above the push at which the tool arrives and leaves'),
+    'approach_time_s': (1.0, 'time to descend onto the table, and to rise after the push'),
+    'travel_speed_fraction': (0.3, 'fraction of joint velocity limits for free moves'),
+    'velocity_limit_fraction': (0.9, 'joint speeds stay below this fraction of the limits'),
+    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description'),
+    'status_period_s': (1.0, 'period at which the last status is repeated'),
+}
+STATUS_NAME = 'planner'
+
+
+class PlannerNode(Node):
+
+    def __init__(self):
+        super().__init__('planner')
+        parameters = declare_parameters(self, PARAMETERS)
+        self._scenario = load_push_scenario(parameters['scenario'])
+        self._condition = condition_from_name(
+            parameters['condition'], regularise=True if parameters['regularise'] else None)
+        self._solver = str(parameters['solver'])
+        require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
+        self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
+                                           tuple(parameters['table_xyz']),
+                                           parameters['table_yaw'])
+        require(parameters['robot_description_timeout_s'] > 0.0,
+                'robot_description_timeout_s must be positive')
+        require(parameters['status_period_s'] > 0.0, 'status_period_s must be positive')
+        self._motion_settings = ArmMotionSettings(
+            approach_height_m=parameters['approach_height_m'],
+            approach_time_s=parameters['approach_time_s'],
+            travel_speed_fraction=parameters['travel_speed_fraction'],
+            velocity_limit_fraction=parameters['velocity_limit_fraction'])
+        self._description_timeout = parameters['robot_description_timeout_s']
+
+        self._kinematics = None
+        self._kinematics_ready = threading.Condition()
+        self._joint_positions = {}
+        self._pending = queue.Queue(maxsize=1)
+        self._last_status = None
+        self._stopping = False
+
+        self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
+        self._arm_publisher = self.create_publisher(
+            JointTrajectory, 'arm_controller/joint_trajectory', 10)
+        self._status_publisher = self.create_publisher(DiagnosticArray, 'planner/status', 10)
+        self.create_subscription(JointTrajectory, 'heuristic/demonstration',
+                                 self._on_demonstration, 10)
+        self.create_subscription(String, 'robot_description', self._on_robot_description,
+                                 LATCHED_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
+        self.create_timer(parameters['status_period_s'], self._repeat_status)
+        self._worker = threading.Thread(target=self._work, name='planner-solve', daemon=True)
+        self._worker.start()
+        self._publish_status(True, 'ready', stage='ready')
+        self.get_logger().info(f'planning under {self._condition.name} with {self._solver}')
+
+    # Executor callbacks: validate, convert, hand over; never block.
+
+    def _on_demonstration(self, message):
+        received = time.monotonic()
+        try:
+            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+        except InputError as error:
+            self.get_logger().warning(f'dropped demonstration: {error}')
+            return
+        try:
+            self._pending.get_nowait()
+            self.get_logger().warning('a newer demonstration replaces one not yet planned')
+        except queue.Empty:
+            pass
+        self._pending.put((motion, received))
+
+    def _on_robot_description(self, message):
+        try:
+            kinematics = kinematics_for_arm(message.data, self._arm_config)
+        except InputError as error:
+            self.get_logger().warning(f'dropped /robot_description: {error}')
+            return
+        with self._kinematics_ready:
+            self._kinematics = kinematics
+            self._kinematics_ready.notify_all()
+        self.get_logger().info('robot description received')
+
+    def _on_joint_states(self, message):
+        if len(message.name) != len(message.position):
+            self.get_logger().warning('dropped /joint_states: names and positions differ in '
+                                      'length', throttle_duration_sec=5.0)
+            return
+        self._joint_positions = dict(zip(message.name, message.position, strict=True))
+
+    def _repeat_status(self):
+        if self._last_status is not None:
+            self._status_publisher.publish(self._last_status)
+
+    # Worker thread: one solve at a time.
+
+    def _work(self):
+        while not self._stopping:
+            try:
+                motion, received = self._pending.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            self._plan_and_publish(motion, received)
+
+    def _plan_and_publish(self, motion, received):
+        self._publish_status(True, 'solving', stage='solving')
+        try:
+            demonstration = demonstration_from_push_motion(motion)
+            plan = plan_push(self._scenario, demonstration, self._condition, solver=self._solver)
+        except (InputError, SolveError) as error:
+            stats = getattr(error, 'stats', None)
+            self._fail(f'solve failed: {error}', stats)
+            return
+        if not plan.success:
+            self._fail(plan.failure_reason or 'plan did not pass the check', plan.stats)
+            return
+        plan_motion = push_motion_of(plan)
+        self._plan_publisher.publish(joint_trajectory_message(
+            virtual_joint_trajectory(plan_motion), frame_id='table'))
+        kinematics = self._wait_for_kinematics()
+        if kinematics is None:
+            self._fail('no /robot_description received: cannot map the plan to the arm',
+                       plan.stats)
+            return
+        try:
+            arm_motion = arm_motion_for_push(kinematics, plan_motion, self._joint_positions,
+                                             self._motion_settings)
+        except KinematicsError as error:
+            self._fail(f'arm cannot reach the plan: {error}', plan.stats)
+            return
+        except InputError as error:
+            self._fail(f'arm motion rejected: {error}', plan.stats)
+            return
+        self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
+            arm_motion.joint_names, arm_motion.times, arm_motion.positions,
+            arm_motion.velocities)))
+        latency = time.monotonic() - received
+        self._publish_status(True, 'trajectory published', plan.stats, stage='done',
+                             arm_duration_s=float(arm_motion.times[-1]),
+                             push_start_s=arm_motion.push_start_s,
+                             ik_max_error_m=arm_motion.max_position_error_m,
+                             time_scale=arm_motion.time_scale,
+                             latency_s=latency)
+        self.get_logger().info(
+            f'{self._condition.name}: {plan.stats.iterations} iterations, '
+            f'{plan.stats.solve_time_s:.3f} s; arm trajectory of {len(arm_motion.times)} '
+            f'points ({arm_motion.times[-1]:.1f} s) published')
+
+    def _wait_for_kinematics(self):
+        with self._kinematics_ready:
+            self._kinematics_ready.wait_for(lambda: self._kinematics is not None,
+                                            timeout=self._description_timeout)
+            return self._kinematics
+
+    def _fail(self, reason, stats):
+        self.get_logger().warning(reason)
+        self._publish_status(False, 'failed', stats, stage='failed', failure_reason=reason)
+
+    def _publish_status(self, ok, message, stats=None, stage='', **extra):
+        values = {
+            'stage': stage,
+            'condition': self._condition.name,
+            'solver': stats.solver if stats is not None else self._solver,
+            'success': ok and stage == 'done',
+            'iterations': stats.iterations if stats is not None else '',
+            'solve_time_s': stats.solve_time_s if stats is not None else '',
+            'cost': stats.cost if stats is not None else '',
+            'solver_status': stats.status if stats is not None else '',
+            'failure_reason': extra.pop('failure_reason', ''),
+            **extra,
+        }
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(STATUS_NAME, ok, message, values)]
+        self._last_status = array
+        self._status_publisher.publish(array)
+
+    def destroy_node(self):
+        self._stopping = True
+        self._worker.join(timeout=2.0)
+        return super().destroy_node()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlannerNode()
+        rclpy.spin(node)
+    except InputError as error:
+        sys.stderr.write(f'planner: {error}\n')
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

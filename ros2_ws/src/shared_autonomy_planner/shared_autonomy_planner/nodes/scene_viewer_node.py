@@ -1,0 +1,194 @@
+"""scene_viewer: the operator's window onto the virtual pushing scene.
+
+Draws the walls, goal, box, pusher and contact state with matplotlib from the topics: the
+virtual scene of the demonstration while the human drives it (/heuristic/preview), the
+demonstration and the plan once they exist, and the motion the simulated arm executes
+(/box/pose, /pusher/pose, /task/status). With ``snapshot_path`` set it runs headless and
+writes the drawing to that PNG file instead of opening a window.
+"""
+
+from pathlib import Path
+import sys
+import threading
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.nodes.messages import (
+    declare_parameters,
+    diagnostic_values,
+    EVENT_QOS,
+    joint_trajectory_lists,
+    pose_xy_yaw,
+    require,
+)
+from shared_autonomy_planner.plots.scene_view import (
+    draw_scene,
+    render_scene_png,
+    scene_geometry,
+    SceneState,
+)
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
+
+PARAMETERS = {
+    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'snapshot_path': ('', 'PNG file to write headless; empty opens a matplotlib window'),
+    'refresh_rate_hz': (5.0, 'how often the drawing is refreshed (Hz)'),
+    'executed_height_m': (0.01, 'tool tip heights above this are not part of the push (m)'),
+}
+# Name of the preview markers the heuristic_model node publishes, and of the sim's status.
+PREVIEW_BOX, PREVIEW_PUSHER, PREVIEW_CONTACT = 'box', 'pusher', 'contact'
+
+
+class SceneViewerNode(Node):
+
+    def __init__(self):
+        super().__init__('scene_viewer')
+        parameters = declare_parameters(self, PARAMETERS)
+        require(parameters['refresh_rate_hz'] > 0.0, 'refresh_rate_hz must be positive')
+        self._geometry = scene_geometry(load_push_scenario(parameters['scenario']))
+        self._snapshot_path = parameters['snapshot_path']
+        self._executed_height = parameters['executed_height_m']
+        self._lock = threading.Lock()
+        self._state = SceneState(title='waiting for a demonstration')
+        self._executed = ([], [], [])  # pusher xy, box pose, contact flag per pusher sample
+        self._contact = False
+        self._box_pose = None
+        self._window = None if self._snapshot_path else _open_window()
+        self._dirty = True
+        self.snapshots_written = 0
+
+        self.create_subscription(MarkerArray, 'heuristic/preview', self._on_preview, 10)
+        self.create_subscription(JointTrajectory, 'heuristic/demonstration',
+                                 self._on_demonstration, EVENT_QOS)
+        self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, EVENT_QOS)
+        self.create_subscription(DiagnosticArray, 'planner/status', self._on_planner_status, 10)
+        self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
+        self.create_subscription(PoseStamped, 'pusher/pose', self._on_pusher_pose, 10)
+        self.create_subscription(DiagnosticArray, 'task/status', self._on_task_status, 10)
+        self.create_timer(1.0 / parameters['refresh_rate_hz'], self._refresh)
+        self.get_logger().info(
+            f'drawing to {self._snapshot_path}' if self._snapshot_path else 'window open')
+
+    def _update(self, **changes):
+        with self._lock:
+            self._state = SceneState(**{**self._state.__dict__, **changes})
+            self._dirty = True
+
+    def _on_preview(self, message):
+        by_name = {marker.ns: marker for marker in message.markers}
+        changes = {}
+        if PREVIEW_BOX in by_name:
+            changes['box_pose'] = pose_xy_yaw(by_name[PREVIEW_BOX].pose)
+        if PREVIEW_PUSHER in by_name:
+            position = by_name[PREVIEW_PUSHER].pose.position
+            changes['pusher_xy'] = (position.x, position.y)
+        if PREVIEW_CONTACT in by_name:
+            changes['in_contact'] = by_name[PREVIEW_CONTACT].text == 'in contact'
+        if changes:
+            self._update(**changes)
+
+    def _on_demonstration(self, message):
+        try:
+            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+        except InputError as error:
+            self.get_logger().warning(f'dropped demonstration: {error}')
+            return
+        self._update(demonstration=motion, plan=None, title='demonstration received: planning')
+
+    def _on_plan(self, message):
+        try:
+            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+        except InputError as error:
+            self.get_logger().warning(f'dropped plan: {error}')
+            return
+        with self._lock:
+            self._executed = ([], [], [])
+        self._update(plan=motion, executed_pusher=np.zeros((0, 2)),
+                     executed_box=np.zeros((0, 3)), executed_contact=np.zeros(0, bool))
+
+    def _on_planner_status(self, message):
+        for status in message.status:
+            values = diagnostic_values(status)
+            self._update(title=f'{values.get("condition", "?")}: {status.message} '
+                               f'({values.get("iterations", "?")} iterations, '
+                               f'{values.get("solve_time_s", "?")} s)')
+
+    def _on_box_pose(self, message):
+        self._box_pose = pose_xy_yaw(message.pose)
+        self._update(box_pose=self._box_pose)
+
+    def _on_pusher_pose(self, message):
+        x, y, z = message.pose.position.x, message.pose.position.y, message.pose.position.z
+        if z <= self._executed_height and self._box_pose is not None:
+            with self._lock:
+                self._executed[0].append((x, y))
+                self._executed[1].append(self._box_pose)
+                self._executed[2].append(self._contact)
+            self._update(executed_pusher=np.array(self._executed[0]),
+                         executed_box=np.array(self._executed[1]),
+                         executed_contact=np.array(self._executed[2], dtype=bool))
+        self._update(pusher_xy=(x, y), in_contact=self._contact)
+
+    def _on_task_status(self, message):
+        for status in message.status:
+            contact = diagnostic_values(status).get('in_contact')
+            if contact is not None:
+                self._contact = contact.lower() == 'true'
+
+    def _refresh(self):
+        with self._lock:
+            if not self._dirty:
+                return
+            state, self._dirty = self._state, False
+        if self._window is None:
+            path = Path(self._snapshot_path)
+            temporary = path.with_name(path.stem + '.partial.png')
+            render_scene_png(temporary, self._geometry, state)
+            temporary.replace(path)  # readers never see a half-written file
+            self.snapshots_written += 1
+        else:
+            figure, axes = self._window
+            draw_scene(axes, self._geometry, state)
+            figure.canvas.draw_idle()
+            figure.canvas.flush_events()
+
+
+def _open_window():
+    from matplotlib import pyplot
+
+    pyplot.ion()
+    figure, axes = pyplot.subplots(figsize=(9.5, 6.5))
+    figure.canvas.manager.set_window_title('scene_viewer')
+    pyplot.show(block=False)
+    return figure, axes
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SceneViewerNode()
+        rclpy.spin(node)
+    except InputError as error:
+        sys.stderr.write(f'scene_viewer: {error}\n')
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
