@@ -1,0 +1,178 @@
+"""Settings of the navigation planner and of its study, as frozen dataclasses.
+
+``config/navigation.yaml`` holds the defaults below (a test keeps the two equal) and
+``config/navigation_paper.yaml`` the paper-like choices that ``--paper-settings`` selects.
+"""
+
+from dataclasses import dataclass, field, fields, replace
+import math
+from pathlib import Path
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.scenario_io import load_yaml_mapping
+
+COST_FORMS = ('squared', 'norm')           # sum ||u||^2 dt, or the paper's sum ||u|| dt
+OBSTACLE_FORMS = ('squared', 'distance')   # ||x-c||^2 >= r^2, or ||x-c|| >= r
+SOLVERS = ('ipopt', 'fatrop')
+SUCCESS_CRITERIA = ('verified', 'converged')   # converged AND verifier passed, or converged
+
+
+@dataclass(frozen=True)
+class ProblemSettings:
+    """How the NLP is written."""
+
+    cost_form: str = 'squared'
+    obstacle_form: str = 'squared'
+    clearance_margin: float = 0.004    # m added to every radius in the NLP (segments stay clear)
+    state_weight: float = 10.0         # xi_x of the regulariser, 1/(m^2 s)
+    control_weight: float = 0.01       # xi_u of the regulariser, s/m^2
+    obstacle_slot_step: int = 4        # obstacle capacity of a built shape: multiples of this
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Which solver and its options."""
+
+    default_solver: str = 'fatrop'
+    ipopt_tol: float = 1e-8            # IPOPT's default
+    ipopt_max_iter: int = 3000         # IPOPT's default
+    ipopt_mu_strategy: str = 'monotone'
+    fatrop_tol: float = 1e-6           # fatrop reports failure at an optimum with tighter ones
+    fatrop_max_iter: int = 1000
+    mu_init: float = 0.1               # initial barrier parameter from a straight-line seed
+    bound_push: float = 0.01           # how far the seed is moved inside its bounds
+    warm_mu_init: float = 0.1          # the same from a human seed (near a solution)
+    warm_bound_push: float = 0.01
+    success_criterion: str = 'verified'
+
+
+@dataclass(frozen=True)
+class CorridorSettings:
+    """Obstacles far from the operator's path are left out of the NLP (human seeds only)."""
+
+    enabled: bool = True
+    width: float = 0.15                # m either side of the heuristic path x_H
+
+
+@dataclass(frozen=True)
+class VerifySettings:
+    """Tolerances of the independent check."""
+
+    dynamics_tol: float = 1e-6         # m, |x_{k+1} - x_k - dt u_k|
+    endpoint_tol: float = 1e-6         # m, start and goal
+    bounds_tol: float = 1e-6           # m
+    clearance_tol: float = 1e-6        # m, knots and segments may touch a circle by this much
+
+
+@dataclass(frozen=True)
+class WorldSettings:
+    """Random worlds like the paper's Fig. 2a."""
+
+    min_obstacles: int = 0
+    max_obstacles: int = 35
+    min_radius: float = 0.02           # m, radii uniform in [min_radius, max_radius]
+    max_radius: float = 0.07           # m
+    free_radius: float = 0.05          # m of free space kept around start and goal
+    knots: int = 50
+    duration: float = 1.0              # s
+    rrt_iterations: int = 1500         # RRT* iterations after which it stops (deterministic)
+    rrt_time_budget_s: float = 2.0     # hard stop if the iterations take longer
+    rrt_collision_resolution: float = 0.002   # m between collision checks along a motion
+
+
+@dataclass(frozen=True)
+class OperatorSettings:
+    """The synthetic operator: a few noisy clicks along an RRT* path."""
+
+    waypoints: int = 3                 # clicks between start and goal
+    noise_std: float = 0.02            # m, Gaussian noise on each click (a careful mouse user)
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    problem: ProblemSettings = field(default_factory=ProblemSettings)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    corridor: CorridorSettings = field(default_factory=CorridorSettings)
+    verify: VerifySettings = field(default_factory=VerifySettings)
+    world: WorldSettings = field(default_factory=WorldSettings)
+    operator: OperatorSettings = field(default_factory=OperatorSettings)
+
+
+_CHOICES = {
+    ('problem', 'cost_form'): COST_FORMS,
+    ('problem', 'obstacle_form'): OBSTACLE_FORMS,
+    ('solver', 'default_solver'): SOLVERS,
+    ('solver', 'success_criterion'): SUCCESS_CRITERIA,
+    ('solver', 'ipopt_mu_strategy'): ('monotone', 'adaptive'),
+}
+
+
+def _checked_value(section, name, current, value):
+    where = f'{section}.{name}'
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise InputError(f'{where}: expected true or false, got {value!r}')
+        return value
+    if isinstance(current, int):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise InputError(f'{where}: expected a non-negative integer, got {value!r}')
+        return value
+    if isinstance(current, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value < 0:
+            raise InputError(f'{where}: expected a non-negative number, got {value!r}')
+        return float(value)
+    choices = _CHOICES.get((section, name))
+    if choices is not None and value not in choices:
+        raise InputError(f'{where}: expected one of {", ".join(choices)}, got {value!r}')
+    return value
+
+
+def config_from_mapping(mapping, base=None):
+    """``base`` (default ``NavigationConfig()``) with the sections of ``mapping`` applied."""
+    config = base or NavigationConfig()
+    if not isinstance(mapping, dict):
+        raise InputError(f'navigation config: expected a mapping, got {mapping!r}')
+    sections = {f.name for f in fields(NavigationConfig)}
+    for section, values in mapping.items():
+        if section not in sections:
+            raise InputError(f'navigation config: unknown section {section!r}')
+        current = getattr(config, section)
+        if not isinstance(values, dict):
+            raise InputError(f'navigation config: {section} must be a mapping')
+        names = {f.name for f in fields(current)}
+        changes = {}
+        for name, value in values.items():
+            if name not in names:
+                raise InputError(f'navigation config: unknown key {section}.{name}')
+            changes[name] = _checked_value(section, name, getattr(current, name), value)
+        config = replace(config, **{section: replace(current, **changes)})
+    world = config.world
+    if world.min_radius > world.max_radius or world.min_obstacles > world.max_obstacles:
+        raise InputError('navigation config: world minimums must not exceed the maximums')
+    if config.problem.obstacle_slot_step < 1:
+        raise InputError('navigation config: problem.obstacle_slot_step must be at least 1')
+    return config
+
+
+def load_navigation_config(path, base=None):
+    """A ``NavigationConfig`` from a YAML file of sections (problem, solver, ...)."""
+    return config_from_mapping(load_yaml_mapping(Path(path)), base)
+
+
+def config_to_mapping(config):
+    return {f.name: dict(vars(getattr(config, f.name))) for f in fields(config)}
+
+
+# The paper-like choices (see docs/readme/navigation.md, sensitivity study); also written
+# as config/navigation_paper.yaml.
+PAPER_OVERRIDES = {
+    'problem': {'cost_form': 'norm', 'obstacle_form': 'distance', 'clearance_margin': 0.0},
+    'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged'},
+    'corridor': {'enabled': False},
+}
+
+
+def paper_config():
+    """The configuration that reproduces the paper's choices as far as they are known."""
+    return config_from_mapping(PAPER_OVERRIDES)

@@ -1,0 +1,150 @@
+"""Plan one navigation scenario under a condition: seed, corridor, solve, verify."""
+
+from dataclasses import dataclass, replace
+import math
+
+import numpy as np
+
+from shared_autonomy_planner.conditions import Modes, Seed
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.clicks import heuristic_from_clicks
+from shared_autonomy_planner.problems.navigation.config import NavigationConfig, SOLVERS
+from shared_autonomy_planner.problems.navigation.nlp import NlpCache, NlpShape
+from shared_autonomy_planner.problems.navigation.verify import segment_clearance, verify_plan
+
+
+@dataclass(frozen=True)
+class NavPlan:
+    """The outcome of one solve; ``success`` is converged AND verified (see config)."""
+
+    success: bool
+    failure_reason: str | None
+    condition: str
+    stats: object                  # solvers.stats.SolverStats (both solves summed if refined)
+    dt: float                      # s
+    states: np.ndarray             # (K, 2) m
+    controls: np.ndarray           # (K-1, 2) m/s
+    effort: float                  # sum ||u_k||^2 dt, m^2/s, without the regulariser
+    check: object                  # verify.NavCheck against every obstacle
+    seed_states: np.ndarray        # (K, 2) the solver's initial guess
+    heuristic: object              # heuristics.clicks.ClickHeuristic or None
+    obstacles_in_nlp: int          # obstacles the (final) NLP held
+    corridor_refined: bool         # the corridor left out an obstacle that mattered
+
+
+def straight_line(start, goal, knots, dt):
+    """States and controls of the constant-velocity line from start to goal."""
+    states = np.linspace(np.asarray(start, float), np.asarray(goal, float), knots)
+    return states, np.diff(states, axis=0) / dt
+
+
+def corridor_obstacles(scenario, path, width):
+    """Indices of the obstacles within ``width`` of the polyline ``path`` (K, 2)."""
+    if scenario.obstacle_count == 0:
+        return np.zeros(0, dtype=int)
+    clearance = segment_clearance(path, scenario.centers, scenario.radii).min(axis=0)
+    return np.flatnonzero(clearance < width)
+
+
+def _checked_condition(condition, scenario):
+    if condition.modes != Modes.FREE:
+        raise InputError(f'navigation has no contact modes: condition {condition.name} asks '
+                         f'for modes={condition.modes.value}; use C1, C2 or C3')
+    needs_human = condition.seed == Seed.HUMAN or condition.regularise
+    if needs_human and scenario.waypoints is None:
+        raise InputError(f'condition {condition.name} needs the operator input: add '
+                         f'operator.waypoints to the scenario')
+    return needs_human
+
+
+def _summed(first, second):
+    return replace(second, iterations=first.iterations + second.iterations,
+                   solve_time_s=first.solve_time_s + second.solve_time_s)
+
+
+class NavigationPlanner:
+    """Plans scenarios with one configuration, keeping the built NLP shapes between calls."""
+
+    def __init__(self, config=None):
+        self.config = config or NavigationConfig()
+        self._cache = NlpCache(self.config.solver)
+
+    @property
+    def shapes_built(self):
+        return len(self._cache)
+
+    def _shape(self, scenario, count, regularise, solver, warm):
+        step = self.config.problem.obstacle_slot_step
+        return NlpShape(knots=scenario.knots, slots=int(math.ceil(count / step) * step),
+                        regularise=regularise, cost_form=self.config.problem.cost_form,
+                        obstacle_form=self.config.problem.obstacle_form, solver=solver,
+                        warm=warm)
+
+    def _solve(self, scenario, indices, regularise, solver, seed, heuristic, warm):
+        nlp = self._cache.get(self._shape(scenario, len(indices), regularise, solver, warm))
+        problem = self.config.problem
+        return nlp.solve(
+            start=scenario.start, goal=scenario.goal, dt=scenario.dt,
+            centers=scenario.centers[indices],
+            radii=scenario.radii[indices] + problem.clearance_margin,
+            lower=scenario.lower, upper=scenario.upper, seed_states=seed[0],
+            seed_controls=seed[1], reference=heuristic,
+            weights=(problem.state_weight, problem.control_weight))
+
+    def plan(self, scenario, condition, solver=None):
+        """``NavPlan`` of ``scenario`` under ``condition`` (C1..C3 or a free-mode mix)."""
+        solver = solver or self.config.solver.default_solver
+        if solver not in SOLVERS:
+            raise InputError(f'navigation solver must be one of {", ".join(SOLVERS)}, '
+                             f'got {solver!r}')
+        needs_human = _checked_condition(condition, scenario)
+        heuristic = None
+        if needs_human:
+            heuristic = heuristic_from_clicks(scenario.start, scenario.waypoints, scenario.goal,
+                                              scenario.knots, scenario.dt)
+        if condition.seed == Seed.HUMAN:
+            seed = (heuristic.states, heuristic.controls)
+        else:
+            seed = straight_line(scenario.start, scenario.goal, scenario.knots, scenario.dt)
+        all_obstacles = np.arange(scenario.obstacle_count)
+        indices = all_obstacles
+        if needs_human and self.config.corridor.enabled:
+            indices = corridor_obstacles(scenario, heuristic.states, self.config.corridor.width)
+        reference = heuristic if condition.regularise else None
+
+        warm = condition.seed == Seed.HUMAN
+        solution = self._solve(scenario, indices, condition.regularise, solver, seed, reference,
+                               warm)
+        check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
+                            self.config.verify)
+        stats, refined = solution.stats, False
+        if not check.passed and len(indices) < scenario.obstacle_count \
+                and check.worst_obstacle not in set(indices.tolist()):
+            # The corridor left out an obstacle the plan now hits: solve again with all.
+            retry = self._solve(scenario, all_obstacles, condition.regularise, solver, seed,
+                                reference, warm)
+            solution, refined, indices = retry, True, all_obstacles
+            stats = _summed(stats, retry.stats)
+            check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
+                                self.config.verify)
+        return self._result(condition, solution, stats, check, scenario, seed, heuristic,
+                            len(indices), refined)
+
+    def _result(self, condition, solution, stats, check, scenario, seed, heuristic,
+                obstacles_in_nlp, refined):
+        if self.config.solver.success_criterion == 'converged':
+            success = stats.converged
+        else:
+            success = stats.converged and check.passed
+        if not stats.converged:
+            reason = f'solver did not converge: {stats.status}'
+        elif not check.passed:
+            reason = f'verifier: {check.reason}'
+        else:
+            reason = None
+        effort = float(np.sum(solution.controls ** 2) * scenario.dt)
+        return NavPlan(
+            success=bool(success), failure_reason=reason, condition=condition.name,
+            stats=stats, dt=scenario.dt, states=solution.states, controls=solution.controls,
+            effort=effort, check=check, seed_states=seed[0], heuristic=heuristic,
+            obstacles_in_nlp=int(obstacles_in_nlp), corridor_refined=refined)
