@@ -33,7 +33,7 @@ def test_fig4_loads_with_walls_expanded_into_circles_inside_the_reach():
     for lo, hi, reach_lo, reach_hi in zip(scenario.workspace.lower, scenario.workspace.upper,
                                           REACH_LOWER, REACH_UPPER, strict=True):
         assert reach_lo <= lo < hi <= reach_hi
-    assert scenario.horizon.dt == pytest.approx(8.0 / 60)
+    assert scenario.horizon.dt == pytest.approx(9.0 / 60)
 
 
 def test_wall_circles_leave_no_gaps_along_the_polyline():

@@ -12,5 +12,5 @@ workspace: {lower: [0.31, -0.21], upper: [0.59, 0.17]}
 walls:
   - {points: [[0.48, 0.10], [0.48, 0.0], [0.58, 0.0]], radius: 0.01, spacing: 0.015}
   - {points: [[0.48, -0.21], [0.48, -0.14], [0.58, -0.14]], radius: 0.01, spacing: 0.015}
-horizon: {knots: 60, duration: 8.0}
+horizon: {knots: 60, duration: 9.0}
 operator: {session: data/sessions/fig4_a}

@@ -1,0 +1,191 @@
+"""The joystick heuristic model H, demonstrations, /joy sessions and the scripted operator."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shared_autonomy_planner.errors import SessionError
+from shared_autonomy_planner.heuristics.joystick import (
+    Demonstration,
+    demonstration_from_joy_samples,
+    JoyMapping,
+    JoystickHeuristic,
+    load_demonstration,
+    read_joy_session,
+    save_demonstration,
+    write_joy_session,
+)
+from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
+SESSIONS = REPO / 'data' / 'sessions'
+# key_joy layout: axes[0] +y, axes[1] +x, axes[2] rotation; buttons[0] trigger, [1] end
+IDLE = ((0.0, 0.0, 0.0), (0, 0))
+
+
+@pytest.fixture(scope='module')
+def fig4():
+    return load_push_scenario(FIG4)
+
+
+def run(heuristic, axes, buttons, seconds, t0=0.0, rate=50.0):
+    steps = round(seconds * rate)
+    for i in range(1, steps + 1):
+        heuristic.step(axes, buttons, t0 + i / rate)
+    return t0 + steps / rate
+
+
+def test_trigger_held_pushes_the_box_released_the_pusher_moves_freely(fig4):
+    heuristic = JoystickHeuristic(fig4)
+    box_start = heuristic.box_pose.copy()
+    # the pusher starts on the +y side: with the trigger held, -y pushes the box
+    t = run(heuristic, (-0.8, 0.0, 0.0), (0, 0), 0.3)     # approach, trigger released
+    assert np.array_equal(heuristic.box_pose, box_start)
+    t = run(heuristic, (-0.8, 0.0, 0.0), (1, 0), 1.0, t0=t)
+    assert heuristic.held_face == 1
+    assert heuristic.box_pose[1] < box_start[1] - 0.05
+    assert abs(heuristic.box_pose[0] - box_start[0]) < 1e-3
+    pushed = heuristic.box_pose.copy()
+    # released: moving into the box does not move it, and the pusher never overlaps it
+    t = run(heuristic, (-0.8, 0.0, 0.0), (0, 0), 0.5, t0=t)
+    assert heuristic.held_face is None
+    assert np.array_equal(heuristic.box_pose, pushed)
+    local_y = heuristic.pusher_xy[1] - heuristic.box_pose[1]
+    assert local_y == pytest.approx(0.045 + 0.008, abs=1e-9)
+    # with the trigger held the pusher cannot pull away from the face
+    t = run(heuristic, (0.8, 0.0, 0.0), (1, 0), 0.5, t0=t)
+    assert heuristic.held_face == 1
+    assert heuristic.pusher_xy[1] - heuristic.box_pose[1] == pytest.approx(0.053, abs=1e-9)
+    heuristic.step((0.0, 0.0, 0.0), (0, 1), t + 0.02)
+    assert heuristic.finished
+    demonstration = heuristic.demonstration()
+    faces = [face for _, _, face in demonstration.contact_phases()]
+    assert faces == [1, 1]
+    assert set(demonstration.mode[demonstration.in_contact]) <= {1, 2, 3}
+
+
+def test_the_pusher_stays_inside_the_workspace(fig4):
+    heuristic = JoystickHeuristic(fig4)
+    run(heuristic, (1.0, 0.0, 0.0), (0, 0), 2.0)
+    assert heuristic.pusher_xy[1] == pytest.approx(fig4.workspace.upper[1])
+
+
+def test_recording_starts_when_the_operator_first_acts(fig4):
+    heuristic = JoystickHeuristic(fig4)
+    t = run(heuristic, *IDLE, 1.0)
+    run(heuristic, (0.5, 0.0, 0.0), (0, 0), 0.2, t0=t)
+    demonstration = heuristic.demonstration()
+    assert demonstration.times[0] == 0.0
+    assert demonstration.duration == pytest.approx(0.2)
+
+
+def test_a_session_without_trigger_presses_is_refused(fig4):
+    samples = [(i / 50, (-0.5, 0.0, 0.0), (0, 0)) for i in range(100)]
+    with pytest.raises(SessionError, match='no trigger presses'):
+        demonstration_from_joy_samples(samples, fig4)
+
+
+def test_messages_with_too_few_axes_are_refused(fig4):
+    with pytest.raises(SessionError, match='axes'):
+        demonstration_from_joy_samples([(0.0, (0.5,), (1, 0))], fig4)
+
+
+def test_shipped_sessions_read_back_and_give_two_contact_phases_on_two_faces(fig4):
+    for name in ('fig4_a', 'fig4_b'):
+        samples = read_joy_session(SESSIONS / name)
+        assert samples[0][0] == 0.0 and len(samples) > 100
+        demonstration = demonstration_from_joy_samples(samples, fig4)
+        faces = [face for _, _, face in demonstration.contact_phases()]
+        assert faces == [1, 2]   # push -y from the +y face, then +x from the -x face
+        error = np.linalg.norm(demonstration.box_pose[-1, :2] - np.array(fig4.goal.pose[:2]))
+        assert error < 0.02
+        assert fig4.operator.session == SESSIONS / 'fig4_a'
+
+
+def test_the_script_regenerates_the_shipped_sessions(fig4):
+    recorded = read_joy_session(SESSIONS / 'fig4_a')
+    samples, _ = ScriptedOperator(fig4, seed=1).record()
+    assert len(samples) == len(recorded)
+    np.testing.assert_allclose([s[1] for s in samples], [r[1] for r in recorded], atol=1e-6)
+    assert [s[2] for s in samples] == [r[2] for r in recorded]
+
+
+def test_replaying_operator_samples_reproduces_the_live_demonstration(fig4):
+    samples, heuristic = ScriptedOperator(fig4, seed=7).record()
+    live = heuristic.demonstration()
+    replayed = demonstration_from_joy_samples(samples, fig4)
+    np.testing.assert_allclose(replayed.box_pose, live.box_pose, atol=1e-12)
+    np.testing.assert_array_equal(replayed.mode, live.mode)
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sessions_round_trip_through_rosbag2(tmp_path, storage):
+    samples = [(0.0, (0.0, 0.5, 0.0), (1, 0)), (0.05, (0.25, -0.5, 0.0), (0, 1))]
+    write_joy_session(tmp_path / 'bag', samples, storage=storage)
+    read = read_joy_session(tmp_path / 'bag')
+    assert [s[0] for s in read] == pytest.approx([0.0, 0.05])
+    assert read[1][1] == pytest.approx((0.25, -0.5, 0.0)) and read[1][2] == (0, 1)
+
+
+def test_a_directory_that_is_not_a_bag_is_refused(tmp_path):
+    with pytest.raises(SessionError, match='not a rosbag2 directory'):
+        read_joy_session(tmp_path)
+
+
+def test_resampling_keeps_dynamics_consistent_and_modes_at_interval_middles(fig4):
+    demonstration = demonstration_from_joy_samples(read_joy_session(SESSIONS / 'fig4_a'),
+                                                   fig4)
+    knots = demonstration.resampled(31)
+    assert len(knots.times) == 31 and knots.times[-1] == pytest.approx(demonstration.duration)
+    dt = np.diff(knots.times)
+    np.testing.assert_allclose(knots.pusher_xy[1:],
+                               knots.pusher_xy[:-1] + knots.pusher_velocity[:-1] * dt[:, None],
+                               atol=1e-12)
+    assert knots.face[-1] == -1 and not knots.in_contact[-1]
+    assert [f for _, _, f in knots.contact_phases()] == [1, 2]
+    for (s0, e0, _), (s1, e1, _) in zip(demonstration.contact_phases(),
+                                        knots.contact_phases(), strict=True):
+        assert abs(s0 - s1) <= dt[0] and abs(e0 - e1) <= dt[0]
+
+
+def make_demo(faces):
+    n = len(faces)
+    faces = np.array(faces)
+    return Demonstration(times=np.arange(n) * 0.1, pusher_xy=np.zeros((n, 2)),
+                         box_pose=np.zeros((n, 3)), pusher_velocity=np.zeros((n, 2)),
+                         in_contact=faces >= 0, face=faces, mode=(faces >= 0).astype(int))
+
+
+def test_contact_phases_are_runs_of_one_face():
+    demo = make_demo([-1, 2, 2, -1, 1, 1, 3, -1])
+    assert demo.contact_phases() == [(pytest.approx(0.1), pytest.approx(0.3), 2),
+                                     (pytest.approx(0.4), pytest.approx(0.6), 1),
+                                     (pytest.approx(0.6), pytest.approx(0.7), 3)]
+
+
+def test_demonstration_files_round_trip_and_bad_ones_are_refused(tmp_path, fig4):
+    demo = demonstration_from_joy_samples(read_joy_session(SESSIONS / 'fig4_b'), fig4)
+    path = tmp_path / 'demo.json'
+    save_demonstration(demo, path)
+    loaded = load_demonstration(path)
+    for name in ('times', 'pusher_xy', 'box_pose', 'pusher_velocity', 'face', 'mode'):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(demo, name))
+    path.write_text('{"format": "something else"}')
+    with pytest.raises(SessionError, match='not a sa_push_demonstration'):
+        load_demonstration(path)
+
+
+def test_inconsistent_demonstrations_are_refused():
+    with pytest.raises(SessionError, match='increase strictly'):
+        Demonstration(times=np.array([0.0, 0.0]), pusher_xy=np.zeros((2, 2)),
+                      box_pose=np.zeros((2, 3)), pusher_velocity=np.zeros((2, 2)),
+                      in_contact=np.zeros(2, bool), face=-np.ones(2, int),
+                      mode=np.zeros(2, int))
+
+
+def test_mapping_validation():
+    with pytest.raises(SessionError, match='rate_hz'):
+        JoyMapping(rate_hz=0.0)
