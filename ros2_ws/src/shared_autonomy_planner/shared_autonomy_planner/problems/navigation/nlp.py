@@ -91,6 +91,16 @@ def _solver_options(shape, settings, equality, path_rows):
     }
 
 
+def _readable_status(casadi_stats):
+    """fatrop reports an integer code; name it with CasADi's unified status."""
+    casadi_stats = dict(casadi_stats)
+    code = casadi_stats.get('return_status')
+    if not isinstance(code, str):
+        unified = casadi_stats.get('unified_return_status', 'unknown')
+        casadi_stats['return_status'] = f'{unified} (code {code})'
+    return casadi_stats
+
+
 class NavigationNlp:
     """One built problem shape; ``solve`` runs it for one set of parameters and a seed."""
 
@@ -204,8 +214,8 @@ class NavigationNlp:
                               ubg=self._ubg)
         wall_time = time.perf_counter() - started
         states, controls = self._split(result['x'])
-        stats = stats_from_casadi(self.shape.solver, self._solver.stats(), float(result['f']),
-                                  wall_time)
+        stats = stats_from_casadi(self.shape.solver, _readable_status(self._solver.stats()),
+                                  float(result['f']), wall_time)
         return NlpSolution(states=states, controls=controls, stats=stats)
 
 
