@@ -57,8 +57,8 @@ PARAMETERS = {
 
 class HeuristicModelNode(Node):
 
-    def __init__(self):
-        super().__init__('heuristic_model')
+    def __init__(self, **node_options):
+        super().__init__('heuristic_model', **node_options)
         parameters = declare_parameters(self, PARAMETERS)
         require(parameters['idle_timeout_s'] > 0.0, 'idle_timeout_s must be positive')
         require(parameters['preview_rate_hz'] > 0.0, 'preview_rate_hz must be positive')
@@ -75,7 +75,7 @@ class HeuristicModelNode(Node):
         self._output_dir = Path(parameters['output_dir']) if parameters['output_dir'] else None
         self._frame_id = parameters['frame_id']
         self.demonstrations_published = 0
-        self._waiting_for_release = False   # after an end press, until buttons are released
+        self._waiting_for_release = False   # after an end press, until it is released
         self._reset()
 
         self._demonstration_publisher = self.create_publisher(
@@ -95,6 +95,7 @@ class HeuristicModelNode(Node):
         self._start = None             # monotonic s of the first /joy of this demonstration
         self._last_joy = None          # monotonic s of the last valid /joy
         self._path = []                # pusher positions for the preview
+        self._shown = (self._heuristic, self._path)   # what the preview draws
 
     def _on_joy(self, message):
         axes, buttons = tuple(message.axes), tuple(message.buttons)
@@ -107,12 +108,13 @@ class HeuristicModelNode(Node):
             self.get_logger().warning('dropped /joy with NaN or infinite axes')
             return
         if self._waiting_for_release:
-            if any(buttons):
+            if buttons[self._mapping.end_button]:
                 return   # the end press of the last demonstration is still held
             self._waiting_for_release = False
         now = time.monotonic()
         if self._start is None:
             self._start = now
+            self._shown = (self._heuristic, self._path)
             self.get_logger().info('demonstration started')
         self._latest, self._last_joy = (axes, buttons), now
 
@@ -129,9 +131,10 @@ class HeuristicModelNode(Node):
             self._finish(f'no /joy for {self._idle_timeout:g} s')
 
     def _finish(self, why):
-        heuristic = self._heuristic
+        heuristic, path = self._heuristic, self._path
         self._waiting_for_release = heuristic.finished
         self._reset()
+        self._shown = (heuristic, path)   # the preview keeps the finished scene
         if not heuristic.trigger_pressed_ever:
             self.get_logger().warning(f'demonstration ended ({why}) without a trigger press: '
                                       'the pusher never held the box; nothing published')
@@ -162,7 +165,7 @@ class HeuristicModelNode(Node):
         return path
 
     def _publish_preview(self):
-        heuristic = self._heuristic
+        heuristic, pusher_path = self._shown
         stamp = self.get_clock().now().to_msg()
         in_contact = heuristic.held_face is not None
         box = self._marker('box', Marker.CUBE, stamp)
@@ -189,7 +192,7 @@ class HeuristicModelNode(Node):
         contact.color.r = contact.color.g = contact.color.b = contact.color.a = 1.0
         path = self._marker('path', Marker.LINE_STRIP, stamp)
         path.pose.orientation.w = 1.0
-        path.points = [Point(x=float(x), y=float(y), z=0.001) for x, y in self._path[::5]]
+        path.points = [Point(x=float(x), y=float(y), z=0.001) for x, y in pusher_path[::5]]
         path.scale.x = 0.002
         path.color.b, path.color.a = 1.0, 0.8
         self._preview_publisher.publish(MarkerArray(markers=[box, pusher, contact, path]))

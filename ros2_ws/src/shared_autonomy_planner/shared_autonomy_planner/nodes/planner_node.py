@@ -70,8 +70,8 @@ STATUS_NAME = 'planner'
 
 class PlannerNode(Node):
 
-    def __init__(self):
-        super().__init__('planner')
+    def __init__(self, **node_options):
+        super().__init__('planner', **node_options)
         parameters = declare_parameters(self, PARAMETERS)
         self._scenario = load_push_scenario(parameters['scenario'])
         self._condition = condition_from_name(

@@ -50,8 +50,8 @@ PREVIEW_BOX, PREVIEW_PUSHER, PREVIEW_CONTACT = 'box', 'pusher', 'contact'
 
 class SceneViewerNode(Node):
 
-    def __init__(self):
-        super().__init__('scene_viewer')
+    def __init__(self, **node_options):
+        super().__init__('scene_viewer', **node_options)
         parameters = declare_parameters(self, PARAMETERS)
         require(parameters['refresh_rate_hz'] > 0.0, 'refresh_rate_hz must be positive')
         self._geometry = scene_geometry(load_push_scenario(parameters['scenario']))
