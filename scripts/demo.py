@@ -73,7 +73,7 @@ class ProcessGroup:
     def failed_early(self):
         """Names of nodes (not joy_replay, which ends by design) that have exited."""
         return [name for name, process in self.processes.items()
-                if name != 'joy_replay' and process.poll() is not None]
+                if not name.startswith('joy_replay') and process.poll() is not None]
 
     def stop_all(self):
         """SIGINT every live process, then SIGTERM, then SIGKILL; return exit codes."""
@@ -98,7 +98,7 @@ class ProcessGroup:
         return '\n'.join(f'    {line}' for line in text[-lines:])
 
 
-def graph_commands(condition, scenario, solver):
+def graph_commands(condition, scenario, solver, demonstration_dir):
     """The three long-running nodes in start order, with the demo's overrides."""
     shared = (('scenario', scenario),)
     return {
@@ -106,7 +106,7 @@ def graph_commands(condition, scenario, solver):
                                    CONFIG_DIR / 'nextage_sim.yaml', shared),
         'heuristic_model': NodeCommand('shared_autonomy_planner', 'heuristic_model',
                                        CONFIG_DIR / 'heuristic_model.yaml',
-                                       shared + (('output_dir', ''),)),
+                                       shared + (('output_dir', demonstration_dir),)),
         'planner': NodeCommand('shared_autonomy_planner', 'planner',
                                CONFIG_DIR / 'planner.yaml',
                                shared + (('condition', condition),)
@@ -239,7 +239,8 @@ class DemoOutcome:
 def _drive(group, watcher, condition, scenario, session, arguments, env, outcome):
     """Start the graph, replay the session, wait for the arm; fill ``outcome``."""
     timeout = arguments.timeout
-    commands = graph_commands(condition, str(arguments.scenario.resolve()), arguments.solver)
+    commands = graph_commands(condition, str(arguments.scenario.resolve()), arguments.solver,
+                              str(arguments.out / 'demonstrations'))
     for name, command in commands.items():
         group.start(name, command, env)
     print(f'demo: started {", ".join(commands)}; waiting for the graph to connect')

@@ -5,6 +5,7 @@ when the graph is connected, when each stage has spoken and where the box ended 
 publishes nothing.
 """
 
+from collections import deque
 import math
 import threading
 import time
@@ -13,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import Joy
+from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
@@ -62,6 +63,7 @@ class GraphWatcher(Node):
         self.box_poses = []                      # (time, x, y, yaw)
         self.pusher_samples = []                 # (time, x, y, z, in_contact)
         self.joint_state_count = 0
+        self.joint_state_stamps = deque(maxlen=2000)   # (monotonic s, header stamp s)
         self.create_subscription(String, 'robot_description', self._on_description,
                                  LATCHED_QOS)
         self.create_subscription(Joy, 'joy', self._on_joy, 50)
@@ -74,6 +76,7 @@ class GraphWatcher(Node):
         self.create_subscription(DiagnosticArray, 'task/status', self._on_task_status, 10)
         self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 50)
         self.create_subscription(PoseStamped, 'pusher/pose', self._on_pusher_pose, 50)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 50)
 
     def reset_run(self):
         """Forget the last demonstration and everything after it (for repeated runs)."""
@@ -191,6 +194,11 @@ class GraphWatcher(Node):
     def _on_box_pose(self, message):
         with self._lock:
             self.box_poses.append((time.monotonic(), *pose_xy_yaw(message.pose)))
+
+    def _on_joint_states(self, message):
+        self.joint_state_count += 1
+        stamp = message.header.stamp
+        self.joint_state_stamps.append((time.monotonic(), stamp.sec + stamp.nanosec * 1e-9))
 
     def _on_pusher_pose(self, message):
         position = message.pose.position

@@ -1,0 +1,202 @@
+"""Latency of the node graph: end of the demonstration to the arm trajectory, C4 and C2.
+
+Runs the graph as the demo does (nextage_sim, heuristic_model and planner as separate
+processes with their config files), then replays the shipped fig4 session with joy_replay
+``--runs`` times per condition. For each run it measures, at this process's subscribers:
+
+- end of input: arrival of the session's last /joy message (the end-button press);
+- the demonstration on /heuristic/demonstration;
+- the arm trajectory on /arm_controller/joint_trajectory.
+
+It reports p50 and p95 of end of input -> arm trajectory (the target: C4 p50 <= 0.5 s) and
+its two parts, and the simulator's real-time factor (simulated time of /joint_states
+stamps over wall time while the arm executes). Prints a table, writes
+bench/results/graph.json.
+
+    python bench/graph.py [--runs 10] [--conditions C4 C2]
+"""
+
+import argparse
+import importlib.util
+import json
+import os
+from pathlib import Path
+import platform
+import statistics
+import sys
+import threading
+import time
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph.json'
+
+
+def load_demo_module():
+    spec = importlib.util.spec_from_file_location('demo', REPO_ROOT / 'scripts' / 'demo.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def percentile(values, q):
+    return float(np.percentile(values, q)) if values else float('nan')
+
+
+def run_condition(demo, condition, scenario, session, runs, out_dir, timeout):
+    """Start the graph under ``condition``, replay ``runs`` times; per-run measurements."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from shared_autonomy_planner.nodes.graph_watcher import GraphWatcher
+
+    env = demo.graph_environment()
+    group = demo.ProcessGroup(out_dir)
+    context = rclpy.context.Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    watcher = GraphWatcher(context, scenario, name='graph_bench')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(watcher)
+    spinner = threading.Thread(target=demo._spin, args=(executor, context), daemon=True)
+    spinner.start()
+    measurements = []
+    try:
+        commands = demo.graph_commands(condition, str(scenario.source.resolve()), '',
+                                       str(out_dir / 'demonstrations'))
+        for name, command in commands.items():
+            group.start(name, command, env)
+        wait_for(watcher.graph_connected, timeout, 'the graph to connect', group)
+        for run in range(runs):
+            watcher.reset_run()
+            replay = group.start('joy_replay', demo.replay_command(str(session)), env)
+            wait_for(lambda: watcher.demonstration is not None, timeout,
+                     'the demonstration', group)
+            wait_for(watcher.planner_finished, timeout, 'the planner', group)
+            if watcher.planner_values.get('stage') == 'done':
+                wait_for(lambda: watcher.arm_trajectory is not None, timeout,
+                         'the arm trajectory', group)
+            replay.wait(timeout=timeout)
+            measurements.append(measure(watcher))
+            row = measurements[-1]
+            print(f'  {condition} run {run + 1}/{runs}: end of input -> arm trajectory '
+                  f'{row["end_to_trajectory_s"]:.3f} s ({row["iterations"]} iterations)',
+                  flush=True)
+        rtf = real_time_factor(watcher, timeout, group)
+    finally:
+        group.stop_all()
+        watcher.destroy_node()
+        context.try_shutdown()
+        spinner.join(timeout=2.0)
+    return measurements, rtf
+
+
+def wait_for(predicate, timeout, what, group):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        dead = group.failed_early()
+        if dead:
+            raise RuntimeError(f'{", ".join(dead)} exited while waiting for {what}')
+        time.sleep(0.01)
+    raise RuntimeError(f'timed out waiting for {what}')
+
+
+def measure(watcher):
+    values = watcher.planner_values
+    done = values.get('stage') == 'done'
+    end = watcher.end_of_input_time
+    return {
+        'success': done,
+        'failure_reason': values.get('failure_reason', ''),
+        'iterations': int(values['iterations']) if values.get('iterations') else None,
+        'solve_time_s': float(values['solve_time_s']) if values.get('solve_time_s') else None,
+        'end_to_demonstration_s': watcher.demonstration_time - end,
+        'demonstration_to_trajectory_s': watcher.latency_s() if done else None,
+        'end_to_trajectory_s': watcher.arm_trajectory_time - end if done else float('nan'),
+    }
+
+
+def real_time_factor(watcher, timeout, group):
+    """Simulated over wall time of /joint_states while the last trajectory executes."""
+    if watcher.arm_trajectory_time is None:
+        return float('nan')
+    watcher.joint_state_stamps.clear()
+    wait_for(lambda: len(watcher.joint_state_stamps) >= 300, timeout,
+             '300 /joint_states messages', group)
+    stamps = list(watcher.joint_state_stamps)
+    (wall_start, sim_start), (wall_end, sim_end) = stamps[0], stamps[-1]
+    return (sim_end - sim_start) / (wall_end - wall_start)
+
+
+def summarise(condition, measurements, rtf):
+    done = [m for m in measurements if m['success']]
+    end_to_trajectory = [m['end_to_trajectory_s'] for m in done]
+    end_to_demo = [m['end_to_demonstration_s'] for m in measurements]
+    demo_to_trajectory = [m['demonstration_to_trajectory_s'] for m in done]
+    return {
+        'condition': condition,
+        'runs': len(measurements),
+        'successes': len(done),
+        'end_to_trajectory_p50_s': percentile(end_to_trajectory, 50),
+        'end_to_trajectory_p95_s': percentile(end_to_trajectory, 95),
+        'end_to_demonstration_p50_s': percentile(end_to_demo, 50),
+        'demonstration_to_trajectory_p50_s': percentile(demo_to_trajectory, 50),
+        'solve_time_p50_s': percentile([m['solve_time_s'] for m in done], 50),
+        'iterations_median': (statistics.median([m['iterations'] for m in done])
+                              if done else None),
+        'sim_real_time_factor': rtf,
+        'measurements': measurements,
+    }
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--runs', type=int, default=10, help='replays per condition (>= 10)')
+    parser.add_argument('--conditions', nargs='+', default=['C4', 'C2'])
+    parser.add_argument('--timeout', type=float, default=120.0)
+    arguments = parser.parse_args(argv)
+    demo = load_demo_module()
+    from shared_autonomy_planner.conditions import condition_from_name
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+    scenario = load_push_scenario(demo.DEFAULT_SCENARIO)
+    session = scenario.operator.session.resolve()
+    os.environ.update({'ROS_AUTOMATIC_DISCOVERY_RANGE': demo.graph_environment()[
+        'ROS_AUTOMATIC_DISCOVERY_RANGE']})
+    out_dir = REPO_ROOT / 'out' / 'bench_graph'
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for name in arguments.conditions:
+        condition = condition_from_name(name).name
+        print(f'{condition}: {arguments.runs} replays of {session.name}', flush=True)
+        measurements, rtf = run_condition(demo, condition, scenario, session, arguments.runs,
+                                          out_dir, arguments.timeout)
+        rows.append(summarise(condition, measurements, rtf))
+    header = (f'{"condition":<9} {"ok/runs":>7} {"end->traj p50":>13} {"p95":>7} '
+              f'{"end->demo p50":>13} {"demo->traj p50":>14} {"solve p50":>9} '
+              f'{"iters":>5} {"sim RTF":>7}')
+    print('\n' + header)
+    for row in rows:
+        print(f'{row["condition"]:<9} {row["successes"]:>3}/{row["runs"]:<3} '
+              f'{row["end_to_trajectory_p50_s"]:>13.3f} {row["end_to_trajectory_p95_s"]:>7.3f} '
+              f'{row["end_to_demonstration_p50_s"]:>13.3f} '
+              f'{row["demonstration_to_trajectory_p50_s"]:>14.3f} '
+              f'{row["solve_time_p50_s"]:>9.3f} {row["iterations_median"]!s:>5} '
+              f'{row["sim_real_time_factor"]:>7.3f}')
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps({
+        'benchmark': 'graph',
+        'machine': {'platform': platform.platform(), 'processor': platform.processor(),
+                    'cpus': os.cpu_count(), 'python': platform.python_version()},
+        'note': "all processes share this machine; times in s at this process's subscribers",
+        'session': str(session.relative_to(REPO_ROOT)),
+        'conditions': rows,
+    }, indent=2) + '\n')
+    print(f'\nwrote {RESULTS.relative_to(REPO_ROOT)}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
