@@ -22,6 +22,7 @@ setup(
         'console_scripts': [
             'sa-plan = shared_autonomy_planner.cli.plan:main',
             'sa-experiment = shared_autonomy_planner.cli.experiment:main',
+            'sa-nav-viewer = shared_autonomy_planner.viewers.nav_viewer:main',
             'heuristic_model = shared_autonomy_planner.nodes.heuristic_model_node:main',
             'planner = shared_autonomy_planner.nodes.planner_node:main',
             'scene_viewer = shared_autonomy_planner.nodes.scene_viewer_node:main',

@@ -15,10 +15,14 @@ from tqdm import tqdm
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.navigation.config import (
-    config_to_mapping, load_navigation_config, NavigationConfig, paper_config, SOLVERS)
+    config_to_mapping,
+    load_navigation_config,
+    NavigationConfig,
+    paper_config,
+    SOLVERS,
+)
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
-from shared_autonomy_planner.problems.navigation.study import (
-    CONDITIONS, run_trial, summarise)
+from shared_autonomy_planner.problems.navigation.study import CONDITIONS, run_trial, summarise
 
 _worker_planner = None   # one planner per worker process, so each shape is built once there
 
@@ -27,7 +31,7 @@ def add_arguments(parser):
     parser.add_argument('--config', type=Path, default=None,
                         help='navigation config YAML (sections as config/navigation.yaml)')
     parser.add_argument('--paper-settings', action='store_true',
-                        help="the paper-like choices (config/navigation_paper.yaml)")
+                        help='the paper-like choices (config/navigation_paper.yaml)')
     parser.add_argument('--solver', choices=SOLVERS, default=None,
                         help='NLP solver (default: the config default)')
     parser.add_argument('--conditions', default=','.join(CONDITIONS),

@@ -1,0 +1,101 @@
+"""Navigation benchmark: the 130-trial study (seeds 0 and 1) and C3 solve time by solver.
+
+Run as a user would: ``source env.sh && python bench/nav.py [--trials 130 --jobs 2]``.
+Prints a table and writes bench/results/nav.json. The machine is shared: compare ratios
+measured in this run, not absolute times across runs.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import platform
+import statistics
+import time
+
+from shared_autonomy_planner.conditions import condition_from_name
+from shared_autonomy_planner.experiments.nav import run_study
+from shared_autonomy_planner.problems.navigation.config import NavigationConfig
+from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
+from shared_autonomy_planner.problems.navigation.scenario import load_nav_scenario
+from shared_autonomy_planner.problems.navigation.study import summarise
+
+RESULTS = Path(__file__).resolve().parent / 'results' / 'nav.json'
+TARGETS = {'success_c2_c3_min': 0.99, 'c3_gradient_max': 0.55, 'study_wall_time_max_s': 120.0,
+           'c3_median_solve_30_35_max_s': 0.020}
+
+
+def study(seed, trials, jobs):
+    started = time.perf_counter()
+    rows, records = run_study(NavigationConfig(), seed, trials, ('C1', 'C2', 'C3'), jobs=jobs)
+    return rows, records, time.perf_counter() - started
+
+
+def solver_comparison(records, repeats):
+    """C3 on every world with 30..35 obstacles, both solvers alternating, same run."""
+    worlds = [load_nav_scenario(r['scenario']) for r in records
+              if 30 <= len(r['scenario']['obstacles']) <= 35]
+    planners = {solver: NavigationPlanner() for solver in ('fatrop', 'ipopt')}
+    condition = condition_from_name('C3')
+    times = {solver: [] for solver in planners}
+    successes = dict.fromkeys(planners, 0)
+    iterations = {solver: [] for solver in planners}
+    for solver, planner in planners.items():   # build every shape before timing
+        for scenario in worlds:
+            planner.plan(scenario, condition, solver)
+    for scenario in worlds:
+        for solver, planner in planners.items():
+            runs = [planner.plan(scenario, condition, solver) for _ in range(repeats)]
+            times[solver].append(statistics.median(r.stats.solve_time_s for r in runs))
+            successes[solver] += runs[0].success
+            iterations[solver].append(runs[0].stats.iterations)
+    result = {solver: {'worlds': len(worlds), 'success_rate': successes[solver] / len(worlds),
+                       'median_solve_time_s': statistics.median(times[solver]),
+                       'median_iterations': statistics.median(iterations[solver])}
+              for solver in planners}
+    result['fatrop_over_ipopt_time'] = (result['fatrop']['median_solve_time_s']
+                                        / result['ipopt']['median_solve_time_s'])
+    return result
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--trials', type=int, default=130)
+    parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--repeats', type=int, default=3, help='timed solves per world')
+    args = parser.parse_args()
+    report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
+                         'shared with other jobs (loaded)',
+              'trials': args.trials, 'jobs': args.jobs, 'targets': TARGETS, 'studies': {}}
+    all_records = []
+    for seed in (0, 1):
+        rows, records, wall = study(seed, args.trials, args.jobs)
+        all_records += records
+        report['studies'][str(seed)] = {'wall_time_s': wall, 'conditions': summarise(rows)}
+    report['c3_30_35_obstacles'] = solver_comparison(all_records, args.repeats)
+
+    print(f"\nnavigation study, {args.trials} trials, jobs {args.jobs} ({report['machine']})")
+    print(f"{'seed':>4} {'cond':>4} {'success %':>9} {'m':>7} {'c':>6} {'rho':>8} "
+          f"{'med it':>6} {'med ms':>7} {'study s':>8}")
+    for seed, entry in report['studies'].items():
+        for name, summary in entry['conditions'].items():
+            fit = summary['fit']
+            print(f"{seed:>4} {name:>4} {100 * summary['success_rate']:>9.2f} {fit['m']:>7.3f} "
+                  f"{fit['c']:>6.1f} {fit['rho']:>8.0f} {summary['median_iterations']:>6.1f} "
+                  f"{1000 * summary['median_solve_time_s']:>7.2f} {entry['wall_time_s']:>8.1f}")
+    comparison = report['c3_30_35_obstacles']
+    print('\nC3 with 30..35 obstacles (same run, solvers alternating):')
+    for solver in ('fatrop', 'ipopt'):
+        entry = comparison[solver]
+        print(f"  {solver:>6}: {entry['worlds']} worlds, success "
+              f"{100 * entry['success_rate']:.1f} %, median {entry['median_iterations']} it, "
+              f"{1000 * entry['median_solve_time_s']:.2f} ms")
+    print(f"  fatrop/IPOPT time ratio: {comparison['fatrop_over_ipopt_time']:.3f}")
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(json.dumps(report, indent=2) + '\n')
+    print(f'wrote {RESULTS}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Interactive matplotlib front ends for a person at the screen."""
