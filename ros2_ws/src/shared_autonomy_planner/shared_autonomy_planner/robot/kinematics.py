@@ -196,6 +196,13 @@ class RobotKinematics:
             q[self._q_index[name]] = value
         return q
 
+    def joint_indices(self, names):
+        """Indices of the named joints in a configuration vector (``joint_vector``'s order)."""
+        unknown = [name for name in names if name not in self._q_index]
+        if unknown:
+            raise InputError(f'unknown joints: {", ".join(unknown)}')
+        return np.array([self._q_index[name] for name in names], dtype=int)
+
     def positions_by_name(self, q):
         """Mapping joint name -> position of a configuration vector."""
         return {name: float(q[i]) for name, i in self._q_index.items()}

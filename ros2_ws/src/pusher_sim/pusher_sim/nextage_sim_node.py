@@ -1,0 +1,321 @@
+"""nextage_sim: the simulated Nextage arm and the box it pushes, as a ROS 2 node.
+
+Publishes /robot_description (transient local), /joint_states at ``rate``, /pusher/pose
+and /box/pose (table frame) at ``rate``, /task/status and ~/markers at ``status_rate``;
+follows trajectories from /arm_controller/joint_trajectory. The node converts messages
+and calls the ROS-free simulation (pusher_sim.simulation); nothing else.
+"""
+
+import math
+from pathlib import Path
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pinocchio as pin
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
+
+from pusher_sim.arm_trajectory import validate_arm_trajectory
+from pusher_sim.description import cell_description, installed_urdf_path
+from pusher_sim.simulation import NextageSimulation
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.robot.arm_config import load_arm_config
+from shared_autonomy_planner.robot.kinematics import RobotKinematics
+from shared_autonomy_planner.trajectories import JointTrajectoryLists
+
+# As robot_state_publisher offers it: a node that starts later still gets the URDF.
+DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+LONGEST_STEP_S = 0.1      # a stalled timer does not turn into one huge physics step
+FACE_NAMES = ('+x', '+y', '-x', '-y')
+
+PARAMETERS = {
+    'scenario': ('config/scenarios/fig4_channel.yaml',
+                 'pushing scenario file (box start, goal, walls); relative to the current '
+                 'directory'),
+    'robot_config': ('config/robot.yaml',
+                     'arm file (tool, IK joints, home pose per arm); relative to the current '
+                     'directory'),
+    'arm': ('right', 'which arm of robot_config pushes'),
+    'urdf_path': ('', "robot description; '' is the installed share/pusher_sim/urdf/"
+                  'nextage.urdf'),
+    'table_xyz': ([0.0, 0.0, 0.0], 'm, table frame origin in the root frame (WAIST)'),
+    'table_yaw': (0.0, 'rad, table frame about the root z axis'),
+    'rate': (100.0, 'Hz: arm tracking, box physics, /joint_states and poses'),
+    'status_rate': (10.0, 'Hz: /task/status and ~/markers'),
+    'max_substep': (0.002, 's, longest physics substep within one step'),
+}
+
+
+class NextageSimNode(Node):
+    """Publishes the simulated cell and tracks arm trajectories."""
+
+    def __init__(self, **node_options):
+        super().__init__('nextage_sim', **node_options)
+        values = {}
+        for name, (default, description) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+            values[name] = self.get_parameter(name).value
+        _check_parameters(values)
+        self._config = load_arm_config(Path(values['robot_config']), values['arm'],
+                                       tuple(values['table_xyz']), values['table_yaw'])
+        urdf_path = Path(values['urdf_path'] or installed_urdf_path())
+        if not urdf_path.is_file():
+            raise InputError(f'urdf_path: {urdf_path}: no such file')
+        self._description = cell_description(urdf_path.read_text(), self._config)
+        kinematics = RobotKinematics.from_urdf_string(self._description, self._config,
+                                                      source=str(urdf_path))
+        self._scenario = load_push_scenario(Path(values['scenario']))
+        self._sim = NextageSimulation(kinematics, self._scenario, kinematics.home_positions,
+                                      max_substep_s=values['max_substep'])
+        self._joint_names = list(kinematics.joint_names)
+        self._limits = {name: (kinematics.lower_limits[name], kinematics.upper_limits[name])
+                        for name in self._joint_names}
+        self._frame = self._config.table_frame
+        self._last_step = None
+        self._step = None
+        self._clamp_reported = False
+        self._rejected = 0
+
+        description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
+        description.publish(String(data=self._description))
+        self._description_publisher = description
+        self._joint_states = self.create_publisher(JointState, 'joint_states', 10)
+        self._pusher_pose = self.create_publisher(PoseStamped, 'pusher/pose', 10)
+        self._box_pose = self.create_publisher(PoseStamped, 'box/pose', 10)
+        self._status = self.create_publisher(DiagnosticArray, 'task/status', 10)
+        self._markers = self.create_publisher(MarkerArray, '~/markers', 10)
+        self.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
+                                 self._on_trajectory, 10)
+        self.create_timer(1.0 / values['rate'], self._on_step)
+        self.create_timer(1.0 / values['status_rate'], self._on_status)
+        self.get_logger().info(
+            f'{values["arm"]} arm at home, scenario {self._scenario.name} '
+            f'({len(self._scenario.obstacles)} wall circles), stepping at {values["rate"]} Hz')
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_trajectory(self, message):
+        now = self._now()
+        try:
+            trajectory = validate_arm_trajectory(
+                _trajectory_lists(message),
+                accelerations=tuple(tuple(p.accelerations) for p in message.points),
+                efforts=tuple(tuple(p.effort) for p in message.points),
+                stamp_s=message.header.stamp.sec + message.header.stamp.nanosec * 1e-9,
+                now_s=now, limits=self._limits)
+        except InputError as error:
+            self._rejected += 1
+            self.get_logger().warning(f'rejected trajectory: {error}')
+            return
+        replacing = self._sim.trajectory is not None and self._step is not None and \
+            self._step.trajectory_state in ('waiting', 'tracking')
+        self._sim.accept(trajectory)
+        self._clamp_reported = False
+        self.get_logger().info(
+            f'{"replacing the current trajectory with" if replacing else "following"} '
+            f'{len(trajectory.times)} points over {trajectory.times[-1]:.2f} s '
+            f'for {len(trajectory.joint_names)} joints')
+
+    def _on_step(self):
+        now = self._now()
+        dt = 0.0 if self._last_step is None else min(max(now - self._last_step, 0.0),
+                                                       LONGEST_STEP_S)
+        self._last_step = now
+        step = self._sim.step(now, dt)
+        self._step = step
+        if step.clamped_joints and not self._clamp_reported:
+            self._clamp_reported = True
+            self.get_logger().warning(
+                f'trajectory asks {", ".join(step.clamped_joints)} to move faster than the '
+                'velocity limit: clamping to the limit (the arm lags the trajectory)')
+        stamp = self.get_clock().now().to_msg()
+        state = JointState()
+        state.header.stamp = stamp
+        state.name = self._joint_names
+        state.position = [float(value) for value in step.positions]
+        state.velocity = [float(value) for value in step.velocities]
+        self._joint_states.publish(state)
+        self._pusher_pose.publish(_pose_stamped(stamp, self._frame, step.tool_in_table[:3, 3],
+                                                _quaternion(step.tool_in_table[:3, :3])))
+        box = step.box.box_pose
+        self._box_pose.publish(_pose_stamped(stamp, self._frame, (box[0], box[1], 0.0),
+                                             _yaw_quaternion(box[2])))
+
+    def _on_status(self):
+        if self._step is None:
+            return
+        stamp = self.get_clock().now().to_msg()
+        array = DiagnosticArray()
+        array.header.stamp = stamp
+        array.status = [self._task_status()]
+        self._status.publish(array)
+        self._markers.publish(self._marker_array(stamp))
+
+    def _task_status(self):
+        step, world = self._step, self._sim.box
+        error = world.goal_error()
+        clearance = world.wall_clearance()
+        tool = step.tool_in_table[:3, 3]
+        face = step.box.face
+        problems = []
+        if clearance < 0.0:
+            problems.append(f'box overlaps a wall by {-clearance:.3f} m')
+        if tool[2] < 0.0:
+            problems.append(f'tool tip {-tool[2]:.3f} m below the table surface')
+        if step.box.tool_overlap_m > self._sim.box.params.contact_tolerance:
+            problems.append(f'tool {step.box.tool_overlap_m:.3f} m inside the box')
+        contact = (f'pushing face {FACE_NAMES[face]} ({step.box.mode})' if step.box.in_contact
+                   else 'no contact')
+        summary = (f'{step.trajectory_state} {100.0 * step.progress:.0f} %; box '
+                   f'{error.position_m:.3f} m, {error.yaw_rad:+.3f} rad from goal'
+                   f'{" (reached)" if error.reached else ""}; {contact}')
+        status = DiagnosticStatus()
+        status.name = 'nextage_sim: task'
+        status.hardware_id = 'nextage_sim'
+        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        status.message = '; '.join([summary, *problems])
+        values = {
+            'box_x': step.box.box_pose[0], 'box_y': step.box.box_pose[1],
+            'box_yaw': step.box.box_pose[2],
+            'goal_position_error_m': error.position_m, 'goal_yaw_error_rad': error.yaw_rad,
+            'goal_reached': error.reached,
+            'in_contact': step.box.in_contact, 'contact_face': -1 if face is None else face,
+            'contact_mode': step.box.mode,
+            'tool_x': tool[0], 'tool_y': tool[1], 'tool_height_m': tool[2],
+            'tool_in_box_m': step.box.tool_overlap_m, 'wall_clearance_m': clearance,
+            'trajectory_state': step.trajectory_state,
+            'trajectory_progress': step.progress,
+            'velocity_clamped': self._clamp_reported,
+            'rejected_trajectories': self._rejected,
+        }
+        status.values = [KeyValue(key=key, value=_text(value)) for key, value in values.items()]
+        return status
+
+    def _marker_array(self, stamp):
+        scenario, step = self._scenario, self._step
+        box_height = scenario.box.height
+        markers = []
+
+        def marker(namespace, kind, xyz, quaternion, scale, rgba, marker_id=0):
+            item = Marker()
+            item.header.frame_id = self._frame
+            item.header.stamp = stamp
+            item.ns, item.id, item.type, item.action = namespace, marker_id, kind, Marker.ADD
+            item.pose.position.x, item.pose.position.y, item.pose.position.z = map(float, xyz)
+            (item.pose.orientation.x, item.pose.orientation.y, item.pose.orientation.z,
+             item.pose.orientation.w) = map(float, quaternion)
+            item.scale.x, item.scale.y, item.scale.z = map(float, scale)
+            item.color.r, item.color.g, item.color.b, item.color.a = map(float, rgba)
+            markers.append(item)
+
+        lower, upper = np.array(scenario.workspace.lower), np.array(scenario.workspace.upper)
+        middle, size = (lower + upper) / 2.0, upper - lower + 0.2
+        marker('table', Marker.CUBE, (middle[0], middle[1], -0.01), (0, 0, 0, 1),
+               (size[0], size[1], 0.02), (0.76, 0.60, 0.42, 1.0))
+        box = step.box.box_pose
+        marker('box', Marker.CUBE, (box[0], box[1], box_height / 2.0), _yaw_quaternion(box[2]),
+               (*scenario.box.size, box_height), (0.20, 0.45, 0.85, 1.0))
+        goal = scenario.goal.pose
+        marker('goal', Marker.CUBE, (goal[0], goal[1], box_height / 2.0),
+               _yaw_quaternion(goal[2]), (*scenario.box.size, box_height),
+               (0.20, 0.80, 0.30, 0.35))
+        for index, circle in enumerate(scenario.obstacles):
+            marker('walls', Marker.CYLINDER, (*circle.center, box_height / 2.0), (0, 0, 0, 1),
+                   (2 * circle.radius, 2 * circle.radius, box_height), (0.4, 0.4, 0.4, 1.0),
+                   marker_id=index)
+        tool = step.tool_in_table[:3, 3]
+        radius = scenario.pusher.radius
+        marker('tool', Marker.SPHERE, tool, (0, 0, 0, 1), (2 * radius,) * 3,
+               (0.85, 0.15, 0.10, 1.0))
+        array = MarkerArray()
+        array.markers = markers
+        return array
+
+
+def _check_parameters(values):
+    for name in ('rate', 'status_rate', 'max_substep'):
+        if not math.isfinite(values[name]) or values[name] <= 0.0:
+            raise InputError(f'parameter {name} must be a positive number, got {values[name]}')
+    if values['rate'] > 1000.0:
+        raise InputError(f'parameter rate must be at most 1000 Hz, got {values["rate"]}')
+    if len(values['table_xyz']) != 3:
+        raise InputError(f'parameter table_xyz must hold 3 numbers, got '
+                         f'{list(values["table_xyz"])}')
+    for name in ('scenario', 'robot_config', 'arm'):
+        if not values[name]:
+            raise InputError(f'parameter {name} must not be empty')
+
+
+def _trajectory_lists(message):
+    """The message's content as plain values; velocities kept if any point has some."""
+    points = message.points
+    with_velocities = any(len(point.velocities) for point in points)
+    return JointTrajectoryLists(
+        joint_names=tuple(message.joint_names),
+        times=tuple(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in points),
+        positions=tuple(tuple(point.positions) for point in points),
+        velocities=tuple(tuple(point.velocities) for point in points) if with_velocities
+        else ())
+
+
+def _pose_stamped(stamp, frame, xyz, quaternion):
+    message = PoseStamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame
+    position, orientation = message.pose.position, message.pose.orientation
+    position.x, position.y, position.z = (float(value) for value in xyz)
+    orientation.x, orientation.y, orientation.z, orientation.w = (float(v) for v in quaternion)
+    return message
+
+
+def _quaternion(rotation):
+    """(x, y, z, w) of a rotation matrix."""
+    quaternion = pin.Quaternion(np.asarray(rotation))
+    quaternion.normalize()
+    return quaternion.x, quaternion.y, quaternion.z, quaternion.w
+
+
+def _yaw_quaternion(yaw):
+    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
+def _text(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return str(value)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = NextageSimNode()
+        rclpy.spin(node)
+    except InputError as error:
+        sys.stderr.write(f'nextage_sim: {error}\n')
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
