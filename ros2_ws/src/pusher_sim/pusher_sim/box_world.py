@@ -19,7 +19,10 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.problems.pushing.physics import (
-    project_out_of_box, push_step, PushParams)
+    project_out_of_box,
+    push_step,
+    PushParams,
+)
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
 
 
