@@ -6,6 +6,10 @@ planner:
     condition: C4                 # C1..C5 (DESIGN.md section 1)
     solver: ipopt                 # CasADi NLP plugin: ipopt or fatrop (C5 runs bonmin)
     regularise: false             # add the regulariser towards the demonstration
+    settings_file: ''             # pushing settings YAML (config/pushing.yaml shape); '': defaults
+    control_weight: 1.0           # w_u of the running cost w_u ||u||^2 dt
+    state_weight: 10.0            # xi_x of the regulariser (C3, or regularise: true)
+    reference_control_weight: 0.1 # xi_u of the regulariser
     robot_config: config/robot.yaml   # tool offset, IK joints and home posture per arm
     arm: right
     table_xyz: [0.0, 0.0, 0.0]    # m, table frame origin in WAIST (as in nextage_sim.yaml)

@@ -5,4 +5,4 @@ scene_viewer:
     scenario: config/scenarios/fig4_channel.yaml
     snapshot_path: ''             # a PNG path runs headless and writes snapshots there
     refresh_rate_hz: 5.0
-    executed_height_m: 0.01       # m: tool samples higher than this are not on the table
+    executed_height_m: 0.03       # m: tool tips higher than this are not pushing (push at 0.02)

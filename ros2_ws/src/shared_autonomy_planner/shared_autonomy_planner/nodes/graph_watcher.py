@@ -36,12 +36,11 @@ REQUIRED_SUBSCRIBERS = {
     '/heuristic/demonstration': 'planner',
     '/arm_controller/joint_trajectory': 'nextage_sim',
 }
-SETTLE_S = 1.0   # s after the arm trajectory's end at which the push counts as over
 
 
 class GraphWatcher(Node):
 
-    def __init__(self, context, scenario, name='graph_watcher', executed_height_m=0.01):
+    def __init__(self, context, scenario, name='graph_watcher', executed_height_m=0.03):
         super().__init__(name, context=context)
         self._scenario = scenario
         self._executed_height = executed_height_m
@@ -59,6 +58,8 @@ class GraphWatcher(Node):
         self.arm_trajectory = None
         self.arm_trajectory_time = None
         self.arm_duration_s = math.nan
+        self.execution_started = False          # the sim tracks the latest arm trajectory
+        self.execution_done = False             # ... and has finished it
         self.task_values = {}
         self.box_poses = []                      # (time, x, y, yaw)
         self.pusher_samples = []                 # (time, x, y, z, in_contact)
@@ -87,6 +88,7 @@ class GraphWatcher(Node):
             self.planner_values = {}
             self.arm_trajectory = self.arm_trajectory_time = None
             self.arm_duration_s = math.nan
+            self.execution_started = self.execution_done = False
             self.pusher_samples = []
             self.box_poses = self.box_poses[-1:]
 
@@ -107,9 +109,8 @@ class GraphWatcher(Node):
                 for when, _, values in self.planner_statuses)
 
     def execution_finished(self):
-        if self.arm_trajectory_time is None:
-            return False
-        return time.monotonic() >= self.arm_trajectory_time + self.arm_duration_s + SETTLE_S
+        """The sim has tracked the latest arm trajectory to its end (/task/status)."""
+        return self.execution_done
 
     def latency_s(self):
         """Demonstration arrival to arm trajectory arrival, s."""
@@ -184,12 +185,22 @@ class GraphWatcher(Node):
         now = time.monotonic()
         with self._lock:
             self.arm_trajectory, self.arm_trajectory_time = message, now
+            self.execution_started = self.execution_done = False
             self.arm_duration_s = (duration_seconds(message.points[-1].time_from_start)
                                    if message.points else 0.0)
 
     def _on_task_status(self, message):
         for status in message.status:
-            self.task_values = diagnostic_values(status)
+            values = diagnostic_values(status)
+            state = values.get('trajectory_state')
+            with self._lock:
+                self.task_values = values
+                if self.arm_trajectory_time is None:
+                    continue
+                if state in ('waiting', 'tracking'):
+                    self.execution_started = True
+                elif state == 'done' and self.execution_started:
+                    self.execution_done = True
 
     def _on_box_pose(self, message):
         with self._lock:

@@ -8,6 +8,7 @@ kinematics (built from /robot_description) and publishes it on
 on a worker thread, so the node keeps answering while IPOPT works.
 """
 
+from dataclasses import replace
 import queue
 import sys
 import threading
@@ -34,6 +35,11 @@ from shared_autonomy_planner.nodes.messages import (
 )
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.problems.pushing.settings import (
+    load_push_settings,
+    ProblemSettings,
+    PushSettings,
+)
 from shared_autonomy_planner.push_execution import (
     arm_motion_for_push,
     ArmMotionSettings,
@@ -54,6 +60,13 @@ PARAMETERS = {
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('ipopt', 'NLP solver plugin of CasADi (ipopt, fatrop; C5 uses bonmin)'),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
+    'settings_file': ('', 'pushing settings YAML (shape of config/pushing.yaml); empty: the '
+                          'built-in defaults; the weights below override it'),
+    'control_weight': (ProblemSettings.control_weight,
+                       'w_u of the running cost w_u ||u||^2 dt (s/m^2)'),
+    'state_weight': (ProblemSettings.state_weight, 'xi_x of the regulariser (1/(m^2 s))'),
+    'reference_control_weight': (ProblemSettings.reference_control_weight,
+                                 'xi_u of the regulariser (s/m^2)'),
     'robot_config': ('config/robot.yaml', 'robot file: tool, IK joints and home per arm'),
     'arm': ('right', 'arm that pushes (a key of arms in robot_config)'),
     'table_xyz': ([0.0, 0.0, 0.0], 'table frame origin in WAIST (m)'),
@@ -77,6 +90,7 @@ class PlannerNode(Node):
         self._condition = condition_from_name(
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
+        self._settings = _push_settings(parameters)
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
                                            tuple(parameters['table_xyz']),
@@ -165,7 +179,8 @@ class PlannerNode(Node):
         self._publish_status(True, 'solving', stage='solving')
         try:
             demonstration = demonstration_from_push_motion(motion)
-            plan = plan_push(self._scenario, demonstration, self._condition, solver=self._solver)
+            plan = plan_push(self._scenario, demonstration, self._condition,
+                             solver=self._solver, settings=self._settings)
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
             self._fail(f'solve failed: {error}', stats)
@@ -238,6 +253,17 @@ class PlannerNode(Node):
         self._stopping = True
         self._worker.join(timeout=2.0)
         return super().destroy_node()
+
+
+def _push_settings(parameters):
+    """The planner's PushSettings: the settings file, with the node's weights on top."""
+    settings = (load_push_settings(parameters['settings_file'])
+                if parameters['settings_file'] else PushSettings())
+    weights = {name: parameters[name] for name in
+               ('control_weight', 'state_weight', 'reference_control_weight')}
+    for name, value in weights.items():
+        require(value >= 0.0, f'{name} must not be negative, got {value}')
+    return replace(settings, problem=replace(settings.problem, **weights))
 
 
 def main(args=None):

@@ -42,7 +42,7 @@ PARAMETERS = {
     'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
     'snapshot_path': ('', 'PNG file to write headless; empty opens a matplotlib window'),
     'refresh_rate_hz': (5.0, 'how often the drawing is refreshed (Hz)'),
-    'executed_height_m': (0.01, 'tool tip heights above this are not part of the push (m)'),
+    'executed_height_m': (0.03, 'tool tip heights above this are not part of the push (m)'),
 }
 # Name of the preview markers the heuristic_model node publishes, and of the sim's status.
 PREVIEW_BOX, PREVIEW_PUSHER, PREVIEW_CONTACT = 'box', 'pusher', 'contact'

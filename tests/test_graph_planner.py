@@ -1,0 +1,262 @@
+"""The planner node through real DDS: a demonstration in, plan, arm trajectory and status out.
+
+The demonstration comes from the shipped fig4 session through the core heuristic model;
+the robot description is the project's URDF text on /robot_description, as nextage_sim
+publishes it. C4 is the fast condition.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from ros_helpers import REPO_ROOT, spin_until
+import yaml
+
+from shared_autonomy_planner.trajectories import (
+    push_motion_of,
+    VIRTUAL_JOINT_NAMES,
+    virtual_joint_trajectory,
+)
+
+SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
+SESSION = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
+ROBOT_CONFIG = REPO_ROOT / 'config' / 'robot.yaml'
+URDF = REPO_ROOT / 'ros2_ws' / 'src' / 'pusher_sim' / 'urdf' / 'nextage.urdf'
+STATUS_KEYS = {'condition', 'solver', 'success', 'iterations', 'solve_time_s', 'cost',
+               'failure_reason'}
+
+
+def parameters(**values):
+    from rclpy.parameter import Parameter
+
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+@pytest.fixture(scope='module')
+def session_demonstration():
+    from shared_autonomy_planner.heuristics.joystick import (
+        demonstration_from_joy_samples,
+        read_joy_session,
+    )
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+    scenario = load_push_scenario(SCENARIO)
+    return demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
+
+
+class PlannerHarness:
+    """The planner node and a probe node that talks to it, on one executor."""
+
+    def __init__(self, context, **overrides):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rcl_interfaces.msg import Log
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        from std_msgs.msg import String
+        from trajectory_msgs.msg import JointTrajectory
+
+        from shared_autonomy_planner.nodes.messages import EVENT_QOS, LATCHED_QOS
+        from shared_autonomy_planner.nodes.planner_node import PlannerNode
+
+        values = {'scenario': str(SCENARIO), 'condition': 'C4',
+                  'robot_config': str(ROBOT_CONFIG), 'status_period_s': 0.2, **overrides}
+        self.executor = MultiThreadedExecutor(num_threads=2, context=context)
+        self.planner = PlannerNode(context=context, parameter_overrides=parameters(**values))
+        self.probe = rclpy.create_node('planner_probe', context=context)
+        for node in (self.planner, self.probe):
+            self.executor.add_node(node)
+        self.plans, self.arm, self.statuses, self.logs = [], [], [], []
+        self.probe.create_subscription(JointTrajectory, '/planner/plan', self.plans.append,
+                                       EVENT_QOS)
+        self.probe.create_subscription(JointTrajectory, '/arm_controller/joint_trajectory',
+                                       self.arm.append, 10)
+        self.probe.create_subscription(DiagnosticArray, '/planner/status',
+                                       self.statuses.append, 50)
+        self.probe.create_subscription(Log, '/rosout', self.logs.append, 100)
+        self.demonstration = self.probe.create_publisher(
+            JointTrajectory, '/heuristic/demonstration', 10)
+        self.description = self.probe.create_publisher(String, '/robot_description',
+                                                       LATCHED_QOS)
+
+    def spin_until(self, predicate, timeout_s=60.0):
+        return spin_until(self.executor, predicate, timeout_s)
+
+    def connected(self):
+        return self.spin_until(lambda: self.demonstration.get_subscription_count() > 0)
+
+    def publish_urdf(self, text=None):
+        from std_msgs.msg import String
+
+        self.description.publish(String(data=URDF.read_text() if text is None else text))
+
+    def publish_demonstration(self, lists):
+        from shared_autonomy_planner.nodes.messages import joint_trajectory_message
+
+        self.demonstration.publish(joint_trajectory_message(lists))
+
+    def stages(self):
+        from shared_autonomy_planner.nodes.messages import diagnostic_values
+
+        return [diagnostic_values(array.status[0]) for array in self.statuses]
+
+    def last_final_status(self):
+        finals = [values for values in self.stages() if values['stage'] in ('done', 'failed')]
+        return finals[-1] if finals else None
+
+    def warnings(self):
+        from rcl_interfaces.msg import Log
+
+        return [entry.msg for entry in self.logs
+                if entry.name == 'planner' and entry.level == Log.WARN]
+
+    def close(self):
+        self.probe.destroy_node()
+        self.planner.destroy_node()
+        self.executor.shutdown(timeout_sec=1.0)
+
+
+def durations(trajectory):
+    return np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                     for p in trajectory.points])
+
+
+def test_planner_keeps_serving_while_solving_then_publishes_plan_and_arm_trajectory(
+        ros_context, session_demonstration):
+    from shared_autonomy_planner.nodes.messages import joint_trajectory_lists
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+    from shared_autonomy_planner.push_execution import kinematics_for_arm
+    from shared_autonomy_planner.robot.arm_config import load_arm_config
+    from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
+
+    harness = PlannerHarness(ros_context)
+    try:
+        assert harness.connected()
+        harness.publish_demonstration(virtual_joint_trajectory(
+            push_motion_of(session_demonstration)))
+        # The plan comes first; the arm trajectory needs /robot_description, which is only
+        # published now. Its callback runs while the worker waits: the executor is free.
+        assert harness.spin_until(lambda: harness.plans)
+        assert harness.arm == []
+        harness.publish_urdf()
+        assert harness.spin_until(lambda: harness.last_final_status() is not None)
+        status = harness.last_final_status()
+        assert status['stage'] == 'done', status
+        assert STATUS_KEYS <= set(status)
+        assert status['condition'] == 'C4' and status['solver'] == 'ipopt'
+        assert status['success'] == 'true' and status['failure_reason'] == ''
+        assert int(status['iterations']) > 0 and float(status['solve_time_s']) > 0.0
+        assert np.isfinite(float(status['cost']))
+        assert 'solving' in [values['stage'] for values in harness.stages()]
+        assert harness.spin_until(lambda: harness.arm)
+    finally:
+        harness.close()
+
+    plan = push_motion_from_joint_trajectory(joint_trajectory_lists(harness.plans[0]))
+    assert list(harness.plans[0].joint_names) == list(VIRTUAL_JOINT_NAMES)
+    scenario = load_push_scenario(SCENARIO)
+    goal = np.array(scenario.goal.pose)
+    assert np.linalg.norm(plan.box_pose[-1, :2] - goal[:2]) <= scenario.goal.position_tolerance
+    assert plan.contact_phases(), 'a plan that never touches the box'
+
+    arm = harness.arm[0]
+    config = load_arm_config(ROBOT_CONFIG, 'right')
+    kinematics = kinematics_for_arm(URDF.read_text(), config)
+    assert tuple(arm.joint_names) == config.ik_joints
+    times = durations(arm)
+    assert times[0] > 0.0 and np.all(np.diff(times) > 0.0)
+    positions = np.array([point.positions for point in arm.points])
+    velocities = np.array([point.velocities for point in arm.points])
+    for column, name in enumerate(arm.joint_names):
+        assert np.all(positions[:, column] >= kinematics.lower_limits[name])
+        assert np.all(positions[:, column] <= kinematics.upper_limits[name])
+        assert np.all(np.abs(velocities[:, column]) <= kinematics.velocity_limits[name])
+    assert np.all(velocities[-1] == 0.0), 'the arm must end at rest'
+
+    # Tool tip by FK: above the first plan point, then on the table along the plan, then up.
+    q = dict(kinematics.home_positions)
+    tips = []
+    for row in positions:
+        q.update(zip(arm.joint_names, row, strict=True))
+        tips.append(kinematics.tool_in_table(q)[:3, 3])
+    tips = np.array(tips)
+    np.testing.assert_allclose(tips[1:-1, :2], plan.pusher_xy, atol=1e-4)
+    np.testing.assert_allclose(tips[1:-1, 2], config.tool_height, atol=1e-4)
+    assert tips[0, 2] > config.tool_height + 0.04 and tips[-1, 2] > config.tool_height + 0.04
+    np.testing.assert_allclose(tips[0, :2], plan.pusher_xy[0], atol=1e-4)
+
+
+def test_planner_drops_malformed_demonstrations_and_descriptions(ros_context,
+                                                                 session_demonstration):
+    harness = PlannerHarness(ros_context)
+    good = virtual_joint_trajectory(push_motion_of(session_demonstration))
+    repeated = list(good.times)
+    repeated[5] = repeated[4]
+    nan_positions = list(good.positions)
+    nan_positions[3] = (float('nan'),) + nan_positions[3][1:]
+    malformed = [
+        (replace(good, times=tuple(repeated)), 'not strictly increasing'),
+        (replace(good, joint_names=good.joint_names[:-1] + ('elbow',)), 'unknown joints'),
+        (replace(good, positions=tuple(nan_positions)), 'NaN'),
+        (replace(good, positions=good.positions[:1], times=good.times[:1],
+                 velocities=good.velocities[:1]), 'at least 2'),
+    ]
+    try:
+        assert harness.connected()
+        harness.publish_urdf('<robot name="broken"><link name="a"/>')
+        assert harness.spin_until(lambda: harness.warnings())
+        assert 'dropped /robot_description' in harness.warnings()[0]
+        for index, (lists, _) in enumerate(malformed):
+            harness.publish_demonstration(lists)
+            assert harness.spin_until(lambda i=index: len(harness.warnings()) >= i + 2)
+        for (_, reason), warning in zip(malformed, harness.warnings()[1:], strict=True):
+            assert warning.startswith('dropped demonstration') and reason in warning
+        assert {values['stage'] for values in harness.stages()} == {'ready'}
+        # Still alive and planning: a good description and demonstration after the bad ones.
+        harness.publish_urdf()
+        harness.publish_demonstration(good)
+        assert harness.spin_until(lambda: harness.last_final_status() is not None)
+        assert harness.last_final_status()['stage'] == 'done'
+        assert harness.spin_until(lambda: harness.arm)
+    finally:
+        harness.close()
+
+
+def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
+        ros_context, session_demonstration, tmp_path):
+    document = yaml.safe_load(SCENARIO.read_text())
+    document['goal']['pose'] = [0.75, -0.07, 0.0]    # beyond the pusher's workspace
+    document['operator'] = None
+    scenario = tmp_path / 'unreachable_goal.yaml'
+    scenario.write_text(yaml.safe_dump(document))
+    harness = PlannerHarness(ros_context, scenario=str(scenario))
+    try:
+        assert harness.connected()
+        harness.publish_urdf()
+        harness.publish_demonstration(virtual_joint_trajectory(
+            push_motion_of(session_demonstration)))
+        assert harness.spin_until(lambda: harness.last_final_status() is not None, 120.0)
+        status = harness.last_final_status()
+        assert status['stage'] == 'failed' and status['success'] == 'false'
+        assert status['failure_reason'], 'a failure must say why'
+        assert STATUS_KEYS <= set(status)
+        harness.spin_until(lambda: False, 0.5)
+        assert harness.arm == [] and harness.plans == []
+        assert any(status['failure_reason'] in warning for warning in harness.warnings())
+    finally:
+        harness.close()
+
+
+@pytest.mark.parametrize(('name', 'value', 'reason'), [
+    ('condition', 'C9', 'unknown condition'),
+    ('arm', 'middle', "no arm 'middle'"),
+    ('table_xyz', [0.0, 0.0], 'table_xyz needs 3 values'),
+    ('state_weight', -1.0, 'state_weight must not be negative'),
+    ('approach_height_m', 0.0, 'approach_height_m must be a positive number'),
+])
+def test_planner_rejects_bad_parameters(ros_context, name, value, reason):
+    from shared_autonomy_planner.errors import InputError
+    from shared_autonomy_planner.nodes.planner_node import PlannerNode
+
+    overrides = {'scenario': str(SCENARIO), 'robot_config': str(ROBOT_CONFIG), name: value}
+    with pytest.raises(InputError, match=reason):
+        PlannerNode(context=ros_context, parameter_overrides=parameters(**overrides))
