@@ -86,6 +86,7 @@ class NextageSimNode(Node):
         self._step = None
         self._clamp_reported = False
         self._rejected = 0
+        self._accepted = 0
 
         description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
         description.publish(String(data=self._description))
@@ -122,6 +123,7 @@ class NextageSimNode(Node):
         replacing = self._sim.trajectory is not None and self._step is not None and \
             self._step.trajectory_state in ('waiting', 'tracking')
         self._sim.accept(trajectory)
+        self._accepted += 1
         self._clamp_reported = False
         self.get_logger().info(
             f'{"replacing the current trajectory with" if replacing else "following"} '
@@ -198,6 +200,7 @@ class NextageSimNode(Node):
             'trajectory_state': step.trajectory_state,
             'trajectory_progress': step.progress,
             'velocity_clamped': self._clamp_reported,
+            'accepted_trajectories': self._accepted,
             'rejected_trajectories': self._rejected,
         }
         status.values = [KeyValue(key=key, value=_text(value)) for key, value in values.items()]
