@@ -9,6 +9,10 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        # The nodes' parameter files live in the repository's config/ directory.
+        ('share/' + PACKAGE + '/config', [
+            '../../../config/' + name for name in (
+                'joy_bridge.yaml', 'joy_record.yaml', 'joy_replay.yaml', 'key_joy.yaml')]),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -18,6 +22,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'joy_bridge = joystick_bridge.nodes.joy_bridge:main',
+            'joy_record = joystick_bridge.nodes.joy_record:main',
+            'joy_replay = joystick_bridge.nodes.joy_replay:main',
+            'key_joy = joystick_bridge.nodes.key_joy:main',
         ],
     },
 )

@@ -1,0 +1,185 @@
+"""rosbag2 access through rosbags: joystick sessions read with validation, and a writer.
+
+A joystick session is a rosbag2 (a directory with ``metadata.yaml`` and one ``.mcap`` or
+``.db3`` file, or such a storage file alone) holding one ``sensor_msgs/msg/Joy`` topic,
+CDR-serialised, with the time of receipt as each message's bag timestamp. Reading
+accepts every metadata version that ``ros2 bag`` of Humble to Jazzy writes (rosbags parses
+versions up to 9); writing produces version 9, as Jazzy does.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.typesys import get_typestore, Stores
+
+from joystick_bridge.errors import BagError, ParameterError
+
+JOY_TYPE = 'sensor_msgs/msg/Joy'
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_STORAGE_SUFFIXES = ('.mcap', '.db3')
+_WRITER_VERSION = 9  # rosbag2 metadata version of Jazzy
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass(frozen=True)
+class JoySample:
+    """One recorded /joy message."""
+
+    timestamp_ns: int  # bag timestamp: when the recorder received it, ns since the epoch
+    stamp_ns: int  # header.stamp, ns
+    frame_id: str
+    axes: tuple[float, ...]
+    buttons: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class JoySession:
+    """The Joy messages of one topic of a bag, in bag-timestamp order."""
+
+    path: str
+    topic: str
+    samples: tuple[JoySample, ...]
+
+    @property
+    def duration_s(self):
+        return (self.samples[-1].timestamp_ns - self.samples[0].timestamp_ns) * 1e-9
+
+
+def read_joy_session(path, topic=''):
+    """Read the Joy topic ``topic`` (default: the only Joy topic) of the bag at ``path``.
+
+    Raises BagError with one line for a missing path, something that is not a bag, a
+    truncated or corrupt storage file, a bag without (or with several) Joy topics, a
+    topic that is absent or of another type, and a topic without messages.
+    """
+    bag_path = _existing_bag_path(path)
+    try:
+        with Reader(bag_path) as reader:
+            topics = {name: info.msgtype for name, info in reader.topics.items()}
+            chosen = _choose_joy_topic(path, topics, topic)
+            connections = [c for c in reader.connections if c.topic == chosen]
+            samples = [_decode_sample(path, chosen, index, timestamp, data)
+                       for index, (_, timestamp, data)
+                       in enumerate(reader.messages(connections=connections))]
+    except BagError:
+        raise
+    except (ReaderError, OSError, ValueError, KeyError, TypeError, AssertionError) as error:
+        raise BagError(f'bag {path} is truncated or corrupt: {_one_line(error)}') from None
+    except Exception as error:  # noqa: BLE001 - storage libraries raise their own types
+        raise BagError(f'bag {path} cannot be read: {type(error).__name__}: '
+                       f'{_one_line(error)}') from None
+    if not samples:
+        raise BagError(f'topic {chosen} in bag {path} has no messages')
+    samples.sort(key=lambda sample: sample.timestamp_ns)
+    return JoySession(str(path), chosen, tuple(samples))
+
+
+def serialize_joy(sample):
+    """CDR bytes of a sensor_msgs/msg/Joy holding ``sample`` (for writing bags)."""
+    import numpy as np
+
+    joy_class = TYPESTORE.types[JOY_TYPE]
+    header_class = TYPESTORE.types['std_msgs/msg/Header']
+    time_class = TYPESTORE.types['builtin_interfaces/msg/Time']
+    seconds, nanoseconds = divmod(sample.stamp_ns, 1_000_000_000)
+    message = joy_class(
+        header=header_class(stamp=time_class(sec=seconds, nanosec=nanoseconds),
+                            frame_id=sample.frame_id),
+        axes=np.asarray(sample.axes, dtype=np.float32),
+        buttons=np.asarray(sample.buttons, dtype=np.int32))
+    return bytes(TYPESTORE.serialize_cdr(message, JOY_TYPE))
+
+
+class BagWriter:
+    """A rosbag2 being recorded; ``close()`` finalises it (index and metadata.yaml)."""
+
+    def __init__(self, path, storage='mcap'):
+        if storage not in STORAGES:
+            raise ParameterError(f'storage must be one of {sorted(STORAGES)}, got {storage!r}')
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f'output {self.path} exists already; choose a new name')
+        self.storage = storage
+        self._writer = Writer(self.path, version=_WRITER_VERSION,
+                              storage_plugin=STORAGES[storage])
+        try:
+            self._writer.open()
+        except (WriterError, OSError) as error:
+            raise BagError(f'cannot create bag {self.path}: {_one_line(error)}') from None
+        self._connections = {}
+        self.message_counts = {}  # topic -> messages written
+
+    def add_topic(self, topic, msgtype):
+        """Register a topic of a type the Jazzy type store knows; BagError otherwise."""
+        if msgtype not in TYPESTORE.types:
+            raise BagError(f'cannot record {topic}: type {msgtype} is not in the Jazzy '
+                           'type store of rosbags')
+        self._connections[topic] = self._writer.add_connection(topic, msgtype,
+                                                               typestore=TYPESTORE)
+        self.message_counts[topic] = 0
+
+    def has_topic(self, topic):
+        return topic in self._connections
+
+    def write(self, topic, timestamp_ns, data):
+        """Append one CDR-serialised message received at ``timestamp_ns``."""
+        self._writer.write(self._connections[topic], timestamp_ns, data)
+        self.message_counts[topic] += 1
+
+    def close(self):
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            writer.close()
+
+
+def _existing_bag_path(path):
+    bag_path = Path(path)
+    if not bag_path.exists():
+        raise BagError(f'bag {path} does not exist')
+    if bag_path.is_dir():
+        if not (bag_path / 'metadata.yaml').is_file():
+            raise BagError(f'{path} is not a rosbag2 directory (it has no metadata.yaml)')
+        return bag_path
+    if bag_path.suffix not in _STORAGE_SUFFIXES:
+        raise BagError(f'{path} is not a rosbag2 (expected a directory with metadata.yaml, '
+                       'or a .mcap or .db3 file)')
+    return bag_path
+
+
+def _choose_joy_topic(path, topics, topic):
+    listed = ', '.join(f'{name} ({msgtype})' for name, msgtype in sorted(topics.items())) \
+        or 'none'
+    if topic:
+        if topic not in topics:
+            raise BagError(f'bag {path} has no topic {topic}; its topics: {listed}')
+        if topics[topic] != JOY_TYPE:
+            raise BagError(f'topic {topic} in bag {path} is {topics[topic]}, not {JOY_TYPE}')
+        return topic
+    joy_topics = sorted(name for name, msgtype in topics.items() if msgtype == JOY_TYPE)
+    if not joy_topics:
+        raise BagError(f'bag {path} has no {JOY_TYPE} topic; its topics: {listed}')
+    if len(joy_topics) > 1:
+        raise BagError(f'bag {path} has several {JOY_TYPE} topics ({", ".join(joy_topics)}); '
+                       'choose one with the topic parameter')
+    return joy_topics[0]
+
+
+def _decode_sample(path, topic, index, timestamp, data):
+    try:
+        message = TYPESTORE.deserialize_cdr(data, JOY_TYPE)
+    except Exception as error:  # noqa: BLE001 - the CDR decoder raises several types
+        raise BagError(f'message {index} on {topic} in bag {path} is not a valid Joy: '
+                       f'{_one_line(error)}') from None
+    stamp = message.header.stamp
+    return JoySample(
+        timestamp_ns=int(timestamp),
+        stamp_ns=int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec),
+        frame_id=message.header.frame_id,
+        axes=tuple(float(value) for value in message.axes),
+        buttons=tuple(int(value) for value in message.buttons))
+
+
+def _one_line(error):
+    text = ' '.join(str(error).split())
+    return text or type(error).__name__

@@ -1,0 +1,140 @@
+"""The keyboard stand-in for a joystick, without ROS: key decoding, layout, terminal mode.
+
+Layout (the pushing interface's /joy layout): axes[0] pusher +y (left), axes[1] pusher
++x (forward), axes[2] rotation (counter-clockwise positive), buttons[0] trigger (on =
+in contact), buttons[1] end of demonstration.
+
+A terminal reports key presses, never releases, and repeats only the last key held.
+So a movement key counts as held while its repeats keep arriving within
+``key_timeout``, and the trigger is a toggle (space): holding it together with a
+movement key cannot be seen through a terminal.
+"""
+
+from contextlib import contextmanager
+from dataclasses import dataclass
+import os
+import select
+import termios
+import tty
+
+from joystick_bridge.errors import ParameterError, TerminalError
+
+# key -> (axis index, direction)
+AXIS_KEYS = {
+    'w': (1, 1.0), 'up': (1, 1.0), 's': (1, -1.0), 'down': (1, -1.0),
+    'a': (0, 1.0), 'left': (0, 1.0), 'd': (0, -1.0), 'right': (0, -1.0),
+    'q': (2, 1.0), 'e': (2, -1.0),
+}
+TRIGGER_KEY = ' '
+END_KEYS = ('\r', '\n')
+STOP_KEY = 'x'
+AXIS_COUNT = 3
+BUTTON_COUNT = 2
+TRIGGER_BUTTON = 0
+END_BUTTON = 1
+_ARROWS = {'A': 'up', 'B': 'down', 'C': 'right', 'D': 'left'}
+HELP_TEXT = (
+    'key_joy: w/s or up/down: forward/back (axes[1]); a/d or left/right: left/right '
+    '(axes[0]); q/e: rotate (axes[2]); x: stop; space: trigger on/off (buttons[0], '
+    'contact); Enter: end of demonstration (buttons[1]); Ctrl-C: quit')
+
+
+@dataclass(frozen=True)
+class KeyJoySettings:
+    axis_value: float = 1.0  # magnitude of an axis while its key is held, (0, 1]
+    key_timeout: float = 0.6  # s a key counts as held after its last press or repeat
+    end_hold: float = 0.5  # s the end button stays pressed after Enter
+
+    def __post_init__(self):
+        if not 0.0 < self.axis_value <= 1.0:
+            raise ParameterError(f'axis_value must be in (0, 1], got {self.axis_value}')
+        if not 0.0 < self.key_timeout <= 5.0:
+            raise ParameterError(f'key_timeout must be in (0, 5] s, got {self.key_timeout}')
+        if not 0.0 < self.end_hold <= 5.0:
+            raise ParameterError(f'end_hold must be in (0, 5] s, got {self.end_hold}')
+
+
+def decode_keys(data):
+    """Key names in a chunk read from a terminal: characters, arrow keys as 'up' etc."""
+    text = data.decode(errors='replace')
+    keys = []
+    index = 0
+    while index < len(text):
+        if text.startswith('\x1b[', index) and index + 2 < len(text):
+            keys.append(_ARROWS.get(text[index + 2], 'unknown'))
+            index += 3
+            continue
+        keys.append(text[index].lower() if text[index].isalpha() else text[index])
+        index += 1
+    return keys
+
+
+class KeyJoyState:
+    """Axes and buttons as the keys pressed so far make them at a given time."""
+
+    def __init__(self, settings):
+        self.settings = settings
+        self._held = {}  # axis -> (direction, time of last press)
+        self.trigger = False
+        self._end_until = None
+
+    def press(self, key, now):
+        """Apply one key; return whether it is bound."""
+        if key in AXIS_KEYS:
+            axis, direction = AXIS_KEYS[key]
+            self._held[axis] = (direction, now)
+        elif key == TRIGGER_KEY:
+            self.trigger = not self.trigger
+        elif key in END_KEYS:
+            self._held.clear()
+            self.trigger = False
+            self._end_until = now + self.settings.end_hold
+        elif key == STOP_KEY:
+            self._held.clear()
+        else:
+            return False
+        return True
+
+    def snapshot(self, now):
+        """(axes, buttons) at ``now``; keys not repeated within key_timeout are released."""
+        axes = [0.0] * AXIS_COUNT
+        for axis, (direction, pressed) in self._held.items():
+            if now - pressed <= self.settings.key_timeout:
+                axes[axis] = direction * self.settings.axis_value
+        buttons = [0] * BUTTON_COUNT
+        buttons[TRIGGER_BUTTON] = int(self.trigger)
+        buttons[END_BUTTON] = int(self._end_until is not None and now < self._end_until)
+        return tuple(axes), tuple(buttons)
+
+
+def require_terminal(fd):
+    if not os.isatty(fd):
+        raise TerminalError('key_joy reads keys from a terminal, but its standard input is '
+                            'not one (run it in its own terminal)')
+
+
+@contextmanager
+def cbreak_terminal(fd, signal_keys=True):
+    """Keys arrive one by one without echo; the terminal's settings come back on exit.
+
+    With ``signal_keys`` false, Ctrl-C and Ctrl-Z arrive as keys instead of signals.
+    """
+    saved = termios.tcgetattr(fd)
+    try:
+        tty.setcbreak(fd)
+        attributes = termios.tcgetattr(fd)
+        attributes[3] &= ~termios.ECHO
+        if not signal_keys:
+            attributes[3] &= ~termios.ISIG
+        termios.tcsetattr(fd, termios.TCSANOW, attributes)
+        yield
+    finally:
+        termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+
+
+def read_available(fd):
+    """Bytes the terminal has ready now, without waiting (b'' when none)."""
+    ready, _, _ = select.select([fd], [], [], 0.0)
+    if not ready:
+        return b''
+    return os.read(fd, 1024)

@@ -1,0 +1,90 @@
+"""joy_bridge: a Linux joystick (/dev/input/js*) published as sensor_msgs/Joy on /joy.
+
+The executor cannot wait on a file descriptor, so one reader thread blocks in poll() on
+the device and publishes as soon as the core says so; it also retries a missing device.
+"""
+
+import sys
+import threading
+
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import Joy
+
+from joystick_bridge.device import check_joystick_path
+from joystick_bridge.errors import ParameterError
+from joystick_bridge.joy_state import JoyMappingSettings
+from joystick_bridge.nodes.lifecycle import run
+from joystick_bridge.nodes.parameters import declare, declare_array, INTEGER_ARRAY
+from joystick_bridge.publish_timing import PublishTimingSettings
+from joystick_bridge.reader import JoystickReader
+
+_POLL_WAIT = 0.1  # s, longest the reader thread blocks before checking for shutdown
+
+
+class JoyBridge(Node):
+    def __init__(self, **kwargs):
+        super().__init__('joy_bridge', **kwargs)
+        dev = declare(self, 'dev', '/dev/input/js0', 'joystick device (js API) or a FIFO')
+        mapping = JoyMappingSettings(
+            deadzone=declare(self, 'deadzone', 0.05,
+                             'fraction of full scale around centre mapped to 0, in [0, 1)'),
+            sticky_buttons=declare(self, 'sticky_buttons', False,
+                                   'a press toggles a button, releases are ignored'),
+            invert_axes=declare_array(self, 'invert_axes', INTEGER_ARRAY,
+                                      'indices of axes to negate after the joy convention'))
+        coalesce_ms = declare(self, 'coalesce_interval_ms', 1,
+                              'ms window that batches events into one message')
+        timing = PublishTimingSettings(
+            coalesce_interval=coalesce_ms * 1e-3,
+            autorepeat_rate=declare(self, 'autorepeat_rate', 20.0,
+                                    'Hz, republish an unchanged state; 0 disables'))
+        self._frame_id = declare(self, 'frame_id', 'joy', 'header.frame_id of /joy')
+        if not self._frame_id:
+            raise ParameterError('frame_id must not be empty')
+        reconnect = declare(self, 'reconnect_interval_s', 1.0,
+                            's between attempts to open an absent device')
+        check_joystick_path(dev)
+        self._reader = JoystickReader(dev, mapping, timing, reconnect_interval=reconnect)
+        self._publisher = self.create_publisher(Joy, 'joy', 10)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read_loop, name='joy_bridge_reader',
+                                        daemon=True)
+        self._thread.start()
+        self.get_logger().info(f'reading {dev}, publishing {self._publisher.topic_name}')
+
+    def destroy_node(self):
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._reader.close()
+        return super().destroy_node()
+
+    def _read_loop(self):
+        logger = self.get_logger()
+        while not self._stop.is_set():
+            result = self._reader.poll(_POLL_WAIT)
+            for notice in result.notices:
+                (logger.warning if notice.level == 'warning' else logger.info)(notice.text)
+            for axes, buttons in result.snapshots:
+                self._publish(axes, buttons)
+
+    def _publish(self, axes, buttons):
+        if self._stop.is_set() or not self.context.ok():
+            return
+        message = Joy()
+        message.header.stamp = self.get_clock().now().to_msg()
+        message.header.frame_id = self._frame_id
+        message.axes = list(axes)
+        message.buttons = list(buttons)
+        try:
+            self._publisher.publish(message)
+        except rclpy.exceptions.ROSInterruptException:
+            pass
+
+
+def main(args=None):
+    return run('joy_bridge', JoyBridge, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""joy_record: /joy (and the topics in ``topics``) recorded to a rosbag2 through rosbags.
+
+Like ``ros2 bag record -o <output>``: messages are written as received (CDR, bag
+timestamp = time of receipt). SIGINT or SIGTERM ends the spin and the bag is closed
+(index and metadata.yaml written) before the process exits.
+"""
+
+from datetime import datetime
+import importlib
+import sys
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from joystick_bridge.bag_io import BagWriter, JOY_TYPE
+from joystick_bridge.errors import BagError
+from joystick_bridge.nodes.lifecycle import run
+from joystick_bridge.nodes.parameters import declare, declare_array, STRING_ARRAY
+
+_QUEUE_DEPTH = 1000  # messages buffered per topic, so that 1 kHz bursts are not dropped
+_DISCOVERY_PERIOD = 0.5  # s between looks at the graph for the types of extra topics
+
+
+def default_output_name(now=None):
+    """Like ros2 bag's rosbag2_YYYY_MM_DD-HH_MM_SS, in the working directory."""
+    return (now or datetime.now()).strftime('joy_%Y_%m_%d-%H_%M_%S')
+
+
+class JoyRecord(Node):
+    def __init__(self, **kwargs):
+        super().__init__('joy_record', **kwargs)
+        output = declare(self, 'output', '', 'rosbag2 directory to create; empty: timestamped')
+        storage = declare(self, 'storage', 'mcap', 'storage plugin: mcap or sqlite3')
+        extra = declare_array(self, 'topics', STRING_ARRAY, 'topics recorded besides /joy')
+        self._writer = BagWriter(output or default_output_name(), storage)
+        self._subscriptions_by_topic = {}
+        self._warned_topics = set()
+        self._subscribe(self.resolve_topic_name('joy'), JOY_TYPE)
+        self._pending_topics = [name for name in dict.fromkeys(
+            self.resolve_topic_name(topic) for topic in extra) if name not in
+            self._subscriptions_by_topic]
+        if self._pending_topics:
+            self._discovery_timer = self.create_timer(_DISCOVERY_PERIOD, self._discover_types)
+        self.get_logger().info(
+            f'recording {", ".join([*self._subscriptions_by_topic, *self._pending_topics])} '
+            f'to {self._writer.path} ({storage})')
+
+    def destroy_node(self):
+        self._close_bag()
+        return super().destroy_node()
+
+    def _subscribe(self, topic, msgtype):
+        message_class = _message_class(msgtype)
+        self._writer.add_topic(topic, msgtype)
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            message_class, topic, lambda data, name=topic: self._write(name, data),
+            QoSProfile(depth=_QUEUE_DEPTH), raw=True)
+
+    def _discover_types(self):
+        """Subscribe to each extra topic once the graph shows its one type."""
+        types = dict(self.get_topic_names_and_types())
+        for topic in list(self._pending_topics):
+            if topic not in types:
+                continue
+            if len(types[topic]) != 1:
+                self._warn_once(topic, f'not recording {topic}: it has several types '
+                                       f'{types[topic]}')
+                continue
+            try:
+                self._subscribe(topic, types[topic][0])
+            except BagError as error:
+                self._warn_once(topic, str(error))
+            else:
+                self.get_logger().info(f'recording {topic} ({types[topic][0]})')
+            self._pending_topics.remove(topic)
+
+    def _write(self, topic, data):
+        self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+
+    def _warn_once(self, topic, text):
+        if topic not in self._warned_topics:
+            self._warned_topics.add(topic)
+            self.get_logger().warning(text)
+
+    def _close_bag(self):
+        counts = dict(self._writer.message_counts)
+        self._writer.close()
+        listed = ', '.join(f'{topic}: {count}' for topic, count in counts.items())
+        # stderr as well: the ROS logger may already be shut down after a signal.
+        sys.stderr.write(f'joy_record: recorded {sum(counts.values())} messages '
+                         f'({listed}) to {self._writer.path}\n')
+
+
+def _message_class(msgtype):
+    """The Python class of a ROS message type given as 'package/msg/Name'."""
+    package, _, name = msgtype.partition('/msg/')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError, ValueError):
+        raise BagError(f'cannot record type {msgtype}: its Python message package is not '
+                       'installed') from None
+
+
+def main(args=None):
+    return run('joy_record', JoyRecord, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

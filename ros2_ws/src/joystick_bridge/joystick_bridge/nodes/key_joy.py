@@ -1,0 +1,121 @@
+"""key_joy: a terminal keyboard as a joystick, publishing the pushing interface's /joy.
+
+Keys are read on a timer from the terminal on standard input (cbreak, no echo, no
+signal keys, so that Ctrl-C arrives as a key); the node publishes the state at a fixed
+rate. Every way out (Ctrl-C, SIGINT, SIGTERM) publishes released sticks and buttons
+first and restores the terminal's settings.
+"""
+
+import signal
+import sys
+
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from sensor_msgs.msg import Joy
+
+from joystick_bridge.errors import ParameterError
+from joystick_bridge.keyboard import (
+    AXIS_COUNT,
+    BUTTON_COUNT,
+    cbreak_terminal,
+    decode_keys,
+    HELP_TEXT,
+    KeyJoySettings,
+    KeyJoyState,
+    read_available,
+    require_terminal,
+)
+from joystick_bridge.nodes.lifecycle import run
+from joystick_bridge.nodes.parameters import declare
+
+_QUIT_KEYS = ('\x03', '\x04')  # Ctrl-C, Ctrl-D
+
+
+class KeyJoy(Node):
+    def __init__(self, terminal_fd=0, **kwargs):
+        super().__init__('key_joy', **kwargs)
+        rate = declare(self, 'publish_rate', 50.0, 'Hz at which /joy is published')
+        if not 1.0 <= rate <= 1000.0:
+            raise ParameterError(f'publish_rate must be in [1, 1000] Hz, got {rate}')
+        self._settings = KeyJoySettings(
+            axis_value=declare(self, 'axis_value', 1.0, 'axis magnitude while a key is held'),
+            key_timeout=declare(self, 'key_timeout', 0.6,
+                                's a key counts as held after its last repeat'),
+            end_hold=declare(self, 'end_hold', 0.5, 's the end button stays pressed'))
+        self._frame_id = declare(self, 'frame_id', 'joy', 'header.frame_id of /joy')
+        require_terminal(terminal_fd)
+        self._state = KeyJoyState(self._settings)
+        self._fd = terminal_fd
+        self._terminal = cbreak_terminal(terminal_fd, signal_keys=False)
+        self._terminal.__enter__()
+        self._last_status = None
+        self.done = Future()
+        self._publisher = self.create_publisher(Joy, 'joy', 10)
+        self._timer = self.create_timer(1.0 / rate, self._tick)
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._on_signal)
+        sys.stdout.write(HELP_TEXT + '\n')
+        sys.stdout.flush()
+
+    def destroy_node(self):
+        self._restore_terminal()
+        return super().destroy_node()
+
+    def _tick(self):
+        now = self._clock_seconds()
+        for key in decode_keys(read_available(self._fd)):
+            if key in _QUIT_KEYS:
+                self._finish()
+                return
+            self._state.press(key, now)
+        axes, buttons = self._state.snapshot(now)
+        self._publish(axes, buttons)
+        self._show_status(axes, buttons)
+
+    def _on_signal(self, signum, frame):
+        # Runs between the executor's waits (the timer wakes it), still able to publish.
+        self._finish()
+
+    def _finish(self):
+        if self.done.done():
+            return
+        self._publish((0.0,) * AXIS_COUNT, (0,) * BUTTON_COUNT)
+        self._restore_terminal()
+        self.done.set_result(True)
+
+    def _restore_terminal(self):
+        if self._terminal is not None:
+            terminal, self._terminal = self._terminal, None
+            terminal.__exit__(None, None, None)
+            sys.stdout.write('\n')
+            sys.stdout.flush()
+
+    def _publish(self, axes, buttons):
+        message = Joy()
+        message.header.stamp = self.get_clock().now().to_msg()
+        message.header.frame_id = self._frame_id
+        message.axes = list(axes)
+        message.buttons = list(buttons)
+        self._publisher.publish(message)
+
+    def _show_status(self, axes, buttons):
+        status = (axes, buttons)
+        if status == self._last_status:
+            return
+        self._last_status = status
+        sys.stdout.write('\r\x1b[K' + ' '.join(f'{value:+.2f}' for value in axes)
+                         + f'  trigger {"ON " if buttons[0] else "off"}'
+                         + ('  END' if buttons[1] else ''))
+        sys.stdout.flush()
+
+    def _clock_seconds(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+
+def main(args=None):
+    return run('key_joy', KeyJoy, args, signal_handler_options=SignalHandlerOptions.NO)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
