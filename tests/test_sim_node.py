@@ -384,6 +384,7 @@ def test_executable_with_the_params_file_runs_and_stops_cleanly(ros_context, ros
     (['-p', 'scenario:=config/scenarios/missing.yaml'], 'missing.yaml: no such file'),
     (['-p', 'arm:=middle'], "no arm 'middle'"),
     (['-p', 'rate:=0.0'], 'rate must be a positive number'),
+    (['-p', 'rate:=100'], 'rate must be of type float like its default 100.0'),
 ])
 def test_bad_parameters_exit_2_with_one_line(child_env, arguments, message):
     child = run_executable(['--ros-args', '--params-file', 'config/nextage_sim.yaml',

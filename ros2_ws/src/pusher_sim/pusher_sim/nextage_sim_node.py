@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -64,7 +65,13 @@ class NextageSimNode(Node):
         super().__init__('nextage_sim', **node_options)
         values = {}
         for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+            try:
+                self.declare_parameter(name, default,
+                                       ParameterDescriptor(description=description))
+            except InvalidParameterTypeException:
+                raise InputError(f'parameter {name} must be of type '
+                                 f'{type(default).__name__} like its default {default!r}'
+                                 ) from None
             values[name] = self.get_parameter(name).value
         _check_parameters(values)
         self._config = load_arm_config(Path(values['robot_config']), values['arm'],
