@@ -251,3 +251,16 @@ def test_cell_description_refuses_what_it_cannot_place():
         cell_description('<robot', config)
     with pytest.raises(InputError, match="no link 'RARM_JOINT5_Link'"):
         cell_description('<robot name="r"><link name="WAIST"/></robot>', config)
+
+
+def test_a_trajectory_stamped_in_the_future_waits_for_its_start(kinematics, scenario):
+    sim = NextageSimulation(kinematics, scenario, kinematics.home_positions)
+    chest = kinematics.home_positions['CHEST_JOINT0']
+    content = lists(names=('CHEST_JOINT0',), times=(0.5,), positions=((chest + 0.2,),))
+    sim.accept(validate_arm_trajectory(content, ((),), ((),), 2.0, 1.0, arm_limits(kinematics)))
+    steps = [sim.step(1.0 + index * 0.01, 0.01) for index in range(1, 100)]
+    assert {step.trajectory_state for step in steps[:95]} == {'waiting'}
+    assert all(step.positions[0] == chest for step in steps[:95])
+    steps += [sim.step(2.0 + index * 0.01, 0.01) for index in range(1, 60)]
+    assert steps[-1].trajectory_state == 'done'
+    assert steps[-1].positions[0] == pytest.approx(chest + 0.2, abs=1e-9)
