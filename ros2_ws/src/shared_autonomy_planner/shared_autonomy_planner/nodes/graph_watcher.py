@@ -22,7 +22,6 @@ from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.messages import (
     diagnostic_values,
     duration_seconds,
-    EVENT_QOS,
     joint_trajectory_lists,
     LATCHED_QOS,
     pose_xy_yaw,
@@ -69,8 +68,8 @@ class GraphWatcher(Node):
                                  LATCHED_QOS)
         self.create_subscription(Joy, 'joy', self._on_joy, 50)
         self.create_subscription(JointTrajectory, 'heuristic/demonstration',
-                                 self._on_demonstration, EVENT_QOS)
-        self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, EVENT_QOS)
+                                 self._on_demonstration, 10)
+        self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, 10)
         self.create_subscription(DiagnosticArray, 'planner/status', self._on_planner_status, 10)
         self.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
                                  self._on_arm_trajectory, 10)

@@ -14,7 +14,8 @@ from shared_autonomy_planner.trajectories import JointTrajectoryLists
 # /robot_description as robot_state_publisher offers it: late joiners still get the URDF.
 LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE)
-# One message per demonstration or plan: keep it for subscribers that join late.
+# One message per demonstration or plan, kept for late joiners that ask for it (transient
+# local); the graph's own subscribers stay volatile, so any publisher's QoS reaches them.
 EVENT_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                        reliability=ReliabilityPolicy.RELIABLE)
 

@@ -24,7 +24,6 @@ from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.messages import (
     declare_parameters,
     diagnostic_values,
-    EVENT_QOS,
     joint_trajectory_lists,
     pose_xy_yaw,
     require,
@@ -68,8 +67,8 @@ class SceneViewerNode(Node):
 
         self.create_subscription(MarkerArray, 'heuristic/preview', self._on_preview, 10)
         self.create_subscription(JointTrajectory, 'heuristic/demonstration',
-                                 self._on_demonstration, EVENT_QOS)
-        self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, EVENT_QOS)
+                                 self._on_demonstration, 10)
+        self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, 10)
         self.create_subscription(DiagnosticArray, 'planner/status', self._on_planner_status, 10)
         self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
         self.create_subscription(PoseStamped, 'pusher/pose', self._on_pusher_pose, 10)
