@@ -264,3 +264,21 @@ def test_a_trajectory_stamped_in_the_future_waits_for_its_start(kinematics, scen
     steps += [sim.step(2.0 + index * 0.01, 0.01) for index in range(1, 60)]
     assert steps[-1].trajectory_state == 'done'
     assert steps[-1].positions[0] == pytest.approx(chest + 0.2, abs=1e-9)
+
+
+def test_cell_description_adds_the_frames_to_a_urdf_without_them():
+    import importlib.metadata
+
+    from shared_autonomy_planner.robot.arm_config import ArmConfig
+
+    distribution = importlib.metadata.distribution('example-robot-data')
+    urdf = next(distribution.locate_file(f) for f in distribution.files
+                if str(f).endswith('ur_description/urdf/ur5_robot.urdf'))
+    config = ArmConfig(tool_parent_frame='ee_link', ik_joints=('shoulder_pan_joint',),
+                       root_frame='base_link', tool_xyz=(0.05, 0.0, 0.0),
+                       table_xyz=(0.0, 0.0, -0.05))
+    text = cell_description(urdf.read_text(), config)
+    assert 'name="table_joint"' in text and 'name="tool_joint"' in text
+    robot = RobotKinematics.from_urdf_string(text, config)
+    table = robot.fk(dict.fromkeys(robot.joint_names, 0.0), ['table'])['table']
+    np.testing.assert_allclose(table[:3, 3], (0.0, 0.0, -0.05), atol=1e-12)
