@@ -280,7 +280,7 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
         # The executed push: the tool on the table (z = 0.02 is above executed_height_m
         # and is left out), contact from the sim's /task/status.
         contact = DiagnosticArray(status=[diagnostic_status(
-            'task', True, 'pushing', {'in_contact': True})])
+            'task', True, 'pushing', {'in_contact': True, 'contact_face': 1})])
         publish['/task/status'].publish(contact)
         publish['/box/pose'].publish(pose_stamped(0.38, 0.08))
         spin_until(ros_executor, lambda: node._box_pose is not None, 30)
@@ -290,7 +290,7 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
             publish['/pusher/pose'].publish(pose_stamped(x + 0.05, y, z=0.2))
             ros_executor.spin_once(timeout_sec=0.05)
         assert spin_until(ros_executor, lambda: len(node._state.executed_pusher) == 3, 30)
-        assert node._state.executed_contact.all()
+        assert np.all(node._state.executed_face == 1)
         assert spin_until(ros_executor, lambda: node._state.pusher_xy == pytest.approx(
             (0.43, 0.07)), 30)   # the raised tool is drawn but not part of the push
 

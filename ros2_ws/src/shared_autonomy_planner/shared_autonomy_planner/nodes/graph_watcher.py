@@ -61,7 +61,7 @@ class GraphWatcher(Node):
         self.execution_done = False             # ... and has finished it
         self.task_values = {}
         self.box_poses = []                      # (time, x, y, yaw)
-        self.pusher_samples = []                 # (time, x, y, z, in_contact)
+        self.pusher_samples = []                 # (time, x, y, z, contact face or -1)
         self.joint_state_count = 0
         self.joint_state_stamps = deque(maxlen=2000)   # (monotonic s, header stamp s)
         self.create_subscription(String, 'robot_description', self._on_description,
@@ -137,12 +137,12 @@ class GraphWatcher(Node):
         return SceneState(
             box_pose=box_pose,
             pusher_xy=tuple(on_table[-1][1:3]) if on_table else None,
-            in_contact=bool(on_table[-1][4]) if on_table else False,
+            in_contact=bool(on_table[-1][4] >= 0) if on_table else False,
             demonstration=self.demonstration,
             plan=self.plan,
             executed_pusher=np.array([s[1:3] for s in on_table]).reshape(-1, 2),
             executed_box=np.array([pose[1:] for pose in boxes]).reshape(-1, 3),
-            executed_contact=np.array([s[4] for s in on_table], dtype=bool),
+            executed_face=np.array([s[4] for s in on_table], dtype=int),
             title=title)
 
     # Callbacks: record with the arrival time.
@@ -212,7 +212,17 @@ class GraphWatcher(Node):
 
     def _on_pusher_pose(self, message):
         position = message.pose.position
-        contact = self.task_values.get('in_contact', 'false').lower() == 'true'
+        face = contact_face(self.task_values)
         with self._lock:
             self.pusher_samples.append(
-                (time.monotonic(), position.x, position.y, position.z, contact))
+                (time.monotonic(), position.x, position.y, position.z, face))
+
+
+def contact_face(task_values):
+    """The face the sim's /task/status says the tool pushes (0..3), or -1."""
+    if task_values.get('in_contact', 'false').lower() != 'true':
+        return -1
+    try:
+        return int(task_values.get('contact_face', -1))
+    except ValueError:
+        return -1

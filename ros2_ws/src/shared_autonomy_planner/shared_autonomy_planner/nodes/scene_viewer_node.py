@@ -21,6 +21,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.nodes.graph_watcher import contact_face
 from shared_autonomy_planner.nodes.messages import (
     declare_parameters,
     diagnostic_values,
@@ -59,7 +60,7 @@ class SceneViewerNode(Node):
         self._lock = threading.Lock()
         self._state = SceneState(title='waiting for a demonstration')
         self._executed = ([], [], [])  # pusher xy, box pose, contact flag per pusher sample
-        self._contact = False
+        self._face = -1                # contact face the sim reports, -1 free
         self._box_pose = None
         self._window = None if self._snapshot_path else _open_window()
         self._dirty = True
@@ -112,7 +113,7 @@ class SceneViewerNode(Node):
         with self._lock:
             self._executed = ([], [], [])
         self._update(plan=motion, executed_pusher=np.zeros((0, 2)),
-                     executed_box=np.zeros((0, 3)), executed_contact=np.zeros(0, bool))
+                     executed_box=np.zeros((0, 3)), executed_face=np.zeros(0, int))
 
     def _on_planner_status(self, message):
         for status in message.status:
@@ -131,17 +132,15 @@ class SceneViewerNode(Node):
             with self._lock:
                 self._executed[0].append((x, y))
                 self._executed[1].append(self._box_pose)
-                self._executed[2].append(self._contact)
+                self._executed[2].append(self._face)
             self._update(executed_pusher=np.array(self._executed[0]),
                          executed_box=np.array(self._executed[1]),
-                         executed_contact=np.array(self._executed[2], dtype=bool))
-        self._update(pusher_xy=(x, y), in_contact=self._contact)
+                         executed_face=np.array(self._executed[2], dtype=int))
+        self._update(pusher_xy=(x, y), in_contact=self._face >= 0)
 
     def _on_task_status(self, message):
         for status in message.status:
-            contact = diagnostic_values(status).get('in_contact')
-            if contact is not None:
-                self._contact = contact.lower() == 'true'
+            self._face = contact_face(diagnostic_values(status))
 
     def _refresh(self):
         with self._lock:

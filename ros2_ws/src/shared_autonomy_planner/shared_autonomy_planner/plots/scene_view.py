@@ -43,7 +43,7 @@ class SceneState:
     plan: object = None                     # trajectories.PushMotion of the optimiser
     executed_pusher: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # m
     executed_box: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))     # m, rad
-    executed_contact: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    executed_face: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # -1 free
     title: str = ''
 
 
@@ -126,8 +126,9 @@ def _draw_static(axes, geometry):
 def _draw_plan(axes, geometry, plan):
     axes.plot(plan.box_pose[:, 0], plan.box_pose[:, 1], '-', color='tab:olive', lw=1.0,
               label='plan (box centre)')
-    _draw_contact_coloured(axes, plan.pusher_xy, plan.face, lw=1.5, alpha=0.6)
-    axes.plot([], [], '-', color=FREE_COLOUR, lw=1.5, alpha=0.6, label='plan (pusher)')
+    _draw_contact_coloured(axes, plan.pusher_xy, plan.face, lw=1.2, alpha=0.9, what='plan',
+                           style='--')
+    axes.plot([], [], '--', color=FREE_COLOUR, lw=1.2, label='plan (pusher free)')
 
 
 def _draw_executed(axes, geometry, state):
@@ -137,25 +138,23 @@ def _draw_executed(axes, geometry, state):
     if len(state.executed_box):
         axes.plot(state.executed_box[:, 0], state.executed_box[:, 1], '-', color='tab:brown',
                   lw=1.0, label='executed (box centre)')
-    faces = np.where(state.executed_contact, 0, -1)
-    _draw_contact_coloured(axes, state.executed_pusher, faces, lw=2.5, alpha=1.0,
-                           contact_colours=(CONTACT_COLOUR,))
-    axes.add_line(Line2D([], [], color=CONTACT_COLOUR, lw=2.5, label='tool in contact'))
+    _draw_contact_coloured(axes, state.executed_pusher, state.executed_face, lw=2.5,
+                           alpha=1.0, what='tool')
     axes.add_line(Line2D([], [], color=FREE_COLOUR, lw=2.5, label='tool free'))
 
 
-def _draw_contact_coloured(axes, points, faces, lw, alpha, contact_colours=FACE_COLOURS):
+def _draw_contact_coloured(axes, points, faces, lw, alpha, what, style='-'):
     """A polyline whose segments take the colour of the contact face (grey when free)."""
     seen = set()
     for index in range(len(points) - 1):
         face = int(faces[index])
-        colour = FREE_COLOUR if face < 0 else contact_colours[face % len(contact_colours)]
+        colour = FREE_COLOUR if face < 0 else FACE_COLOURS[face]
         label = None
-        if face >= 0 and contact_colours is FACE_COLOURS and face not in seen:
-            label = f'plan contact, {FACE_LABELS[face]}'
+        if face >= 0 and face not in seen:
+            label = f'{what} on {FACE_LABELS[face]}'
             seen.add(face)
-        axes.plot(points[index:index + 2, 0], points[index:index + 2, 1], '-', color=colour,
-                  lw=lw, alpha=alpha, label=label, solid_capstyle='round')
+        axes.plot(points[index:index + 2, 0], points[index:index + 2, 1], style, color=colour,
+                  lw=lw, alpha=alpha, label=label, solid_capstyle='round', zorder=3)
 
 
 def _set_limits(axes, geometry, state):
