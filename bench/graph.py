@@ -112,6 +112,8 @@ def measure(watcher):
         'failure_reason': values.get('failure_reason', ''),
         'iterations': int(values['iterations']) if values.get('iterations') else None,
         'solve_time_s': float(values['solve_time_s']) if values.get('solve_time_s') else None,
+        'plan_push_time_s': float(values['plan_time_s']) if done else None,
+        'arm_ik_time_s': float(values['arm_time_s']) if done else None,
         'end_to_demonstration_s': watcher.demonstration_time - end,
         'demonstration_to_trajectory_s': watcher.latency_s() if done else None,
         'end_to_trajectory_s': watcher.arm_trajectory_time - end if done else float('nan'),
@@ -144,6 +146,8 @@ def summarise(condition, measurements, rtf):
         'end_to_demonstration_p50_s': percentile(end_to_demo, 50),
         'demonstration_to_trajectory_p50_s': percentile(demo_to_trajectory, 50),
         'solve_time_p50_s': percentile([m['solve_time_s'] for m in done], 50),
+        'plan_push_time_p50_s': percentile([m['plan_push_time_s'] for m in done], 50),
+        'arm_ik_time_p50_s': percentile([m['arm_ik_time_s'] for m in done], 50),
         'iterations_median': (statistics.median([m['iterations'] for m in done])
                               if done else None),
         'sim_real_time_factor': rtf,
@@ -176,14 +180,15 @@ def main(argv=None):
         rows.append(summarise(condition, measurements, rtf))
     header = (f'{"condition":<9} {"ok/runs":>7} {"end->traj p50":>13} {"p95":>7} '
               f'{"end->demo p50":>13} {"demo->traj p50":>14} {"solve p50":>9} '
-              f'{"iters":>5} {"sim RTF":>7}')
+              f'{"plan_push p50":>13} {"IK p50":>6} {"iters":>5} {"sim RTF":>7}')
     print('\n' + header)
     for row in rows:
         print(f'{row["condition"]:<9} {row["successes"]:>3}/{row["runs"]:<3} '
               f'{row["end_to_trajectory_p50_s"]:>13.3f} {row["end_to_trajectory_p95_s"]:>7.3f} '
               f'{row["end_to_demonstration_p50_s"]:>13.3f} '
               f'{row["demonstration_to_trajectory_p50_s"]:>14.3f} '
-              f'{row["solve_time_p50_s"]:>9.3f} {row["iterations_median"]!s:>5} '
+              f'{row["solve_time_p50_s"]:>9.3f} {row["plan_push_time_p50_s"]:>13.3f} '
+              f'{row["arm_ik_time_p50_s"]:>6.3f} {row["iterations_median"]!s:>5} '
               f'{row["sim_real_time_factor"]:>7.3f}')
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({

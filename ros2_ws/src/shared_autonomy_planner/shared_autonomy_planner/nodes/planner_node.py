@@ -177,10 +177,12 @@ class PlannerNode(Node):
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
+        started = time.monotonic()
         try:
             demonstration = demonstration_from_push_motion(motion)
             plan = plan_push(self._scenario, demonstration, self._condition,
                              solver=self._solver, settings=self._settings)
+            plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
             self._fail(f'solve failed: {error}', stats)
@@ -196,6 +198,7 @@ class PlannerNode(Node):
             self._fail('no /robot_description received: cannot map the plan to the arm',
                        plan.stats)
             return
+        arm_started = time.monotonic()
         try:
             arm_motion = arm_motion_for_push(kinematics, plan_motion, self._joint_positions,
                                              self._motion_settings)
@@ -214,6 +217,8 @@ class PlannerNode(Node):
                              push_start_s=arm_motion.push_start_s,
                              ik_max_error_m=arm_motion.max_position_error_m,
                              time_scale=arm_motion.time_scale,
+                             plan_time_s=plan_time,
+                             arm_time_s=time.monotonic() - arm_started,
                              latency_s=latency)
         self.get_logger().info(
             f'{self._condition.name}: {plan.stats.iterations} iterations, '

@@ -126,6 +126,9 @@ def _draw_static(axes, geometry):
 def _draw_plan(axes, geometry, plan):
     axes.plot(plan.box_pose[:, 0], plan.box_pose[:, 1], '-', color='tab:olive', lw=1.0,
               label='plan (box centre)')
+    axes.add_patch(Polygon(box_corners(plan.box_pose[-1], geometry.box_size), closed=True,
+                           fill=False, edgecolor='tab:olive', lw=1.5, linestyle=':',
+                           label='plan (final box)', zorder=4))
     _draw_contact_coloured(axes, plan.pusher_xy, plan.face, lw=1.2, alpha=0.9, what='plan',
                            style='--')
     axes.plot([], [], '--', color=FREE_COLOUR, lw=1.2, label='plan (pusher free)')
