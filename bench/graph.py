@@ -121,15 +121,20 @@ def measure(watcher):
 
 
 def real_time_factor(watcher, timeout, group):
-    """Simulated over wall time of /joint_states while the last trajectory executes."""
+    """(simulated / wall time, /joint_states rate in Hz) while the last trajectory runs.
+
+    The sim steps on its clock, so the factor is 1 unless steps are dropped or stalled;
+    the message rate shows whether it keeps its nominal 100 Hz under the graph's load.
+    """
     if watcher.arm_trajectory_time is None:
-        return float('nan')
+        return float('nan'), float('nan')
     watcher.joint_state_stamps.clear()
     wait_for(lambda: len(watcher.joint_state_stamps) >= 300, timeout,
              '300 /joint_states messages', group)
     stamps = list(watcher.joint_state_stamps)
     (wall_start, sim_start), (wall_end, sim_end) = stamps[0], stamps[-1]
-    return (sim_end - sim_start) / (wall_end - wall_start)
+    wall = wall_end - wall_start
+    return (sim_end - sim_start) / wall, (len(stamps) - 1) / wall
 
 
 def summarise(condition, measurements, rtf):
@@ -150,7 +155,8 @@ def summarise(condition, measurements, rtf):
         'arm_ik_time_p50_s': percentile([m['arm_ik_time_s'] for m in done], 50),
         'iterations_median': (statistics.median([m['iterations'] for m in done])
                               if done else None),
-        'sim_real_time_factor': rtf,
+        'sim_real_time_factor': rtf[0],
+        'joint_states_rate_hz': rtf[1],
         'measurements': measurements,
     }
 
@@ -180,7 +186,7 @@ def main(argv=None):
         rows.append(summarise(condition, measurements, rtf))
     header = (f'{"condition":<9} {"ok/runs":>7} {"end->traj p50":>13} {"p95":>7} '
               f'{"end->demo p50":>13} {"demo->traj p50":>14} {"solve p50":>9} '
-              f'{"plan_push p50":>13} {"IK p50":>6} {"iters":>5} {"sim RTF":>7}')
+              f'{"plan_push p50":>13} {"IK p50":>6} {"iters":>5} {"sim RTF":>7} {"js Hz":>6}')
     print('\n' + header)
     for row in rows:
         print(f'{row["condition"]:<9} {row["successes"]:>3}/{row["runs"]:<3} '
@@ -189,7 +195,7 @@ def main(argv=None):
               f'{row["demonstration_to_trajectory_p50_s"]:>14.3f} '
               f'{row["solve_time_p50_s"]:>9.3f} {row["plan_push_time_p50_s"]:>13.3f} '
               f'{row["arm_ik_time_p50_s"]:>6.3f} {row["iterations_median"]!s:>5} '
-              f'{row["sim_real_time_factor"]:>7.3f}')
+              f'{row["sim_real_time_factor"]:>7.3f} {row["joint_states_rate_hz"]:>6.1f}')
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
         'benchmark': 'graph',
