@@ -64,7 +64,11 @@ class JoyBridge(Node):
         while not self._stop.is_set():
             result = self._reader.poll(_POLL_WAIT)
             for notice in result.notices:
-                (logger.warning if notice.level == 'warning' else logger.info)(notice.text)
+                # rclpy loggers refuse one call site with two severities: two call sites.
+                if notice.level == 'warning':
+                    logger.warning(notice.text)
+                else:
+                    logger.info(notice.text)
             for axes, buttons in result.snapshots:
                 self._publish(axes, buttons)
 

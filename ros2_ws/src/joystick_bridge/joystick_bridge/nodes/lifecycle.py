@@ -4,6 +4,7 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from joystick_bridge.errors import JoystickBridgeError
 
@@ -28,19 +29,27 @@ def run(program, factory, args=None, signal_handler_options=None):
     handlers, unless ``signal_handler_options`` says the node installs its own).
     """
     rclpy.init(args=args, signal_handler_options=signal_handler_options)
-    node = create_or_report(program, factory)
-    if node is None:
-        rclpy.try_shutdown()
-        return EXIT_BAD_INPUT
+    node = None
     try:
+        node = create_or_report(program, factory)
+        if node is None:
+            return EXIT_BAD_INPUT
         done = getattr(node, 'done', None)
-        if done is None:
+        if not node.context.ok():
+            pass  # a signal came during start-up
+        elif done is None:
             rclpy.spin(node)
         else:
             rclpy.spin_until_future_complete(node, done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        # A signal that arrived just before the spin began leaves a context the
+        # executor cannot use: that is a shutdown like any other.
+        if node is None or node.context.ok():
+            raise
     finally:
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
-    return getattr(node, 'exit_code', EXIT_OK)
+    return EXIT_OK
