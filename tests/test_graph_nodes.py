@@ -94,7 +94,7 @@ def test_heuristic_model_publishes_demonstration_file_and_preview(
     from shared_autonomy_planner.nodes.messages import EVENT_QOS
 
     node = HeuristicModelNode(context=ros_context, parameter_overrides=parameters(
-        scenario=str(SCENARIO), output_dir=str(tmp_path), idle_timeout_s=1.0))
+        scenario=str(SCENARIO), output_dir=str(tmp_path), idle_timeout_s=2.0))
     ros_executor.add_node(node)
     probe = Probe(ros_context, ros_executor)
     demonstrations = probe.record(JointTrajectory, '/heuristic/demonstration', EVENT_QOS)
@@ -309,3 +309,13 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
     finally:
         probe.node.destroy_node()
         node.destroy_node()
+
+
+def test_scene_viewer_without_a_display_asks_for_snapshot_mode(ros_context):
+    from shared_autonomy_planner.errors import InputError
+    from shared_autonomy_planner.nodes.scene_viewer_node import SceneViewerNode
+
+    # The suite runs with MPLBACKEND=Agg (conftest): no window can open.
+    with pytest.raises(InputError, match='set snapshot_path'):
+        SceneViewerNode(context=ros_context, parameter_overrides=parameters(
+            scenario=str(SCENARIO), snapshot_path=''))

@@ -160,9 +160,15 @@ class SceneViewerNode(Node):
             figure.canvas.flush_events()
 
 
+_FILE_BACKENDS = ('agg', 'pdf', 'pgf', 'ps', 'svg', 'cairo', 'template')
+
+
 def _open_window():
     from matplotlib import pyplot
 
+    if pyplot.get_backend().lower() in _FILE_BACKENDS:
+        raise InputError(f'matplotlib backend {pyplot.get_backend()!r} cannot open a window '
+                         '(no display?): set snapshot_path to write PNG snapshots instead')
     pyplot.ion()
     figure, axes = pyplot.subplots(figsize=(9.5, 6.5))
     figure.canvas.manager.set_window_title('scene_viewer')
