@@ -10,7 +10,7 @@ friction: {pusher_box: 0.3, box_table: 0.35}
 goal: {pose: [0.51, -0.07, 0.0], tolerance: {position: 0.01, yaw: 0.1}}
 workspace: {lower: [0.31, -0.21], upper: [0.59, 0.17]}
 walls:
-  - {points: [[0.48, 0.10], [0.48, 0.0], [0.58, 0.0]], radius: 0.01, spacing: 0.015}
-  - {points: [[0.48, -0.21], [0.48, -0.14], [0.58, -0.14]], radius: 0.01, spacing: 0.015}
+  - {points: [[0.48, 0.10], [0.48, 0.01], [0.58, 0.01]], radius: 0.01, spacing: 0.015}
+  - {points: [[0.48, -0.21], [0.48, -0.15], [0.58, -0.15]], radius: 0.01, spacing: 0.015}
 horizon: {knots: 60, duration: 9.0}
 operator: {session: data/sessions/fig4_a}

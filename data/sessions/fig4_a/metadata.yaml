@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 8880000000
+    nanoseconds: 9160000000
   files:
   - duration:
-      nanoseconds: 8880000000
-    message_count: 445
+      nanoseconds: 9160000000
+    message_count: 459
     path: fig4_a.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 445
+  message_count: 459
   relative_file_paths:
   - fig4_a.mcap
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 1700000000000000000
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 445
+  - message_count: 459
     topic_metadata:
       name: /joy
       offered_qos_profiles: []

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.heuristics.joystick import JoyMapping, JoystickHeuristic
-from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS, rotation
+from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS, FACE_TANGENTS, rotation
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
 
 
@@ -29,6 +29,7 @@ class OperatorProfile:
     stick_noise: float = 0.05        # standard deviation of axis noise (axis units)
     stick_lag_s: float = 0.12        # time constant of the hand on the stick, s
     standoff: float = 0.012          # m kept between pusher and box while moving around it
+    yaw_gain: float = 2.0            # sideways stick per radian of yaw error while pushing
     arrive_tolerance: float = 0.004  # m: close enough to a waypoint
     timeout_s: float = 40.0          # gives up and ends the session after this long
 
@@ -200,13 +201,20 @@ class ScriptedOperator:
         return offset / max(distance, 1e-9) * speed
 
     def _push_command(self, heuristic, segment):
-        """Push towards the target through the box centre: the pusher aims at the target."""
-        aim = np.array(segment.target_xy) - heuristic.box_pose[:2]
-        inward = -rotation(heuristic.box_pose[2]) @ FACE_NORMALS[segment.face]
-        along = float(aim @ inward)
-        # steer: the direction from the pusher to the target, blended with the push axis
+        """Push towards the target, steering sideways to hold the goal's yaw.
+
+        A push at the middle of a face turns the box the way its tangential force points
+        (torque = depth * f_t), so a sideways component against the yaw error turns it
+        back, as a person corrects a box that starts to turn.
+        """
+        frame = rotation(heuristic.box_pose[2])
+        inward = -frame @ FACE_NORMALS[segment.face]
+        tangent = frame @ FACE_TANGENTS[segment.face]
+        along = float((np.array(segment.target_xy) - heuristic.box_pose[:2]) @ inward)
         to_target = np.array(segment.target_xy) - heuristic.pusher_xy
-        direction = 0.5 * inward + 0.5 * to_target / max(np.linalg.norm(to_target), 1e-9)
+        yaw_error = heuristic.box_pose[2] - self.scenario.goal.pose[2]
+        direction = (0.5 * inward + 0.5 * to_target / max(np.linalg.norm(to_target), 1e-9)
+                     - self.profile.yaw_gain * yaw_error * tangent)
         direction /= np.linalg.norm(direction)
         speed = self.profile.speed_fraction * min(1.0, max(along, 0.0) / 0.03 + 0.25)
         return direction * speed

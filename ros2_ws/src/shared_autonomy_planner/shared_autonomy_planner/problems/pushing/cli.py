@@ -1,0 +1,92 @@
+"""``sa-plan`` for task 'pushing': ``plan(document, options) -> dict`` (DESIGN.md 4)."""
+
+from pathlib import Path
+
+from shared_autonomy_planner.errors import InputError, ScenarioError, SessionError
+from shared_autonomy_planner.heuristics.joystick import (
+    demonstration_from_joy_samples,
+    load_demonstration,
+    read_joy_session,
+)
+from shared_autonomy_planner.problems.pushing.physics import MODES as MODE_NAMES
+from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+
+def load_operator_demonstration(scenario, session=None):
+    """The demonstration of ``session`` (or the scenario's operator), or None if none.
+
+    A rosbag2 directory (or its .mcap / .db3 file) is replayed through the joystick
+    heuristic model; a ``.json`` file is read as a demonstration file.
+    """
+    if session is None:
+        session = scenario.operator.session or scenario.operator.demonstration
+    if session is None:
+        return None
+    path = Path(session)
+    if path.suffix == '.json':
+        return load_demonstration(path)
+    if not path.exists():
+        raise SessionError(f'{path}: no such session (rosbag2 directory or demonstration '
+                           'file)')
+    return demonstration_from_joy_samples(read_joy_session(path), scenario)
+
+
+def plan_to_dict(scenario, plan, condition):
+    """The JSON object of one push plan: the documented keys and the pushing extras."""
+    stats = plan.stats
+    knots = plan.knots
+    states = [[*box, *pusher] for box, pusher in zip(plan.box_pose.tolist(),
+                                                      plan.pusher_xy.tolist(), strict=True)]
+    return {
+        'task': 'pushing',
+        'condition': plan.condition,
+        'switches': {'seed': condition.seed.value, 'regularise': condition.regularise,
+                     'modes': condition.modes.value},
+        'solver': stats.solver,
+        'success': plan.success,
+        'solver_status': stats.status,
+        'converged': stats.converged,
+        'iterations': stats.iterations,
+        'iterations_per_step': list(plan.iterations_per_step),
+        'solve_time_s': stats.solve_time_s,
+        'cost': stats.cost,
+        'failure_reason': plan.failure_reason,
+        'dt': plan.dt,
+        'knots': knots,
+        'state_names': ['box_x', 'box_y', 'box_yaw', 'pusher_x', 'pusher_y'],
+        'states': states,
+        'controls': plan.pusher_velocity[:knots].tolist(),
+        'times': plan.times.tolist(),
+        'box_pose': plan.box_pose.tolist(),
+        'pusher_xy': plan.pusher_xy.tolist(),
+        'modes': [MODE_NAMES[int(mode)] for mode in plan.mode[:knots]],
+        'faces': [int(face) for face in plan.face[:knots]],
+        'forces': plan.forces[:knots].tolist(),
+        'goal': list(scenario.goal.pose),
+        'check': plan.check.to_dict(),
+    }
+
+
+def plan(document, options):
+    """Solve the pushing scenario ``document`` as ``options`` (cli.plan.PlanOptions) say."""
+    if options.paper_settings:
+        raise InputError('--paper-settings: the paper gives no solver settings for pushing; '
+                         'the defaults are documented in config/pushing.yaml')
+    base_dir = Path(options.scenario_path).resolve().parent
+    try:
+        scenario = load_push_scenario(document, base_dir=base_dir)
+    except ScenarioError as error:
+        raise ScenarioError(f'{options.scenario_path}: {error}') from None
+    condition = options.condition
+    needs_human = (condition.seed.value == 'human' or condition.regularise
+                   or condition.modes.value == 'fixed')
+    demonstration = None
+    if needs_human or options.session is not None:
+        demonstration = load_operator_demonstration(scenario, options.session)
+    result = plan_push(scenario, demonstration, condition, solver=options.solver)
+    if options.plot is not None:
+        from shared_autonomy_planner.plots.push import plot_plan
+        plot_plan(scenario, result, demonstration, options.plot)
+    return plan_to_dict(scenario, result, condition)
+

@@ -1,0 +1,69 @@
+"""The pushing model of physics.py as CasADi Functions, for the transcription.
+
+Same equations, same face numbering and signs (a test evaluates both on random inputs):
+box pose ``q = (x, y, yaw)``, pusher centre ``p``, pusher velocity ``u``, force
+``(f_n, f_t)`` of the pusher on face ``i`` in the model's scaled units. Kept apart from
+the transcription so that the NLP reads as constraints on these named quantities.
+"""
+
+import casadi as ca
+
+from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS, FACE_TANGENTS
+
+
+class PushModel:
+    """CasADi Functions of one box and pusher (``physics.PushParams``)."""
+
+    def __init__(self, params, superellipse_exponent=16):
+        self.params = params
+        self.exponent = superellipse_exponent
+        q = ca.SX.sym('q', 3)
+        p = ca.SX.sym('p', 2)
+        u = ca.SX.sym('u', 2)
+        force = ca.SX.sym('f', 2)
+        point = ca.SX.sym('point', 2)
+        local = self._rotation(q[2]).T @ (p - q[:2])
+        self.to_box_frame = ca.Function('to_box_frame', [q, p], [local], ['q', 'p'], ['r'])
+        gaps, coordinates = [], []
+        for face in range(4):
+            normal, tangent = FACE_NORMALS[face], FACE_TANGENTS[face]
+            gaps.append(ca.dot(local, normal) - params.face_depth(face) - params.pusher_radius)
+            coordinates.append(ca.dot(local, tangent))
+        self.face_gaps = ca.Function('face_gaps', [q, p], [ca.vertcat(*gaps),
+                                                            ca.vertcat(*coordinates)],
+                                     ['q', 'p'], ['gap', 's'])
+        self.body_twist = []
+        self.slip_velocity = []
+        limit = ca.diag(ca.DM([1.0, 1.0, 1.0 / params.limit_radius ** 2]))
+        twist = ca.SX.sym('V', 3)
+        for face in range(4):
+            normal, tangent = ca.DM(FACE_NORMALS[face]), ca.DM(FACE_TANGENTS[face])
+            contact = params.face_depth(face) * normal + coordinates[face] * tangent
+            jacobian = ca.vertcat(ca.horzcat(1, 0, -contact[1]), ca.horzcat(0, 1, contact[0]))
+            direction = -force[0] * normal + force[1] * tangent
+            self.body_twist.append(ca.Function(
+                f'body_twist_{face}', [q, p, force], [limit @ jacobian.T @ direction],
+                ['q', 'p', 'f'], ['V']))
+            slip = ca.dot(tangent, self._rotation(q[2]).T @ u - jacobian @ twist)
+            self.slip_velocity.append(ca.Function(
+                f'slip_velocity_{face}', [q, p, u, twist], [slip], ['q', 'p', 'u', 'V'],
+                ['slip']))
+        world = ca.vertcat(self._rotation(q[2]) @ twist[:2], twist[2])
+        self.world_twist = ca.Function('world_twist', [q, twist], [world], ['q', 'V'],
+                                       ['twist'])
+        # outside the box grown by ``radius``: a superellipse of high exponent, smooth, close
+        # to the rounded rectangle (Minkowski sum) that exact clearance means
+        box_local = self._rotation(q[2]).T @ (point - q[:2])
+        radius = ca.SX.sym('radius')
+        scaled = (box_local / (ca.DM(params.half_size) + radius)) ** 2
+        exponent = self.exponent / 2
+        clearance = (scaled[0] ** exponent + scaled[1] ** exponent) ** (1.0 / self.exponent)
+        self.box_clearance = ca.Function(
+            'box_clearance', [q, point, radius], [clearance - 1.0], ['q', 'point', 'radius'],
+            ['clearance'])
+
+    @staticmethod
+    def _rotation(yaw):
+        return ca.vertcat(ca.horzcat(ca.cos(yaw), -ca.sin(yaw)),
+                          ca.horzcat(ca.sin(yaw), ca.cos(yaw)))
+

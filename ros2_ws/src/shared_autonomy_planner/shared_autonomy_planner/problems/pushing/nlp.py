@@ -1,0 +1,397 @@
+"""Transcription of the push as an NLP (or MINLP), built once per shape, solved many times.
+
+Knots ``k = 0..K``: box pose ``q_k`` and pusher centre ``p_k``; intervals ``k = 0..K-1``:
+pusher velocity ``u_k`` and contact forces. Explicit Euler, as physics.push_step:
+``p_{k+1} = p_k + dt u_k``, ``q_{k+1} = q_k + dt G(q_k) V_k`` with ``V_k`` the sum over
+faces of ``L J_c^T f``. Cost ``sum w_u ||u_k||^2 dt`` (squared, so smooth at rest and
+the timing is not left free), plus, when it is on, the regulariser
+``sum (xi_x ||x_k - x_H,k||^2 + xi_u ||u_k - u_H,k||^2) dt``. Everywhere: pusher speed
+``||u_k|| <= v_max``, pusher inside the workspace (bounds), pusher outside the box and
+box and pusher clear of every wall circle (smooth superellipse outline of the grown
+box), start fixed, final box pose inside the goal box.
+
+Contact, by the ``modes`` switch:
+
+- ``fixed`` (C4): per interval a face and stick / slide_pos / slide_neg from z_H. A contact
+  interval has one force ``(f_n, f_t)``, the pusher on the face plane at both its knots,
+  the contact point within the face, ``f_n >= 0``; stick: ``|f_t| <= mu f_n`` and zero
+  slip; slide: ``f_t = +-mu f_n`` and slip of that sign. Free intervals have no force.
+- ``free`` (C1..C3): forces on all four faces with the complementarity conditions
+  ``|f_n * gap| <= eps`` at both knots, ``f_n * (s^2 - w^2) <= eps`` (contact inside the
+  face), and the slip split ``slip = v+ - v-`` with ``v+ (mu f_n - f_t) <= eps``,
+  ``v- (mu f_n + f_t) <= eps``; ``eps`` is a parameter that the homotopy tightens.
+- ``binary`` (C5): per interval and face a binary contact variable ``z`` and per interval
+  two binary slide variables, with big-M forms of the same conditions (bonmin).
+
+Start, goal, workspace and dt are bounds and parameters; walls are parameter slots
+(unused slots are parked far away with radius 0), so one shape serves many scenes.
+"""
+
+from dataclasses import dataclass
+import time
+
+import casadi as ca
+import numpy as np
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.solvers.stats import SolverStats, stats_from_casadi
+
+_PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
+_BIG_GAP = 0.5                       # m, big-M for gaps (far larger than any scene)
+
+
+@dataclass(frozen=True)
+class NlpShape:
+    knots: int                 # intervals K
+    slots: int                 # wall-circle capacity
+    modes: str                 # 'free' | 'fixed' | 'binary'
+    regularise: bool
+    pattern: tuple | None      # fixed: per interval (face or -1, mode code 0..3)
+    solver: str = 'ipopt'
+
+
+@dataclass(frozen=True)
+class NlpSolution:
+    box_pose: np.ndarray       # (K+1, 3)
+    pusher_xy: np.ndarray      # (K+1, 2)
+    pusher_velocity: np.ndarray    # (K, 2)
+    forces: np.ndarray         # (K, 4, 2): (f_n, f_t) per face
+    stats: SolverStats
+    iterations_per_step: tuple  # homotopy steps (one entry when there is none)
+
+
+class _Layout:
+    """Decision variables with default bounds, constraints with bounds, in build order."""
+
+    def __init__(self):
+        self.blocks, self.lower, self.upper, self.discrete = [], [], [], []
+        self.rows, self.row_lower, self.row_upper = [], [], []
+        self.size = 0
+
+    def variable(self, name, count, lower=-np.inf, upper=np.inf, discrete=False):
+        symbol = ca.SX.sym(name, count)
+        self.blocks.append(symbol)
+        self.lower.extend([lower] * count)
+        self.upper.extend([upper] * count)
+        self.discrete.extend([discrete] * count)
+        start = self.size
+        self.size += count
+        return symbol, slice(start, start + count)
+
+    def constrain(self, expression, lower, upper):
+        expression = ca.vec(expression)
+        count = expression.numel()
+        self.rows.append(expression)
+        self.row_lower.extend(np.broadcast_to(lower, count).tolist())
+        self.row_upper.extend(np.broadcast_to(upper, count).tolist())
+
+    def equal(self, expression):
+        self.constrain(expression, 0.0, 0.0)
+
+
+class PushNlp:
+    """One transcription shape with its solver; ``solve`` takes the scene and the seed."""
+
+    def __init__(self, shape, model, settings):
+        self.shape = shape
+        self.model = model
+        self.settings = settings
+        self.params = model.params
+        problem = settings.problem
+        layout = _Layout()
+        knots = shape.knots
+        parameter_dt = ca.SX.sym('dt')
+        speed_limit = ca.SX.sym('v_max')
+        centers = ca.SX.sym('centers', 2, shape.slots)
+        radii = ca.SX.sym('radii', shape.slots)
+        relaxation = ca.SX.sym('eps')
+        reference_x = ca.SX.sym('x_ref', 5, knots + 1)
+        reference_u = ca.SX.sym('u_ref', 2, knots)
+        xi_x, xi_u = ca.SX.sym('xi_x'), ca.SX.sym('xi_u')
+        parameters = [parameter_dt, speed_limit, ca.vec(centers), radii, relaxation,
+                      ca.vec(reference_x), ca.vec(reference_u), xi_x, xi_u]
+        self._q_slices, self._p_slices, self._u_slices, self._force_slices = [], [], [], []
+        self._slip_penalty = 0
+        self._slides = {}
+        q, p, u, forces = [], [], [], []
+        for k in range(knots + 1):
+            q_k, q_slice = layout.variable(f'q{k}', 3)
+            p_k, p_slice = layout.variable(f'p{k}', 2)
+            q.append(q_k)
+            p.append(p_k)
+            self._q_slices.append(q_slice)
+            self._p_slices.append(p_slice)
+            if k == knots:
+                break
+            u_k, u_slice = layout.variable(f'u{k}', 2)
+            u.append(u_k)
+            self._u_slices.append(u_slice)
+            forces.append(self._force_variables(layout, k))
+        cost = 0
+        for k in range(knots):
+            twist = 0
+            for face, (force, _) in forces[k].items():
+                twist += model.body_twist[face](q[k], p[k], force)
+            layout.equal(p[k + 1] - p[k] - parameter_dt * u[k])
+            layout.equal(q[k + 1] - q[k] - parameter_dt * model.world_twist(q[k], twist))
+            layout.constrain(ca.sumsqr(u[k]) - speed_limit ** 2, -np.inf, 0.0)
+            self._contact_rows(layout, k, q, p, u[k], forces, twist, relaxation)
+            cost += problem.control_weight * ca.sumsqr(u[k]) * parameter_dt
+            for force, _ in forces[k].values():
+                cost += problem.force_weight * ca.sumsqr(force) * parameter_dt
+            if shape.regularise:
+                state = ca.vertcat(q[k + 1], p[k + 1])
+                cost += xi_x * ca.sumsqr(state - reference_x[:, k + 1]) * parameter_dt
+                cost += xi_u * ca.sumsqr(u[k] - reference_u[:, k]) * parameter_dt
+        for k in range(1, knots + 1):
+            layout.constrain(model.box_clearance(q[k], p[k], self.params.pusher_radius),
+                             0.0, np.inf)
+            for slot in range(shape.slots):
+                grown = radii[slot] + problem.clearance_margin
+                layout.constrain(ca.sumsqr(p[k] - centers[:, slot])
+                                 - (grown + self.params.pusher_radius) ** 2, 0.0, np.inf)
+                layout.constrain(model.box_clearance(q[k], centers[:, slot], grown), 0.0, np.inf)
+        cost += problem.slip_weight * self._slip_penalty * parameter_dt
+        self.layout = layout
+        nlp = {'x': ca.vertcat(*layout.blocks), 'f': cost, 'g': ca.vertcat(*layout.rows),
+               'p': ca.vertcat(*parameters)}
+        self._solvers = {}
+        self._nlp = nlp
+
+    # --- building ---------------------------------------------------------------------
+
+    def _force_variables(self, layout, k):
+        """Per face in use at interval k: (force symbol, extra symbols dict)."""
+        limit = self.settings.problem.max_normal_force
+        shape = self.shape
+        if shape.modes == 'fixed':
+            face, _ = shape.pattern[k]
+            if face < 0:
+                return {}
+            force, slice_ = layout.variable(f'f{k}', 2, -limit, limit)
+            layout.lower[slice_.start] = 0.0
+            self._force_slices.append((k, face, slice_))
+            return {face: (force, {})}
+        result = {}
+        for face in range(4):
+            force, slice_ = layout.variable(f'f{k}_{face}', 2, -limit, limit)
+            layout.lower[slice_.start] = 0.0
+            self._force_slices.append((k, face, slice_))
+            extras = {}
+            if shape.modes == 'free':
+                extras['slip_pos'], _ = layout.variable(f'vp{k}_{face}', 1, 0.0)
+                extras['slip_neg'], _ = layout.variable(f'vn{k}_{face}', 1, 0.0)
+                self._slip_penalty = self._slip_penalty + extras['slip_pos'] + \
+                    extras['slip_neg']
+            else:
+                extras['contact'], _ = layout.variable(f'z{k}_{face}', 1, 0.0, 1.0, True)
+            result[face] = (force, extras)
+        if shape.modes == 'binary':
+            self._slides[k] = layout.variable(f'sigma{k}', 2, 0.0, 1.0, True)[0]
+        return result
+
+    def _contact_rows(self, layout, k, q, p, u, forces, twist, relaxation):
+        model, mu = self.model, self.params.mu_p
+        margin = self.settings.problem.face_margin
+        gaps_now, coordinates = model.face_gaps(q[k], p[k])
+        gaps_next, _ = model.face_gaps(q[k + 1], p[k + 1])
+        interval = forces[k]
+        if self.shape.modes == 'fixed':
+            face, mode = self.shape.pattern[k]
+            if face < 0:
+                return
+            force, _ = interval[face]
+            width = self.params.face_half_width(face) - margin
+            previous = self.shape.pattern[k - 1][0] if k > 0 else -1
+            if previous != face:
+                layout.equal(gaps_now[face])
+            layout.equal(gaps_next[face])
+            layout.constrain(coordinates[face] ** 2 - width ** 2, -np.inf, 0.0)
+            slip = model.slip_velocity[face](q[k], p[k], u, twist)
+            if mode == 1:
+                layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
+                                 0.0, np.inf)
+                layout.equal(slip)
+            else:
+                sign = 1.0 if mode == 2 else -1.0
+                layout.equal(force[1] - sign * mu * force[0])
+                layout.constrain(sign * slip, 0.0, np.inf)
+            return
+        if self.shape.modes == 'free':
+            for face in range(4):
+                force, extras = interval[face]
+                width = self.params.face_half_width(face) - margin
+                slip = model.slip_velocity[face](q[k], p[k], u, twist)
+                layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
+                                 0.0, np.inf)
+                products = ca.vertcat(force[0] * gaps_now[face], force[0] * gaps_next[face])
+                layout.constrain(products - relaxation, -np.inf, 0.0)
+                layout.constrain(products + relaxation, 0.0, np.inf)
+                layout.constrain(force[0] * (coordinates[face] ** 2 - width ** 2) - relaxation,
+                                 -np.inf, 0.0)
+                layout.equal(slip - extras['slip_pos'] + extras['slip_neg'])
+                layout.constrain(ca.vertcat(
+                    extras['slip_pos'] * (mu * force[0] - force[1]),
+                    extras['slip_neg'] * (mu * force[0] + force[1])) - relaxation,
+                    -np.inf, 0.0)
+            return
+        # binary: big-M forms; at most one face, at most one slide direction
+        limit = self.settings.problem.max_normal_force
+        sigma = self._slides[k]
+        contacts = [interval[face][1]['contact'] for face in range(4)]
+        layout.constrain(ca.sum1(ca.vertcat(*contacts)), -np.inf, 1.0)
+        layout.constrain(sigma[0] + sigma[1] - ca.sum1(ca.vertcat(*contacts)), -np.inf, 0.0)
+        slip_limit = 4.0 * self.settings.problem.max_normal_force
+        for face in range(4):
+            force, extras = interval[face]
+            z = extras['contact']
+            width = self.params.face_half_width(face) - margin
+            slip = model.slip_velocity[face](q[k], p[k], u, twist)
+            layout.constrain(force[0] - limit * z, -np.inf, 0.0)
+            layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
+                             0.0, np.inf)
+            for gap in (gaps_now[face], gaps_next[face]):
+                layout.constrain(ca.vertcat(gap - _BIG_GAP * (1 - z), -gap - _BIG_GAP * (1 - z)),
+                                 -np.inf, 0.0)
+            layout.constrain(coordinates[face] ** 2 - width ** 2 - _BIG_GAP * (1 - z),
+                             -np.inf, 0.0)
+            # stick (no sigma): zero slip; slide_pos: f_t = mu f_n, slip >= 0; slide_neg
+            free_slip = slip_limit * (1 - z + sigma[0] + sigma[1])
+            layout.constrain(ca.vertcat(slip - free_slip, -slip - free_slip), -np.inf, 0.0)
+            for index, sign in ((0, 1.0), (1, -1.0)):
+                off = 1 - sigma[index]
+                layout.constrain(ca.vertcat(
+                    sign * force[1] - mu * force[0] + 2 * limit * off,
+                    sign * slip + slip_limit * (off + 1 - z)), 0.0, np.inf)
+
+    # --- solving ----------------------------------------------------------------------
+
+    def _solver(self, warm):
+        key = warm
+        if key not in self._solvers:
+            options = self._options(warm)
+            plugin = 'bonmin' if self.shape.modes == 'binary' else 'ipopt'
+            self._solvers[key] = ca.nlpsol(f'push_{self.shape.modes}', plugin, self._nlp,
+                                           options)
+        return self._solvers[key]
+
+    def _options(self, warm):
+        solver = self.settings.solver
+        if self.shape.modes == 'binary':
+            return {'discrete': self.layout.discrete, 'print_time': False,
+                    'bonmin': {'print_level': 0, 'time_limit': solver.bonmin_time_limit_s,
+                               'algorithm': solver.bonmin_algorithm, 'bb_log_level': 0,
+                               'nlp_log_level': 0, 'tol': solver.ipopt_tol}}
+        ipopt = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
+                 'max_iter': solver.ipopt_max_iter,
+                 'obj_scaling_factor': solver.objective_scaling}
+        if warm:
+            ipopt.update({'mu_init': solver.warm_mu_init,
+                          'bound_push': solver.warm_bound_push,
+                          'bound_frac': solver.warm_bound_push})
+        else:
+            ipopt['mu_init'] = solver.cold_mu_init
+        return {'print_time': False, 'ipopt': ipopt}
+
+    def bounds(self, scenario):
+        """Variable bounds of this scene: start fixed, goal box, workspace."""
+        lower = np.array(self.layout.lower, dtype=float)
+        upper = np.array(self.layout.upper, dtype=float)
+        fraction = self.settings.problem.goal_fraction
+        position = fraction * scenario.goal.position_tolerance / np.sqrt(2.0)
+        yaw = fraction * scenario.goal.yaw_tolerance
+        # the box centre cannot leave the pusher's reach by more than a box diagonal
+        reach = float(np.hypot(*scenario.box.size))
+        start_yaw = scenario.box.start[2]
+        for u_slice in self._u_slices:
+            lower[u_slice] = -scenario.pusher.max_speed
+            upper[u_slice] = scenario.pusher.max_speed
+        for k, (q_slice, p_slice) in enumerate(zip(self._q_slices, self._p_slices,
+                                                   strict=True)):
+            lower[p_slice] = scenario.workspace.lower
+            upper[p_slice] = scenario.workspace.upper
+            lower[q_slice] = [*(np.array(scenario.workspace.lower) - reach), start_yaw - np.pi]
+            upper[q_slice] = [*(np.array(scenario.workspace.upper) + reach), start_yaw + np.pi]
+            if k == 0:
+                lower[q_slice] = upper[q_slice] = scenario.box.start
+                lower[p_slice] = upper[p_slice] = scenario.pusher.start
+            if k == self.shape.knots:
+                goal = np.array(scenario.goal.pose)
+                lower[q_slice] = goal - [position, position, yaw]
+                upper[q_slice] = goal + [position, position, yaw]
+        return lower, upper
+
+    def parameter_vector(self, scenario, relaxation, reference=None):
+        centers, radii = scenario.obstacle_arrays()
+        if len(radii) > self.shape.slots:
+            raise InputError(f'{len(radii)} wall circles exceed the {self.shape.slots} slots')
+        slot_centers = np.tile(_PARKED[:, None], (1, self.shape.slots))
+        slot_radii = np.zeros(self.shape.slots)
+        slot_centers[:, :len(radii)] = centers.T
+        slot_radii[:len(radii)] = radii
+        knots = self.shape.knots
+        reference_x = np.zeros((5, knots + 1))
+        reference_u = np.zeros((2, knots))
+        if reference is not None:
+            reference_x = np.vstack([reference.box_pose.T, reference.pusher_xy.T])
+            reference_u = reference.pusher_velocity[:knots].T
+        problem = self.settings.problem
+        return np.concatenate([
+            [scenario.horizon.duration / knots, scenario.pusher.max_speed],
+            slot_centers.T.ravel(), slot_radii, [relaxation],
+            reference_x.T.ravel(), reference_u.T.ravel(),
+            [problem.state_weight, problem.reference_control_weight]])
+
+    def initial_guess(self, box_pose, pusher_xy, pusher_velocity, forces):
+        guess = np.zeros(self.layout.size)
+        for k, (q_slice, p_slice) in enumerate(zip(self._q_slices, self._p_slices,
+                                                   strict=True)):
+            guess[q_slice] = box_pose[k]
+            guess[p_slice] = pusher_xy[k]
+        for k, u_slice in enumerate(self._u_slices):
+            guess[u_slice] = pusher_velocity[k]
+        for k, face, f_slice in self._force_slices:
+            guess[f_slice] = forces[k, face]
+        return guess
+
+    def solve(self, scenario, guess, relaxations=(0.0,), reference=None, warm=False):
+        """Solve from ``guess``; free modes run the homotopy over ``relaxations``."""
+        lower, upper = self.bounds(scenario)
+        guess = np.clip(guess, lower, upper)
+        total_iterations, total_time, per_step = 0, 0.0, []
+        stats = None
+        result = None
+        dual_x, dual_g = None, None
+        for step, relaxation in enumerate(relaxations):
+            solver = self._solver(warm or step > 0)
+            arguments = {'x0': guess, 'lbx': lower, 'ubx': upper,
+                         'lbg': self.layout.row_lower, 'ubg': self.layout.row_upper,
+                         'p': self.parameter_vector(scenario, relaxation, reference)}
+            if dual_x is not None:
+                arguments.update(lam_x0=dual_x, lam_g0=dual_g)
+            started = time.perf_counter()
+            result = solver(**arguments)
+            elapsed = time.perf_counter() - started
+            stats = stats_from_casadi(self.shape.solver if self.shape.modes != 'binary'
+                                      else 'bonmin', solver.stats(), float(result['f']),
+                                      elapsed)
+            total_iterations += max(stats.iterations, 0)
+            total_time += elapsed
+            per_step.append(stats.iterations)
+            guess = np.array(result['x']).ravel()
+            dual_x, dual_g = result['lam_x'], result['lam_g']
+        stats = SolverStats(solver=stats.solver, converged=stats.converged,
+                            status=stats.status, iterations=total_iterations,
+                            solve_time_s=total_time, cost=stats.cost)
+        return self._unpack(guess, stats, tuple(per_step))
+
+    def _unpack(self, values, stats, per_step):
+        knots = self.shape.knots
+        forces = np.zeros((knots, 4, 2))
+        for k, face, f_slice in self._force_slices:
+            forces[k, face] = values[f_slice]
+        return NlpSolution(
+            box_pose=np.array([values[s] for s in self._q_slices]),
+            pusher_xy=np.array([values[s] for s in self._p_slices]),
+            pusher_velocity=np.array([values[s] for s in self._u_slices]),
+            forces=forces, stats=stats, iterations_per_step=per_step)

@@ -1,0 +1,114 @@
+"""Settings of the pushing planner, its check and its study, as frozen dataclasses.
+
+``config/pushing.yaml`` holds the defaults below (a test keeps the two equal);
+``load_push_settings(path)`` reads a file of the same shape, every key optional.
+"""
+
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.scenario_io import load_yaml_mapping
+
+SOLVERS = ('ipopt', 'bonmin')
+
+
+@dataclass(frozen=True)
+class ProblemSettings:
+    """How the NLP is written."""
+
+    control_weight: float = 1.0        # w_u of the running cost w_u ||u||^2 dt, s/m^2
+    force_weight: float = 0.1          # w_f ||f||^2 dt: picks the least force (free modes)
+    slip_weight: float = 0.01          # w_v (v+ + v-) dt: least slip split (free modes)
+    state_weight: float = 10.0         # xi_x of the regulariser, 1/(m^2 s)
+    reference_control_weight: float = 0.1   # xi_u of the regulariser, s/m^2
+    face_margin: float = 0.005         # m kept between the contact point and a face's end
+    clearance_margin: float = 0.001    # m added to every wall radius in the NLP
+    goal_fraction: float = 0.7         # the NLP's goal box is this fraction of the tolerance
+    superellipse_exponent: int = 16    # smooth box outline for clearance rows
+    max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
+
+
+@dataclass(frozen=True)
+class HomotopySettings:
+    """Relaxed complementarity ``|f_n * gap| <= eps`` tightened over these steps (free modes)."""
+
+    relaxations: tuple = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)   # m^2/s
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    default_solver: str = 'ipopt'
+    ipopt_tol: float = 1e-6
+    # the running cost is ~1e-2 while unit barrier terms of the wall rows are not: scaling
+    # the objective up keeps the barrier from dominating (IPOPT obj_scaling_factor)
+    objective_scaling: float = 1000.0
+    ipopt_max_iter: int = 3000
+    cold_mu_init: float = 0.1          # barrier start from a straight-line seed
+    warm_mu_init: float = 1e-4         # from a human seed, near a solution
+    warm_bound_push: float = 1e-4
+    bonmin_time_limit_s: float = 120.0     # C5 wall-clock limit
+    bonmin_algorithm: str = 'B-BB'     # NLP-based branch and bound
+
+
+@dataclass(frozen=True)
+class CheckSettings:
+    """Tolerances of the independent check."""
+
+    dynamics_tol: float = 1e-6         # m, |p_{k+1} - p_k - dt u_k|
+    step_position_tol: float = 1e-3    # m, planned box step against push_step's
+    step_yaw_tol: float = 1e-2         # rad, the same for yaw
+    contact_gap_tol: float = 1e-3      # m, |gap| of a planned contact (= push_step's)
+    cone_tol: float = 1e-6             # |f_t| - mu f_n
+    clearance_tol: float = 5e-4        # m of overlap tolerated with walls and box
+    bounds_tol: float = 1e-6           # m and m/s: workspace and speed
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """Random scenes of sa-experiment push: the fig4 family with random starts, goal, gap."""
+
+    box_start_x: tuple = (0.37, 0.40)      # m
+    box_start_y: tuple = (0.05, 0.10)      # m
+    goal_x: tuple = (0.49, 0.52)           # m
+    goal_y: tuple = (-0.10, -0.03)         # m
+    gap_width: tuple = (0.13, 0.16)        # m between the wall circles' centres minus radii
+    c5_knots: int = 20                     # C5 (bonmin) runs at this horizon in the study
+
+
+@dataclass(frozen=True)
+class PushSettings:
+    problem: ProblemSettings = field(default_factory=ProblemSettings)
+    homotopy: HomotopySettings = field(default_factory=HomotopySettings)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    check: CheckSettings = field(default_factory=CheckSettings)
+    study: StudySettings = field(default_factory=StudySettings)
+
+
+def load_push_settings(path):
+    """Settings from a YAML file shaped like config/pushing.yaml; unknown keys are errors."""
+    document = load_yaml_mapping(Path(path))
+    settings = PushSettings()
+    for group in fields(PushSettings):
+        values = document.get(group.name, {}) or {}
+        if not isinstance(values, dict):
+            raise InputError(f'{path}: {group.name} must be a mapping')
+        current = getattr(settings, group.name)
+        known = {f.name: f for f in fields(current)}
+        changes = {}
+        for key, value in values.items():
+            if key not in known:
+                raise InputError(f'{path}: unknown setting {group.name}.{key}')
+            default = getattr(current, key)
+            if isinstance(default, tuple):
+                value = tuple(value)
+            elif isinstance(default, float) and isinstance(value, int):
+                value = float(value)
+            if type(value) is not type(default):
+                raise InputError(f'{path}: {group.name}.{key} must be '
+                                 f'{type(default).__name__}, got {value!r}')
+            changes[key] = value
+        settings = replace(settings, **{group.name: replace(current, **changes)})
+    if settings.solver.default_solver not in SOLVERS:
+        raise InputError(f'{path}: solver.default_solver must be one of {SOLVERS}')
+    return settings
