@@ -302,7 +302,9 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
         assert 'not strictly increasing' in probe.warnings('scene_viewer')[0]
         assert node._state.plan is not None
 
+        # Every change is drawn: a new box pose gives a new snapshot.
         written = node.snapshots_written
+        publish['/box/pose'].publish(pose_stamped(0.39, 0.017, yaw=0.06))
         assert spin_until(ros_executor, lambda: node.snapshots_written > written, 30)
         assert snapshot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
         assert not list(tmp_path.glob('*.partial.png'))
