@@ -1,8 +1,11 @@
-"""Navigation benchmark: the 130-trial study (seeds 0 and 1) and C3 solve time by solver.
+"""Navigation benchmark: the 130-trial study (seeds 0 and 1, seed 2 held out) and C3 solve
+time by solver; with ``--sensitivity``, the study of the paper's unstated choices.
 
 Run as a user would: ``source env.sh && python bench/nav.py [--trials 130 --jobs 2]``.
-Prints a table and writes bench/results/nav.json. The machine is shared: compare ratios
-measured in this run, not absolute times across runs.
+Prints a table and writes bench/results/nav.json (nav_sensitivity.json with
+``--sensitivity``). The defaults were tuned on the worlds of seeds 0 and 1; seed 2 is
+reported as a held-out check. The machine is shared: compare ratios measured in this run,
+not absolute times across runs.
 """
 
 import argparse
@@ -15,19 +18,28 @@ import time
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments.nav import run_study
-from shared_autonomy_planner.problems.navigation.config import NavigationConfig
+from shared_autonomy_planner.problems.navigation.config import (
+    config_from_mapping,
+    config_to_mapping,
+    NavigationConfig,
+    PAPER_OVERRIDES,
+)
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import load_nav_scenario
 from shared_autonomy_planner.problems.navigation.study import summarise
 
 RESULTS = Path(__file__).resolve().parent / 'results' / 'nav.json'
+SENSITIVITY_RESULTS = RESULTS.with_name('nav_sensitivity.json')
+TARGET_SEEDS = (0, 1)
+HELD_OUT_SEEDS = (2,)
 TARGETS = {'success_c2_c3_min': 0.99, 'c3_gradient_max': 0.55, 'study_wall_time_max_s': 120.0,
            'c3_median_solve_30_35_max_s': 0.020}
 
 
-def study(seed, trials, jobs):
+def study(seed, trials, jobs, config=None, progress=True):
     started = time.perf_counter()
-    rows, records = run_study(NavigationConfig(), seed, trials, ('C1', 'C2', 'C3'), jobs=jobs)
+    rows, records = run_study(config or NavigationConfig(), seed, trials, ('C1', 'C2', 'C3'),
+                              jobs=jobs, progress=progress)
     return rows, records, time.perf_counter() - started
 
 
@@ -58,20 +70,83 @@ def solver_comparison(records, repeats):
     return result
 
 
+def _paper(**sections):
+    """The paper-like configuration with some sections' keys changed."""
+    mapping = {name: dict(values) for name, values in PAPER_OVERRIDES.items()}
+    for name, values in sections.items():
+        mapping.setdefault(name, {}).update(values)
+    return config_from_mapping(mapping)
+
+
+def _ours(**sections):
+    return config_from_mapping(sections)
+
+
+# One choice changed at a time, from our defaults and from the paper-like settings.
+VARIANTS = {
+    'ours (defaults)': lambda: _ours(),
+    'ours, IPOPT': lambda: _ours(solver={'default_solver': 'ipopt'}),
+    'ours, cold barrier for human seeds': lambda: _ours(
+        solver={'warm_mu_init': 0.1, 'warm_bound_push': 0.01}),
+    'ours, no corridor': lambda: _ours(corridor={'enabled': False}),
+    'ours, knot-only ||x-c|| >= r': lambda: _ours(
+        problem={'obstacle_form': 'distance', 'clearance_margin': 0.0}),
+    'ours, 20 knots': lambda: _ours(world={'knots': 20}),
+    'ours, radii 0.04..0.12 m': lambda: _ours(world={'min_radius': 0.04, 'max_radius': 0.12}),
+    'paper-like': lambda: _paper(),
+    'paper-like, success = verified': lambda: _paper(solver={'success_criterion': 'verified'}),
+    'paper-like, cost ||u||^2': lambda: _paper(problem={'cost_form': 'squared'}),
+    'paper-like, squared clearance': lambda: _paper(problem={'obstacle_form': 'squared'}),
+    'paper-like, IPOPT max_iter 3000': lambda: _paper(solver={'ipopt_max_iter': 3000}),
+    'paper-like, 20 knots': lambda: _paper(world={'knots': 20}),
+    'paper-like, radii 0.04..0.12 m': lambda: _paper(
+        world={'min_radius': 0.04, 'max_radius': 0.12}),
+}
+
+
+def sensitivity(trials, jobs):
+    """Success rates of C1..C3 for every variant, seed 0, printed and written as JSON."""
+    report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
+                         'shared with other jobs (loaded)',
+              'trials': trials, 'seed': 0, 'variants': {}}
+    print(f"{'variant':<38} {'C1 %':>6} {'C2 %':>6} {'C3 %':>6} {'C1 it':>6} {'C3 m':>6}")
+    for name, make in VARIANTS.items():
+        config = make()
+        rows, _, wall = study(0, trials, jobs, config, progress=False)
+        summary = summarise(rows)
+        report['variants'][name] = {'wall_time_s': wall, 'conditions': summary,
+                                    'config': config_to_mapping(config)}
+        print(f"{name:<38} {100 * summary['C1']['success_rate']:>6.1f} "
+              f"{100 * summary['C2']['success_rate']:>6.1f} "
+              f"{100 * summary['C3']['success_rate']:>6.1f} "
+              f"{summary['C1']['median_iterations']:>6.0f} {summary['C3']['fit']['m']:>6.2f}",
+              flush=True)
+    SENSITIVITY_RESULTS.parent.mkdir(exist_ok=True)
+    SENSITIVITY_RESULTS.write_text(json.dumps(report, indent=2) + '\n')
+    print(f'wrote {SENSITIVITY_RESULTS}')
+    return 0
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--trials', type=int, default=130)
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--repeats', type=int, default=3, help='timed solves per world')
+    parser.add_argument('--sensitivity', action='store_true',
+                        help="run the study of the paper's unstated choices instead")
     args = parser.parse_args()
+    if args.sensitivity:
+        return sensitivity(args.trials, args.jobs)
     report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
                          'shared with other jobs (loaded)',
               'trials': args.trials, 'jobs': args.jobs, 'targets': TARGETS, 'studies': {}}
     all_records = []
-    for seed in (0, 1):
+    for seed in TARGET_SEEDS + HELD_OUT_SEEDS:
         rows, records, wall = study(seed, args.trials, args.jobs)
-        all_records += records
-        report['studies'][str(seed)] = {'wall_time_s': wall, 'conditions': summarise(rows)}
+        if seed in TARGET_SEEDS:
+            all_records += records
+        report['studies'][str(seed)] = {'wall_time_s': wall, 'conditions': summarise(rows),
+                                        'held_out': seed in HELD_OUT_SEEDS}
     report['c3_30_35_obstacles'] = solver_comparison(all_records, args.repeats)
 
     print(f"\nnavigation study, {args.trials} trials, jobs {args.jobs} ({report['machine']})")

@@ -3,8 +3,8 @@
 problem:
   cost_form: squared
   obstacle_form: squared
-  clearance_margin: 0.001
-  state_weight: 10.0
+  clearance_margin: 0.0001
+  state_weight: 100.0
   control_weight: 0.01
   obstacle_slot_step: 4
 solver:
@@ -16,12 +16,12 @@ solver:
   fatrop_max_iter: 1000
   mu_init: 0.1
   bound_push: 0.01
-  warm_mu_init: 1.0e-05
-  warm_bound_push: 1.0e-06
+  warm_mu_init: 0.0001
+  warm_bound_push: 1.0e-05
   success_criterion: verified
 corridor:
   enabled: true
-  width: 0.15
+  width: 0.1
 verify:
   dynamics_tol: 1.0e-06
   endpoint_tol: 1.0e-06

@@ -23,8 +23,8 @@ class ProblemSettings:
 
     cost_form: str = 'squared'
     obstacle_form: str = 'squared'
-    clearance_margin: float = 0.001    # m added to every radius in the NLP (segments stay clear)
-    state_weight: float = 10.0         # xi_x of the regulariser, 1/(m^2 s)
+    clearance_margin: float = 1e-4     # m added to every radius in the NLP (segments stay clear)
+    state_weight: float = 100.0        # xi_x of the regulariser, 1/(m^2 s)
     control_weight: float = 0.01       # xi_u of the regulariser, s/m^2
     obstacle_slot_step: int = 4        # obstacle capacity of a built shape: multiples of this
 
@@ -41,8 +41,8 @@ class SolverSettings:
     fatrop_max_iter: int = 1000
     mu_init: float = 0.1               # initial barrier parameter from a straight-line seed
     bound_push: float = 0.01           # how far the seed is moved inside its bounds
-    warm_mu_init: float = 1e-5         # the same from a human seed (near a solution)
-    warm_bound_push: float = 1e-6
+    warm_mu_init: float = 1e-4         # the same from a human seed (near a solution)
+    warm_bound_push: float = 1e-5
     success_criterion: str = 'verified'
 
 
@@ -51,7 +51,7 @@ class CorridorSettings:
     """Obstacles far from the operator's path are left out of the NLP (human seeds only)."""
 
     enabled: bool = True
-    width: float = 0.15                # m either side of the heuristic path x_H
+    width: float = 0.10                # m either side of the heuristic path x_H
 
 
 @dataclass(frozen=True)
