@@ -65,6 +65,7 @@ def start_node(executable, params, env, extra_args=(), **popen_kwargs):
                  '--ros-args']
     for name, value in params.items():
         arguments += ['-p', f'{name}:={_param_text(value)}']
+    env = {**env, 'PYTHONFAULTHANDLER': '1'}
     popen_kwargs.setdefault('stdout', subprocess.PIPE)
     popen_kwargs.setdefault('stderr', subprocess.STDOUT)
     return subprocess.Popen(arguments, env=env, text=True, **popen_kwargs)
@@ -84,8 +85,14 @@ def stop_node(process, signum=signal.SIGINT, timeout=30):
     try:
         output, _ = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        process.kill()
-        output, _ = process.communicate()
+        # SIGABRT makes faulthandler (PYTHONFAULTHANDLER in the child's env) show where
+        # it hangs, in the output that the failing assertion prints.
+        process.send_signal(signal.SIGABRT)
+        try:
+            output, _ = process.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            output, _ = process.communicate()
     return process.returncode, output
 
 

@@ -10,7 +10,6 @@ So a movement key counts as held while its repeats keep arriving within
 movement key cannot be seen through a terminal.
 """
 
-from contextlib import contextmanager
 from dataclasses import dataclass
 import os
 import select
@@ -113,23 +112,23 @@ def require_terminal(fd):
                             'not one (run it in its own terminal)')
 
 
-@contextmanager
-def cbreak_terminal(fd, signal_keys=True):
-    """Keys arrive one by one without echo; the terminal's settings come back on exit.
+def enter_cbreak(fd, signal_keys=True):
+    """Keys arrive one by one without echo; return the settings to restore.
 
     With ``signal_keys`` false, Ctrl-C and Ctrl-Z arrive as keys instead of signals.
     """
     saved = termios.tcgetattr(fd)
-    try:
-        tty.setcbreak(fd)
-        attributes = termios.tcgetattr(fd)
-        attributes[3] &= ~termios.ECHO
-        if not signal_keys:
-            attributes[3] &= ~termios.ISIG
-        termios.tcsetattr(fd, termios.TCSANOW, attributes)
-        yield
-    finally:
-        termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+    tty.setcbreak(fd)
+    attributes = termios.tcgetattr(fd)
+    attributes[3] &= ~termios.ECHO
+    if not signal_keys:
+        attributes[3] &= ~termios.ISIG
+    termios.tcsetattr(fd, termios.TCSANOW, attributes)
+    return saved
+
+
+def restore_terminal(fd, saved):
+    termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 
 def read_available(fd):

@@ -2,15 +2,13 @@
 
 Keys are read on a timer from the terminal on standard input (cbreak, no echo, no
 signal keys, so that Ctrl-C arrives as a key); the node publishes the state at a fixed
-rate. Every way out (Ctrl-C, SIGINT, SIGTERM) publishes released sticks and buttons
-first and restores the terminal's settings.
+rate. Every way out (Ctrl-C or Ctrl-D as keys, SIGINT, SIGTERM) publishes released
+sticks and buttons first and restores the terminal's settings.
 """
 
-import signal
 import sys
 
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from sensor_msgs.msg import Joy
 
@@ -18,13 +16,14 @@ from joystick_bridge.errors import ParameterError
 from joystick_bridge.keyboard import (
     AXIS_COUNT,
     BUTTON_COUNT,
-    cbreak_terminal,
     decode_keys,
+    enter_cbreak,
     HELP_TEXT,
     KeyJoySettings,
     KeyJoyState,
     read_available,
     require_terminal,
+    restore_terminal,
 )
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare
@@ -47,19 +46,16 @@ class KeyJoy(Node):
         require_terminal(terminal_fd)
         self._state = KeyJoyState(self._settings)
         self._fd = terminal_fd
-        self._terminal = cbreak_terminal(terminal_fd, signal_keys=False)
-        self._terminal.__enter__()
         self._last_status = None
         self.done = Future()
         self._publisher = self.create_publisher(Joy, 'joy', 10)
         self._timer = self.create_timer(1.0 / rate, self._tick)
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, self._on_signal)
+        self._saved_terminal = enter_cbreak(terminal_fd, signal_keys=False)
         sys.stdout.write(HELP_TEXT + '\n')
         sys.stdout.flush()
 
     def destroy_node(self):
-        self._restore_terminal()
+        self._finish()  # on a signal: released sticks and buttons, terminal restored
         return super().destroy_node()
 
     def _tick(self):
@@ -73,10 +69,6 @@ class KeyJoy(Node):
         self._publish(axes, buttons)
         self._show_status(axes, buttons)
 
-    def _on_signal(self, signum, frame):
-        # Runs between the executor's waits (the timer wakes it), still able to publish.
-        self._finish()
-
     def _finish(self):
         if self.done.done():
             return
@@ -85,9 +77,9 @@ class KeyJoy(Node):
         self.done.set_result(True)
 
     def _restore_terminal(self):
-        if self._terminal is not None:
-            terminal, self._terminal = self._terminal, None
-            terminal.__exit__(None, None, None)
+        if self._saved_terminal is not None:
+            saved, self._saved_terminal = self._saved_terminal, None
+            restore_terminal(self._fd, saved)
             sys.stdout.write('\n')
             sys.stdout.flush()
 
@@ -114,7 +106,7 @@ class KeyJoy(Node):
 
 
 def main(args=None):
-    return run('key_joy', KeyJoy, args, signal_handler_options=SignalHandlerOptions.NO)
+    return run('key_joy', KeyJoy, args)
 
 
 if __name__ == '__main__':

@@ -1,15 +1,26 @@
-"""Start-up and shutdown shared by the executables: exit 2 on bad input, clean on signals."""
+"""Start-up and shutdown shared by the executables: exit 2 on bad input, clean on signals.
 
+rclpy's own SIGINT/SIGTERM handling shuts the context down from its signal thread. Under
+load that was seen to leave a recorder blocked in the executor's wait after SIGTERM (the
+bag then never closed), so these executables handle the two signals themselves: the
+handler only sets a flag, the spin loop wakes at least every ``_WAKE_PERIOD`` to look at
+it, and the node is destroyed (a recording closed, a safe /joy published) while its
+context is still valid.
+"""
+
+import signal
 import sys
+import threading
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from joystick_bridge.errors import JoystickBridgeError
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
+_WAKE_PERIOD = 0.1  # s, longest the spin loop waits before looking for a signal
 
 
 def create_or_report(program, factory):
@@ -21,35 +32,33 @@ def create_or_report(program, factory):
         return None
 
 
-def run(program, factory, args=None, signal_handler_options=None):
-    """The console entry points: init, build the node, spin it until shutdown, exit code.
+def run(program, factory, args=None):
+    """The console entry points: init, build the node, spin it until told to stop.
 
-    A node may end its own run (joy_replay when the bag is done) by completing the
-    future in its ``done`` attribute; the others spin until SIGINT or SIGTERM (rclpy's
-    handlers, unless ``signal_handler_options`` says the node installs its own).
+    A node may end its own run (joy_replay when the bag is done, key_joy on Ctrl-C) by
+    completing the future in its ``done`` attribute; otherwise it spins until SIGINT or
+    SIGTERM. Returns the exit code: 2 when the node refused its input, else 0.
     """
-    rclpy.init(args=args, signal_handler_options=signal_handler_options)
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {signum: signal.signal(signum, lambda *_: stop.set())
+                for signum in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = create_or_report(program, factory)
         if node is None:
             return EXIT_BAD_INPUT
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
         done = getattr(node, 'done', None)
-        if not node.context.ok():
-            pass  # a signal came during start-up
-        elif done is None:
-            rclpy.spin(node)
-        else:
-            rclpy.spin_until_future_complete(node, done)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and node.context.ok() and not (done and done.done()):
+            executor.spin_once(timeout_sec=_WAKE_PERIOD)
+    except ExternalShutdownException:
         pass
-    except _rclpy.RCLError:
-        # A signal that arrived just before the spin began leaves a context the
-        # executor cannot use: that is a shutdown like any other.
-        if node is None or node.context.ok():
-            raise
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return EXIT_OK
