@@ -115,8 +115,9 @@ def graph_commands(condition, scenario, solver, demonstration_dir):
 
 
 def replay_command(session):
+    # Two subscribers on /joy before the first message: heuristic_model and our watcher.
     return NodeCommand('joystick_bridge', 'joy_replay', CONFIG_DIR / 'joy_replay.yaml',
-                       (('bag', session),))
+                       (('bag', session), ('wait_for_subscribers', 2)))
 
 
 def graph_environment():

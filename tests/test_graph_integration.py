@@ -86,6 +86,10 @@ def seconds(duration):
 def test_graph_in_one_process_replays_the_session_and_pushes_the_box(ros_context, tmp_path):
     from trajectory_msgs.msg import JointTrajectory
 
+    from shared_autonomy_planner.heuristics.joystick import (
+        demonstration_from_joy_samples,
+        read_joy_session,
+    )
     from shared_autonomy_planner.trajectories import VIRTUAL_JOINT_NAMES
 
     graph = Graph(ros_context, tmp_path)
@@ -116,6 +120,13 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(ros_context
     assert watcher.demonstration_time <= watcher.arm_trajectory_time
     assert watcher.plan is not None
     assert {face for _, _, face in watcher.demonstration.contact_phases()} == {1, 2}
+    # Live, the heuristic model gives what it gives offline from the same bag.
+    offline = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
+    live = watcher.demonstration
+    assert abs(len(live.times) - len(offline.times)) <= 3
+    assert [face for _, _, face in live.contact_phases()] == \
+        [face for _, _, face in offline.contact_phases()]
+    np.testing.assert_allclose(live.box_pose[-1], offline.box_pose[-1], atol=5e-3)
     assert STATUS_KEYS <= set(status)
     assert status['condition'] == 'C4' and status['success'] == 'true'
     assert int(status['iterations']) > 0 and float(status['solve_time_s']) > 0.0

@@ -8,6 +8,7 @@ to a demonstration file in ``output_dir``. /heuristic/preview (MarkerArray) show
 virtual box, pusher, its path and the contact state while the human drives.
 """
 
+from collections import deque
 from pathlib import Path
 import sys
 import time
@@ -91,9 +92,10 @@ class HeuristicModelNode(Node):
 
     def _reset(self):
         self._heuristic = JoystickHeuristic(self._scenario, self._mapping)
-        self._latest = None            # (axes, buttons) of the last valid /joy
+        self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
         self._start = None             # monotonic s of the first /joy of this demonstration
         self._last_joy = None          # monotonic s of the last valid /joy
+        self._next_tick = 0.0          # s since start of the next fixed-rate update
         self._path = []                # pusher positions for the preview
         self._shown = (self._heuristic, self._path)   # what the preview draws
 
@@ -116,14 +118,26 @@ class HeuristicModelNode(Node):
             self._start = now
             self._shown = (self._heuristic, self._path)
             self.get_logger().info('demonstration started')
-        self._latest, self._last_joy = (axes, buttons), now
+        self._inputs.append((now - self._start, axes, buttons))
+        self._last_joy = now
 
     def _step(self):
+        """Run every update due by now on the fixed grid, even if this timer fired late.
+
+        Each update at t_k = k / rate_hz holds the last /joy that had arrived by t_k (the
+        offline ``demonstration_from_joy_samples`` does the same with bag times), so a
+        stalled executor changes nothing but when the demonstration comes out.
+        """
         if self._start is None:
             return
         now = time.monotonic()
-        axes, buttons = self._latest
-        self._heuristic.step(axes, buttons, now - self._start)
+        elapsed = now - self._start
+        while self._next_tick <= elapsed and not self._heuristic.finished:
+            while len(self._inputs) > 1 and self._inputs[1][0] <= self._next_tick:
+                self._inputs.popleft()
+            _, axes, buttons = self._inputs[0]
+            self._heuristic.step(axes, buttons, self._next_tick)
+            self._next_tick += 1.0 / self._mapping.rate_hz
         self._path.append(tuple(self._heuristic.pusher_xy))
         if self._heuristic.finished:
             self._finish('end button')
