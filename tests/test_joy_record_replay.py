@@ -228,10 +228,12 @@ def text_only_bag(tmp_path):
      'topic /text in bag {bag} is std_msgs/msg/String, not sensor_msgs/msg/Joy'),
     (truncated_bag, {}, 'bag {bag} is truncated or corrupt: File end magic is invalid.'),
     (joy_and_text_bag, {'rate': 0.0}, 'rate must be in (0, 1000], got 0.0'),
+    (joy_and_text_bag, {'rate': 4}, 'parameter rate must be of type float (for example '
+                                    'rate:=1.0)'),
     (joy_and_text_bag, {'start_offset': 10.0},
      'start_offset 10 s is beyond the end of the recording (0.002 s)'),
 ], ids=['missing', 'not_a_bag', 'no_joy_topic', 'wrong_type', 'truncated', 'rate',
-        'start_offset'])
+        'rate_type', 'start_offset'])
 def test_replay_exits_2_with_one_line_for_bad_input(tmp_path, child_env, make_bag, params,
                                                     message):
     bag = make_bag(tmp_path)

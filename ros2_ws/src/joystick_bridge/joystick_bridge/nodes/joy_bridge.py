@@ -2,12 +2,12 @@
 
 The executor cannot wait on a file descriptor, so one reader thread blocks in poll() on
 the device and publishes as soon as the core says so; it also retries a missing device.
+The thread is stopped in destroy_node, before the context goes away.
 """
 
 import sys
 import threading
 
-import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
@@ -73,17 +73,12 @@ class JoyBridge(Node):
                 self._publish(axes, buttons)
 
     def _publish(self, axes, buttons):
-        if self._stop.is_set() or not self.context.ok():
-            return
         message = Joy()
         message.header.stamp = self.get_clock().now().to_msg()
         message.header.frame_id = self._frame_id
         message.axes = list(axes)
         message.buttons = list(buttons)
-        try:
-            self._publisher.publish(message)
-        except rclpy.exceptions.ROSInterruptException:
-            pass
+        self._publisher.publish(message)
 
 
 def main(args=None):

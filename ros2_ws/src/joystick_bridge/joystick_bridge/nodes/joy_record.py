@@ -73,6 +73,8 @@ class JoyRecord(Node):
             else:
                 self.get_logger().info(f'recording {topic} ({types[topic][0]})')
             self._pending_topics.remove(topic)
+        if not self._pending_topics:
+            self._discovery_timer.cancel()
 
     def _write(self, topic, data):
         self._writer.write(topic, self.get_clock().now().nanoseconds, data)

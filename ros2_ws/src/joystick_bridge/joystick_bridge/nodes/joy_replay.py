@@ -67,6 +67,8 @@ class JoyReplay(Node):
     def destroy_node(self):
         self._stop.set()
         self._thread.join(timeout=2.0)
+        if not self.done.done():
+            sys.stderr.write(f'joy_replay: stopped after sending {self.sent} messages\n')
         return super().destroy_node()
 
     def _play(self):
