@@ -4,7 +4,7 @@ planner:
   ros__parameters:
     scenario: config/scenarios/fig4_channel.yaml   # the same scene nextage_sim simulates
     condition: C4                 # C1..C5 (DESIGN.md section 1)
-    solver: ipopt                 # CasADi NLP plugin: ipopt or fatrop (C5 runs bonmin)
+    solver: ''                    # CasADi plugin; '': the condition's own (ipopt; bonmin for C5)
     regularise: false             # add the regulariser towards the demonstration
     settings_file: ''             # pushing settings YAML (config/pushing.yaml shape); '': defaults
     control_weight: 1.0           # w_u of the running cost w_u ||u||^2 dt

@@ -50,6 +50,7 @@ PARAMETERS = {
     'capture_distance': (0.02, 'the trigger snaps the pusher onto a face this near (m)'),
     'idle_threshold': (0.05, 'axis value below which the stick counts as centred'),
     'idle_timeout_s': (3.0, 'a demonstration ends when /joy has been silent this long (s)'),
+    'input_latency_s': (0.03, 'updates wait this long for /joy messages in transit (s)'),
     'output_dir': ('out/demonstrations', 'where demonstration files go; empty: not written'),
     'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
@@ -73,6 +74,8 @@ class HeuristicModelNode(Node):
             capture_distance=parameters['capture_distance'],
             idle_threshold=parameters['idle_threshold'])
         self._idle_timeout = parameters['idle_timeout_s']
+        require(parameters['input_latency_s'] >= 0.0, 'input_latency_s must not be negative')
+        self._input_latency = parameters['input_latency_s']
         self._output_dir = Path(parameters['output_dir']) if parameters['output_dir'] else None
         self._frame_id = parameters['frame_id']
         self.demonstrations_published = 0
@@ -94,6 +97,7 @@ class HeuristicModelNode(Node):
         self._heuristic = JoystickHeuristic(self._scenario, self._mapping)
         self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
         self._start = None             # monotonic s of the first /joy of this demonstration
+        self._first_stamp = None       # header stamp (s) of that /joy, None if unstamped
         self._last_joy = None          # monotonic s of the last valid /joy
         self._next_tick = 0.0          # s since start of the next fixed-rate update
         self._path = []                # pusher positions for the preview
@@ -114,30 +118,46 @@ class HeuristicModelNode(Node):
                 return   # the end press of the last demonstration is still held
             self._waiting_for_release = False
         now = time.monotonic()
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
         if self._start is None:
             self._start = now
+            self._first_stamp = stamp if stamp > 0.0 else None
             self._shown = (self._heuristic, self._path)
             self.get_logger().info('demonstration started')
-        self._inputs.append((now - self._start, axes, buttons))
+        # The publisher's stamps keep the sender's timing (joy_replay: the recording's);
+        # unstamped /joy falls back to the arrival time.
+        if self._first_stamp is not None and stamp > 0.0:
+            at = stamp - self._first_stamp
+        else:
+            at = now - self._start
+        if self._inputs:
+            at = max(at, self._inputs[-1][0])
+        self._inputs.append((at, axes, buttons))
         self._last_joy = now
 
     def _step(self):
         """Run every update due by now on the fixed grid, even if this timer fired late.
 
-        Each update at t_k = k / rate_hz holds the last /joy that had arrived by t_k (the
-        offline ``demonstration_from_joy_samples`` does the same with bag times), so a
-        stalled executor changes nothing but when the demonstration comes out.
+        The update at t_k = k / rate_hz holds the last /joy sent by t_k (message times from
+        the header stamps, relative to the first message), as the offline
+        ``demonstration_from_joy_samples`` does with bag times; a message sent up to half a
+        period after t_k still counts for it, so sender jitter on a /joy stream as regular
+        as the updates (a recording) cannot move it to the next update. Updates run
+        ``input_latency_s`` late, for the messages in transit. A stalled executor changes
+        nothing but when the demonstration comes out.
         """
         if self._start is None:
             return
         now = time.monotonic()
-        elapsed = now - self._start
-        while self._next_tick <= elapsed and not self._heuristic.finished:
-            while len(self._inputs) > 1 and self._inputs[1][0] <= self._next_tick:
+        period = 1.0 / self._mapping.rate_hz
+        due = now - self._start - self._input_latency - period / 2.0
+        while self._next_tick <= due and not self._heuristic.finished:
+            while len(self._inputs) > 1 and \
+                    self._inputs[1][0] <= self._next_tick + period / 2.0:
                 self._inputs.popleft()
             _, axes, buttons = self._inputs[0]
             self._heuristic.step(axes, buttons, self._next_tick)
-            self._next_tick += 1.0 / self._mapping.rate_hz
+            self._next_tick += period
         self._path.append(tuple(self._heuristic.pusher_xy))
         if self._heuristic.finished:
             self._finish('end button')

@@ -58,7 +58,7 @@ from shared_autonomy_planner.trajectories import (
 PARAMETERS = {
     'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
     'condition': ('C4', 'experimental condition C1..C5'),
-    'solver': ('ipopt', 'NLP solver plugin of CasADi (ipopt, fatrop; C5 uses bonmin)'),
+    'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
     'settings_file': ('', 'pushing settings YAML (shape of config/pushing.yaml); empty: the '
                           'built-in defaults; the weights below override it'),
@@ -125,7 +125,8 @@ class PlannerNode(Node):
         self._worker = threading.Thread(target=self._work, name='planner-solve', daemon=True)
         self._worker.start()
         self._publish_status(True, 'ready', stage='ready')
-        self.get_logger().info(f'planning under {self._condition.name} with {self._solver}')
+        self.get_logger().info(f'planning under {self._condition.name} with '
+                               f'{self._solver or "its default solver"}')
 
     # Executor callbacks: validate, convert, hand over; never block.
 
@@ -181,7 +182,7 @@ class PlannerNode(Node):
         try:
             demonstration = demonstration_from_push_motion(motion)
             plan = plan_push(self._scenario, demonstration, self._condition,
-                             solver=self._solver, settings=self._settings)
+                             solver=self._solver or None, settings=self._settings)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
@@ -239,7 +240,7 @@ class PlannerNode(Node):
         values = {
             'stage': stage,
             'condition': self._condition.name,
-            'solver': stats.solver if stats is not None else self._solver,
+            'solver': stats.solver if stats is not None else (self._solver or 'default'),
             'success': ok and stage == 'done',
             'iterations': stats.iterations if stats is not None else '',
             'solve_time_s': stats.solve_time_s if stats is not None else '',
