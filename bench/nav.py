@@ -95,9 +95,9 @@ VARIANTS = {
     'ours, radii 0.04..0.12 m': lambda: _ours(world={'min_radius': 0.04, 'max_radius': 0.12}),
     'paper-like': lambda: _paper(),
     'paper-like, success = verified': lambda: _paper(solver={'success_criterion': 'verified'}),
-    'paper-like, cost ||u||^2': lambda: _paper(problem={'cost_form': 'squared'}),
     'paper-like, squared clearance': lambda: _paper(problem={'obstacle_form': 'squared'}),
-    'paper-like, IPOPT max_iter 3000': lambda: _paper(solver={'ipopt_max_iter': 3000}),
+    'paper-like, IPOPT max_iter 100': lambda: _paper(solver={'ipopt_max_iter': 100}),
+    'paper-like, fatrop': lambda: _paper(solver={'default_solver': 'fatrop'}),
     'paper-like, 20 knots': lambda: _paper(world={'knots': 20}),
     'paper-like, radii 0.04..0.12 m': lambda: _paper(
         world={'min_radius': 0.04, 'max_radius': 0.12}),

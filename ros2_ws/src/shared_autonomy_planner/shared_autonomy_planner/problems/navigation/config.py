@@ -165,10 +165,13 @@ def config_to_mapping(config):
 
 
 # The paper-like choices (see docs/readme/navigation.md, sensitivity study); also written
-# as config/navigation_paper.yaml.
+# as config/navigation_paper.yaml. The printed psi = ||u|| is not among them: IPOPT fails
+# on it from either seed (its gradient is undefined at u = 0), which the paper's C2 and C3
+# rates rule out.
 PAPER_OVERRIDES = {
-    'problem': {'cost_form': 'norm', 'obstacle_form': 'distance', 'clearance_margin': 0.0},
-    'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged'},
+    'problem': {'obstacle_form': 'distance', 'clearance_margin': 0.0},
+    'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged',
+               'warm_mu_init': 0.1, 'warm_bound_push': 0.01, 'ipopt_max_iter': 500},
     'corridor': {'enabled': False},
 }
 
