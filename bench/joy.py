@@ -129,12 +129,21 @@ def bench_bridge(context, coalesce_ms, events, period_s):
             listener.close()
             stop(bridge)
     latencies = []
+    seen = set()
     for receipt_ns, message in listener.received:
         index = round(message.axes[0] * 32767) - SEQUENCE_BASE
         if 0 <= index < events:
             latencies.append(receipt_ns - written[index])
+            seen.add(index)
+    # How long after each missing event the next one was written (a short gap: both
+    # were in the bridge's buffer at one read).
+    next_write_gaps = [(written[i + 1] - written[i]) * 1e-6 for i in range(events - 1)
+                       if i not in seen]
+    # An event read together with a later one is superseded: the message carries the
+    # newer state (the point of coalescing), so its own value never appears.
     return {'coalesce_interval_ms': coalesce_ms, 'events': events,
-            'lost': events - len(latencies), **percentiles_ms(latencies)}
+            'superseded': events - len(latencies),
+            'superseded_next_write_gap_ms': next_write_gaps, **percentiles_ms(latencies)}
 
 
 def write_bench_bag(path, rate_hz, count):
@@ -175,6 +184,7 @@ def bench_replay(context, rate_hz, count):
         publish_errors.append(sent_gap - recorded_gap)
     return {
         'rate_hz': rate_hz, 'messages': count, 'received': len(by_index),
+        'lost': count - len(by_index),
         'exit_ok': 'replay finished' in output,
         'receipt_abs_error': percentiles_ms(np.abs(receipt_errors)),
         'publish_abs_error': percentiles_ms(np.abs(publish_errors)),
@@ -188,43 +198,92 @@ def machine():
             'rmw': os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}
 
 
+def median_of(rows, *keys):
+    values = []
+    for row in rows:
+        for key in keys:
+            row = row[key]
+        values.append(row)
+    return float(np.median(values))
+
+
+def summarise(runs, kind, key, value_keys):
+    """Per configuration: the median over runs of each statistic, and every run's value."""
+    summary = []
+    for position, first in enumerate(runs[0][kind]):
+        rows = [run[kind][position] for run in runs]
+        entry = {key: first[key]}
+        for name, path in value_keys.items():
+            entry[name] = median_of(rows, *path)
+            entry[name + '_runs'] = [median_of([row], *path) for row in rows]
+        summary.append(entry)
+    return summary
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--events', type=int, default=500, help='js_events per bridge run')
     parser.add_argument('--seconds', type=float, default=5.0, help='length of each replay bag')
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='runs of everything; the table shows medians over runs')
     args = parser.parse_args()
     context = Context()
     rclpy.init(context=context)
+    runs = []
     try:
-        bridge = [bench_bridge(context, coalesce, args.events, period_s=0.01)
-                  for coalesce in (1, 0)]
-        replay = [bench_replay(context, rate, int(rate * args.seconds))
-                  for rate in (100.0, 1000.0)]
+        for _ in range(args.repeats):
+            runs.append({
+                'load_average_1min': os.getloadavg()[0],
+                'bridge_latency': [bench_bridge(context, coalesce, args.events, period_s=0.01)
+                                   for coalesce in (1, 0)],
+                'replay_timing': [bench_replay(context, rate, int(rate * args.seconds))
+                                  for rate in (100.0, 1000.0)]})
     finally:
         context.try_shutdown()
+    bridge = summarise(runs, 'bridge_latency', 'coalesce_interval_ms', {
+        'p50_ms': ('p50_ms',), 'p99_ms': ('p99_ms',), 'max_ms': ('max_ms',),
+        'superseded': ('superseded',)})
+    replay = summarise(runs, 'replay_timing', 'rate_hz', {
+        'receipt_p50_ms': ('receipt_abs_error', 'p50_ms'),
+        'receipt_p99_ms': ('receipt_abs_error', 'p99_ms'),
+        'publish_p50_ms': ('publish_abs_error', 'p50_ms'),
+        'publish_p99_ms': ('publish_abs_error', 'p99_ms'),
+        'lost': ('lost',)})
+    for entry, row in zip(replay, runs[0]['replay_timing'], strict=True):
+        entry['messages'] = row['messages']
     results = {'machine': machine(),
                'date_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
-               'bridge_latency': bridge, 'replay_timing': replay,
+               'repeats': args.repeats, 'bridge_events': args.events,
+               'replay_seconds': args.seconds,
+               'summary': {'bridge_latency': bridge, 'replay_timing': replay},
+               'runs': runs,
                'targets': {'bridge_p99_ms': 5.0, 'replay_100hz_p99_ms': 2.0}}
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=2) + '\n')
 
+    loads = ', '.join(f'{run["load_average_1min"]:.2f}' for run in runs)
     print(f'machine: {results["machine"]["platform"]}, {results["machine"]["cpus"]} cpus, '
-          f'load {results["machine"]["load_average_1min"]:.2f}')
-    print('\njoy_bridge latency, FIFO write -> /joy receipt (ms)')
-    print(f'{"coalesce_interval_ms":>20} {"events":>7} {"lost":>5} {"p50":>7} {"p99":>7} '
-          f'{"max":>7}')
+          f'1-min load at the start of each run: {loads}')
+    print(f'medians over {args.repeats} runs (superseded, lost: totals over the runs); '
+          'at the right, the p99 of each run')
+    print('\njoy_bridge latency, FIFO write -> /joy receipt (ms), '
+          f'{args.events} events at 100 Hz per run')
+    print(f'{"coalesce_interval_ms":>20} {"superseded":>10} {"p50":>7} {"p99":>7} {"max":>7}'
+          '  p99 per run')
     for row in bridge:
-        print(f'{row["coalesce_interval_ms"]:>20} {row["events"]:>7} {row["lost"]:>5} '
-              f'{row["p50_ms"]:>7.3f} {row["p99_ms"]:>7.3f} {row["max_ms"]:>7.3f}')
-    print('\njoy_replay timing error |actual - recorded inter-arrival| (ms)')
-    print(f'{"rate":>7} {"msgs":>6} {"recv":>6} {"receipt p50":>12} {"receipt p99":>12} '
-          f'{"publish p50":>12} {"publish p99":>12}')
+        print(f'{row["coalesce_interval_ms"]:>20} {sum(row["superseded_runs"]):>10.0f} '
+              f'{row["p50_ms"]:>7.3f} '
+              f'{row["p99_ms"]:>7.3f} {row["max_ms"]:>7.3f}  '
+              + ' '.join(f'{value:.3f}' for value in row['p99_ms_runs']))
+    print('\njoy_replay timing error |actual - recorded inter-arrival| (ms), '
+          f'{args.seconds:g} s bags')
+    print(f'{"rate":>7} {"msgs":>6} {"lost":>5} {"receipt p50":>12} {"receipt p99":>12} '
+          f'{"publish p50":>12} {"publish p99":>12}  receipt p99 per run')
     for row in replay:
-        receipt, publish = row['receipt_abs_error'], row['publish_abs_error']
-        print(f'{row["rate_hz"]:>5.0f}Hz {row["messages"]:>6} {row["received"]:>6} '
-              f'{receipt["p50_ms"]:>12.3f} {receipt["p99_ms"]:>12.3f} '
-              f'{publish["p50_ms"]:>12.3f} {publish["p99_ms"]:>12.3f}')
+        print(f'{row["rate_hz"]:>5.0f}Hz {row["messages"]:>6} {sum(row["lost_runs"]):>5.0f} '
+              f'{row["receipt_p50_ms"]:>12.3f} {row["receipt_p99_ms"]:>12.3f} '
+              f'{row["publish_p50_ms"]:>12.3f} {row["publish_p99_ms"]:>12.3f}  '
+              + ' '.join(f'{value:.3f}' for value in row['receipt_p99_ms_runs']))
     print(f'\nwrote {RESULTS.relative_to(REPO_ROOT)}')
     return 0
 

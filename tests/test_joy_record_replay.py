@@ -252,15 +252,18 @@ def test_replay_without_a_bag_parameter_exits_2(child_env):
 @pytest.mark.parametrize(('params', 'message'), [
     ({'storage': 'rosbag1'}, "storage must be one of ['mcap', 'sqlite3'], got 'rosbag1'"),
     ({'output': '{existing}'}, 'output {existing} exists already; choose a new name'),
+    ({'topics': ['bad name']}, "topics: 'bad name' is not a valid topic name"),
 ])
 def test_record_exits_2_with_one_line_for_bad_input(tmp_path, child_env, params, message):
     existing = tmp_path / 'existing'
     existing.mkdir()
-    params = {name: value.format(existing=existing) for name, value in params.items()}
+    params = {name: value.format(existing=existing) if isinstance(value, str) else value
+              for name, value in params.items()}
     params.setdefault('output', str(tmp_path / 'new'))
     code, _, stderr = run_node('joy_record', params, child_env)
     assert code == 2
     assert stderr.strip() == 'joy_record: error: ' + message.format(existing=existing)
+    assert not (tmp_path / 'new').exists()  # nothing half-created
 
 
 def test_record_without_output_uses_a_timestamped_name(tmp_path, child_env):

@@ -9,11 +9,13 @@ from datetime import datetime
 import importlib
 import sys
 
+from rclpy.exceptions import InvalidTopicNameException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from joystick_bridge.bag_io import BagWriter, JOY_TYPE
-from joystick_bridge.errors import BagError
+from joystick_bridge.errors import BagError, ParameterError
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare, declare_array, STRING_ARRAY
 
@@ -32,13 +34,13 @@ class JoyRecord(Node):
         output = declare(self, 'output', '', 'rosbag2 directory to create; empty: timestamped')
         storage = declare(self, 'storage', 'mcap', 'storage plugin: mcap or sqlite3')
         extra = declare_array(self, 'topics', STRING_ARRAY, 'topics recorded besides /joy')
+        joy_topic = self.resolve_topic_name('joy')
+        self._pending_topics = [name for name in dict.fromkeys(
+            self._resolve(topic) for topic in extra) if name != joy_topic]
         self._writer = BagWriter(output or default_output_name(), storage)
         self._subscriptions_by_topic = {}
         self._warned_topics = set()
-        self._subscribe(self.resolve_topic_name('joy'), JOY_TYPE)
-        self._pending_topics = [name for name in dict.fromkeys(
-            self.resolve_topic_name(topic) for topic in extra) if name not in
-            self._subscriptions_by_topic]
+        self._subscribe(joy_topic, JOY_TYPE)
         if self._pending_topics:
             self._discovery_timer = self.create_timer(_DISCOVERY_PERIOD, self._discover_types)
         self.get_logger().info(
@@ -48,6 +50,12 @@ class JoyRecord(Node):
     def destroy_node(self):
         self._close_bag()
         return super().destroy_node()
+
+    def _resolve(self, topic):
+        try:
+            return self.resolve_topic_name(topic)
+        except (InvalidTopicNameException, _rclpy.RCLError):
+            raise ParameterError(f'topics: {topic!r} is not a valid topic name') from None
 
     def _subscribe(self, topic, msgtype):
         message_class = _message_class(msgtype)
