@@ -15,8 +15,6 @@ import time
 
 from geometry_msgs.msg import Point
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from trajectory_msgs.msg import JointTrajectory
@@ -28,6 +26,7 @@ from shared_autonomy_planner.heuristics.joystick import (
     JoystickHeuristic,
     save_demonstration,
 )
+from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
     declare_parameters,
     EVENT_QOS,
@@ -249,21 +248,7 @@ def _set_orientation(marker, yaw):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = HeuristicModelNode()
-        rclpy.spin(node)
-    except InputError as error:
-        sys.stderr.write(f'heuristic_model: {error}\n')
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('heuristic_model', HeuristicModelNode, args)
 
 
 if __name__ == '__main__':

@@ -15,8 +15,6 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -24,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError, SolveError
+from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
     declare_parameters,
     diagnostic_status,
@@ -273,21 +272,7 @@ def _push_settings(parameters):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        rclpy.spin(node)
-    except InputError as error:
-        sys.stderr.write(f'planner: {error}\n')
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('planner', PlannerNode, args)
 
 
 if __name__ == '__main__':

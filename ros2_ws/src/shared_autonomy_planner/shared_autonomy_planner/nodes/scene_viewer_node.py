@@ -14,13 +14,12 @@ import threading
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.graph_watcher import contact_face
 from shared_autonomy_planner.nodes.messages import (
     declare_parameters,
@@ -177,21 +176,7 @@ def _open_window():
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SceneViewerNode()
-        rclpy.spin(node)
-    except InputError as error:
-        sys.stderr.write(f'scene_viewer: {error}\n')
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('scene_viewer', SceneViewerNode, args)
 
 
 if __name__ == '__main__':
