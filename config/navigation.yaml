@@ -18,6 +18,7 @@ solver:
   bound_push: 0.01
   warm_mu_init: 0.0001
   warm_bound_push: 1.0e-05
+  retry_cold: true
   success_criterion: verified
 corridor:
   enabled: true

@@ -9,5 +9,6 @@ solver:
   warm_mu_init: 0.1
   warm_bound_push: 0.01
   ipopt_max_iter: 500
+  retry_cold: false
 corridor:
   enabled: false

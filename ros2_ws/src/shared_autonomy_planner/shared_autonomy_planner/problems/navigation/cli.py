@@ -29,6 +29,7 @@ def plan_to_dict(scenario, plan):
         'obstacles': scenario.obstacle_count,
         'obstacles_in_nlp': plan.obstacles_in_nlp,
         'corridor_refined': plan.corridor_refined,
+        'retried_cold': plan.retried_cold,
         'heuristic_states': None if plan.heuristic is None else plan.heuristic.states.tolist(),
         'check': plan.check.to_dict(),
     }

@@ -43,6 +43,7 @@ class SolverSettings:
     bound_push: float = 0.01           # how far the seed is moved inside its bounds
     warm_mu_init: float = 1e-4         # the same from a human seed (near a solution)
     warm_bound_push: float = 1e-5
+    retry_cold: bool = True            # a warm solve that does not converge is run again cold
     success_criterion: str = 'verified'
 
 
@@ -171,7 +172,8 @@ def config_to_mapping(config):
 PAPER_OVERRIDES = {
     'problem': {'obstacle_form': 'distance', 'clearance_margin': 0.0},
     'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged',
-               'warm_mu_init': 0.1, 'warm_bound_push': 0.01, 'ipopt_max_iter': 500},
+               'warm_mu_init': 0.1, 'warm_bound_push': 0.01, 'ipopt_max_iter': 500,
+               'retry_cold': False},
     'corridor': {'enabled': False},
 }
 

@@ -30,6 +30,7 @@ class NavPlan:
     heuristic: object              # heuristics.clicks.ClickHeuristic or None
     obstacles_in_nlp: int          # obstacles the (final) NLP held
     corridor_refined: bool         # the corridor left out an obstacle that mattered
+    retried_cold: bool             # a stalled warm solve was run again with the cold barrier
 
 
 def straight_line(start, goal, knots, dt):
@@ -115,9 +116,15 @@ class NavigationPlanner:
         warm = condition.seed == Seed.HUMAN
         solution = self._solve(scenario, indices, condition.regularise, solver, seed, reference,
                                warm)
+        stats, retried = solution.stats, False
+        if warm and not stats.converged and self.config.solver.retry_cold:
+            # The small barrier can stall in a narrow gap; the default one gets through.
+            solution = self._solve(scenario, indices, condition.regularise, solver, seed,
+                                   reference, warm=False)
+            stats, retried = _summed(stats, solution.stats), True
         check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
                             self.config.verify)
-        stats, refined = solution.stats, False
+        refined = False
         if not check.passed and len(indices) < scenario.obstacle_count \
                 and check.worst_obstacle not in set(indices.tolist()):
             # The corridor left out an obstacle the plan now hits: solve again with all.
@@ -128,10 +135,10 @@ class NavigationPlanner:
             check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
                                 self.config.verify)
         return self._result(condition, solution, stats, check, scenario, seed, heuristic,
-                            len(indices), refined)
+                            len(indices), refined, retried)
 
     def _result(self, condition, solution, stats, check, scenario, seed, heuristic,
-                obstacles_in_nlp, refined):
+                obstacles_in_nlp, refined, retried):
         if self.config.solver.success_criterion == 'converged':
             success = stats.converged
         else:
@@ -147,4 +154,5 @@ class NavigationPlanner:
             success=bool(success), failure_reason=reason, condition=condition.name,
             stats=stats, dt=scenario.dt, states=solution.states, controls=solution.controls,
             effort=effort, check=check, seed_states=seed[0], heuristic=heuristic,
-            obstacles_in_nlp=int(obstacles_in_nlp), corridor_refined=refined)
+            obstacles_in_nlp=int(obstacles_in_nlp), corridor_refined=refined,
+            retried_cold=retried)

@@ -33,7 +33,7 @@ def run_trial(planner, seed, trial, conditions, solver=None):
             'solver_status': plan.stats.status, 'iterations': plan.stats.iterations,
             'solve_time_s': plan.stats.solve_time_s, 'cost': plan.stats.cost,
             'effort': plan.effort, 'obstacles_in_nlp': plan.obstacles_in_nlp,
-            'corridor_refined': plan.corridor_refined,
+            'corridor_refined': plan.corridor_refined, 'retried_cold': plan.retried_cold,
             'min_segment_clearance': _finite_or_none(plan.check.min_segment_clearance),
         })
     record = {'trial': trial, 'seed': seed, 'attempt': world.attempt,
