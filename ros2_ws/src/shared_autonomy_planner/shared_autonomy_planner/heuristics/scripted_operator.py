@@ -166,8 +166,13 @@ class ScriptedOperator:
         def local_of(point):
             return rotation(heuristic.box_pose[2]).T @ (point - heuristic.box_pose[:2])
 
+        workspace = self.scenario.workspace
+        inner_lower = np.array(workspace.lower) + self.profile.arrive_tolerance
+        inner_upper = np.array(workspace.upper) - self.profile.arrive_tolerance
+
         def world_of(local):
-            return heuristic.box_pose[:2] + rotation(heuristic.box_pose[2]) @ local
+            point = heuristic.box_pose[:2] + rotation(heuristic.box_pose[2]) @ local
+            return np.clip(point, inner_lower, inner_upper)   # the pusher cannot leave it
 
         start_local = local_of(heuristic.pusher_xy)
         target_local = half[face % 2] * FACE_NORMALS[face]

@@ -27,7 +27,10 @@ Start, goal, workspace and dt are bounds and parameters; walls are parameter slo
 (unused slots are parked far away with radius 0), so one shape serves many scenes.
 """
 
+import contextlib
 from dataclasses import dataclass
+import os
+import sys
 import time
 
 import casadi as ca
@@ -58,6 +61,23 @@ class NlpSolution:
     forces: np.ndarray         # (K, 4, 2): (f_n, f_t) per face
     stats: SolverStats
     iterations_per_step: tuple  # homotopy steps (one entry when there is none)
+
+
+@contextlib.contextmanager
+def _native_stdout_silenced(active):
+    """Bonmin's node log ignores its log-level options: keep it off our stdout (JSON)."""
+    if not active:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(os.devnull, 'w') as sink:
+        os.dup2(sink.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 class _Layout:
@@ -280,13 +300,17 @@ class PushNlp:
         if self.shape.modes == 'binary':
             return {'discrete': self.layout.discrete, 'print_time': False,
                     'bonmin': {'print_level': 0, 'time_limit': solver.bonmin_time_limit_s,
-                               'algorithm': solver.bonmin_algorithm, 'bb_log_level': 0,
-                               'nlp_log_level': 0, 'tol': solver.ipopt_tol}}
+                               'algorithm': solver.bonmin_algorithm,
+                               'bb_log_level': 0, 'nlp_log_level': 0, 'lp_log_level': 0,
+                               'tol': solver.ipopt_tol, 'max_iter': solver.bonmin_node_max_iter,
+                               'obj_scaling_factor': solver.objective_scaling}}
         ipopt = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
                  'max_iter': solver.ipopt_max_iter,
                  'obj_scaling_factor': solver.objective_scaling}
         if warm:
-            ipopt.update({'mu_init': solver.warm_mu_init,
+            mu_init = solver.free_warm_mu_init if self.shape.modes == 'free' \
+                else solver.warm_mu_init
+            ipopt.update({'mu_init': mu_init,
                           'bound_push': solver.warm_bound_push,
                           'bound_frac': solver.warm_bound_push})
         else:
@@ -370,7 +394,8 @@ class PushNlp:
             if dual_x is not None:
                 arguments.update(lam_x0=dual_x, lam_g0=dual_g)
             started = time.perf_counter()
-            result = solver(**arguments)
+            with _native_stdout_silenced(self.shape.modes == 'binary'):
+                result = solver(**arguments)
             elapsed = time.perf_counter() - started
             stats = stats_from_casadi(self.shape.solver if self.shape.modes != 'binary'
                                       else 'bonmin', solver.stats(), float(result['f']),

@@ -90,7 +90,10 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
         else _straight_seed(scenario)
     guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
                               _seed_forces(seed, params, pattern))
-    relaxations = settings.homotopy.relaxations if condition.modes == Modes.FREE else (0.0,)
+    relaxations = (0.0,)
+    if condition.modes == Modes.FREE:
+        relaxations = settings.homotopy.warm_relaxations if condition.seed == Seed.HUMAN \
+            else settings.homotopy.cold_relaxations
     solution = nlp.solve(scenario, guess, relaxations=relaxations,
                          reference=reference if condition.regularise else None,
                          warm=condition.seed == Seed.HUMAN)

@@ -33,7 +33,10 @@ class ProblemSettings:
 class HomotopySettings:
     """Relaxed complementarity ``|f_n * gap| <= eps`` tightened over these steps (free modes)."""
 
-    relaxations: tuple = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)   # m^2/s
+    # from a straight-line seed: start loose (contact at a distance is allowed), tighten
+    cold_relaxations: tuple = (1e-4, 1e-5, 1e-6, 1e-7)   # m^2/s (force x gap)
+    # a human seed is already near complementarity: start at the final relaxation
+    warm_relaxations: tuple = (1e-7,)
 
 
 @dataclass(frozen=True)
@@ -45,10 +48,12 @@ class SolverSettings:
     objective_scaling: float = 1000.0
     ipopt_max_iter: int = 3000
     cold_mu_init: float = 0.1          # barrier start from a straight-line seed
-    warm_mu_init: float = 1e-4         # from a human seed, near a solution
+    warm_mu_init: float = 1e-4         # from a human seed, near a solution (fixed modes)
+    free_warm_mu_init: float = 1e-3    # the same for free modes (complementarity rows)
     warm_bound_push: float = 1e-4
-    bonmin_time_limit_s: float = 120.0     # C5 wall-clock limit
+    bonmin_time_limit_s: float = 60.0      # C5 limit (checked between nodes), s
     bonmin_algorithm: str = 'B-BB'     # NLP-based branch and bound
+    bonmin_node_max_iter: int = 500    # IPOPT iterations per branch-and-bound node
 
 
 @dataclass(frozen=True)
@@ -68,7 +73,7 @@ class CheckSettings:
 class StudySettings:
     """Random scenes of sa-experiment push: the fig4 family with random starts, goal, gap."""
 
-    box_start_x: tuple = (0.37, 0.40)      # m
+    box_start_x: tuple = (0.375, 0.40)     # m
     box_start_y: tuple = (0.05, 0.10)      # m
     goal_x: tuple = (0.49, 0.52)           # m
     goal_y: tuple = (-0.10, -0.03)         # m

@@ -1,0 +1,247 @@
+"""Planning pushes: the CasADi model against the NumPy one, conditions, the check, sa-plan."""
+
+from dataclasses import replace
+import json
+from pathlib import Path
+import subprocess
+
+import casadi as ca
+import numpy as np
+import pytest
+import yaml
+
+from shared_autonomy_planner.conditions import condition_from_name
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.joystick import (
+    demonstration_from_joy_samples,
+    read_joy_session,
+    write_joy_session,
+)
+from shared_autonomy_planner.problems.pushing.check import check_plan
+from shared_autonomy_planner.problems.pushing.model import PushModel
+from shared_autonomy_planner.problems.pushing.physics import (
+    body_twist,
+    contact_jacobian,
+    contact_point,
+    face_gaps,
+    FACE_TANGENTS,
+    PushParams,
+    rotation,
+)
+from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
+SESSION = REPO / 'data' / 'sessions' / 'fig4_a'
+# a short straight push with the pusher touching the -x face and one circle nearby
+STRAIGHT = {
+    'task': 'pushing', 'name': 'straight',
+    'box': {'size': [0.09, 0.09], 'start': [0.40, 0.0, 0.0]},
+    'pusher': {'radius': 0.008, 'start': [0.34, 0.0], 'max_speed': 0.1},
+    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
+    'goal': {'pose': [0.46, 0.01, 0.0]},
+    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
+    'obstacles': [{'center': [0.45, 0.10], 'radius': 0.02}],
+    'horizon': {'knots': 12, 'duration': 2.0},
+}
+
+
+@pytest.fixture(scope='module')
+def fig4_short():
+    """fig4 at 45 knots (tests stay fast; full studies are in bench/push.py)."""
+    scenario = load_push_scenario(FIG4)
+    return replace(scenario, horizon=Horizon(45, scenario.horizon.duration))
+
+
+@pytest.fixture(scope='module')
+def demonstration(fig4_short):
+    return demonstration_from_joy_samples(read_joy_session(SESSION), fig4_short)
+
+
+@pytest.fixture(scope='module')
+def c4_plan(fig4_short, demonstration):
+    return plan_push(fig4_short, demonstration, condition_from_name('C4'))
+
+
+def test_casadi_model_equals_the_numpy_model_on_random_states():
+    params = PushParams(half_size=(0.045, 0.06), limit_radius=0.04, mu_p=0.3,
+                        pusher_radius=0.008)
+    model = PushModel(params)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        box = rng.normal(0.0, [0.1, 0.1, 1.0])
+        pusher = box[:2] + rng.normal(0.0, 0.08, 2)
+        velocity, force = rng.normal(0.0, 0.05, 2), np.abs(rng.normal(0.0, 0.05, 2))
+        gaps, coordinates = face_gaps(box, pusher, params)
+        casadi_gaps, casadi_coordinates = model.face_gaps(box, pusher)
+        np.testing.assert_allclose(np.array(casadi_gaps).ravel(), gaps, atol=1e-12)
+        np.testing.assert_allclose(np.array(casadi_coordinates).ravel(), coordinates,
+                                   atol=1e-12)
+        for face in range(4):
+            twist = body_twist(face, coordinates[face], force, params)
+            np.testing.assert_allclose(
+                np.array(model.body_twist[face](box, pusher, force)).ravel(), twist,
+                atol=1e-12)
+            jacobian = contact_jacobian(contact_point(face, coordinates[face], params))
+            slip = FACE_TANGENTS[face] @ (rotation(box[2]).T @ velocity - jacobian @ twist)
+            assert float(model.slip_velocity[face](box, pusher, velocity, twist)) == \
+                pytest.approx(slip, abs=1e-12)
+        world = np.array(model.world_twist(box, ca.DM([0.01, 0.02, 0.3]))).ravel()
+        np.testing.assert_allclose(world[:2], rotation(box[2]) @ [0.01, 0.02], atol=1e-12)
+
+
+def face_runs(faces):
+    runs = []
+    for face in faces:
+        if face >= 0 and (not runs or runs[-1] != face):
+            runs.append(int(face))
+    return runs
+
+
+def test_c4_fixes_the_human_faces_and_gives_a_checked_plan(c4_plan, demonstration,
+                                                          fig4_short):
+    assert c4_plan.success, c4_plan.failure_reason
+    assert c4_plan.check.passed and c4_plan.stats.converged
+    assert face_runs(c4_plan.face) == [1, 2]
+    reference = demonstration.resampled(46)
+    np.testing.assert_array_equal(c4_plan.face[:-1] >= 0, reference.face[:-1] >= 0)
+    goal = np.array(fig4_short.goal.pose)
+    assert np.linalg.norm(c4_plan.box_pose[-1, :2] - goal[:2]) <= 0.01
+    lower, upper = fig4_short.workspace.lower, fig4_short.workspace.upper
+    assert np.all(c4_plan.pusher_xy >= np.array(lower) - 1e-6)
+    assert np.all(c4_plan.pusher_xy <= np.array(upper) + 1e-6)
+
+
+def test_the_check_rejects_a_plan_whose_box_does_not_follow_the_pusher(c4_plan, fig4_short):
+    params = PushParams.from_scenario(fig4_short)
+    moved = c4_plan.box_pose.copy()
+    moved[10:, 1] += 0.005    # the box jumps sideways with nothing pushing it
+
+    class Plan:
+        box_pose = moved
+        pusher_xy = c4_plan.pusher_xy
+        pusher_velocity = c4_plan.pusher_velocity[:-1]
+        face = c4_plan.face[:-1]
+        forces = c4_plan.forces[:-1]
+
+    report = check_plan(fig4_short, params, Plan, replace_check_defaults())
+    assert not report.passed
+    assert 'box_step_position' in report.failure
+
+
+def replace_check_defaults():
+    from shared_autonomy_planner.problems.pushing.settings import CheckSettings
+    return CheckSettings()
+
+
+def test_the_check_rejects_a_pusher_inside_a_wall(c4_plan, fig4_short):
+    params = PushParams.from_scenario(fig4_short)
+    wall = np.array(fig4_short.obstacles[0].center)
+    pusher = c4_plan.pusher_xy.copy()
+    pusher[-1] = wall
+
+    class Plan:
+        box_pose = c4_plan.box_pose
+        pusher_xy = pusher
+        pusher_velocity = c4_plan.pusher_velocity[:-1]
+        face = c4_plan.face[:-1]
+        forces = c4_plan.forces[:-1]
+
+    report = check_plan(fig4_short, params, Plan, replace_check_defaults())
+    assert not report.passed
+    failing = {item.name for item in report.items if not item.passed}
+    assert 'pusher_wall_overlap' in failing
+
+
+def test_c3_from_the_human_seed_with_free_modes_gives_a_checked_plan(fig4_short,
+                                                                   demonstration):
+    plan = plan_push(fig4_short, demonstration, condition_from_name('C3'))
+    assert plan.success, plan.failure_reason
+    assert face_runs(plan.face) == [1, 2]
+
+
+def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
+    scenario = load_push_scenario(STRAIGHT)
+    plan = plan_push(scenario, None, condition_from_name('C1'))
+    assert plan.success, plan.failure_reason
+    assert len(plan.iterations_per_step) > 1       # the homotopy ran
+    assert face_runs(plan.face) == [2]             # pushed from behind, on the -x face
+    assert plan.box_pose[-1, 0] > 0.45
+
+
+def test_c5_is_solved_by_bonmin_and_reports_honestly_under_its_time_limit():
+    from shared_autonomy_planner.problems.pushing.settings import PushSettings, SolverSettings
+    scenario = load_push_scenario({**STRAIGHT, 'horizon': {'knots': 3, 'duration': 1.5}})
+    settings = PushSettings(solver=SolverSettings(bonmin_time_limit_s=5.0))
+    plan = plan_push(scenario, None, condition_from_name('C5'), settings=settings)
+    assert plan.stats.solver == 'bonmin'
+    assert plan.success == (plan.stats.converged and plan.check.passed)
+    if not plan.success:
+        assert plan.failure_reason
+
+
+def test_conditions_that_need_a_demonstration_say_so():
+    scenario = load_push_scenario(STRAIGHT)
+    with pytest.raises(InputError, match='needs a demonstration'):
+        plan_push(scenario, None, condition_from_name('C4'))
+    with pytest.raises(InputError, match='bonmin'):
+        plan_push(scenario, None, condition_from_name('C5'), solver='ipopt')
+
+
+def sa_plan(*args, env):
+    return subprocess.run(['sa-plan', *map(str, args)], capture_output=True, text=True,
+                          env=env, timeout=300)
+
+
+def test_sa_plan_prints_the_pushing_json(tmp_path, child_env):
+    document = yaml.safe_load(FIG4.read_text())
+    document['horizon']['knots'] = 45
+    document['operator'] = {'session': str(SESSION)}
+    path = tmp_path / 'fig4_45.yaml'
+    path.write_text(yaml.safe_dump(document))
+    result = sa_plan(path, '--condition', 'C4', '--json', '--plot', tmp_path / 'c4.png',
+                     env=child_env)
+    assert result.returncode == 0, result.stderr
+    plan = json.loads(result.stdout)
+    for key in ('task', 'condition', 'solver', 'success', 'solver_status', 'iterations',
+                'solve_time_s', 'cost', 'dt', 'states', 'controls', 'modes', 'box_pose',
+                'pusher_xy', 'faces'):
+        assert key in plan
+    assert plan['task'] == 'pushing' and plan['success'] and plan['condition'] == 'C4'
+    assert len(plan['states']) == 46 and len(plan['controls']) == 45
+    assert set(plan['modes']) <= {'none', 'stick', 'slide_pos', 'slide_neg'}
+    assert (tmp_path / 'c4.png').stat().st_size > 10_000
+
+
+def bad_scene(tmp_path, change):
+    document = yaml.safe_load(FIG4.read_text())
+    document['operator'] = {'session': str(SESSION)}
+    change(document)
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+@pytest.mark.parametrize(('change', 'message'), [
+    (lambda d: d['goal'].update(pose=[0.48, 0.05, 0.0]), 'inside wall'),
+    (lambda d: d['box'].update(size=[0.0, 0.09]), 'box.size must be positive'),
+    (lambda d: d['friction'].update(pusher_box=-0.3), 'must not be negative'),
+    (lambda d: d['operator'].update(session='/nonexistent/bag'), 'no such session'),
+])
+def test_sa_plan_exits_2_with_one_line_on_bad_input(tmp_path, child_env, change, message):
+    result = sa_plan(bad_scene(tmp_path, change), '--condition', 'C4', env=child_env)
+    assert result.returncode == 2
+    assert message in result.stderr and result.stderr.count('\n') == 1
+    assert result.stdout == ''
+
+
+def test_sa_plan_exits_2_on_a_session_without_trigger_presses(tmp_path, child_env):
+    samples = [(i / 50, (-0.5, 0.0, 0.0), (0, 0)) for i in range(60)] + [
+        (1.2, (0.0, 0.0, 0.0), (0, 1))]
+    write_joy_session(tmp_path / 'no_trigger', samples)
+    path = bad_scene(tmp_path, lambda d: d['operator'].update(
+        session=str(tmp_path / 'no_trigger')))
+    result = sa_plan(path, '--condition', 'C2', env=child_env)
+    assert result.returncode == 2
+    assert 'no trigger presses' in result.stderr
