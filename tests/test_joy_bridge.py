@@ -87,6 +87,7 @@ def test_absent_device_is_reported_once_and_picked_up_when_it_appears(
     fifo = tmp_path / 'js0'
     bridge = start_node('joy_bridge', {'dev': str(fifo), 'autorepeat_rate': 20.0}, child_env)
     node, joy = listener(ros_context, ros_executor)
+    writer = None
     try:
         # Several retries go by with the device absent.
         spin_until(ros_executor, lambda: False, 2.5)
@@ -95,10 +96,15 @@ def test_absent_device_is_reported_once_and_picked_up_when_it_appears(
         writer = FifoWriter(fifo)
         writer.write(init_events([0, -32767], [1]))
         assert wait_for(ros_executor, joy, [0.0, 1.0], [1])
-        writer.close()
+        # Stopped while the trigger is held: its last message releases everything.
+        code, output = stop_node(bridge)
+        assert wait_for(ros_executor, joy, [0.0, 0.0], [0])
     finally:
         node.destroy_node()
-        code, output = stop_node(bridge)
+        if writer is not None:
+            writer.close()
+        if bridge.poll() is None:
+            code, output = stop_node(bridge)
     assert code == 0, output
     assert output.count('does not exist') == 1, output
 

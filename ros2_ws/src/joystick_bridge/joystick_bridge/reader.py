@@ -70,9 +70,15 @@ class JoystickReader:
         return PollResult(tuple(snapshots), tuple(notices))
 
     def close(self):
-        if self._device is not None:
-            self._device.close()
-            self._device = None
+        """Close the device; return the released state to publish last, or None."""
+        if self._device is None:
+            return None
+        self._device.close()
+        self._device = None
+        if not (self._state.axes or self._state.buttons):
+            return None
+        self._state.neutral()
+        return self._state.snapshot()
 
     def _try_connect(self, notices):
         now = self._clock()

@@ -8,6 +8,7 @@ The thread is stopped in destroy_node, before the context goes away.
 import sys
 import threading
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
@@ -20,6 +21,7 @@ from joystick_bridge.publish_timing import PublishTimingSettings
 from joystick_bridge.reader import JoystickReader
 
 _POLL_WAIT = 0.1  # s, longest the reader thread blocks before checking for shutdown
+_ACK_TIMEOUT = 2.0  # s to wait for subscribers to acknowledge the last message
 
 
 class JoyBridge(Node):
@@ -56,7 +58,11 @@ class JoyBridge(Node):
     def destroy_node(self):
         self._stop.set()
         self._thread.join(timeout=2.0)
-        self._reader.close()
+        released = self._reader.close()
+        if released is not None:
+            # Nothing downstream should keep a held trigger after the bridge is gone.
+            self._publish(*released)
+            self._publisher.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT))
         return super().destroy_node()
 
     def _read_loop(self):

@@ -8,6 +8,7 @@ sticks and buttons first and restores the terminal's settings.
 
 import sys
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import Joy
@@ -29,6 +30,7 @@ from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare
 
 _QUIT_KEYS = ('\x03', '\x04')  # Ctrl-C, Ctrl-D
+_ACK_TIMEOUT = 2.0  # s to wait for subscribers to acknowledge the last message
 
 
 class KeyJoy(Node):
@@ -73,6 +75,8 @@ class KeyJoy(Node):
         if self.done.done():
             return
         self._publish((0.0,) * AXIS_COUNT, (0,) * BUTTON_COUNT)
+        # The process ends next: make sure the released state has reached subscribers.
+        self._publisher.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT))
         self._restore_terminal()
         self.done.set_result(True)
 
