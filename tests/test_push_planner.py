@@ -245,3 +245,17 @@ def test_sa_plan_exits_2_on_a_session_without_trigger_presses(tmp_path, child_en
     result = sa_plan(path, '--condition', 'C2', env=child_env)
     assert result.returncode == 2
     assert 'no trigger presses' in result.stderr
+
+
+def test_config_pushing_yaml_holds_the_built_in_defaults():
+    from shared_autonomy_planner.problems.pushing.settings import (
+        load_push_settings, PushSettings)
+    assert load_push_settings(REPO / 'config' / 'pushing.yaml') == PushSettings()
+
+
+def test_unknown_settings_are_refused(tmp_path):
+    from shared_autonomy_planner.problems.pushing.settings import load_push_settings
+    path = tmp_path / 'settings.yaml'
+    path.write_text('solver: {ipopt_tolerance: 1.0e-6}\n')
+    with pytest.raises(InputError, match='unknown setting solver.ipopt_tolerance'):
+        load_push_settings(path)

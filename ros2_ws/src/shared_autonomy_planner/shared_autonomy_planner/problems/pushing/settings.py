@@ -74,11 +74,11 @@ class StudySettings:
     """Random scenes of sa-experiment push: the fig4 family with random starts, goal, gap."""
 
     box_start_x: tuple = (0.375, 0.40)     # m
-    box_start_y: tuple = (0.05, 0.10)      # m
+    box_start_y: tuple = (0.05, 0.09)      # m
     goal_x: tuple = (0.49, 0.52)           # m
     goal_y: tuple = (-0.10, -0.03)         # m
     gap_width: tuple = (0.13, 0.16)        # m between the wall circles' centres minus radii
-    c5_knots: int = 20                     # C5 (bonmin) runs at this horizon in the study
+    c5_knots: int = 8                      # C5 (bonmin) runs at this horizon in the study
 
 
 @dataclass(frozen=True)

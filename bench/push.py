@@ -1,0 +1,207 @@
+"""Pushing benchmark: the issue-5 targets on fig4_channel, C5's horizon scan, random scenes.
+
+Run from the repository root with env.sh sourced:
+
+    python bench/push.py [--trials 50] [--jobs 2] [--c1-trials 50] [--c5-limit 60]
+
+Prints tables and writes bench/results/push.json (and the study's trials, summary and
+figures under bench/results/push_study/). Times are wall-clock on a shared machine:
+compare ratios measured in the same run.
+"""
+
+import argparse
+from dataclasses import replace
+import datetime
+import json
+import os
+from pathlib import Path
+import platform
+import statistics
+import sys
+import time
+from types import SimpleNamespace
+
+from shared_autonomy_planner.conditions import condition_from_name
+from shared_autonomy_planner.experiments import push as study
+from shared_autonomy_planner.heuristics.joystick import (
+    demonstration_from_joy_samples,
+    read_joy_session,
+)
+from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
+from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
+from shared_autonomy_planner.problems.pushing.settings import PushSettings, SolverSettings
+
+REPO = Path(__file__).resolve().parents[1]
+FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
+SESSIONS = ('fig4_a', 'fig4_b')
+FIG4_CONDITIONS = ('C1', 'C2', 'C3', 'C4', 'C4+reg', 'C1+fixed')
+C4_REPEATS = 5
+STRAIGHT = {
+    'task': 'pushing', 'name': 'straight',
+    'box': {'size': [0.09, 0.09], 'start': [0.40, 0.0, 0.0]},
+    'pusher': {'radius': 0.008, 'start': [0.34, 0.0], 'max_speed': 0.1},
+    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
+    'goal': {'pose': [0.46, 0.01, 0.0]},
+    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
+    'obstacles': [{'center': [0.45, 0.10], 'radius': 0.02}],
+    'horizon': {'knots': 12, 'duration': 2.0},
+}
+
+
+def condition(name):
+    preset, switches = study.STUDY_CONDITIONS[name]
+    return condition_from_name(preset, **switches)
+
+
+def fig4_block():
+    scenario = load_push_scenario(FIG4)
+    rows = []
+    for session in SESSIONS:
+        demonstration = demonstration_from_joy_samples(
+            read_joy_session(REPO / 'data' / 'sessions' / session), scenario)
+        for name in FIG4_CONDITIONS:
+            started = time.perf_counter()
+            plan = plan_push(scenario, demonstration, condition(name))
+            wall = time.perf_counter() - started
+            times = [plan.stats.solve_time_s]
+            if name == 'C4':   # the NLP is built now: time repeated solves of it
+                times += [plan_push(scenario, demonstration, condition(name)).stats.solve_time_s
+                          for _ in range(C4_REPEATS - 1)]
+            rows.append({'session': session, 'condition': name, 'success': plan.success,
+                         'failure_reason': plan.failure_reason,
+                         'iterations': plan.stats.iterations,
+                         'iterations_per_step': list(plan.iterations_per_step),
+                         'median_solve_time_s': statistics.median(times),
+                         'first_call_wall_time_s': wall})
+            print(f'  fig4 {session} {name:9s} ok={plan.success!s:5s} '
+                  f'it={plan.stats.iterations:5d} t={statistics.median(times):6.2f} s',
+                  flush=True)
+    return rows
+
+
+def c5_scan(limit_s):
+    """C5 (bonmin) and C4 at growing horizons on a straight push and on fig4."""
+    settings = PushSettings(solver=SolverSettings(bonmin_time_limit_s=limit_s))
+    rows = []
+    scenes = (('straight', load_push_scenario(STRAIGHT), (3, 4, 5, 6, 8)),
+              ('fig4_channel', load_push_scenario(FIG4), (6, 10)))
+    for scene_name, scenario, horizons in scenes:
+        samples, _ = ScriptedOperator(scenario, seed=1).record()
+        demonstration = demonstration_from_joy_samples(samples, scenario)
+        for knots in horizons:
+            short = replace(scenario, horizon=Horizon(knots, scenario.horizon.duration))
+            started = time.perf_counter()
+            c5 = plan_push(short, None, condition('C5'), settings=settings)
+            c5_wall = time.perf_counter() - started
+            started = time.perf_counter()
+            c4 = plan_push(short, demonstration, condition('C4'), settings=settings)
+            c4_wall = time.perf_counter() - started
+            finished = c5.stats.converged
+            rows.append({'scene': scene_name, 'knots': knots, 'c5_finished': finished,
+                         'c5_success': c5.success, 'c5_status': c5.stats.status,
+                         'c5_wall_time_s': c5_wall, 'c4_success': c4.success,
+                         'c4_wall_time_s': c4_wall,
+                         'wall_time_ratio_c5_to_c4': c5_wall / c4_wall if finished else None})
+            print(f'  C5 {scene_name:12s} K={knots:2d} finished={finished!s:5s} '
+                  f'{c5.stats.status:16s} {c5_wall:7.1f} s | C4 ok={c4.success!s:5s} '
+                  f'{c4_wall:5.2f} s', flush=True)
+            if not finished:
+                break
+    return rows
+
+
+def random_block(trials, jobs, c1_trials, c5_trials, limit_s):
+    out = REPO / 'bench' / 'results' / 'push_study'
+    names = 'C2,C3,C4,C4+reg,C1+fixed' + (',C5' if c5_trials else '')
+    args = SimpleNamespace(trials=trials, seed=0, out=out, jobs=jobs, conditions=names,
+                           c5_trials=c5_trials, c5_knots=None, settings=None)
+    settings_path = out / 'bench_settings.yaml'
+    out.mkdir(parents=True, exist_ok=True)
+    settings_path.write_text(f'solver: {{bonmin_time_limit_s: {limit_s}}}\n')
+    args.settings = settings_path
+    study.run(args)
+    summary = json.loads((out / 'summary.json').read_text())
+    if c1_trials:
+        c1_out = out / 'c1'
+        study.run(SimpleNamespace(trials=c1_trials, seed=0, out=c1_out, jobs=jobs,
+                                  conditions='C1', c5_trials=0, c5_knots=None,
+                                  settings=None))
+        summary.update(json.loads((c1_out / 'summary.json').read_text()))
+    return summary
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--trials', type=int, default=50)
+    parser.add_argument('--c1-trials', type=int, default=50)
+    parser.add_argument('--c5-trials', type=int, default=3)
+    parser.add_argument('--c5-limit', type=float, default=60.0)
+    parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--skip-random', action='store_true')
+    args = parser.parse_args(argv)
+    machine = {'platform': platform.platform(), 'python': platform.python_version(),
+               'cpus': os.cpu_count(), 'processor': platform.processor() or 'unknown',
+               'date_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
+               'note': 'shared machine (other agents running); wall times are noisy'}
+    print('fig4_channel with the shipped sessions:', flush=True)
+    fig4 = fig4_block()
+    print('C5 horizon scan:', flush=True)
+    scan = c5_scan(args.c5_limit)
+    summary = None
+    if not args.skip_random:
+        print(f'{args.trials} random scenes:', flush=True)
+        summary = random_block(args.trials, args.jobs, args.c1_trials, args.c5_trials,
+                               args.c5_limit)
+    targets = evaluate(fig4, summary)
+    print_tables(fig4, scan, summary, targets)
+    results = {'machine': machine, 'fig4': fig4, 'c5_scan': scan, 'random_summary': summary,
+               'targets': targets}
+    path = REPO / 'bench' / 'results' / 'push.json'
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(results, indent=2))
+    print(f'wrote {path}')
+    return 0
+
+
+def evaluate(fig4, summary):
+    def rows(name):
+        return [row for row in fig4 if row['condition'] == name]
+
+    targets = {
+        'fig4_C1_to_C4_checked': all(row['success'] for name in ('C1', 'C2', 'C3', 'C4')
+                                     for row in rows(name)),
+        'fig4_C2_iterations_le_100': max(row['iterations'] for row in rows('C2')) <= 100,
+        'fig4_C4_iterations_le_30': max(row['iterations'] for row in rows('C4')) <= 30,
+        'fig4_C4_median_solve_lt_1s': max(row['median_solve_time_s']
+                                          for row in rows('C4')) < 1.0,
+    }
+    if summary:
+        targets['random_C4_success_ge_95pct'] = summary['C4']['success_rate'] >= 0.95
+    return targets
+
+
+def print_tables(fig4, scan, summary, targets):
+    print('\n| scene | session | condition | checked plan | iterations | solve time (s) |')
+    print('|---|---|---|---|---|---|')
+    for row in fig4:
+        print(f'| fig4_channel | {row["session"]} | {row["condition"]} | {row["success"]} | '
+              f'{row["iterations"]} | {row["median_solve_time_s"]:.2f} |')
+    print('\n| C5 scene | knots | bonmin finished | C5 wall (s) | C4 wall (s) | ratio |')
+    print('|---|---|---|---|---|---|')
+    for row in scan:
+        ratio = row['wall_time_ratio_c5_to_c4']
+        print(f'| {row["scene"]} | {row["knots"]} | {row["c5_finished"]} | '
+              f'{row["c5_wall_time_s"]:.1f} | {row["c4_wall_time_s"]:.2f} | '
+              f'{"-" if ratio is None else f"{ratio:.0f}x"} |')
+    if summary:
+        print('\n| condition | scenes | success | median iterations | median solve (s) |')
+        print('|---|---|---|---|---|')
+        for name, entry in summary.items():
+            print(f'| {name} | {entry["trials"]} | {100 * entry["success_rate"]:.0f} % | '
+                  f'{entry["median_iterations"]:.0f} | {entry["median_solve_time_s"]:.2f} |')
+    print('\ntargets:', ', '.join(f'{key}={value}' for key, value in targets.items()))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
