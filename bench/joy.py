@@ -139,8 +139,9 @@ def bench_bridge(context, coalesce_ms, events, period_s):
     # were in the bridge's buffer at one read).
     next_write_gaps = [(written[i + 1] - written[i]) * 1e-6 for i in range(events - 1)
                        if i not in seen]
-    # An event read together with a later one is superseded: the message carries the
-    # newer state (the point of coalescing), so its own value never appears.
+    # An event whose value never appears: most likely read together with a later one
+    # (the message carries the newer state, the point of coalescing); a message lost in
+    # transport would look the same here.
     return {'coalesce_interval_ms': coalesce_ms, 'events': events,
             'superseded': events - len(latencies),
             'superseded_next_write_gap_ms': next_write_gaps, **percentiles_ms(latencies)}
