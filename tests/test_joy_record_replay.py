@@ -278,3 +278,19 @@ def test_record_without_output_uses_a_timestamped_name(tmp_path, child_env):
     assert len(bag.name) == len('joy_2026_01_01-12_00_00')
     topics, rows = read_bag(bag)
     assert topics == {'/joy': 'sensor_msgs/msg/Joy'} and rows == []
+
+
+def test_loop_plays_again_until_stopped(tmp_path, ros_context, ros_executor, child_env):
+    bag = write_joy_bag(tmp_path / 'bag', joy_series(5, period_ns=10_000_000))
+    node = make_node(ros_context, ros_executor, 'replay_loop_test')
+    joy = JoyCollector(node)
+    process = start_node('joy_replay', {'bag': str(bag), 'loop': True}, child_env)
+    try:
+        assert spin_until(ros_executor, lambda: len(joy.messages) >= 12, TIMEOUT)
+    finally:
+        code, output = stop_node(process, signal.SIGINT)
+        node.destroy_node()
+    assert code == 0, output
+    counters = [int(m.axes[2]) for m in joy.messages[:12]]
+    assert counters == [0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 0, 1]
+    assert 'joy_replay: stopped after sending' in output
