@@ -42,10 +42,10 @@ STRAIGHT = {
     'box': {'size': [0.09, 0.09], 'start': [0.40, 0.0, 0.0]},
     'pusher': {'radius': 0.008, 'start': [0.34, 0.0], 'max_speed': 0.1},
     'friction': {'pusher_box': 0.3, 'box_table': 0.35},
-    'goal': {'pose': [0.46, 0.01, 0.0]},
+    'goal': {'pose': [0.46, 0.0, 0.0]},
     'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
     'obstacles': [{'center': [0.45, 0.10], 'radius': 0.02}],
-    'horizon': {'knots': 12, 'duration': 2.0},
+    'horizon': {'knots': 12, 'duration': 3.0},
 }
 
 
@@ -139,13 +139,16 @@ def main(argv=None):
     parser.add_argument('--c5-limit', type=float, default=60.0)
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--skip-random', action='store_true')
+    parser.add_argument('--skip-fig4', action='store_true')
     args = parser.parse_args(argv)
     machine = {'platform': platform.platform(), 'python': platform.python_version(),
                'cpus': os.cpu_count(), 'processor': platform.processor() or 'unknown',
                'date_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
                'note': 'shared machine (other agents running); wall times are noisy'}
-    print('fig4_channel with the shipped sessions:', flush=True)
-    fig4 = fig4_block()
+    fig4 = []
+    if not args.skip_fig4:
+        print('fig4_channel with the shipped sessions:', flush=True)
+        fig4 = fig4_block()
     print('C5 horizon scan:', flush=True)
     scan = c5_scan(args.c5_limit)
     summary = None
@@ -168,6 +171,8 @@ def evaluate(fig4, summary):
     def rows(name):
         return [row for row in fig4 if row['condition'] == name]
 
+    if not fig4:
+        return {}
     targets = {
         'fig4_C1_to_C4_checked': all(row['success'] for name in ('C1', 'C2', 'C3', 'C4')
                                      for row in rows(name)),

@@ -41,6 +41,8 @@ from shared_autonomy_planner.solvers.stats import SolverStats, stats_from_casadi
 
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _BIG_GAP = 0.5                       # m, big-M for gaps (far larger than any scene)
+# a pushing interval's midpoint lies on the face only to first order when the box turns
+_MIDPOINT_SLACK = 1e-3               # in units of the (dimensionless) box clearance
 
 
 @dataclass(frozen=True)
@@ -166,6 +168,13 @@ class PushNlp:
         for k in range(1, knots + 1):
             layout.constrain(model.box_clearance(q[k], p[k], self.params.pusher_radius),
                              0.0, np.inf)
+            # and half-way along each interval, so that the pusher cannot cut a corner of
+            # the box between two knots (push_step would see it touch and push there)
+            if shape.modes != 'fixed' or shape.pattern[k - 1][0] < 0:
+                middle_q, middle_p = 0.5 * (q[k - 1] + q[k]), 0.5 * (p[k - 1] + p[k])
+                layout.constrain(model.box_clearance(middle_q, middle_p,
+                                                     self.params.pusher_radius),
+                                 -_MIDPOINT_SLACK, np.inf)
             for slot in range(shape.slots):
                 grown = radii[slot] + problem.clearance_margin
                 layout.constrain(ca.sumsqr(p[k] - centers[:, slot])
