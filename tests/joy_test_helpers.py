@@ -59,10 +59,11 @@ def write_joy_bag(path, series, storage='mcap', version=9, topic='/joy', extra=N
     return write_bag(path, topics, storage, version)
 
 
-def start_node(executable, params, env, extra_args=(), **popen_kwargs):
+def start_node(executable, params, env, params_file=None, **popen_kwargs):
     """Start an installed joystick_bridge executable with ``-p name:=value`` parameters."""
-    arguments = [str(installed_executable('joystick_bridge', executable)), *extra_args,
-                 '--ros-args']
+    arguments = [str(installed_executable('joystick_bridge', executable)), '--ros-args']
+    if params_file is not None:
+        arguments += ['--params-file', str(params_file)]
     for name, value in params.items():
         arguments += ['-p', f'{name}:={_param_text(value)}']
     env = {**env, 'PYTHONFAULTHANDLER': '1'}

@@ -11,7 +11,7 @@ import time
 
 from joy_test_helpers import JoyCollector, run_node, start_node
 import pytest
-from ros_helpers import spin_until
+from ros_helpers import REPO_ROOT, spin_until
 
 TIMEOUT = 30.0
 
@@ -54,8 +54,8 @@ def terminal():
 
 
 def start_key_joy(terminal, env, **params):
-    return start_node('key_joy', params, env, stdin=terminal.slave, stdout=terminal.slave,
-                      stderr=subprocess.PIPE)
+    return start_node('key_joy', params, env, params_file=REPO_ROOT / 'config' / 'key_joy.yaml',
+                      stdin=terminal.slave, stdout=terminal.slave, stderr=subprocess.PIPE)
 
 
 def make_listener(ros_context, ros_executor):

@@ -294,3 +294,23 @@ def test_loop_plays_again_until_stopped(tmp_path, ros_context, ros_executor, chi
     counters = [int(m.axes[2]) for m in joy.messages[:12]]
     assert counters == [0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 0, 1]
     assert 'joy_replay: stopped after sending' in output
+
+
+def test_the_repository_params_files_start_record_and_replay(tmp_path, child_env):
+    from ros_helpers import REPO_ROOT
+
+    bag = write_joy_bag(tmp_path / 'bag', joy_series(3, 1_000_000))
+    replay = start_node('joy_replay', {'bag': str(bag), 'subscriber_timeout': 0.2}, child_env,
+                        params_file=REPO_ROOT / 'config' / 'joy_replay.yaml')
+    output, _ = replay.communicate(timeout=TIMEOUT)
+    assert replay.returncode == 0, output
+    assert 'sent 3 messages' in output
+
+    recorder = start_node('joy_record', {'output': str(tmp_path / 'rec')}, child_env,
+                          params_file=REPO_ROOT / 'config' / 'joy_record.yaml')
+    deadline = time.monotonic() + TIMEOUT
+    while not (tmp_path / 'rec').exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    code, output = stop_node(recorder, signal.SIGTERM)
+    assert code == 0, output
+    assert read_bag(tmp_path / 'rec')[0] == {'/joy': 'sensor_msgs/msg/Joy'}

@@ -10,6 +10,7 @@ versions up to 9); writing produces version 9, as Jazzy does.
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_typestore, Stores
 
@@ -77,8 +78,6 @@ def read_joy_session(path, topic=''):
 
 def serialize_joy(sample):
     """CDR bytes of a sensor_msgs/msg/Joy holding ``sample`` (for writing bags)."""
-    import numpy as np
-
     joy_class = TYPESTORE.types[JOY_TYPE]
     header_class = TYPESTORE.types['std_msgs/msg/Header']
     time_class = TYPESTORE.types['builtin_interfaces/msg/Time']
