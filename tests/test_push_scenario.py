@@ -81,3 +81,12 @@ def test_bad_scenarios_raise_one_line_scenario_errors(change, message):
 def test_a_missing_file_names_the_file(tmp_path):
     with pytest.raises(ScenarioError, match='no such file'):
         load_push_scenario(tmp_path / 'absent.yaml')
+
+
+@pytest.mark.parametrize('name', ['fig4_channel', 'push_straight', 'push_turn'])
+def test_every_shipped_push_scene_loads_inside_the_reach(name):
+    scenario = load_push_scenario(REPO / 'config' / 'scenarios' / f'{name}.yaml')
+    for lo, hi, reach_lo, reach_hi in zip(scenario.workspace.lower, scenario.workspace.upper,
+                                          REACH_LOWER, REACH_UPPER, strict=True):
+        assert reach_lo <= lo < hi <= reach_hi
+    assert scenario.workspace.contains(scenario.pusher.start)
