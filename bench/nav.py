@@ -121,8 +121,8 @@ def sensitivity(trials, jobs):
               f"{100 * summary['C3']['success_rate']:>6.1f} "
               f"{summary['C1']['median_iterations']:>6.0f} {summary['C3']['fit']['m']:>6.2f}",
               flush=True)
-    SENSITIVITY_RESULTS.parent.mkdir(exist_ok=True)
-    SENSITIVITY_RESULTS.write_text(json.dumps(report, indent=2) + '\n')
+        SENSITIVITY_RESULTS.parent.mkdir(exist_ok=True)   # after each variant: long study
+        SENSITIVITY_RESULTS.write_text(json.dumps(report, indent=2) + '\n')
     print(f'wrote {SENSITIVITY_RESULTS}')
     return 0
 
