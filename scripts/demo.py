@@ -116,8 +116,10 @@ def graph_commands(condition, scenario, solver, demonstration_dir):
 
 def replay_command(session):
     # Two subscribers on /joy before the first message: heuristic_model and our watcher.
+    # The recorded stamps carry the recording's timing to heuristic_model exactly, so the
+    # demonstration is the one the session gives offline, whatever the machine's load.
     return NodeCommand('joystick_bridge', 'joy_replay', CONFIG_DIR / 'joy_replay.yaml',
-                       (('bag', session), ('wait_for_subscribers', 2)))
+                       (('bag', session), ('wait_for_subscribers', 2), ('restamp', 'false')))
 
 
 def graph_environment():

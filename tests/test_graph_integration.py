@@ -68,7 +68,7 @@ class Graph:
         from joystick_bridge.nodes.joy_replay import JoyReplay
 
         replay = JoyReplay(context=self.context, parameter_overrides=parameters(
-            bag=str(bag), wait_for_subscribers=2))
+            bag=str(bag), wait_for_subscribers=2, restamp=False))
         self.nodes.append(replay)
         self.executor.add_node(replay)
         return replay
@@ -120,13 +120,14 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(ros_context
     assert watcher.demonstration_time <= watcher.arm_trajectory_time
     assert watcher.plan is not None
     assert {face for _, _, face in watcher.demonstration.contact_phases()} == {1, 2}
-    # Live, the heuristic model gives what it gives offline from the same bag.
+    # Live, from the recorded stamps, the heuristic model gives exactly what it gives
+    # offline from the same bag, however late the executor ran its updates.
     offline = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
     live = watcher.demonstration
-    assert abs(len(live.times) - len(offline.times)) <= 3
-    assert [face for _, _, face in live.contact_phases()] == \
-        [face for _, _, face in offline.contact_phases()]
-    np.testing.assert_allclose(live.box_pose[-1], offline.box_pose[-1], atol=5e-3)
+    assert len(live.times) == len(offline.times)
+    np.testing.assert_array_equal(live.face, offline.face)
+    np.testing.assert_allclose(live.box_pose, offline.box_pose, atol=1e-9)
+    np.testing.assert_allclose(live.pusher_xy, offline.pusher_xy, atol=1e-9)
     assert STATUS_KEYS <= set(status)
     assert status['condition'] == 'C4' and status['success'] == 'true'
     assert int(status['iterations']) > 0 and float(status['solve_time_s']) > 0.0

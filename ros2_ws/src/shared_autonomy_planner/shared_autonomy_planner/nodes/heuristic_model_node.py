@@ -49,7 +49,7 @@ PARAMETERS = {
     'capture_distance': (0.02, 'the trigger snaps the pusher onto a face this near (m)'),
     'idle_threshold': (0.05, 'axis value below which the stick counts as centred'),
     'idle_timeout_s': (3.0, 'a demonstration ends when /joy has been silent this long (s)'),
-    'input_latency_s': (0.03, 'updates wait this long for /joy messages in transit (s)'),
+    'input_latency_s': (0.1, 'with no newer /joy, an update waits this long for one (s)'),
     'output_dir': ('out/demonstrations', 'where demonstration files go; empty: not written'),
     'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
@@ -135,27 +135,34 @@ class HeuristicModelNode(Node):
         self._last_joy = now
 
     def _step(self):
-        """Run every update due by now on the fixed grid, even if this timer fired late.
+        """Run every update on the fixed grid whose input is known, even if this timer is late.
 
         The update at t_k = k / rate_hz holds the last /joy sent by t_k (message times from
         the header stamps, relative to the first message), as the offline
         ``demonstration_from_joy_samples`` does with bag times; a message sent up to half a
         period after t_k still counts for it, so sender jitter on a /joy stream as regular
-        as the updates (a recording) cannot move it to the next update. Updates run
-        ``input_latency_s`` late, for the messages in transit. A stalled executor changes
-        nothing but when the demonstration comes out.
+        as the updates (a recording) cannot move it to the next update. An update runs once
+        a later message has arrived (so nothing in transit can still change it), once the
+        end press is in force, or ``input_latency_s`` after its time when /joy is quiet. A
+        slow executor or transport changes nothing but when the demonstration comes out.
         """
         if self._start is None:
             return
-        now = time.monotonic()
         period = 1.0 / self._mapping.rate_hz
-        due = now - self._start - self._input_latency - period / 2.0
-        while self._next_tick <= due and not self._heuristic.finished:
-            while len(self._inputs) > 1 and \
-                    self._inputs[1][0] <= self._next_tick + period / 2.0:
+        hold = period / 2.0
+        now = time.monotonic()
+        elapsed = now - self._start
+        while not self._heuristic.finished:
+            tick = self._next_tick
+            latest_time, _, latest_buttons = self._inputs[-1]
+            settled = latest_time > tick + hold
+            ends = bool(latest_buttons[self._mapping.end_button]) and latest_time <= tick + hold
+            if not (settled or ends or tick <= elapsed - self._input_latency):
+                break
+            while len(self._inputs) > 1 and self._inputs[1][0] <= tick + hold:
                 self._inputs.popleft()
             _, axes, buttons = self._inputs[0]
-            self._heuristic.step(axes, buttons, self._next_tick)
+            self._heuristic.step(axes, buttons, tick)
             self._next_tick += period
         self._path.append(tuple(self._heuristic.pusher_xy))
         if self._heuristic.finished:
