@@ -37,7 +37,7 @@ world:
   knots: 50
   duration: 1.0
   rrt_iterations: 1500
-  rrt_time_budget_s: 2.0
+  rrt_time_budget_s: 30.0
   rrt_collision_resolution: 0.002
 operator:
   waypoints: 3

@@ -77,7 +77,7 @@ class WorldSettings:
     knots: int = 50
     duration: float = 1.0              # s
     rrt_iterations: int = 1500         # RRT* iterations after which it stops (deterministic)
-    rrt_time_budget_s: float = 2.0     # hard stop if the iterations take longer
+    rrt_time_budget_s: float = 30.0    # safety stop only: hitting it makes worlds depend on load
     rrt_collision_resolution: float = 0.002   # m between collision checks along a motion
 
 
