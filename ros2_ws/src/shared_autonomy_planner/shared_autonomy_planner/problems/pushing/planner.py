@@ -1,6 +1,6 @@
 """``plan_push``: one push under one condition (seed, regulariser, modes), checked."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -112,8 +112,7 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
         failure = f'solver did not converge: {solution.stats.status}'
     elif not report.passed:
         failure = report.failure
-    return PushPlan(**{**plan.__dict__, 'success': failure is None, 'failure_reason': failure,
-                       'check': report})
+    return replace(plan, success=failure is None, failure_reason=failure, check=report)
 
 
 @dataclass(frozen=True)
