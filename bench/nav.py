@@ -99,18 +99,26 @@ VARIANTS = {
     'paper-like, IPOPT max_iter 100': lambda: _paper(solver={'ipopt_max_iter': 100}),
     'paper-like, fatrop': lambda: _paper(solver={'default_solver': 'fatrop'}),
     'paper-like, 20 knots': lambda: _paper(world={'knots': 20}),
+    'paper-like, success = verified, 100 knots': lambda: _paper(
+        solver={'success_criterion': 'verified'}, world={'knots': 100}),
     'paper-like, radii 0.04..0.12 m': lambda: _paper(
         world={'min_radius': 0.04, 'max_radius': 0.12}),
 }
 
 
-def sensitivity(trials, jobs):
-    """Success rates of C1..C3 for every variant, seed 0, printed and written as JSON."""
+def sensitivity(trials, jobs, only=None):
+    """Success rates of C1..C3 for every variant (or those whose name starts with
+    ``only``), seed 0, printed and written as JSON after each variant."""
+    path = SENSITIVITY_RESULTS
+    if only:
+        path = path.with_name(f"nav_sensitivity_{only.replace(' ', '_')}.json")
     report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
                          'shared with other jobs (loaded)',
               'trials': trials, 'seed': 0, 'variants': {}}
     print(f"{'variant':<38} {'C1 %':>6} {'C2 %':>6} {'C3 %':>6} {'C1 it':>6} {'C3 m':>6}")
     for name, make in VARIANTS.items():
+        if only and not name.startswith(only):
+            continue
         config = make()
         rows, _, wall = study(0, trials, jobs, config, progress=False)
         summary = summarise(rows)
@@ -121,9 +129,9 @@ def sensitivity(trials, jobs):
               f"{100 * summary['C3']['success_rate']:>6.1f} "
               f"{summary['C1']['median_iterations']:>6.0f} {summary['C3']['fit']['m']:>6.2f}",
               flush=True)
-        SENSITIVITY_RESULTS.parent.mkdir(exist_ok=True)   # after each variant: long study
-        SENSITIVITY_RESULTS.write_text(json.dumps(report, indent=2) + '\n')
-    print(f'wrote {SENSITIVITY_RESULTS}')
+        path.parent.mkdir(exist_ok=True)   # after each variant: the study is long
+        path.write_text(json.dumps(report, indent=2) + '\n')
+    print(f'wrote {path}')
     return 0
 
 
@@ -134,9 +142,11 @@ def main():
     parser.add_argument('--repeats', type=int, default=3, help='timed solves per world')
     parser.add_argument('--sensitivity', action='store_true',
                         help="run the study of the paper's unstated choices instead")
+    parser.add_argument('--only', default=None,
+                        help='sensitivity: only the variants whose name starts with this')
     args = parser.parse_args()
     if args.sensitivity:
-        return sensitivity(args.trials, args.jobs)
+        return sensitivity(args.trials, args.jobs, args.only)
     report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
                          'shared with other jobs (loaded)',
               'trials': args.trials, 'jobs': args.jobs, 'targets': TARGETS, 'studies': {}}
