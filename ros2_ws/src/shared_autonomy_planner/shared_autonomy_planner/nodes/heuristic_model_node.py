@@ -49,7 +49,7 @@ PARAMETERS = {
     'capture_distance': (0.02, 'the trigger snaps the pusher onto a face this near (m)'),
     'idle_threshold': (0.05, 'axis value below which the stick counts as centred'),
     'idle_timeout_s': (3.0, 'a demonstration ends when /joy has been silent this long (s)'),
-    'input_latency_s': (0.1, 'with no newer /joy, an update waits this long for one (s)'),
+    'input_latency_s': (0.25, 'with no newer /joy, an update waits this long for one (s)'),
     'output_dir': ('out/demonstrations', 'where demonstration files go; empty: not written'),
     'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
