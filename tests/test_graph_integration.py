@@ -3,8 +3,10 @@
 In one process: nextage_sim, heuristic_model, planner and joy_replay of the shipped fig4
 session on one MultiThreadedExecutor (the test's own Context), with a watcher node that
 asserts on what arrives. Across processes: scripts/demo.py, as `make demo` runs it.
-Bad input across the graph: each kind is dropped with a warning while /joint_states keeps
-flowing. C3 and C4 are the conditions used (the fast ones).
+Bad input across the graph (Joy with NaN or too few axes, a demonstration with
+non-increasing times, a trajectory with unknown joints, an unreachable goal): each gives a
+warning, nothing crashes, /joint_states keeps flowing, the planner's status says why.
+C3 and C4 are the conditions used (the fast ones).
 """
 
 import json
@@ -16,6 +18,7 @@ import time
 import numpy as np
 import pytest
 from ros_helpers import REPO_ROOT, spin_until
+import yaml
 
 SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
 SESSION = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
@@ -34,7 +37,7 @@ def parameters(**values):
 class Graph:
     """The graph's nodes in this process, on one MultiThreadedExecutor."""
 
-    def __init__(self, context, tmp_path, condition='C4'):
+    def __init__(self, context, tmp_path, condition='C4', planner_scenario=SCENARIO):
         from rclpy.executors import MultiThreadedExecutor
 
         from pusher_sim.nextage_sim_node import NextageSimNode
@@ -54,7 +57,8 @@ class Graph:
             HeuristicModelNode(context=context, parameter_overrides=parameters(
                 output_dir=str(tmp_path / 'demonstrations'), input_latency_s=1.0, **shared)),
             PlannerNode(context=context, parameter_overrides=parameters(
-                robot_config=str(ROBOT_CONFIG), condition=condition, **shared)),
+                robot_config=str(ROBOT_CONFIG), condition=condition,
+                scenario=str(planner_scenario))),
         ]
         self.watcher = GraphWatcher(context, self.scenario)
         self.nodes.append(self.watcher)
@@ -161,9 +165,23 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
     from sensor_msgs.msg import Joy
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    from shared_autonomy_planner.nodes.messages import duration_from_seconds
+    from shared_autonomy_planner.heuristics.joystick import (
+        demonstration_from_joy_samples,
+        read_joy_session,
+    )
+    from shared_autonomy_planner.nodes.messages import (
+        duration_from_seconds,
+        joint_trajectory_message,
+    )
+    from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
-    graph = Graph(ros_context, tmp_path)
+    # The planner is told of a goal beyond the pusher's workspace: it must fail, and say so.
+    document = yaml.safe_load(SCENARIO.read_text())
+    document['goal']['pose'] = [0.75, -0.07, 0.0]
+    document['operator'] = None
+    unreachable = tmp_path / 'unreachable_goal.yaml'
+    unreachable.write_text(yaml.safe_dump(document))
+    graph = Graph(ros_context, tmp_path, planner_scenario=unreachable)
     probe = rclpy.create_node('bad_input_probe', context=ros_context)
     graph.nodes.append(probe)
     graph.executor.add_node(probe)
@@ -212,9 +230,20 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         assert joint_states_keep_flowing()
         assert graph.watcher.planner_values.get('stage') == 'ready'
         assert graph.watcher.arm_trajectory is not None   # the bad one, seen by the watcher
-        assert graph.watcher.task_values.get('rejected_trajectories') == '1' or \
-            graph.spin_until(lambda: graph.watcher.task_values.get(
-                'rejected_trajectories') == '1', 10)
+        assert graph.spin_until(lambda: graph.watcher.task_values.get(
+            'rejected_trajectories') == '1', 30)
+        # A good demonstration of a goal the planner cannot reach: status says why, no
+        # trajectory follows, the sim keeps publishing.
+        graph.watcher.reset_run()
+        good = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
+        demonstration.publish(joint_trajectory_message(virtual_joint_trajectory(
+            push_motion_of(good))))
+        assert graph.spin_until(graph.watcher.planner_finished, 120)
+        status = graph.watcher.planner_values
+        assert status['stage'] == 'failed' and status['success'] == 'false'
+        assert status['failure_reason'] and status['failure_reason'] in warnings('planner')[-1]
+        assert joint_states_keep_flowing()
+        assert graph.watcher.arm_trajectory is None and graph.watcher.plan is None
     finally:
         graph.close()
 
