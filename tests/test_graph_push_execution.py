@@ -1,0 +1,95 @@
+"""From a planned pusher path to the Nextage arm motion (core, no ROS)."""
+
+import numpy as np
+import pytest
+from ros_helpers import REPO_ROOT
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.push_execution import (
+    arm_motion_for_push,
+    ArmMotionSettings,
+    kinematics_for_arm,
+)
+from shared_autonomy_planner.robot.arm_config import load_arm_config
+from shared_autonomy_planner.robot.kinematics import UnreachableWaypoint
+from shared_autonomy_planner.trajectories import push_motion_from_arrays
+
+URDF = REPO_ROOT / 'ros2_ws' / 'src' / 'pusher_sim' / 'urdf' / 'nextage.urdf'
+ROBOT_CONFIG = REPO_ROOT / 'config' / 'robot.yaml'
+
+
+@pytest.fixture(scope='module')
+def kinematics():
+    return kinematics_for_arm(URDF.read_text(), load_arm_config(ROBOT_CONFIG, 'right'))
+
+
+def straight_push(duration, start=(0.38, 0.15), end=(0.46, -0.07), count=31):
+    times = np.linspace(0.0, duration, count)
+    pusher = np.linspace(start, end, count)
+    velocity = np.gradient(pusher, times, axis=0)
+    return push_motion_from_arrays(times, pusher, np.zeros((count, 3)), velocity,
+                                   np.zeros(count, int), np.full(count, -1))
+
+
+def tool_tips(kinematics, motion):
+    q = dict(kinematics.home_positions)
+    tips = []
+    for row in motion.positions:
+        q.update(zip(motion.joint_names, row, strict=True))
+        tips.append(kinematics.tool_in_table(q)[:3, 3])
+    return np.array(tips)
+
+
+def test_arm_arrives_above_pushes_on_the_table_and_rises(kinematics):
+    push = straight_push(8.0)
+    settings = ArmMotionSettings()
+    motion = arm_motion_for_push(kinematics, push, {}, settings)
+    tips = tool_tips(kinematics, motion)
+    height = kinematics.config.tool_height
+    np.testing.assert_allclose(tips[1:-1, :2], push.pusher_xy, atol=1e-5)
+    np.testing.assert_allclose(tips[1:-1, 2], height, atol=1e-5)
+    np.testing.assert_allclose(tips[[0, -1], 2], height + settings.approach_height_m, atol=1e-5)
+    np.testing.assert_allclose(tips[0, :2], push.pusher_xy[0], atol=1e-5)
+    np.testing.assert_allclose(tips[-1, :2], push.pusher_xy[-1], atol=1e-5)
+    assert motion.time_scale == 1.0
+    assert motion.push_start_s == pytest.approx(motion.times[1])
+    assert motion.times[1] - motion.times[0] == pytest.approx(settings.approach_time_s)
+    np.testing.assert_allclose(np.diff(motion.times[1:-1]), np.diff(push.times))
+    assert np.all(motion.velocities[[0, 1, -2, -1]] == 0.0)
+
+
+def test_a_path_too_fast_for_a_joint_is_slowed_down_as_a_whole(kinematics):
+    settings = ArmMotionSettings(velocity_limit_fraction=0.5)
+    motion = arm_motion_for_push(kinematics, straight_push(0.3), {}, settings)
+    limits = np.array([kinematics.velocity_limits[name] for name in motion.joint_names])
+    assert motion.time_scale > 1.0
+    assert np.all(np.abs(motion.velocities) <= settings.velocity_limit_fraction * limits + 1e-9)
+    path_times = motion.times[1:-1] - motion.times[1]
+    np.testing.assert_allclose(path_times, straight_push(0.3).times * motion.time_scale)
+
+
+def test_the_move_to_the_path_takes_longer_from_further_away(kinematics):
+    settings = ArmMotionSettings()
+    near = arm_motion_for_push(kinematics, straight_push(8.0), {}, settings)
+    far_start = {'CHEST_JOINT0': 0.8, 'UNKNOWN_JOINT': 1.0}   # unknown names are ignored
+    far = arm_motion_for_push(kinematics, straight_push(8.0), far_start, settings)
+    assert far.times[0] > near.times[0] >= settings.min_travel_time_s
+    start = dict(kinematics.home_positions, CHEST_JOINT0=0.8)
+    moves = [abs(target - start[name]) / (settings.travel_speed_fraction
+                                          * kinematics.velocity_limits[name])
+             for name, target in zip(far.joint_names, far.positions[0], strict=True)]
+    assert far.times[0] == pytest.approx(max(moves))
+
+
+def test_an_unreachable_point_is_reported_not_clipped(kinematics):
+    with pytest.raises(UnreachableWaypoint, match='out of reach'):
+        arm_motion_for_push(kinematics, straight_push(8.0, end=(0.95, -0.07)), {},
+                            ArmMotionSettings())
+
+
+@pytest.mark.parametrize(('field', 'value'), [
+    ('approach_height_m', 0.0), ('approach_time_s', -1.0), ('travel_speed_fraction', 1.5),
+    ('velocity_limit_fraction', 0.0), ('min_travel_time_s', float('nan'))])
+def test_settings_are_validated(field, value):
+    with pytest.raises(InputError, match=field):
+        ArmMotionSettings(**{field: value})
