@@ -128,6 +128,9 @@ def random_block(trials, jobs, c1_trials, c5_trials, limit_s):
                                   conditions='C1', c5_trials=0, c5_knots=None,
                                   settings=None))
         summary.update(json.loads((c1_out / 'summary.json').read_text()))
+        from shared_autonomy_planner.plots.push import plot_iterations
+        plot_iterations(summary, out / 'iterations.png',
+                        title=f'Pushing, {trials} random scenes (C1: first {c1_trials})')
     return summary
 
 

@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 MODE_STYLE = {0: ('0.6', 'free'), 1: ('tab:green', 'stick'), 2: ('tab:orange', 'slide +t'),
               3: ('tab:red', 'slide -t')}
 FACE_COLOURS = ('tab:blue', 'tab:purple', 'tab:cyan', 'tab:olive')
+FACE_NAMES = ('face +x', 'face +y', 'face -x', 'face -y')
 
 
 def box_corners(pose, half_size):
@@ -47,6 +48,10 @@ def draw_trajectory(axes, scenario, box_pose, pusher_xy, mode, face, every=6, la
         colour = FACE_COLOURS[face[k]] if face[k] >= 0 else '0.7'
         axes.add_patch(Polygon(box_corners(box_pose[k], half), closed=True, fill=False,
                                edgecolor=colour, linewidth=0.7, alpha=0.8))
+    if label:
+        for pushed in sorted({int(f) for f in face if f >= 0}):
+            axes.plot([], [], color=FACE_COLOURS[pushed], linewidth=0.8,
+                      label=f'box, pushed on {FACE_NAMES[pushed]}')
     seen = set()
     for k in range(len(pusher_xy) - 1):
         colour, name = MODE_STYLE[int(mode[k])]
@@ -102,9 +107,13 @@ def plot_study_trajectories(scenes, path, columns=3):
 
 def plot_iterations(summary, path, title='Pushing: IPOPT iterations per condition'):
     """Bar chart: median iterations per condition with the interquartile range, success
-    rate written above each bar; the paper's pushing numbers for C1..C3 as markers."""
+    rate written above each bar; the paper's pushing numbers for C1..C3 as markers.
+
+    Conditions solved by bonmin (C5) report no iteration count and are left out; their
+    wall times are in the summary.
+    """
     paper = {'C1': 770, 'C2': 511, 'C3': 655}
-    names = list(summary)
+    names = [name for name in summary if summary[name]['median_iterations'] > 0]
     medians = [summary[name]['median_iterations'] for name in names]
     lower = [summary[name]['median_iterations'] - summary[name]['q25_iterations']
              for name in names]
@@ -114,19 +123,22 @@ def plot_iterations(summary, path, title='Pushing: IPOPT iterations per conditio
     positions = np.arange(len(names))
     axes.bar(positions, medians, yerr=[lower, upper], color='tab:blue', alpha=0.75,
              capsize=4, label='this work (median, IQR)')
+    labelled = False
     for position, name in zip(positions, names, strict=True):
         if name in paper:
             axes.plot(position, paper[name], 'r_', markersize=28, markeredgewidth=2.5,
-                      label='paper (fig4)' if name == 'C1' else None)
+                      label=None if labelled else 'paper (fig4, one session)')
+            labelled = True
         rate = summary[name]['success_rate']
-        axes.text(position, medians[position] * 1.05 + 1, f'{100 * rate:.0f}%', ha='center',
-                  fontsize=8)
+        axes.text(position, summary[name]['q75_iterations'] * 1.08, f'{100 * rate:.0f}%',
+                  ha='center', fontsize=8)
     axes.set_xticks(positions)
     axes.set_xticklabels(names, rotation=20, fontsize=8)
     axes.set_yscale('log')
     axes.set_ylabel('IPOPT iterations (log)')
-    axes.set_title(title + '\n(number above a bar: checked-plan success rate)', fontsize=9)
-    axes.legend(fontsize=8)
+    axes.set_title(title + '\n(above a bar: checked-plan success rate; C5/bonmin: no '
+                   'iteration count, see summary)', fontsize=9)
+    axes.legend(fontsize=8, loc='upper right')
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)
