@@ -22,7 +22,7 @@ from shared_autonomy_planner.problems.navigation.config import (
     config_from_mapping,
     config_to_mapping,
     NavigationConfig,
-    PAPER_OVERRIDES,
+    paper_config,
 )
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import load_nav_scenario
@@ -70,9 +70,20 @@ def solver_comparison(records, repeats):
     return result
 
 
-def _paper(**sections):
-    """The paper-like configuration with some sections' keys changed."""
-    mapping = {name: dict(values) for name, values in PAPER_OVERRIDES.items()}
+# A naive re-run: IPOPT, the knot-only constraint ||x - c|| >= r, success = the solver said
+# so, no additions of ours.
+NAIVE_OVERRIDES = {
+    'problem': {'obstacle_form': 'distance', 'clearance_margin': 0.0},
+    'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged',
+               'warm_mu_init': 0.1, 'warm_bound_push': 0.01, 'ipopt_max_iter': 500,
+               'retry_cold': False},
+    'corridor': {'enabled': False},
+}
+
+
+def _naive(**sections):
+    """The naive re-run configuration with some sections' keys changed."""
+    mapping = {name: dict(values) for name, values in NAIVE_OVERRIDES.items()}
     for name, values in sections.items():
         mapping.setdefault(name, {}).update(values)
     return config_from_mapping(mapping)
@@ -82,7 +93,7 @@ def _ours(**sections):
     return config_from_mapping(sections)
 
 
-# One choice changed at a time, from our defaults and from the paper-like settings.
+# One choice changed at a time, from our defaults and from a naive re-run.
 VARIANTS = {
     'ours (defaults)': lambda: _ours(),
     'ours, IPOPT': lambda: _ours(solver={'default_solver': 'ipopt'}),
@@ -93,15 +104,17 @@ VARIANTS = {
         problem={'obstacle_form': 'distance', 'clearance_margin': 0.0}),
     'ours, 20 knots': lambda: _ours(world={'knots': 20}),
     'ours, radii 0.04..0.12 m': lambda: _ours(world={'min_radius': 0.04, 'max_radius': 0.12}),
-    'paper-like': lambda: _paper(),
-    'paper-like, success = verified': lambda: _paper(solver={'success_criterion': 'verified'}),
-    'paper-like, squared clearance': lambda: _paper(problem={'obstacle_form': 'squared'}),
-    'paper-like, IPOPT max_iter 100': lambda: _paper(solver={'ipopt_max_iter': 100}),
-    'paper-like, fatrop': lambda: _paper(solver={'default_solver': 'fatrop'}),
-    'paper-like, 20 knots': lambda: _paper(world={'knots': 20}),
-    'paper-like, success = verified, 100 knots': lambda: _paper(
+    'ours, radii 0.05..0.15 m': lambda: _ours(world={'min_radius': 0.05, 'max_radius': 0.15}),
+    'paper settings (--paper-settings)': paper_config,
+    'naive re-run': lambda: _naive(),
+    'naive, success = verified': lambda: _naive(solver={'success_criterion': 'verified'}),
+    'naive, squared clearance': lambda: _naive(problem={'obstacle_form': 'squared'}),
+    'naive, IPOPT max_iter 100': lambda: _naive(solver={'ipopt_max_iter': 100}),
+    'naive, fatrop': lambda: _naive(solver={'default_solver': 'fatrop'}),
+    'naive, 20 knots': lambda: _naive(world={'knots': 20}),
+    'naive, success = verified, 100 knots': lambda: _naive(
         solver={'success_criterion': 'verified'}, world={'knots': 100}),
-    'paper-like, radii 0.04..0.12 m': lambda: _paper(
+    'naive, radii 0.04..0.12 m': lambda: _naive(
         world={'min_radius': 0.04, 'max_radius': 0.12}),
 }
 

@@ -165,16 +165,17 @@ def config_to_mapping(config):
     return {f.name: dict(vars(getattr(config, f.name))) for f in fields(config)}
 
 
-# The paper-like choices (see docs/readme/navigation.md, sensitivity study); also written
-# as config/navigation_paper.yaml. The printed psi = ||u|| is not among them: IPOPT fails
-# on it from either seed (its gradient is undefined at u = 0), which the paper's C2 and C3
-# rates rule out.
+# The paper-like choices, also written as config/navigation_paper.yaml: the paper's solver
+# (IPOPT) with none of our additions (no small barrier for human seeds, no corridor, no
+# cold retry), on worlds with larger circles. The sensitivity study in
+# docs/readme/navigation.md shows the radii are what moves C1 into the paper's range while
+# C2 and C3 stay near 98 %. The printed psi = ||u|| is not among them: IPOPT fails on it
+# from either seed, which the paper's C2 and C3 rates rule out.
 PAPER_OVERRIDES = {
-    'problem': {'obstacle_form': 'distance', 'clearance_margin': 0.0},
-    'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged',
-               'warm_mu_init': 0.1, 'warm_bound_push': 0.01, 'ipopt_max_iter': 500,
-               'retry_cold': False},
+    'solver': {'default_solver': 'ipopt', 'warm_mu_init': 0.1, 'warm_bound_push': 0.01,
+               'ipopt_max_iter': 500, 'retry_cold': False},
     'corridor': {'enabled': False},
+    'world': {'min_radius': 0.05, 'max_radius': 0.15},
 }
 
 
