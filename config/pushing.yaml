@@ -7,6 +7,7 @@ problem:
   state_weight: 10.0             # xi_x of the regulariser, 1/(m^2 s)
   reference_control_weight: 0.1  # xi_u of the regulariser, s/m^2
   face_margin: 0.005             # m kept between a contact point and the end of its face
+  contact_gap: 0.0009            # m, gap of a planned contact (inside the 1 mm contact tolerance)
   clearance_margin: 0.001        # m added to every wall radius in the NLP
   goal_fraction: 0.7             # the NLP's goal box is this fraction of the goal tolerance
   superellipse_exponent: 16      # smooth outline of the box for clearance rows
@@ -28,7 +29,8 @@ solver:
   bonmin_node_max_iter: 500
 check:
   dynamics_tol: 1.0e-6           # m
-  step_position_tol: 1.0e-3      # m, planned box step against physics.push_step
+  integration_substeps: 16       # push_step substeps per interval of the fine integration
+  step_position_tol: 1.0e-3      # m, planned box step against the fine integration
   step_yaw_tol: 1.0e-2           # rad
   contact_gap_tol: 1.0e-3        # m (also push_step's contact tolerance)
   cone_tol: 1.0e-6

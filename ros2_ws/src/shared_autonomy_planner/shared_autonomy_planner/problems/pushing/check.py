@@ -1,13 +1,16 @@
 """Independent check of a push plan with the NumPy model and exact geometry.
 
-Nothing here trusts the transcription: every planned interval is stepped through
-``physics.push_step`` from the planned knot and compared with the planned next box pose
-(contact found from the geometry, stick or slide decided by the model), the forces are
+Nothing here trusts the transcription. The box is integrated finely, as the simulator
+does: each planned interval in ``substeps`` steps of ``physics.push_step`` with the
+pusher moving on the straight line between its knots (projected out of the box, as the
+simulator's box world does), and a substep in which the pusher enters a face's contact
+band is split where it enters, so the push begins where it would for an infinitely fine
+step. Every interval is integrated from its planned knot and compared with the planned
+next box pose (the transcription's own error), and the whole planned pusher path is
+rolled out open loop from the start (what the simulator executes): the rollout's final
+box must be inside the goal tolerance, and so must the planned final box. Forces are
 checked against the friction cone, clearances against the exact box rectangle and the
-wall circles, and the pusher against the workspace and its speed limit. The open-loop
-rollout of the whole pusher motion is reported too; it is not a pass criterion, because
-a quasi-static push amplifies small differences over many steps (a property of the
-physics, not of the plan).
+wall circles, the pusher against the workspace and its speed limit.
 """
 
 from dataclasses import asdict, dataclass
@@ -15,7 +18,14 @@ import math
 
 import numpy as np
 
-from shared_autonomy_planner.problems.pushing.physics import face_gaps, push_step
+from shared_autonomy_planner.problems.pushing.physics import (
+    face_gaps,
+    FACE_NORMALS,
+    project_out_of_box,
+    push_step,
+    rotation,
+    touching_face,
+)
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
 
 
@@ -61,11 +71,11 @@ def check_plan(scenario, params, plan, settings):
         settings.dynamics_tol)
     position_error, yaw_error, mismatches = 0.0, 0.0, 0
     for k in range(knots):
-        step = push_step(box[k], pusher[k], velocity[k], dt, params)
-        position_error = max(position_error, np.linalg.norm(step.box_pose[:2] - box[k + 1, :2]))
-        yaw_error = max(yaw_error, abs(step.box_pose[2] - box[k + 1, 2]))
-        planned = int(plan.face[k])
-        if (step.face if step.in_contact else -1) != planned:
+        end, faces = integrate_interval(box[k], pusher[k], pusher[k + 1], dt,
+                                        settings.integration_substeps, params)
+        position_error = max(position_error, np.linalg.norm(end[:2] - box[k + 1, :2]))
+        yaw_error = max(yaw_error, abs(end[2] - box[k + 1, 2]))
+        if int(plan.face[k]) not in faces:
             mismatches += 1
     add('box_step_position', position_error, settings.step_position_tol)
     add('box_step_yaw', yaw_error, settings.step_yaw_tol)
@@ -104,16 +114,67 @@ def check_plan(scenario, params, plan, settings):
     add('goal_position_error', np.linalg.norm(box[-1, :2] - goal[:2]),
         scenario.goal.position_tolerance)
     add('goal_yaw_error', abs(box[-1, 2] - goal[2]), scenario.goal.yaw_tolerance)
-    rolled_box, rolled_pusher = box[0].copy(), pusher[0].copy()
+    rolled = box[0].copy()
     rollout_error = 0.0
     for k in range(knots):
-        step = push_step(rolled_box, rolled_pusher, velocity[k], dt, params)
-        rolled_box, rolled_pusher = step.box_pose, step.pusher_xy
-        rollout_error = max(rollout_error, np.linalg.norm(rolled_box[:2] - box[k + 1, :2]))
+        rolled, _ = integrate_interval(rolled, pusher[k], pusher[k + 1], dt,
+                                       settings.integration_substeps, params)
+        rollout_error = max(rollout_error, np.linalg.norm(rolled[:2] - box[k + 1, :2]))
     add('open_loop_rollout_position', rollout_error, None)
+    add('rollout_goal_position_error', np.linalg.norm(rolled[:2] - goal[:2]),
+        scenario.goal.position_tolerance)
+    add('rollout_goal_yaw_error', abs(math.remainder(rolled[2] - goal[2], math.tau)),
+        scenario.goal.yaw_tolerance)
     failing = [item for item in items if not item.passed]
     failure = None
     if failing:
         first = failing[0]
         failure = f'check failed: {first.name} {first.value:.3g} > {first.limit:.3g}'
     return CheckReport(passed=not failing, failure=failure, items=tuple(items))
+
+
+def integrate_interval(box_pose, start_xy, end_xy, dt, substeps, params):
+    """The box after ``dt`` s of the pusher moving straight from ``start_xy`` to ``end_xy``.
+
+    ``substeps`` steps of ``push_step``, the pusher where the simulator's box world puts
+    it (on the line, projected out of the box). A free substep whose end lies in a face's
+    contact band is split where the pusher enters the band. Returns the box pose and the
+    set of faces pushed (-1 for substeps without contact).
+    """
+    box = np.asarray(box_pose, dtype=float).copy()
+    start_xy = np.asarray(start_xy, dtype=float)
+    velocity = (np.asarray(end_xy, dtype=float) - start_xy) / dt
+    step = dt / substeps
+    faces = set()
+    for index in range(substeps):
+        pusher = project_out_of_box(box, start_xy + velocity * (index * step), params)
+        remaining = step
+        if touching_face(box, pusher, params) is None:
+            entry = _band_entry(box, pusher, velocity, step, params)
+            if entry is None:
+                faces.add(-1)
+                continue
+            pusher = pusher + velocity * entry
+            remaining = step - entry
+        result = push_step(box, pusher, velocity, remaining, params)
+        box = result.box_pose
+        faces.add(result.face if result.in_contact else -1)
+    return box, faces
+
+
+def _band_entry(box, pusher, velocity, step, params):
+    """Time (s, < step) at which a free pusher moving at ``velocity`` enters a face's
+    contact band during the step, or None (the box stays put while the pusher is free)."""
+    gaps, _ = face_gaps(box, pusher, params)
+    normal_speeds = FACE_NORMALS @ (rotation(box[2]).T @ velocity)
+    entry = None
+    for face in range(4):
+        if normal_speeds[face] >= 0.0 or gaps[face] <= params.contact_tolerance:
+            continue
+        time = (gaps[face] - params.contact_tolerance) / -normal_speeds[face]
+        if time >= step:
+            continue
+        moved = pusher + velocity * time * (1.0 + 1e-9)
+        if touching_face(box, moved, params) == face and (entry is None or time < entry):
+            entry = time
+    return entry

@@ -151,13 +151,17 @@ class PushNlp:
             forces.append(self._force_variables(layout, k))
         cost = 0
         for k in range(knots):
+            # implicit midpoint (second order): twist and slip at the interval's midpoint
+            middle_q, middle_p = 0.5 * (q[k] + q[k + 1]), 0.5 * (p[k] + p[k + 1])
             twist = 0
             for face, (force, _) in forces[k].items():
-                twist += model.body_twist[face](q[k], p[k], force)
+                twist += model.body_twist[face](middle_q, middle_p, force)
             layout.equal(p[k + 1] - p[k] - parameter_dt * u[k])
-            layout.equal(q[k + 1] - q[k] - parameter_dt * model.world_twist(q[k], twist))
+            layout.equal(q[k + 1] - q[k]
+                         - parameter_dt * model.world_twist(middle_q, twist))
             layout.constrain(ca.sumsqr(u[k]) - speed_limit ** 2, -np.inf, 0.0)
-            self._contact_rows(layout, k, q, p, u[k], forces, twist, relaxation)
+            self._contact_rows(layout, k, q, p, u[k], forces, twist, relaxation,
+                               (middle_q, middle_p))
             cost += problem.control_weight * ca.sumsqr(u[k]) * parameter_dt
             for force, _ in forces[k].values():
                 cost += problem.force_weight * ca.sumsqr(force) * parameter_dt
@@ -219,11 +223,15 @@ class PushNlp:
             self._slides[k] = layout.variable(f'sigma{k}', 2, 0.0, 1.0, True)[0]
         return result
 
-    def _contact_rows(self, layout, k, q, p, u, forces, twist, relaxation):
+    def _contact_rows(self, layout, k, q, p, u, forces, twist, relaxation, middle):
         model, mu = self.model, self.params.mu_p
         margin = self.settings.problem.face_margin
+        # push_step touches within its contact tolerance, so a real approach starts
+        # pushing there: contacts are planned at that gap, not at zero
+        offset = self.settings.problem.contact_gap
         gaps_now, coordinates = model.face_gaps(q[k], p[k])
         gaps_next, _ = model.face_gaps(q[k + 1], p[k + 1])
+        gaps_now, gaps_next = gaps_now - offset, gaps_next - offset
         interval = forces[k]
         if self.shape.modes == 'fixed':
             face, mode = self.shape.pattern[k]
@@ -236,7 +244,7 @@ class PushNlp:
                 layout.equal(gaps_now[face])
             layout.equal(gaps_next[face])
             layout.constrain(coordinates[face] ** 2 - width ** 2, -np.inf, 0.0)
-            slip = model.slip_velocity[face](q[k], p[k], u, twist)
+            slip = model.slip_velocity[face](*middle, u, twist)
             if mode == 1:
                 layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
                                  0.0, np.inf)
@@ -250,7 +258,7 @@ class PushNlp:
             for face in range(4):
                 force, extras = interval[face]
                 width = self.params.face_half_width(face) - margin
-                slip = model.slip_velocity[face](q[k], p[k], u, twist)
+                slip = model.slip_velocity[face](*middle, u, twist)
                 layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
                                  0.0, np.inf)
                 products = ca.vertcat(force[0] * gaps_now[face], force[0] * gaps_next[face])
@@ -275,7 +283,7 @@ class PushNlp:
             force, extras = interval[face]
             z = extras['contact']
             width = self.params.face_half_width(face) - margin
-            slip = model.slip_velocity[face](q[k], p[k], u, twist)
+            slip = model.slip_velocity[face](*middle, u, twist)
             layout.constrain(force[0] - limit * z, -np.inf, 0.0)
             layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
                              0.0, np.inf)

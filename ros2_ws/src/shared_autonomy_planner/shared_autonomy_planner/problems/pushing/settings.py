@@ -23,6 +23,8 @@ class ProblemSettings:
     state_weight: float = 10.0         # xi_x of the regulariser, 1/(m^2 s)
     reference_control_weight: float = 0.1   # xi_u of the regulariser, s/m^2
     face_margin: float = 0.005         # m kept between the contact point and a face's end
+    contact_gap: float = 0.0009        # m, pusher-face gap of a planned contact (inside the
+    #                                    model's 1 mm contact tolerance, where pushing begins)
     clearance_margin: float = 0.001    # m added to every wall radius in the NLP
     goal_fraction: float = 0.7         # the NLP's goal box is this fraction of the tolerance
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
@@ -61,7 +63,8 @@ class CheckSettings:
     """Tolerances of the independent check."""
 
     dynamics_tol: float = 1e-6         # m, |p_{k+1} - p_k - dt u_k|
-    step_position_tol: float = 1e-3    # m, planned box step against push_step's
+    integration_substeps: int = 16     # push_step substeps per interval (fine integration)
+    step_position_tol: float = 1e-3    # m, planned box step against the fine integration
     step_yaw_tol: float = 1e-2         # rad, the same for yaw
     contact_gap_tol: float = 1e-3      # m, |gap| of a planned contact (= push_step's)
     cone_tol: float = 1e-6             # |f_t| - mu f_n
