@@ -100,7 +100,7 @@ VARIANTS = {
     'ours, cold barrier for human seeds': lambda: _ours(
         solver={'warm_mu_init': 0.1, 'warm_bound_push': 0.01}),
     'ours, no corridor': lambda: _ours(corridor={'enabled': False}),
-    'ours, knot-only ||x-c|| >= r': lambda: _ours(
+    'ours, knot-only constraint': lambda: _ours(
         problem={'obstacle_form': 'distance', 'clearance_margin': 0.0}),
     'ours, 20 knots': lambda: _ours(world={'knots': 20}),
     'ours, radii 0.04..0.12 m': lambda: _ours(world={'min_radius': 0.04, 'max_radius': 0.12}),
