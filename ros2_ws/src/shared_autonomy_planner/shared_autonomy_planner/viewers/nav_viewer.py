@@ -18,7 +18,9 @@ from shared_autonomy_planner.plots.nav import draw_plan, draw_world
 from shared_autonomy_planner.problems.navigation.config import NavigationConfig, paper_config
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import (
-    load_nav_scenario, save_nav_scenario)
+    load_nav_scenario,
+    save_nav_scenario,
+)
 from shared_autonomy_planner.problems.navigation.worlds import rrt_star_path
 
 _CONDITION_KEYS = {'1': 'C1', '2': 'C2', '3': 'C3'}
