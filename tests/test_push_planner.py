@@ -30,6 +30,12 @@ from shared_autonomy_planner.problems.pushing.physics import (
 )
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
+from shared_autonomy_planner.problems.pushing.settings import (
+    CheckSettings,
+    load_push_settings,
+    PushSettings,
+    SolverSettings,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
@@ -125,14 +131,9 @@ def test_the_check_rejects_a_plan_whose_box_does_not_follow_the_pusher(c4_plan, 
         face = c4_plan.face[:-1]
         forces = c4_plan.forces[:-1]
 
-    report = check_plan(fig4_short, params, Plan, replace_check_defaults())
+    report = check_plan(fig4_short, params, Plan, CheckSettings())
     assert not report.passed
     assert 'box_step_position' in report.failure
-
-
-def replace_check_defaults():
-    from shared_autonomy_planner.problems.pushing.settings import CheckSettings
-    return CheckSettings()
 
 
 def test_the_check_rejects_a_pusher_inside_a_wall(c4_plan, fig4_short):
@@ -148,7 +149,7 @@ def test_the_check_rejects_a_pusher_inside_a_wall(c4_plan, fig4_short):
         face = c4_plan.face[:-1]
         forces = c4_plan.forces[:-1]
 
-    report = check_plan(fig4_short, params, Plan, replace_check_defaults())
+    report = check_plan(fig4_short, params, Plan, CheckSettings())
     assert not report.passed
     failing = {item.name for item in report.items if not item.passed}
     assert 'pusher_wall_overlap' in failing
@@ -171,7 +172,6 @@ def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
 
 
 def test_c5_is_solved_by_bonmin_and_reports_honestly_under_its_time_limit():
-    from shared_autonomy_planner.problems.pushing.settings import PushSettings, SolverSettings
     scenario = load_push_scenario({**STRAIGHT, 'horizon': {'knots': 3, 'duration': 1.5}})
     settings = PushSettings(solver=SolverSettings(bonmin_time_limit_s=5.0))
     plan = plan_push(scenario, None, condition_from_name('C5'), settings=settings)
@@ -248,13 +248,10 @@ def test_sa_plan_exits_2_on_a_session_without_trigger_presses(tmp_path, child_en
 
 
 def test_config_pushing_yaml_holds_the_built_in_defaults():
-    from shared_autonomy_planner.problems.pushing.settings import (
-        load_push_settings, PushSettings)
     assert load_push_settings(REPO / 'config' / 'pushing.yaml') == PushSettings()
 
 
 def test_unknown_settings_are_refused(tmp_path):
-    from shared_autonomy_planner.problems.pushing.settings import load_push_settings
     path = tmp_path / 'settings.yaml'
     path.write_text('solver: {ipopt_tolerance: 1.0e-6}\n')
     with pytest.raises(InputError, match='unknown setting solver.ipopt_tolerance'):
