@@ -9,6 +9,9 @@ problem:
   face_margin: 0.005             # m kept between a contact point and the end of its face
   contact_gap: 0.0009            # m, gap of a planned contact (inside the 1 mm contact tolerance)
   clearance_margin: 0.001        # m added to every wall radius in the NLP
+  wall_slots: 16                 # wall circles per knot in the NLP: the nearest to box and pusher
+  wall_reselect_distance: 0.005  # m: a circle left out comes this close: solve again, warm
+  wall_reselections: 2           # at most this many extra solves for that
   goal_fraction: 0.7             # the NLP's goal box is this fraction of the goal tolerance
   superellipse_exponent: 16      # smooth outline of the box for clearance rows
   max_normal_force: 0.5          # bound on f_n (model units, m/s); big-M of C5

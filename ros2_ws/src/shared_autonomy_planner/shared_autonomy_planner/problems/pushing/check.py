@@ -145,9 +145,15 @@ def integrate_interval(box_pose, start_xy, end_xy, dt, substeps, params):
     start_xy = np.asarray(start_xy, dtype=float)
     velocity = (np.asarray(end_xy, dtype=float) - start_xy) / dt
     step = dt / substeps
+    reach = (params.contact_tolerance + params.pusher_radius
+             + float(np.linalg.norm(velocity)) * step)
     faces = set()
     for index in range(substeps):
-        pusher = project_out_of_box(box, start_xy + velocity * (index * step), params)
+        pusher = start_xy + velocity * (index * step)
+        if box_circle_distance(box, params.half_size, pusher) > reach:
+            faces.add(-1)    # cannot reach the contact band in this substep: box at rest
+            continue
+        pusher = project_out_of_box(box, pusher, params)
         remaining = step
         if touching_face(box, pusher, params) is None:
             entry = _band_entry(box, pusher, velocity, step, params)

@@ -23,8 +23,13 @@ Contact, by the ``modes`` switch:
 - ``binary`` (C5): per interval and face a binary contact variable ``z`` and per interval
   two binary slide variables, with big-M forms of the same conditions (bonmin).
 
-Start, goal, workspace and dt are bounds and parameters; walls are parameter slots
-(unused slots are parked far away with radius 0), so one shape serves many scenes.
+Start, goal, workspace and dt are bounds and parameters; walls are parameter slots per
+knot (unused slots are parked far away with radius 0), so one shape serves many scenes.
+Each knot holds the ``slots`` wall circles nearest to the seed's box and pusher there, not
+every circle of the scene: a wall row far from the motion is never active but costs
+IPOPT a slack and a multiplier per iteration. After a solve the circles are chosen again
+around the solution; if one left out comes within ``wall_reselect_distance`` of the box
+or the pusher, the NLP is solved again (warm) with the new choice.
 """
 
 import contextlib
@@ -48,7 +53,7 @@ _MIDPOINT_SLACK = 1e-3               # in units of the (dimensionless) box clear
 @dataclass(frozen=True)
 class NlpShape:
     knots: int                 # intervals K
-    slots: int                 # wall-circle capacity
+    slots: int                 # wall-circle capacity per knot
     modes: str                 # 'free' | 'fixed' | 'binary'
     regularise: bool
     pattern: tuple | None      # fixed: per interval (face or -1, mode code 0..3)
@@ -124,8 +129,8 @@ class PushNlp:
         knots = shape.knots
         parameter_dt = ca.SX.sym('dt')
         speed_limit = ca.SX.sym('v_max')
-        centers = ca.SX.sym('centers', 2, shape.slots)
-        radii = ca.SX.sym('radii', shape.slots)
+        centers = ca.SX.sym('centers', 2, shape.slots * (knots + 1))
+        radii = ca.SX.sym('radii', shape.slots * (knots + 1))
         relaxation = ca.SX.sym('eps')
         reference_x = ca.SX.sym('x_ref', 5, knots + 1)
         reference_u = ca.SX.sym('u_ref', 2, knots)
@@ -179,7 +184,7 @@ class PushNlp:
                 layout.constrain(model.box_clearance(middle_q, middle_p,
                                                      self.params.pusher_radius),
                                  -_MIDPOINT_SLACK, np.inf)
-            for slot in range(shape.slots):
+            for slot in range(k * shape.slots, (k + 1) * shape.slots):
                 grown = radii[slot] + problem.clearance_margin
                 layout.constrain(ca.sumsqr(p[k] - centers[:, slot])
                                  - (grown + self.params.pusher_radius) ** 2, 0.0, np.inf)
@@ -362,15 +367,41 @@ class PushNlp:
                 upper[q_slice] = goal + [position, position, yaw]
         return lower, upper
 
-    def parameter_vector(self, scenario, relaxation, reference=None):
+    def wall_selection(self, scenario, box_pose, pusher_xy, used=None):
+        """Per knot the indices of the ``slots`` wall circles nearest to box and pusher
+        (all of them when the scene has no more), and the smallest clearance of a circle
+        that ``used`` (a previous selection) left out at its knot (inf without one)."""
         centers, radii = scenario.obstacle_arrays()
-        if len(radii) > self.shape.slots:
-            raise InputError(f'{len(radii)} wall circles exceed the {self.shape.slots} slots')
-        slot_centers = np.tile(_PARKED[:, None], (1, self.shape.slots))
-        slot_radii = np.zeros(self.shape.slots)
-        slot_centers[:, :len(radii)] = centers.T
-        slot_radii[:len(radii)] = radii
-        knots = self.shape.knots
+        knots, slots = self.shape.knots, self.shape.slots
+        if not len(radii):
+            return [np.zeros(0, dtype=int)] * (knots + 1), np.inf
+        distances = _wall_distances(box_pose, pusher_xy, centers, radii,
+                                    np.asarray(self.params.half_size),
+                                    self.params.pusher_radius)
+        order = np.argsort(distances, axis=1)
+        chosen = [order[k, :slots] for k in range(knots + 1)]
+        left_out = np.inf
+        if used is not None:
+            for k in range(1, knots + 1):
+                outside = np.ones(len(radii), dtype=bool)
+                outside[used[k]] = False
+                if np.any(outside):
+                    left_out = min(left_out, float(np.min(distances[k, outside])))
+        return chosen, left_out
+
+    def parameter_vector(self, scenario, relaxation, reference=None, selection=None):
+        centers, radii = scenario.obstacle_arrays()
+        knots, slots = self.shape.knots, self.shape.slots
+        if selection is None:
+            if len(radii) > slots:
+                raise InputError(f'{len(radii)} wall circles exceed the {slots} slots')
+            selection = [np.arange(len(radii))] * (knots + 1)
+        slot_centers = np.tile(_PARKED[:, None], (1, slots * (knots + 1)))
+        slot_radii = np.zeros(slots * (knots + 1))
+        for k, chosen in enumerate(selection):
+            start = k * slots
+            slot_centers[:, start:start + len(chosen)] = centers[chosen].T
+            slot_radii[start:start + len(chosen)] = radii[chosen]
         reference_x = np.zeros((5, knots + 1))
         reference_u = np.zeros((2, knots))
         if reference is not None:
@@ -396,18 +427,28 @@ class PushNlp:
         return guess
 
     def solve(self, scenario, guess, relaxations=(0.0,), reference=None, warm=False):
-        """Solve from ``guess``; free modes run the homotopy over ``relaxations``."""
+        """Solve from ``guess``; free modes run the homotopy over ``relaxations``.
+
+        Then, while a wall circle left out of a knot's slots comes closer than
+        ``wall_reselect_distance``, solve again (warm, at the last relaxation) with the
+        circles chosen around the solution.
+        """
         lower, upper = self.bounds(scenario)
         guess = np.clip(guess, lower, upper)
         total_iterations, total_time, per_step = 0, 0.0, []
         stats = None
         result = None
         dual_x, dual_g = None, None
-        for step, relaxation in enumerate(relaxations):
-            solver = self._solver(warm or step > 0)
+        problem = self.settings.problem
+        selection, _ = self.wall_selection(scenario, *self._states(guess))
+        steps = [(relaxation, warm or index > 0) for index, relaxation in enumerate(relaxations)]
+        while steps:
+            relaxation, warm_step = steps.pop(0)
+            solver = self._solver(warm_step)
             arguments = {'x0': guess, 'lbx': lower, 'ubx': upper,
                          'lbg': self.layout.row_lower, 'ubg': self.layout.row_upper,
-                         'p': self.parameter_vector(scenario, relaxation, reference)}
+                         'p': self.parameter_vector(scenario, relaxation, reference,
+                                                    selection)}
             if dual_x is not None:
                 arguments.update(lam_x0=dual_x, lam_g0=dual_g)
             started = time.perf_counter()
@@ -422,10 +463,22 @@ class PushNlp:
             per_step.append(stats.iterations)
             guess = np.array(result['x']).ravel()
             dual_x, dual_g = result['lam_x'], result['lam_g']
+            if not steps and len(per_step) < len(relaxations) + problem.wall_reselections:
+                chosen, left_out = self.wall_selection(scenario, *self._states(guess),
+                                                       used=selection)
+                if left_out < problem.wall_reselect_distance:
+                    selection = chosen
+                    steps.append((relaxation, True))
+                    dual_x, dual_g = None, None   # the rows now mean other circles
         stats = SolverStats(solver=stats.solver, converged=stats.converged,
                             status=stats.status, iterations=total_iterations,
                             solve_time_s=total_time, cost=stats.cost)
         return self._unpack(guess, stats, tuple(per_step))
+
+    def _states(self, values):
+        """Box poses (K+1, 3) and pusher positions (K+1, 2) of a decision vector."""
+        return (np.array([values[s] for s in self._q_slices]),
+                np.array([values[s] for s in self._p_slices]))
 
     def _unpack(self, values, stats, per_step):
         knots = self.shape.knots
@@ -437,3 +490,17 @@ class PushNlp:
             pusher_xy=np.array([values[s] for s in self._p_slices]),
             pusher_velocity=np.array([values[s] for s in self._u_slices]),
             forces=forces, stats=stats, iterations_per_step=per_step)
+
+
+def _wall_distances(box_pose, pusher_xy, centers, radii, half_size, pusher_radius):
+    """(K+1, n): per knot and wall circle, the smaller clearance of box and pusher, m."""
+    offset = centers[None, :, :] - box_pose[:, None, :2]
+    cos_yaw, sin_yaw = np.cos(box_pose[:, 2])[:, None], np.sin(box_pose[:, 2])[:, None]
+    local = np.stack([cos_yaw * offset[..., 0] + sin_yaw * offset[..., 1],
+                      -sin_yaw * offset[..., 0] + cos_yaw * offset[..., 1]], axis=-1)
+    outside = np.abs(local) - half_size
+    box_distance = np.where(np.all(outside <= 0.0, axis=-1), np.max(outside, axis=-1),
+                            np.linalg.norm(np.maximum(outside, 0.0), axis=-1))
+    pusher_distance = np.linalg.norm(centers[None, :, :] - pusher_xy[:, None, :], axis=-1) \
+        - pusher_radius
+    return np.minimum(box_distance, pusher_distance) - radii[None, :]

@@ -82,7 +82,8 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
     reference = _reference(demonstration, scenario) if demonstration is not None else None
     pattern = _mode_pattern(reference, scenario, params) if condition.modes == Modes.FIXED \
         else None
-    shape = NlpShape(knots=knots, slots=_slots(len(scenario.obstacles)),
+    shape = NlpShape(knots=knots, slots=min(_slots(len(scenario.obstacles)),
+                                           settings.problem.wall_slots),
                      modes=condition.modes.value, regularise=condition.regularise,
                      pattern=pattern, solver=solver)
     nlp = _nlp(shape, params, settings)
@@ -279,9 +280,11 @@ def _contact_of(solution, pattern, params, scenario):
 
 
 def _slip_mode(solution, k, face, params):
-    """Stick or slide of a planned contact interval from the planned motion."""
-    box = solution.box_pose[k]
-    _, coordinates = face_gaps(box, solution.pusher_xy[k], params)
+    """Stick or slide of a planned contact interval from the planned motion (evaluated at
+    the interval's midpoint, as the transcription does)."""
+    box = 0.5 * (solution.box_pose[k] + solution.box_pose[k + 1])
+    pusher = 0.5 * (solution.pusher_xy[k] + solution.pusher_xy[k + 1])
+    _, coordinates = face_gaps(box, pusher, params)
     twist = body_twist(face, coordinates[face], solution.forces[k, face], params)
     velocity_box = rotation(box[2]).T @ solution.pusher_velocity[k]
     jacobian = contact_jacobian(contact_point(face, coordinates[face], params))

@@ -26,6 +26,9 @@ class ProblemSettings:
     contact_gap: float = 0.0009        # m, pusher-face gap of a planned contact (inside the
     #                                    model's 1 mm contact tolerance, where pushing begins)
     clearance_margin: float = 0.001    # m added to every wall radius in the NLP
+    wall_slots: int = 16               # wall circles per knot in the NLP (the nearest ones)
+    wall_reselect_distance: float = 0.005  # m: a circle left out this close: solve again
+    wall_reselections: int = 2         # at most this many extra solves for that
     goal_fraction: float = 0.7         # the NLP's goal box is this fraction of the tolerance
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
     max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
