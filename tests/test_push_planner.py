@@ -1,6 +1,6 @@
 """Planning pushes: the CasADi model against the NumPy one, conditions, the check, sa-plan."""
 
-from dataclasses import replace
+from dataclasses import asdict, replace
 import json
 from pathlib import Path
 import subprocess
@@ -248,7 +248,12 @@ def test_sa_plan_exits_2_on_a_session_without_trigger_presses(tmp_path, child_en
 
 
 def test_config_pushing_yaml_holds_the_built_in_defaults():
-    assert load_push_settings(REPO / 'config' / 'pushing.yaml') == PushSettings()
+    loaded = asdict(load_push_settings(REPO / 'config' / 'pushing.yaml'))
+    defaults = asdict(PushSettings())
+    differing = [(group, key, loaded[group][key], value)
+                 for group, values in defaults.items() for key, value in values.items()
+                 if loaded[group][key] != value]
+    assert differing == []
 
 
 def test_unknown_settings_are_refused(tmp_path):
