@@ -17,7 +17,7 @@ from shared_autonomy_planner.heuristics.joystick import (
     read_joy_session,
     write_joy_session,
 )
-from shared_autonomy_planner.problems.pushing.check import check_plan
+from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
 from shared_autonomy_planner.problems.pushing.model import PushModel
 from shared_autonomy_planner.problems.pushing.physics import (
     body_twist,
@@ -25,6 +25,8 @@ from shared_autonomy_planner.problems.pushing.physics import (
     contact_point,
     face_gaps,
     FACE_TANGENTS,
+    project_out_of_box,
+    push_step,
     PushParams,
     rotation,
 )
@@ -153,6 +155,74 @@ def test_the_check_rejects_a_pusher_inside_a_wall(c4_plan, fig4_short):
     assert not report.passed
     failing = {item.name for item in report.items if not item.passed}
     assert 'pusher_wall_overlap' in failing
+
+
+def simulator_rollout(box_pose, pusher_xy, duration, substeps, params):
+    """The simulator's way (pusher_sim box world): plain push_step substeps along each
+    straight pusher segment, the pusher projected out of the box."""
+    box = np.array(box_pose, dtype=float)
+    dt = duration / (len(pusher_xy) - 1)
+    for start, end in zip(pusher_xy[:-1], pusher_xy[1:], strict=True):
+        velocity = (end - start) / dt
+        for index in range(substeps):
+            pusher = project_out_of_box(box, start + velocity * (index * dt / substeps), params)
+            box = push_step(box, pusher, velocity, dt / substeps, params).box_pose
+    return box
+
+
+def test_fine_integration_starts_the_push_where_the_pusher_enters_the_contact_band():
+    scenario = load_push_scenario(STRAIGHT)
+    params = PushParams.from_scenario(scenario)
+    box = np.array(scenario.box.start)
+    # from 3 mm off the -x face, 6 mm towards it, 1 cm off centre: push_step pushes from
+    # the contact band on (1 mm), so the box moves more than the 3 mm of overlap
+    start = box[:2] + [-(0.045 + 0.008 + 0.003), 0.01]
+    end = start + [0.006, 0.0]
+    reference = simulator_rollout(box, np.array([start, end]), 0.15, 3000, params)
+    fine, faces = integrate_interval(box, start, end, 0.15, 1024, params)
+    assert faces == {-1, 2}
+    np.testing.assert_allclose(fine, reference, atol=3e-5)
+    assert reference[0] - box[0] > 0.0035
+    assert abs(reference[2]) > 0.01     # pushed off-centre: it turns
+    # the check's 16 substeps: push_step converges at first order; this sharp turn is
+    # about the worst a plan shows, and stays well inside the step tolerances
+    coarse, _ = integrate_interval(box, start, end, 0.15, 16, params)
+    assert np.linalg.norm(coarse[:2] - reference[:2]) < 0.5 * CheckSettings().step_position_tol
+    assert abs(coarse[2] - reference[2]) < 0.5 * CheckSettings().step_yaw_tol
+
+
+def test_the_c4_plan_is_what_the_simulator_would_execute(c4_plan, fig4_short):
+    params = PushParams.from_scenario(fig4_short)
+    executed = simulator_rollout(c4_plan.box_pose[0], c4_plan.pusher_xy,
+                                 fig4_short.horizon.duration, 64, params)
+    planned = c4_plan.box_pose[-1]
+    assert np.linalg.norm(executed[:2] - planned[:2]) <= 5e-4
+    assert abs(executed[2] - planned[2]) <= 5e-3
+    goal = np.array(fig4_short.goal.pose)
+    assert np.linalg.norm(executed[:2] - goal[:2]) <= fig4_short.goal.position_tolerance
+    assert abs(executed[2] - goal[2]) <= fig4_short.goal.yaw_tolerance
+    rollout_yaw = c4_plan.check.value('rollout_goal_yaw_error')
+    assert rollout_yaw == pytest.approx(abs(executed[2] - goal[2]), abs=2e-3)
+
+
+def test_the_check_decides_the_goal_on_the_executed_push(c4_plan, fig4_short):
+    params = PushParams.from_scenario(fig4_short)
+    resting = np.repeat(c4_plan.pusher_xy[:1], len(c4_plan.pusher_xy), axis=0)
+
+    class Plan:    # the box arrives, but the pusher never moves: nothing pushes it there
+        box_pose = c4_plan.box_pose
+        pusher_xy = resting
+        pusher_velocity = np.zeros_like(c4_plan.pusher_velocity[:-1])
+        face = c4_plan.face[:-1]
+        forces = c4_plan.forces[:-1]
+
+    report = check_plan(fig4_short, params, Plan, CheckSettings())
+    failing = {item.name for item in report.items if not item.passed}
+    assert 'rollout_goal_position_error' in failing
+    assert 'goal_position_error' not in failing
+    start_miss = np.linalg.norm(np.array(fig4_short.box.start[:2])
+                                - np.array(fig4_short.goal.pose[:2]))
+    assert report.value('rollout_goal_position_error') == pytest.approx(start_miss)
 
 
 def test_c3_from_the_human_seed_with_free_modes_gives_a_checked_plan(fig4_short,
