@@ -6,7 +6,6 @@ ones and ``run(args) -> int``; ``args`` has ``trials``, ``seed``, ``out`` and ``
 
 import argparse
 import importlib
-import importlib.util
 from pathlib import Path
 import sys
 
@@ -29,8 +28,6 @@ def build_parser():
     parser = argparse.ArgumentParser(prog='sa-experiment', description=__doc__.split('\n')[0])
     studies = parser.add_subparsers(dest='study', required=True)
     for name, module_name in STUDIES.items():
-        if importlib.util.find_spec(module_name) is None:
-            continue  # that study's module is not in this build (yet)
         sub = studies.add_parser(name)
         sub.add_argument('--trials', type=positive_int, required=True)
         sub.add_argument('--seed', type=int, default=0)
