@@ -138,7 +138,9 @@ def plot_iterations(summary, path, title='Pushing: IPOPT iterations per conditio
     axes.set_ylabel('IPOPT iterations (log)')
     axes.set_title(title + '\n(above a bar: checked-plan success rate; C5/bonmin: no '
                    'iteration count, see summary)', fontsize=9)
-    axes.legend(fontsize=8, loc='upper right')
+    top = max(max(summary[name]['q75_iterations'] for name in names), max(paper.values()))
+    axes.set_ylim(top=top * 8)   # room for the legend above the bars
+    axes.legend(fontsize=8, loc='upper left')
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)

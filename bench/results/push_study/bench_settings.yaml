@@ -1,0 +1,1 @@
+solver: {bonmin_time_limit_s: 60.0}
