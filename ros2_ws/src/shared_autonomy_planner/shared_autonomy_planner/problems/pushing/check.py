@@ -154,15 +154,13 @@ def integrate_interval(box_pose, start_xy, end_xy, dt, substeps, params):
             faces.add(-1)    # cannot reach the contact band in this substep: box at rest
             continue
         pusher = project_out_of_box(box, pusher, params)
-        remaining = step
-        if touching_face(box, pusher, params) is None:
+        result = push_step(box, pusher, velocity, step, params)
+        if not result.in_contact:
             entry = _band_entry(box, pusher, velocity, step, params)
             if entry is None:
                 faces.add(-1)
                 continue
-            pusher = pusher + velocity * entry
-            remaining = step - entry
-        result = push_step(box, pusher, velocity, remaining, params)
+            result = push_step(box, pusher + velocity * entry, velocity, step - entry, params)
         box = result.box_pose
         faces.add(result.face if result.in_contact else -1)
     return box, faces
