@@ -15,9 +15,7 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pinocchio as pin
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -29,6 +27,7 @@ from pusher_sim.arm_trajectory import validate_arm_trajectory
 from pusher_sim.description import cell_description, installed_urdf_path
 from pusher_sim.simulation import NextageSimulation
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
@@ -310,21 +309,7 @@ def _text(value):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = NextageSimNode()
-        rclpy.spin(node)
-    except InputError as error:
-        sys.stderr.write(f'nextage_sim: {error}\n')
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('nextage_sim', NextageSimNode, args)
 
 
 if __name__ == '__main__':
