@@ -444,6 +444,11 @@ class PushNlp:
         steps = [(relaxation, warm or index > 0) for index, relaxation in enumerate(relaxations)]
         while steps:
             relaxation, warm_step = steps.pop(0)
+            if per_step:    # a homotopy step: the circles nearest to the last solution
+                chosen, _ = self.wall_selection(scenario, *self._states(guess))
+                if any(set(a) != set(b) for a, b in zip(chosen, selection, strict=True)):
+                    selection = chosen
+                    dual_x, dual_g = None, None   # the rows now mean other circles
             solver = self._solver(warm_step)
             arguments = {'x0': guess, 'lbx': lower, 'ubx': upper,
                          'lbg': self.layout.row_lower, 'ubg': self.layout.row_upper,
@@ -467,9 +472,7 @@ class PushNlp:
                 chosen, left_out = self.wall_selection(scenario, *self._states(guess),
                                                        used=selection)
                 if left_out < problem.wall_reselect_distance:
-                    selection = chosen
                     steps.append((relaxation, True))
-                    dual_x, dual_g = None, None   # the rows now mean other circles
         stats = SolverStats(solver=stats.solver, converged=stats.converged,
                             status=stats.status, iterations=total_iterations,
                             solve_time_s=total_time, cost=stats.cost)

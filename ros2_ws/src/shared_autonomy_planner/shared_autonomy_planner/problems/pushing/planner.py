@@ -82,8 +82,12 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
     reference = _reference(demonstration, scenario) if demonstration is not None else None
     pattern = _mode_pattern(reference, scenario, params) if condition.modes == Modes.FIXED \
         else None
-    shape = NlpShape(knots=knots, slots=min(_slots(len(scenario.obstacles)),
-                                           settings.problem.wall_slots),
+    # the nearest circles per knot are chosen on the seed: a human seed lies near the
+    # solution, a straight line (C1) may run through the walls, so it gets every circle
+    slots = _slots(len(scenario.obstacles))
+    if condition.seed == Seed.HUMAN:
+        slots = min(slots, settings.problem.wall_slots)
+    shape = NlpShape(knots=knots, slots=slots,
                      modes=condition.modes.value, regularise=condition.regularise,
                      pattern=pattern, solver=solver)
     nlp = _nlp(shape, params, settings)
