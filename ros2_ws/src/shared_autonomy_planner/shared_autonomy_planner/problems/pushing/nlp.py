@@ -1,9 +1,11 @@
 """Transcription of the push as an NLP (or MINLP), built once per shape, solved many times.
 
 Knots ``k = 0..K``: box pose ``q_k`` and pusher centre ``p_k``; intervals ``k = 0..K-1``:
-pusher velocity ``u_k`` and contact forces. Explicit Euler, as physics.push_step:
-``p_{k+1} = p_k + dt u_k``, ``q_{k+1} = q_k + dt G(q_k) V_k`` with ``V_k`` the sum over
-faces of ``L J_c^T f``. Cost ``sum w_u ||u_k||^2 dt`` (squared, so smooth at rest and
+pusher velocity ``u_k`` and contact forces. ``p_{k+1} = p_k + dt u_k``; the box by the
+implicit midpoint rule, ``q_{k+1} = q_k + dt G(q_m) V_k`` with ``V_k`` the sum over faces
+of ``L J_c^T f`` at the midpoint ``(q_m, p_m)`` of the interval's knots (slip too).
+Contacts are planned at ``contact_gap`` from the face, inside push_step's contact band.
+Cost ``sum w_u ||u_k||^2 dt`` (squared, so smooth at rest and
 the timing is not left free), plus, when it is on, the regulariser
 ``sum (xi_x ||x_k - x_H,k||^2 + xi_u ||u_k - u_H,k||^2) dt``. Everywhere: pusher speed
 ``||u_k|| <= v_max``, pusher inside the workspace (bounds), pusher outside the box and
