@@ -123,8 +123,16 @@ def replay_command(session):
 
 
 def graph_environment():
-    """The caller's environment; the demo stays on this machine unless told otherwise."""
+    """The caller's environment; the demo stays on this machine unless told otherwise.
+
+    Without a ROS_DOMAIN_ID of the caller's, the graph gets a domain no other demo, bench
+    or test session on this machine holds, so that concurrent runs never cross-talk.
+    """
+    from shared_autonomy_planner.nodes.domain import claim_free_domain_id
+
     env = dict(os.environ)
+    if not env.get('ROS_DOMAIN_ID'):
+        os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID'] = str(claim_free_domain_id())
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env['PYTHONUNBUFFERED'] = '1'

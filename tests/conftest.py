@@ -1,40 +1,24 @@
 """Test harness: isolated DDS per session, one rclpy Context per test.
 
-The session picks a ROS_DOMAIN_ID no other live test session on this machine holds and
-keeps discovery on the loopback, before rclpy or any child process starts, so that
+Before rclpy or any child process starts, the session claims a ROS_DOMAIN_ID that no
+other live test session, demo or benchmark on this machine holds
+(shared_autonomy_planner.nodes.domain) and keeps discovery on the loopback, so that
 parallel runs and stray nodes never see each other's traffic.
 """
 
-import fcntl
 import os
-from pathlib import Path
 import sys
 
 import pytest
 from ros_helpers import INSTALL_DIR
 
-# Domain IDs 1..100 keep every participant's ports inside the Linux default range.
-_DOMAIN_IDS = range(1, 101)
-_LOCK_DIR = Path('/tmp/sa_test_domain_locks')
+try:
+    from shared_autonomy_planner.nodes.domain import claim_free_domain_id
+except ImportError:
+    raise SystemExit('the colcon overlay is not sourced: run the suite with `make test` '
+                     '(or `source env.sh` first)') from None
 
-
-def _claim_domain_id():
-    """Hold an flock on one domain's lock file for the life of this process."""
-    _LOCK_DIR.mkdir(exist_ok=True)
-    start = os.getpid() % len(_DOMAIN_IDS)
-    for offset in range(len(_DOMAIN_IDS)):
-        domain_id = _DOMAIN_IDS[(start + offset) % len(_DOMAIN_IDS)]
-        handle = open(_LOCK_DIR / f'{domain_id}.lock', 'w')  # noqa: SIM115 - kept open
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        return domain_id, handle
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 for this test session')
-
-
-DOMAIN_ID, _DOMAIN_LOCK = _claim_domain_id()
+DOMAIN_ID = claim_free_domain_id()
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
