@@ -23,6 +23,7 @@ from shared_autonomy_planner.nodes.messages import (
     diagnostic_values,
     duration_seconds,
     joint_trajectory_lists,
+    JOY_QUEUE_DEPTH,
     LATCHED_QOS,
     pose_xy_yaw,
 )
@@ -66,7 +67,7 @@ class GraphWatcher(Node):
         self.joint_state_stamps = deque(maxlen=2000)   # (monotonic s, header stamp s)
         self.create_subscription(String, 'robot_description', self._on_description,
                                  LATCHED_QOS)
-        self.create_subscription(Joy, 'joy', self._on_joy, 50)
+        self.create_subscription(Joy, 'joy', self._on_joy, JOY_QUEUE_DEPTH)
         self.create_subscription(JointTrajectory, 'heuristic/demonstration',
                                  self._on_demonstration, 10)
         self.create_subscription(JointTrajectory, 'planner/plan', self._on_plan, 10)

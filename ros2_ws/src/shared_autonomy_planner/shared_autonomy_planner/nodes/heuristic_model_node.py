@@ -31,6 +31,7 @@ from shared_autonomy_planner.nodes.messages import (
     declare_parameters,
     EVENT_QOS,
     joint_trajectory_message,
+    JOY_QUEUE_DEPTH,
     require,
     yaw_quaternion,
 )
@@ -84,7 +85,7 @@ class HeuristicModelNode(Node):
         self._demonstration_publisher = self.create_publisher(
             JointTrajectory, 'heuristic/demonstration', EVENT_QOS)
         self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
-        self.create_subscription(Joy, 'joy', self._on_joy, 50)
+        self.create_subscription(Joy, 'joy', self._on_joy, JOY_QUEUE_DEPTH)
         self.create_timer(1.0 / self._mapping.rate_hz, self._step)
         self.create_timer(1.0 / parameters['preview_rate_hz'], self._publish_preview)
         self.get_logger().info(

@@ -16,6 +16,10 @@ LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE)
 # One message per demonstration or plan, kept for late joiners that ask for it (transient
 # local); the graph's own subscribers stay volatile, so any publisher's QoS reaches them.
+# /joy subscribers keep this many unread messages: a demonstration must not lose operator
+# input while the executor is busy (a 50-deep queue lost most of a 50 Hz session when a
+# whole graph shared one process); reliable publishers (joy_replay) keep as many.
+JOY_QUEUE_DEPTH = 1000
 EVENT_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                        reliability=ReliabilityPolicy.RELIABLE)
 
