@@ -121,7 +121,7 @@ def seconds(duration):
     '`make demo`) gets every message.'))
 def test_graph_in_one_process_replays_the_session_and_pushes_the_box(ros_context, tmp_path):
     # C3 (human seed and regulariser) is as fast here as C4 and its plan, executed, ends
-    # within the goal's tolerance; C4's executed yaw misses it (docs/readme/graph.md).
+    # within the goal's tolerance; C4's executed yaw used to miss it (README, graph section).
     from trajectory_msgs.msg import JointTrajectory
 
     from shared_autonomy_planner.heuristics.joystick import (

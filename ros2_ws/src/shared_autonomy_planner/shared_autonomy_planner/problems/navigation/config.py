@@ -168,7 +168,7 @@ def config_to_mapping(config):
 # The paper-like choices, also written as config/navigation_paper.yaml: the paper's solver
 # (IPOPT) with none of our additions (no small barrier for human seeds, no corridor, no
 # cold retry), on worlds with larger circles. The sensitivity study in
-# docs/readme/navigation.md shows the radii are what moves C1 into the paper's range while
+# The README's navigation section shows the radii are what moves C1 into the paper's range while
 # C2 and C3 stay near 98 %. The printed psi = ||u|| is not among them: IPOPT fails on it
 # from either seed, which the paper's C2 and C3 rates rule out.
 PAPER_OVERRIDES = {
