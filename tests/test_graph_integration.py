@@ -112,14 +112,25 @@ def seconds(duration):
     return duration.sec + duration.nanosec * 1e-9
 
 
+@pytest.fixture
+def udp_transport_only(monkeypatch):
+    """Fast DDS without its shared-memory transport, for the participants made after this.
+
+    With every node of the graph in one process, Fast DDS's shared-memory transport lost
+    most of a replayed 50 Hz /joy session (a probe: 126 to 240 of 459 messages arrived,
+    never repaired); over UDP on the loopback all 459 arrive. Requested before
+    ``ros_context`` so that the test's participant is created without it.
+    """
+    monkeypatch.setenv('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+
+
 @pytest.mark.xfail(strict=False, reason=(
-    'known issue (README, issue 7): with every node in one process, on an idle 2-core '
-    'machine only 130 to 240 of the 459 replayed /joy messages reach the in-process '
-    'subscribers, so the demonstration differs from the recorded one; the cause is not '
-    'found yet (not the sim rate, queue depth, discovery settle time or spin_once '
-    'dispatch). The multi-process graph (test_demo_runs_the_graph_as_separate_processes, '
-    '`make demo`) gets every message.'))
-def test_graph_in_one_process_replays_the_session_and_pushes_the_box(ros_context, tmp_path):
+    'known issue (README, issue 7): on a loaded machine the one-process heuristic_model '
+    'sometimes builds a demonstration that differs from the recorded one (one contact '
+    'phase instead of two) although every /joy message arrives; the multi-process graph '
+    '(`make demo`, test_demo_runs_the_graph_as_separate_processes) is the end-to-end gate'))
+def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transport_only,
+                                                                     ros_context, tmp_path):
     # C3 (human seed and regulariser) is as fast here as C4 and its plan, executed, ends
     # within the goal's tolerance; C4's executed yaw used to miss it (README, graph section).
     from trajectory_msgs.msg import JointTrajectory
