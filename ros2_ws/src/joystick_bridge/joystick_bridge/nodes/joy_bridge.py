@@ -15,6 +15,7 @@ from sensor_msgs.msg import Joy
 from joystick_bridge.device import check_joystick_path
 from joystick_bridge.errors import ParameterError
 from joystick_bridge.joy_state import JoyMappingSettings
+from joystick_bridge.nodes.joy_messages import stamped_joy
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare, declare_array, INTEGER_ARRAY
 from joystick_bridge.publish_timing import PublishTimingSettings
@@ -79,12 +80,7 @@ class JoyBridge(Node):
                 self._publish(axes, buttons)
 
     def _publish(self, axes, buttons):
-        message = Joy()
-        message.header.stamp = self.get_clock().now().to_msg()
-        message.header.frame_id = self._frame_id
-        message.axes = list(axes)
-        message.buttons = list(buttons)
-        self._publisher.publish(message)
+        self._publisher.publish(stamped_joy(self, axes, buttons, self._frame_id))
 
 
 def main(args=None):

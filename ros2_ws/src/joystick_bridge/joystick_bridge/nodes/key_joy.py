@@ -26,6 +26,7 @@ from joystick_bridge.keyboard import (
     require_terminal,
     restore_terminal,
 )
+from joystick_bridge.nodes.joy_messages import stamped_joy
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare
 
@@ -88,12 +89,7 @@ class KeyJoy(Node):
             sys.stdout.flush()
 
     def _publish(self, axes, buttons):
-        message = Joy()
-        message.header.stamp = self.get_clock().now().to_msg()
-        message.header.frame_id = self._frame_id
-        message.axes = list(axes)
-        message.buttons = list(buttons)
-        self._publisher.publish(message)
+        self._publisher.publish(stamped_joy(self, axes, buttons, self._frame_id))
 
     def _show_status(self, axes, buttons):
         status = (axes, buttons)
