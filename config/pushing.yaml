@@ -27,6 +27,8 @@ solver:
   warm_mu_init: 1.0e-4           # from a human seed, fixed modes
   free_warm_mu_init: 1.0e-3      # from a human seed, free modes
   warm_bound_push: 1.0e-4
+  free_warm_start_point: true    # free modes from a seed: IPOPT warm_start_init_point
+  warm_mult_bound_push: 1.0e-2   # its floor of the bound multipliers
   bonmin_time_limit_s: 60.0      # C5; bonmin checks it between nodes, so runs overshoot it
   bonmin_algorithm: B-BB
   bonmin_node_max_iter: 500

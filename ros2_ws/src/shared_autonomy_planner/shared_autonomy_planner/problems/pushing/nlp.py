@@ -310,16 +310,18 @@ class PushNlp:
 
     # --- solving ----------------------------------------------------------------------
 
-    def _solver(self, warm):
-        key = warm
+    def _solver(self, start):
+        """The solver for a start: 'cold' (straight seed), 'seed' (a human seed, no
+        multipliers) or 'step' (a homotopy or wall step from the previous solution)."""
+        key = start
         if key not in self._solvers:
-            options = self._options(warm)
+            options = self._options(start)
             plugin = 'bonmin' if self.shape.modes == 'binary' else 'ipopt'
             self._solvers[key] = ca.nlpsol(f'push_{self.shape.modes}', plugin, self._nlp,
                                            options)
         return self._solvers[key]
 
-    def _options(self, warm):
+    def _options(self, start):
         solver = self.settings.solver
         if self.shape.modes == 'binary':
             return {'discrete': self.layout.discrete, 'print_time': False,
@@ -331,12 +333,20 @@ class PushNlp:
         ipopt = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
                  'max_iter': solver.ipopt_max_iter,
                  'obj_scaling_factor': solver.objective_scaling}
-        if warm:
+        if start in ('seed', 'step'):
             mu_init = solver.free_warm_mu_init if self.shape.modes == 'free' \
                 else solver.warm_mu_init
             ipopt.update({'mu_init': mu_init,
                           'bound_push': solver.warm_bound_push,
                           'bound_frac': solver.warm_bound_push})
+            # only a seed: from a previous solution (C1's homotopy) the warm start
+            # point with its multipliers took fig4's C1 from 1259 to 2831 iterations
+            if start == 'seed' and self.shape.modes == 'free' and \
+                    solver.free_warm_start_point:
+                ipopt.update({'warm_start_init_point': 'yes',
+                              'warm_start_bound_push': solver.warm_bound_push,
+                              'warm_start_bound_frac': solver.warm_bound_push,
+                              'warm_start_mult_bound_push': solver.warm_mult_bound_push})
         else:
             ipopt['mu_init'] = solver.cold_mu_init
         return {'print_time': False, 'ipopt': ipopt}
@@ -443,15 +453,16 @@ class PushNlp:
         dual_x, dual_g = None, None
         problem = self.settings.problem
         selection, _ = self.wall_selection(scenario, *self._states(guess))
-        steps = [(relaxation, warm or index > 0) for index, relaxation in enumerate(relaxations)]
+        steps = [(relaxation, 'step' if index else 'seed' if warm else 'cold')
+                 for index, relaxation in enumerate(relaxations)]
         while steps:
-            relaxation, warm_step = steps.pop(0)
+            relaxation, start = steps.pop(0)
             if per_step:    # a homotopy step: the circles nearest to the last solution
                 chosen, _ = self.wall_selection(scenario, *self._states(guess))
                 if any(set(a) != set(b) for a, b in zip(chosen, selection, strict=True)):
                     selection = chosen
                     dual_x, dual_g = None, None   # the rows now mean other circles
-            solver = self._solver(warm_step)
+            solver = self._solver(start)
             arguments = {'x0': guess, 'lbx': lower, 'ubx': upper,
                          'lbg': self.layout.row_lower, 'ubg': self.layout.row_upper,
                          'p': self.parameter_vector(scenario, relaxation, reference,
@@ -474,7 +485,7 @@ class PushNlp:
                 chosen, left_out = self.wall_selection(scenario, *self._states(guess),
                                                        used=selection)
                 if left_out < problem.wall_reselect_distance:
-                    steps.append((relaxation, True))
+                    steps.append((relaxation, 'step'))
         stats = SolverStats(solver=stats.solver, converged=stats.converged,
                             status=stats.status, iterations=total_iterations,
                             solve_time_s=total_time, cost=stats.cost)

@@ -56,6 +56,12 @@ class SolverSettings:
     warm_mu_init: float = 1e-4         # from a human seed, near a solution (fixed modes)
     free_warm_mu_init: float = 1e-3    # the same for free modes (complementarity rows)
     warm_bound_push: float = 1e-4
+    # free modes from a seed: IPOPT keeps the seed (warm_start_init_point) instead of
+    # recomputing the constraint multipliers by least squares and setting every bound
+    # multiplier to 1; the bound multipliers start at this floor instead (fig4 C2: 107 / 93
+    # iterations without, 65 / 66 with; floors 3e-3..1e-1 give 58-97)
+    free_warm_start_point: bool = True
+    warm_mult_bound_push: float = 1e-2
     bonmin_time_limit_s: float = 60.0      # C5 limit (checked between nodes), s
     bonmin_algorithm: str = 'B-BB'     # NLP-based branch and bound
     bonmin_node_max_iter: int = 500    # IPOPT iterations per branch-and-bound node
