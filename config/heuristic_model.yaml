@@ -17,7 +17,7 @@ heuristic_model:
     capture_distance: 0.02        # m: the trigger snaps the pusher onto a face this near
     idle_threshold: 0.05          # axis value below which the stick counts as centred
     idle_timeout_s: 3.0           # s of /joy silence that also ends a demonstration
-    input_latency_s: 0.25         # s an update waits for a newer /joy before holding the last
+    input_latency_s: 0.25         # s of quiet /joy after which the preview runs ahead
     output_dir: out/demonstrations   # demonstration files (JSON); '' writes none
     preview_rate_hz: 10.0         # Hz of /heuristic/preview markers
     frame_id: table

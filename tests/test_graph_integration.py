@@ -54,9 +54,8 @@ class Graph:
         self.nodes = [
             NextageSimNode(context=context, parameter_overrides=parameters(
                 robot_config=str(ROBOT_CONFIG), **shared)),
-            # The replay shares this process's GIL with every node: let it lag up to 1 s.
             HeuristicModelNode(context=context, parameter_overrides=parameters(
-                output_dir=str(tmp_path / 'demonstrations'), input_latency_s=1.0, **shared)),
+                output_dir=str(tmp_path / 'demonstrations'), **shared)),
             PlannerNode(context=context, parameter_overrides=parameters(
                 robot_config=str(ROBOT_CONFIG), condition=condition,
                 scenario=str(planner_scenario))),
@@ -124,11 +123,6 @@ def udp_transport_only(monkeypatch):
     monkeypatch.setenv('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'known issue (README, issue 7): on a loaded machine the one-process heuristic_model '
-    'sometimes builds a demonstration that differs from the recorded one (one contact '
-    'phase instead of two) although every /joy message arrives; the multi-process graph '
-    '(`make demo`, test_demo_runs_the_graph_as_separate_processes) is the end-to-end gate'))
 def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transport_only,
                                                                      ros_context, tmp_path):
     # C3 (human seed and regulariser) is as fast here as C4 and its plan, executed, ends

@@ -179,6 +179,109 @@ def test_heuristic_model_without_trigger_publishes_nothing(ros_context, ros_exec
         node.destroy_node()
 
 
+def push_then_turn_script(t):
+    """(axes, buttons) that change within the first 0.1 s: a stale hold would show."""
+    if t < 0.1:
+        return (0.0, 0.0, 0.0), (1, 0)       # trigger: snap onto the +y face
+    if t < 0.7:
+        return (-1.0, 0.0, 0.0), (1, 0)      # push towards -y
+    if t < 1.1:
+        return (-0.6, 0.6, 0.0), (1, 0)      # push on, turning the box
+    if t < 1.3:
+        return (0.0, 0.0, 0.0), (0, 0)       # let go
+    return (0.0, 0.0, 0.0), (0, 1)           # end of demonstration
+
+
+def stamped_joy(axes, buttons, seconds):
+    message = joy(axes, buttons)
+    message.header.stamp.sec = int(seconds)
+    message.header.stamp.nanosec = round((seconds - int(seconds)) * 1e9)
+    return message
+
+
+@pytest.mark.parametrize('burst', [1, 20])
+def test_heuristic_model_builds_the_offline_demonstration_however_late_joy_arrives(
+        ros_context, ros_executor, tmp_path, burst):
+    """Stamped /joy held back 0.5 s (far beyond input_latency_s) and delivered in bursts
+    gives exactly the demonstration the offline model builds from the same samples."""
+    from sensor_msgs.msg import Joy
+    from trajectory_msgs.msg import JointTrajectory
+
+    from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
+    from shared_autonomy_planner.nodes.heuristic_model_node import HeuristicModelNode
+    from shared_autonomy_planner.nodes.messages import EVENT_QOS, JOY_QUEUE_DEPTH
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+    samples = [(k / 50.0, *push_then_turn_script(k / 50.0)) for k in range(80)]
+    offline = demonstration_from_joy_samples(samples, load_push_scenario(SCENARIO))
+    node = HeuristicModelNode(context=ros_context, parameter_overrides=parameters(
+        scenario=str(SCENARIO), output_dir='', input_latency_s=0.05, idle_timeout_s=5.0))
+    ros_executor.add_node(node)
+    probe = Probe(ros_context, ros_executor)
+    demonstrations = probe.record(JointTrajectory, '/heuristic/demonstration', EVENT_QOS)
+    publisher = probe.node.create_publisher(Joy, '/joy', JOY_QUEUE_DEPTH)
+    try:
+        assert spin_until(ros_executor, lambda: publisher.get_subscription_count() > 0, 30)
+        publisher.publish(stamped_joy(*samples[0][1:], 1000.0))
+        for first in range(1, len(samples), burst):
+            # The node's updates fall 0.5 s behind the stamps before each burst arrives.
+            spin_until(ros_executor, lambda: False, 0.5)
+            for t, axes, buttons in samples[first:first + burst]:
+                publisher.publish(stamped_joy(axes, buttons, 1000.0 + t))
+        assert spin_until(ros_executor, lambda: demonstrations, 60)
+    finally:
+        probe.node.destroy_node()
+        node.destroy_node()
+    positions = np.array([point.positions for point in demonstrations[0].points])
+    times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
+             for point in demonstrations[0].points]
+    np.testing.assert_allclose(times, offline.times, atol=1e-6)
+    np.testing.assert_allclose(positions[:, 0:2], offline.pusher_xy, atol=1e-9)
+    np.testing.assert_allclose(positions[:, 2:5], offline.box_pose, atol=1e-9)
+    np.testing.assert_array_equal(positions[:, 6].astype(int), offline.face)
+    assert offline.box_pose[-1, 1] < offline.box_pose[0, 1] - 0.05   # the box was pushed
+
+
+def test_heuristic_model_preview_runs_ahead_while_joy_is_quiet(ros_context, ros_executor):
+    """A joystick without autorepeat sends one message for a held stick: the preview moves
+    the pusher meanwhile, and the next message settles the updates held in between."""
+    from sensor_msgs.msg import Joy
+    from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
+
+    from shared_autonomy_planner.nodes.heuristic_model_node import HeuristicModelNode
+    from shared_autonomy_planner.nodes.messages import EVENT_QOS
+
+    node = HeuristicModelNode(context=ros_context, parameter_overrides=parameters(
+        scenario=str(SCENARIO), output_dir='', input_latency_s=0.1, idle_timeout_s=5.0))
+    ros_executor.add_node(node)
+    probe = Probe(ros_context, ros_executor)
+    previews = probe.record(MarkerArray, '/heuristic/preview')
+    demonstrations = probe.record(JointTrajectory, '/heuristic/demonstration', EVENT_QOS)
+    publisher = probe.node.create_publisher(Joy, '/joy', 10)
+
+    def previewed_pusher_x():
+        return next(m.pose.position.x for m in previews[-1].markers if m.ns == 'pusher')
+
+    try:
+        assert spin_until(ros_executor, lambda: publisher.get_subscription_count() > 0, 30)
+        assert spin_until(ros_executor, lambda: previews, 30)
+        start_x = previewed_pusher_x()
+        publisher.publish(joy((0.0, -1.0, 0.0), (0, 0)))   # stick back, held, no repeats
+        assert spin_until(ros_executor, lambda: previewed_pusher_x() < start_x - 0.02, 30)
+        assert node._heuristic.pusher_xy[0] == start_x      # nothing committed yet
+        publisher.publish(joy((0.0, 0.0, 0.0), (1, 0)))    # released, trigger
+        spin_until(ros_executor, lambda: False, 0.2)        # held for some updates
+        publisher.publish(joy((0.0, 0.0, 0.0), (0, 1)))    # end
+        assert spin_until(ros_executor, lambda: demonstrations, 30)
+    finally:
+        probe.node.destroy_node()
+        node.destroy_node()
+    pusher_x = np.array([point.positions[0] for point in demonstrations[0].points])
+    assert pusher_x[0] == pytest.approx(start_x)
+    assert pusher_x[-1] < start_x - 0.02   # the held stick moved it back
+
+
 @pytest.mark.parametrize(('name', 'value', 'reason'), [
     ('idle_timeout_s', 0.0, 'idle_timeout_s must be positive'),
     ('scenario', '/nonexistent.yaml', 'no such file'),

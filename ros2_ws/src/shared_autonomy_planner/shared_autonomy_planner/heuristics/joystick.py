@@ -11,6 +11,7 @@ Sessions are rosbag2 recordings of ``/joy`` (``sensor_msgs/msg/Joy``), mcap or s
 as ``joy_record`` writes them; message times are the bag's receive times.
 """
 
+import copy
 from dataclasses import dataclass
 import math
 from pathlib import Path
@@ -99,6 +100,13 @@ class JoystickHeuristic:
     def held_face(self):
         """The face the pusher holds contact with, or None."""
         return self._held_face
+
+    def forked(self):
+        """A copy that can be stepped on (a live preview running ahead) leaving this one be."""
+        fork = copy.copy(self)
+        fork.box_pose, fork.pusher_xy = self.box_pose.copy(), self.pusher_xy.copy()
+        fork._rows = list(self._rows)
+        return fork
 
     def step(self, axes, buttons, t):
         """Advance from the previous update to time ``t`` (s) with these /joy values."""

@@ -50,7 +50,7 @@ PARAMETERS = {
     'capture_distance': (0.02, 'the trigger snaps the pusher onto a face this near (m)'),
     'idle_threshold': (0.05, 'axis value below which the stick counts as centred'),
     'idle_timeout_s': (3.0, 'a demonstration ends when /joy has been silent this long (s)'),
-    'input_latency_s': (0.25, 'with no newer /joy, an update waits this long for one (s)'),
+    'input_latency_s': (0.25, 'with /joy quiet this long the preview runs ahead (s)'),
     'output_dir': ('out/demonstrations', 'where demonstration files go; empty: not written'),
     'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
@@ -100,6 +100,7 @@ class HeuristicModelNode(Node):
         self._first_stamp = None       # header stamp (s) of that /joy, None if unstamped
         self._last_joy = None          # monotonic s of the last valid /joy
         self._next_tick = 0.0          # s since start of the next fixed-rate update
+        self._ahead = None             # [fork of the model, its next update] while quiet
         self._path = []                # pusher positions for the preview
         self._shown = (self._heuristic, self._path)   # what the preview draws
 
@@ -134,42 +135,69 @@ class HeuristicModelNode(Node):
             at = max(at, self._inputs[-1][0])
         self._inputs.append((at, axes, buttons))
         self._last_joy = now
+        self._ahead = None
 
     def _step(self):
-        """Run every update on the fixed grid whose input is known, even if this timer is late.
+        """Run every update on the fixed grid whose input is known; end the demonstration.
 
         The update at t_k = k / rate_hz holds the last /joy sent by t_k (message times from
         the header stamps, relative to the first message), as the offline
         ``demonstration_from_joy_samples`` does with bag times; a message sent up to half a
         period after t_k still counts for it, so sender jitter on a /joy stream as regular
-        as the updates (a recording) cannot move it to the next update. An update runs once
-        a later message has arrived (so nothing in transit can still change it), once the
-        end press is in force, or ``input_latency_s`` after its time when /joy is quiet. A
-        slow executor or transport changes nothing but when the demonstration comes out.
+        as the updates (a recording) cannot move it to the next update. An update runs only
+        once its input is final: a later message has arrived (nothing in transit can still
+        change it) or the end press is in force; an idle timeout runs the updates up to the
+        last message. So the demonstration depends on the messages alone: a slow executor
+        or transport changes only when it comes out. While /joy is quiet for longer than
+        ``input_latency_s`` the preview runs ahead holding the last input.
         """
         if self._start is None:
             return
+        now = time.monotonic()
+        self._run_updates(self._input_is_final)
+        if self._heuristic.finished:
+            self._finish('end button')
+            return
+        if now - self._last_joy > self._idle_timeout:
+            last_time = self._inputs[-1][0]
+            self._run_updates(lambda tick, _: tick <= last_time + 1e-9)
+            self._finish(f'no /joy for {self._idle_timeout:g} s')
+            return
+        shown = self._heuristic
+        if now - self._last_joy > self._input_latency:
+            shown = self._run_ahead(now - self._start - self._input_latency)
+        self._path.append(tuple(shown.pusher_xy))
+        self._shown = (shown, self._path)
+
+    def _input_is_final(self, tick, hold):
+        latest_time, _, latest_buttons = self._inputs[-1]
+        if latest_time > tick + hold:
+            return True
+        return bool(latest_buttons[self._mapping.end_button])
+
+    def _run_updates(self, may_run):
+        """Step the model on the grid, each update with its held /joy, while ``may_run``."""
         period = 1.0 / self._mapping.rate_hz
         hold = period / 2.0
-        now = time.monotonic()
-        elapsed = now - self._start
-        while not self._heuristic.finished:
+        while not self._heuristic.finished and may_run(self._next_tick, hold):
             tick = self._next_tick
-            latest_time, _, latest_buttons = self._inputs[-1]
-            settled = latest_time > tick + hold
-            ends = bool(latest_buttons[self._mapping.end_button]) and latest_time <= tick + hold
-            if not (settled or ends or tick <= elapsed - self._input_latency):
-                break
             while len(self._inputs) > 1 and self._inputs[1][0] <= tick + hold:
                 self._inputs.popleft()
             _, axes, buttons = self._inputs[0]
             self._heuristic.step(axes, buttons, tick)
             self._next_tick += period
-        self._path.append(tuple(self._heuristic.pusher_xy))
-        if self._heuristic.finished:
-            self._finish('end button')
-        elif now - self._last_joy > self._idle_timeout:
-            self._finish(f'no /joy for {self._idle_timeout:g} s')
+
+    def _run_ahead(self, until):
+        """A fork of the model stepped to ``until`` (s) with the last /joy, for the preview."""
+        if self._ahead is None:
+            self._ahead = [self._heuristic.forked(), self._next_tick]
+        fork, tick = self._ahead
+        _, axes, buttons = self._inputs[-1]
+        while tick <= until and not fork.finished:
+            fork.step(axes, buttons, tick)
+            tick += 1.0 / self._mapping.rate_hz
+        self._ahead[1] = tick
+        return fork
 
     def _finish(self, why):
         heuristic, path = self._heuristic, self._path
