@@ -73,7 +73,7 @@ def run_condition(demo, condition, scenario, session, runs, out_dir, timeout):
             wait_for(lambda: watcher.demonstration is not None, timeout,
                      'the demonstration', group)
             wait_for(watcher.planner_finished, timeout, 'the planner', group)
-            if watcher.planner_values.get('stage') == 'done':
+            if watcher.planner_result()['stage'] == 'done':
                 wait_for(lambda: watcher.arm_trajectory is not None, timeout,
                          'the arm trajectory', group)
             replay.wait(timeout=timeout)
@@ -104,7 +104,7 @@ def wait_for(predicate, timeout, what, group):
 
 
 def measure(watcher):
-    values = watcher.planner_values
+    values = watcher.planner_result()
     done = values.get('stage') == 'done'
     end = watcher.end_of_input_time
     return {

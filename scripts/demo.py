@@ -268,7 +268,7 @@ def _drive(group, watcher, condition, scenario, session, arguments, env, outcome
           f'planning under {condition}')
     if not _wait(group, lambda: watcher.planner_finished(), timeout, 'the planner', outcome):
         return outcome
-    status = watcher.planner_values
+    status = watcher.planner_result()
     outcome.planner_status = dict(status)
     outcome.iterations = status.get('iterations')
     outcome.solve_time_s = status.get('solve_time_s')

@@ -26,7 +26,7 @@ SESSION = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
 ROBOT_CONFIG = REPO_ROOT / 'config' / 'robot.yaml'
 DEMO = REPO_ROOT / 'scripts' / 'demo.py'
 STATUS_KEYS = {'condition', 'solver', 'success', 'iterations', 'solve_time_s', 'cost',
-               'failure_reason'}
+               'failure_reason', 'demonstration_stamp'}
 
 
 def parameters(**values):
@@ -146,7 +146,7 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
             f'the watcher got {watcher.joy_count} of {replay.sent} /joy messages'
         assert graph.spin_until(lambda: watcher.demonstration is not None)
         assert graph.spin_until(watcher.planner_finished, 120)
-        status = watcher.planner_values
+        status = watcher.planner_result()
         assert status['stage'] == 'done', status
         assert graph.spin_until(lambda: watcher.arm_trajectory is not None)
         assert graph.spin_until(watcher.execution_finished, 120), watcher.task_values
@@ -276,7 +276,7 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         demonstration.publish(joint_trajectory_message(virtual_joint_trajectory(
             push_motion_of(good))))
         assert graph.spin_until(graph.watcher.planner_finished, 120)
-        status = graph.watcher.planner_values
+        status = graph.watcher.planner_result()
         assert status['stage'] == 'failed' and status['success'] == 'false'
         assert status['failure_reason'] and status['failure_reason'] in warnings('planner')[-1]
         assert joint_states_keep_flowing()

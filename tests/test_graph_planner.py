@@ -23,7 +23,7 @@ SESSION = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
 ROBOT_CONFIG = REPO_ROOT / 'config' / 'robot.yaml'
 URDF = REPO_ROOT / 'ros2_ws' / 'src' / 'pusher_sim' / 'urdf' / 'nextage.urdf'
 STATUS_KEYS = {'condition', 'solver', 'success', 'iterations', 'solve_time_s', 'cost',
-               'failure_reason'}
+               'failure_reason', 'demonstration_stamp'}
 
 
 def parameters(**values):
@@ -89,10 +89,13 @@ class PlannerHarness:
 
         self.description.publish(String(data=URDF.read_text() if text is None else text))
 
-    def publish_demonstration(self, lists):
+    def publish_demonstration(self, lists, stamp_s=0.0):
+        from builtin_interfaces.msg import Time
+
         from shared_autonomy_planner.nodes.messages import joint_trajectory_message
 
-        self.demonstration.publish(joint_trajectory_message(lists))
+        stamp = Time(sec=int(stamp_s), nanosec=round((stamp_s - int(stamp_s)) * 1e9))
+        self.demonstration.publish(joint_trajectory_message(lists, stamp=stamp))
 
     def stages(self):
         from shared_autonomy_planner.nodes.messages import diagnostic_values
@@ -132,7 +135,7 @@ def test_planner_keeps_serving_while_solving_then_publishes_plan_and_arm_traject
     try:
         assert harness.connected()
         harness.publish_demonstration(virtual_joint_trajectory(
-            push_motion_of(session_demonstration)))
+            push_motion_of(session_demonstration)), stamp_s=1234.5)
         # The plan comes first; the arm trajectory needs /robot_description, which is only
         # published now. Its callback runs while the worker waits: the executor is free.
         assert harness.spin_until(lambda: harness.plans)
@@ -143,6 +146,10 @@ def test_planner_keeps_serving_while_solving_then_publishes_plan_and_arm_traject
         assert status['stage'] == 'done', status
         assert STATUS_KEYS <= set(status)
         assert status['condition'] == 'C4' and status['solver'] == 'ipopt'
+        # Every status of this solve names the demonstration it is about.
+        assert status['demonstration_stamp'] == '1234.500000000'
+        assert {values['demonstration_stamp'] for values in harness.stages()
+                if values['stage'] != 'ready'} == {'1234.500000000'}
         assert status['success'] == 'true' and status['failure_reason'] == ''
         assert int(status['iterations']) > 0 and float(status['solve_time_s']) > 0.0
         assert np.isfinite(float(status['cost']))

@@ -26,6 +26,7 @@ from shared_autonomy_planner.nodes.messages import (
     JOY_QUEUE_DEPTH,
     LATCHED_QOS,
     pose_xy_yaw,
+    stamp_text,
 )
 from shared_autonomy_planner.plots.scene_view import SceneState
 from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
@@ -51,6 +52,7 @@ class GraphWatcher(Node):
         self.demonstration = None                # PushMotion
         self.demonstration_time = None           # monotonic s of its arrival
         self.demonstration_message = None
+        self.demonstration_stamp = None          # its header stamp, as the planner names it
         self.end_of_input_time = None            # monotonic s of the last /joy before it
         self.plan = None
         self.planner_values = {}
@@ -83,6 +85,7 @@ class GraphWatcher(Node):
         """Forget the last demonstration and everything after it (for repeated runs)."""
         with self._lock:
             self.demonstration = self.demonstration_time = self.demonstration_message = None
+            self.demonstration_stamp = None
             self.end_of_input_time = None
             self.plan = None
             self.planner_values = {}
@@ -102,11 +105,19 @@ class GraphWatcher(Node):
         return self.robot_description is not None and self.planner_values.get('stage') in (
             'ready', 'done', 'failed')
 
-    def planner_finished(self):
+    def planner_result(self):
+        """Values of the planner's final status (done or failed) for the latest
+        demonstration, or None. Statuses name their demonstration by its header stamp, so
+        the repeated status of an earlier one is never taken for it."""
         with self._lock:
-            return self.demonstration_time is not None and any(
-                when >= self.demonstration_time and values.get('stage') in ('done', 'failed')
-                for when, _, values in self.planner_statuses)
+            for _, _, values in reversed(self.planner_statuses):
+                if (values.get('stage') in ('done', 'failed') and self.demonstration_stamp
+                        and values.get('demonstration_stamp') == self.demonstration_stamp):
+                    return values
+            return None
+
+    def planner_finished(self):
+        return self.planner_result() is not None
 
     def execution_finished(self):
         """The sim has tracked the latest arm trajectory to its end (/task/status)."""
@@ -165,6 +176,7 @@ class GraphWatcher(Node):
         with self._lock:
             self.demonstration, self.demonstration_time = motion, now
             self.demonstration_message = message
+            self.demonstration_stamp = stamp_text(message.header.stamp)
             self.end_of_input_time = self.last_joy_time
 
     def _on_plan(self, message):

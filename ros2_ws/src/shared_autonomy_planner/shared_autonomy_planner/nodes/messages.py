@@ -38,6 +38,11 @@ def duration_from_seconds(seconds):
     return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
+def stamp_text(stamp):
+    """A header stamp as 'sec.nanosec' (exact; what /planner/status names a demonstration by)."""
+    return f'{stamp.sec}.{stamp.nanosec:09d}'
+
+
 def duration_seconds(duration):
     return duration.sec + duration.nanosec * 1e-9
 

@@ -31,6 +31,7 @@ from shared_autonomy_planner.nodes.messages import (
     joint_trajectory_message,
     LATCHED_QOS,
     require,
+    stamp_text,
 )
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -109,6 +110,7 @@ class PlannerNode(Node):
         self._joint_positions = {}
         self._pending = queue.Queue(maxsize=1)
         self._last_status = None
+        self._demonstration_stamp = ''   # header stamp of the demonstration being planned
         self._stopping = False
 
         self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
@@ -141,7 +143,7 @@ class PlannerNode(Node):
             self.get_logger().warning('a newer demonstration replaces one not yet planned')
         except queue.Empty:
             pass
-        self._pending.put((motion, received))
+        self._pending.put((motion, received, stamp_text(message.header.stamp)))
 
     def _on_robot_description(self, message):
         try:
@@ -170,9 +172,10 @@ class PlannerNode(Node):
     def _work(self):
         while not self._stopping:
             try:
-                motion, received = self._pending.get(timeout=0.2)
+                motion, received, stamp = self._pending.get(timeout=0.2)
             except queue.Empty:
                 continue
+            self._demonstration_stamp = stamp
             self._plan_and_publish(motion, received)
 
     def _plan_and_publish(self, motion, received):
@@ -246,6 +249,7 @@ class PlannerNode(Node):
             'cost': stats.cost if stats is not None else '',
             'solver_status': stats.status if stats is not None else '',
             'failure_reason': extra.pop('failure_reason', ''),
+            'demonstration_stamp': self._demonstration_stamp,
             **extra,
         }
         array = DiagnosticArray()
