@@ -232,6 +232,15 @@ def test_c3_from_the_human_seed_with_free_modes_gives_a_checked_plan(fig4_short,
     assert face_runs(plan.face) == [1, 2]
 
 
+def test_c2_from_the_human_seed_alone_gives_a_checked_plan(fig4_short, demonstration):
+    # free modes, no regulariser: IPOPT starts at the seed (warm start point, slip split
+    # of the seed) and must still find the human's change of face by itself
+    plan = plan_push(fig4_short, demonstration, condition_from_name('C2'))
+    assert plan.success, plan.failure_reason
+    assert plan.iterations_per_step[0] > 0
+    assert face_runs(plan.face) == [1, 2]
+
+
 def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
     scenario = load_push_scenario(STRAIGHT)
     plan = plan_push(scenario, None, condition_from_name('C1'))

@@ -141,6 +141,7 @@ class PushNlp:
                       ca.vec(reference_x), ca.vec(reference_u), xi_x, xi_u]
         self._q_slices, self._p_slices, self._u_slices, self._force_slices = [], [], [], []
         self._slip_penalty = 0
+        self._slip_split = []    # free modes: (slip expression, v+ slice, v- slice)
         self._slides = {}
         q, p, u, forces = [], [], [], []
         for k in range(knots + 1):
@@ -197,6 +198,10 @@ class PushNlp:
                'p': ca.vertcat(*parameters)}
         self._solvers = {}
         self._nlp = nlp
+        self._slip_of = None
+        if self._slip_split:
+            self._slip_of = ca.Function('slip_of', [nlp['x']], [ca.vertcat(
+                *[slip for slip, _, _ in self._slip_split])])
 
     # --- building ---------------------------------------------------------------------
 
@@ -219,8 +224,10 @@ class PushNlp:
             self._force_slices.append((k, face, slice_))
             extras = {}
             if shape.modes == 'free':
-                extras['slip_pos'], _ = layout.variable(f'vp{k}_{face}', 1, 0.0)
-                extras['slip_neg'], _ = layout.variable(f'vn{k}_{face}', 1, 0.0)
+                extras['slip_pos'], extras['pos_slice'] = layout.variable(f'vp{k}_{face}',
+                                                                          1, 0.0)
+                extras['slip_neg'], extras['neg_slice'] = layout.variable(f'vn{k}_{face}',
+                                                                          1, 0.0)
                 self._slip_penalty = self._slip_penalty + extras['slip_pos'] + \
                     extras['slip_neg']
             else:
@@ -274,6 +281,7 @@ class PushNlp:
                 layout.constrain(force[0] * (coordinates[face] ** 2 - width ** 2) - relaxation,
                                  -np.inf, 0.0)
                 layout.equal(slip - extras['slip_pos'] + extras['slip_neg'])
+                self._slip_split.append((slip, extras['pos_slice'], extras['neg_slice']))
                 layout.constrain(ca.vertcat(
                     extras['slip_pos'] * (mu * force[0] - force[1]),
                     extras['slip_neg'] * (mu * force[0] + force[1])) - relaxation,
@@ -436,6 +444,17 @@ class PushNlp:
             guess[u_slice] = pusher_velocity[k]
         for k, face, f_slice in self._force_slices:
             guess[f_slice] = forces[k, face]
+        return self._with_slip_split(guess)
+
+    def _with_slip_split(self, guess):
+        """Free modes: the slip split ``v+ - v-`` of the guess equal to its slip (the
+        positive and negative parts), so that the seed satisfies those rows."""
+        if self._slip_of is None:
+            return guess
+        slips = np.array(self._slip_of(guess)).ravel()
+        for slip, (_, pos_slice, neg_slice) in zip(slips, self._slip_split, strict=True):
+            guess[pos_slice] = max(slip, 0.0)
+            guess[neg_slice] = max(-slip, 0.0)
         return guess
 
     def solve(self, scenario, guess, relaxations=(0.0,), reference=None, warm=False):

@@ -56,10 +56,10 @@ class SolverSettings:
     warm_mu_init: float = 1e-4         # from a human seed, near a solution (fixed modes)
     free_warm_mu_init: float = 1e-3    # the same for free modes (complementarity rows)
     warm_bound_push: float = 1e-4
-    # free modes from a seed: IPOPT keeps the seed (warm_start_init_point) instead of
-    # recomputing the constraint multipliers by least squares and setting every bound
-    # multiplier to 1; the bound multipliers start at this floor instead (fig4 C2: 107 / 93
-    # iterations without, 65 / 66 with; floors 3e-3..1e-1 give 58-97)
+    # free modes from a human seed: IPOPT keeps the seed (warm_start_init_point) instead
+    # of estimating the constraint multipliers by least squares and setting every bound
+    # multiplier to 1; the bound multipliers start at this floor (with the seed's slip
+    # split, fig4 C2 107 / 93 iterations -> 78 / 66; README, pushing benchmark)
     free_warm_start_point: bool = True
     warm_mult_bound_push: float = 1e-2
     bonmin_time_limit_s: float = 60.0      # C5 limit (checked between nodes), s
