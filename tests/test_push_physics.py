@@ -1,10 +1,15 @@
-"""The NumPy pushing model: contact from geometry, sticking, sliding and its sign."""
+"""The NumPy pushing model: contact from geometry, sticking, sliding and its sign; the
+frozen reference of the model and the plan check."""
 
+import json
 import math
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
 from shared_autonomy_planner.problems.pushing.physics import (
     contact_force,
     FACE_NORMALS,
@@ -13,6 +18,11 @@ from shared_autonomy_planner.problems.pushing.physics import (
     push_step,
     PushParams,
 )
+from shared_autonomy_planner.problems.pushing.scenario import (
+    box_circle_distance,
+    load_push_scenario,
+)
+from shared_autonomy_planner.problems.pushing.settings import CheckSettings
 
 PARAMS = PushParams(half_size=(0.045, 0.045), limit_radius=limit_surface_radius((0.045, 0.045)),
                     mu_p=0.3, pusher_radius=0.008)
@@ -119,3 +129,70 @@ def test_projection_out_of_a_corner_keeps_the_pusher_radius_from_the_corner():
 def test_the_tangent_of_each_face_is_its_normal_turned_left():
     for normal, tangent in zip(FACE_NORMALS, FACE_TANGENTS, strict=True):
         assert normal[0] * tangent[1] - normal[1] * tangent[0] == pytest.approx(1.0)
+
+
+# Frozen behaviour (tests/data/push_reference.json, made by scripts/freeze_push_reference.py
+# on the model before its float fast paths): the model must reproduce it to 1e-12.
+REFERENCE = json.loads((Path(__file__).parent / 'data' / 'push_reference.json').read_text())
+BOXES = [PushParams(half_size=tuple(box['half_size']), limit_radius=box['limit_radius'],
+                    mu_p=box['mu_p'], pusher_radius=box['pusher_radius'])
+         for box in REFERENCE['boxes']]
+
+
+def assert_close(actual, expected):
+    np.testing.assert_allclose(np.asarray(actual, dtype=float), expected, rtol=0.0, atol=1e-12)
+
+
+def test_the_reference_cases_cover_every_mode_and_face():
+    seen = {(case['result']['mode'], case['result']['face']) for case in REFERENCE['push_step']}
+    assert seen == {('none', None)} | {(mode, face) for mode in ('stick', 'slide_pos',
+                                                                'slide_neg')
+                                       for face in range(4)}
+    entered = [case for case in REFERENCE['integrate_interval']
+               if len(case['result']['faces']) == 2]
+    assert len(entered) > 10     # free, then pushing within one interval: a band entry
+
+
+def test_push_step_reproduces_the_frozen_reference():
+    for index, case in enumerate(REFERENCE['push_step']):
+        result = push_step(np.array(case['box_pose']), np.array(case['pusher_xy']),
+                           np.array(case['velocity']), case['dt'], BOXES[case['box']])
+        expected = case['result']
+        assert (result.in_contact, result.face, result.mode) == \
+            (expected['in_contact'], expected['face'], expected['mode']), index
+        for name in ('box_pose', 'box_twist', 'pusher_xy', 'force'):
+            value = getattr(result, name)
+            assert isinstance(value, np.ndarray) and value.shape == (len(expected[name]),)
+            assert_close(value, expected[name])
+        assert isinstance(result.slip_velocity, float)
+        assert_close(result.slip_velocity, expected['slip_velocity'])
+
+
+def test_integrate_interval_reproduces_the_frozen_reference():
+    for case in REFERENCE['integrate_interval']:
+        box, faces = integrate_interval(np.array(case['box_pose']), np.array(case['start_xy']),
+                                        np.array(case['end_xy']), case['dt'], case['substeps'],
+                                        BOXES[case['box']])
+        assert sorted(faces) == case['result']['faces']
+        assert_close(box, case['result']['box_pose'])
+
+
+def test_box_circle_distance_reproduces_the_frozen_reference():
+    for case in REFERENCE['box_circle_distance']:
+        distance = box_circle_distance(case['box_pose'], np.array(case['half_size']),
+                                       case['center'])
+        assert isinstance(distance, float)
+        assert_close(distance, case['distance'])
+
+
+@pytest.mark.parametrize('case', REFERENCE['check_plan'], ids=lambda case: case['name'])
+def test_check_plan_reproduces_the_frozen_verdict_and_numbers(case):
+    scenario = load_push_scenario(Path(__file__).parents[1] / REFERENCE['scenario'])
+    plan = SimpleNamespace(**{key: np.array(value) for key, value in case['plan'].items()})
+    report = check_plan(scenario, PushParams.from_scenario(scenario), plan, CheckSettings())
+    expected = case['report']
+    assert (report.passed, report.failure) == (expected['passed'], expected['failure'])
+    assert [(item.name, item.limit, item.passed) for item in report.items] == \
+        [(item['name'], item['limit'], item['passed']) for item in expected['items']]
+    assert_close([item.value for item in report.items],
+                 [item['value'] for item in expected['items']])
