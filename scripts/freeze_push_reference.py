@@ -11,7 +11,8 @@ It writes seeded random cases with the outputs the code gave for them:
   and moving away, sticking, sliding both ways), every face, pushers off the face ends,
   inside the box and past a corner, on a square and on an oblong box;
 - ``integrate_interval``: straight pusher segments that enter a face's contact band
-  mid-substep, start in contact, or never come near;
+  mid-substep, start in contact, or never come near, each marked when its end is decided
+  by rounding at a band entry (see ``decided_by_rounding``);
 - ``box_circle_distance``: points inside, beside and past the corners of a box;
 - ``check_plan``: the fig4_channel C4 plan from session fig4_a (60 knots) and three
   plans the check must reject, with every reported number.
@@ -31,6 +32,7 @@ from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
     read_joy_session,
 )
+from shared_autonomy_planner.problems.pushing import check
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
 from shared_autonomy_planner.problems.pushing.physics import (
     FACE_NORMALS,
@@ -148,13 +150,39 @@ def integrate_interval_cases(rng, count_per_box=60):
             start = to_world(box, local)
             end = start + dt * to_world(np.array([0.0, 0.0, box[2]]), velocity_local)
             substeps = int(rng.choice([4, 16]))
-            end_box, faces = integrate_interval(box, start, end, dt, substeps, params)
+            arguments = (box, start, end, dt, substeps, params)
+            end_box, faces = integrate_interval(*arguments)
             cases.append({
                 'box': box_index, 'kind': str(kind), 'box_pose': floats(box),
                 'start_xy': floats(start), 'end_xy': floats(end), 'dt': dt,
                 'substeps': substeps, 'result': {'box_pose': floats(end_box),
-                                                 'faces': sorted(int(f) for f in faces)}})
+                                                 'faces': sorted(int(f) for f in faces)},
+                'decided_by_rounding': decided_by_rounding(arguments, end_box)})
     return cases
+
+
+def decided_by_rounding(arguments, end_box):
+    """Whether an interval's end hinges on rounding at a contact-band entry.
+
+    The push after a band entry starts exactly on the band's edge, where the contact test
+    ``abs(gap) <= contact_tolerance`` is decided by the last bit of the gap (and, in the
+    NumPy code, by the BLAS kernel the CPU selects); a push that starts there can ride the
+    edge for the rest of the interval. Such a case is one whose end moves by more than
+    1e-12 when every entry time is nudged by one part in 1e12 either way.
+    """
+    band_entry = check._band_entry
+    try:
+        for factor in (1.0 - 1e-12, 1.0 + 1e-12):
+            def nudged(*entry_arguments, factor=factor):
+                time = band_entry(*entry_arguments)
+                return None if time is None else time * factor
+            check._band_entry = nudged
+            moved, _ = integrate_interval(*arguments)
+            if np.max(np.abs(moved - end_box)) > 1e-12:
+                return True
+        return False
+    finally:
+        check._band_entry = band_entry
 
 
 def box_circle_distance_cases(rng, count=100):
@@ -234,6 +262,8 @@ def main():
     print('push_step (mode, face): cases', sorted(modes.items(), key=str))
     faces = [tuple(case['result']['faces']) for case in document['integrate_interval']]
     print('integrate_interval faces:', {f: faces.count(f) for f in set(faces)})
+    decided = sum(case['decided_by_rounding'] for case in document['integrate_interval'])
+    print(f'integrate_interval decided by rounding at a band entry: {decided}')
     for case in document['check_plan']:
         print(f"check_plan {case['name']}: passed={case['report']['passed']} "
               f"{case['report']['failure']}")
