@@ -91,12 +91,12 @@ def rotation(yaw):
 
 def to_box_frame(box_pose, point):
     """A world point (2,) in the box frame."""
-    return rotation(box_pose[2]).T @ (np.asarray(point, dtype=float) - box_pose[:2])
+    return np.array(_box_frame(_floats(box_pose), _floats(point)))
 
 
 def contact_point(face, face_coordinate, params):
     """Point on face ``face`` at tangential coordinate ``s`` (box frame), m."""
-    return params.face_depth(face) * FACE_NORMALS[face] + face_coordinate * FACE_TANGENTS[face]
+    return np.array(_contact_point(face, float(face_coordinate), params))
 
 
 def contact_jacobian(point):
@@ -110,30 +110,19 @@ def limit_surface_matrix(params):
 
 def body_twist(face, face_coordinate, force, params):
     """Body twist of the box under pusher force (f_n, f_t) on a face."""
-    direction = -force[0] * FACE_NORMALS[face] + force[1] * FACE_TANGENTS[face]
-    jacobian = contact_jacobian(contact_point(face, face_coordinate, params))
-    return limit_surface_matrix(params) @ jacobian.T @ direction
+    f_n, f_t = _floats(force)
+    return np.array(_body_twist(face, float(face_coordinate), f_n, f_t, params))
 
 
 def face_gaps(box_pose, pusher_xy, params):
     """Per face: (gap between pusher circle and face plane, tangential coordinate), m."""
-    local = to_box_frame(box_pose, pusher_xy)
-    gaps = np.array([local @ FACE_NORMALS[f] - params.face_depth(f) - params.pusher_radius
-                     for f in range(4)])
-    coordinates = np.array([local @ FACE_TANGENTS[f] for f in range(4)])
-    return gaps, coordinates
+    gaps, coordinates = _face_gaps(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)
+    return np.array(gaps), np.array(coordinates)
 
 
 def touching_face(box_pose, pusher_xy, params):
     """The face the pusher touches (within the tolerance), or None."""
-    gaps, coordinates = face_gaps(box_pose, pusher_xy, params)
-    best = None
-    for face in range(4):
-        on_face = abs(coordinates[face]) <= params.face_half_width(face)
-        if on_face and abs(gaps[face]) <= params.contact_tolerance:
-            if best is None or abs(gaps[face]) < abs(gaps[best]):
-                best = face
-    return best
+    return _touching_face(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)
 
 
 def contact_force(face, face_coordinate, velocity_box, params):
@@ -141,43 +130,13 @@ def contact_force(face, face_coordinate, velocity_box, params):
 
     Returns ``(None, 'none')`` when the pusher moves away from the face.
     """
-    normal_in = -FACE_NORMALS[face]
-    tangent = FACE_TANGENTS[face]
-    jacobian = contact_jacobian(contact_point(face, face_coordinate, params))
-    mobility = jacobian @ limit_surface_matrix(params) @ jacobian.T   # force -> velocity
-    sticking = np.linalg.solve(mobility, velocity_box)
-    f_n, f_t = float(sticking @ normal_in), float(sticking @ tangent)
-    if f_n <= 0.0:
-        return None, 'none'
-    if abs(f_t) <= params.mu_p * f_n:
-        return np.array([f_n, f_t]), 'stick'
-    sign = 1.0 if f_t > 0.0 else -1.0
-    edge = normal_in + sign * params.mu_p * tangent
-    # the pusher keeps touching: normal velocities of pusher and contact point agree
-    f_n = float(normal_in @ velocity_box) / float(normal_in @ mobility @ edge)
-    if f_n <= 0.0:
-        return None, 'none'
-    return np.array([f_n, sign * params.mu_p * f_n]), 'slide_pos' if sign > 0 else 'slide_neg'
+    force, mode = _contact_force(face, float(face_coordinate), _floats(velocity_box), params)
+    return (None if force is None else np.array(force)), mode
 
 
 def project_out_of_box(box_pose, pusher_xy, params):
     """The pusher circle moved to the nearest place where it does not overlap the box."""
-    local = to_box_frame(box_pose, pusher_xy)
-    half = np.asarray(params.half_size)
-    radius = params.pusher_radius
-    closest = np.clip(local, -half, half)
-    offset = local - closest
-    distance = float(np.linalg.norm(offset))
-    if distance >= radius:
-        return np.asarray(pusher_xy, dtype=float).copy()
-    if distance > 1e-12:
-        local = closest + offset / distance * radius
-    else:   # centre inside the box: leave through the nearest face
-        depths = half - np.abs(local)
-        axis = int(np.argmin(depths))
-        local = local.copy()
-        local[axis] = math.copysign(half[axis] + radius, local[axis] or 1.0)
-    return box_pose[:2] + rotation(box_pose[2]) @ local
+    return np.array(_project_out_of_box(_floats(box_pose), _floats(pusher_xy), params))
 
 
 def push_step(box_pose, pusher_xy, pusher_velocity, dt, params):
@@ -188,27 +147,166 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params):
     box moves with the resulting twist, and the pusher moves with its own velocity and is
     projected out of the box should the step make it overlap.
     """
-    box_pose = np.asarray(box_pose, dtype=float)
-    pusher_xy = np.asarray(pusher_xy, dtype=float)
-    velocity = np.asarray(pusher_velocity, dtype=float)
-    frame = rotation(box_pose[2])
-    velocity_box = frame.T @ velocity
-    face = touching_face(box_pose, pusher_xy, params)
-    force, mode, twist_body = None, 'none', np.zeros(3)
-    if face is not None and velocity_box @ FACE_NORMALS[face] < 0.0:
-        _, coordinates = face_gaps(box_pose, pusher_xy, params)
-        force, mode = contact_force(face, coordinates[face], velocity_box, params)
+    box_pose, pusher_xy = _floats(box_pose), _floats(pusher_xy)
+    velocity = _floats(pusher_velocity)
+    yaw = box_pose[2]
+    cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
+    local = _box_frame(box_pose, pusher_xy)
+    velocity_box = _rotated(cos_yaw, -sin_yaw, velocity)
+    face = _touching_face(local, params)
+    force, mode, twist_body, slip = None, 'none', (0.0, 0.0, 0.0), 0.0
+    if face is not None and _dot(velocity_box, _NORMALS[face]) < 0.0:
+        coordinate = _dot(local, _TANGENTS[face])
+        force, mode = _contact_force(face, coordinate, velocity_box, params)
         if force is not None:
-            twist_body = body_twist(face, coordinates[face], force, params)
+            twist_body = _body_twist(face, coordinate, *force, params)
+            slip = _slip_velocity(face, coordinate, velocity_box, twist_body, params)
     in_contact = force is not None
-    slip = 0.0
-    if in_contact:
-        jacobian = contact_jacobian(contact_point(face, coordinates[face], params))
-        slip = float(FACE_TANGENTS[face] @ (velocity_box - jacobian @ twist_body))
-    twist_world = np.concatenate([frame @ twist_body[:2], twist_body[2:]])
-    new_box = box_pose + dt * twist_world
-    new_pusher = project_out_of_box(new_box, pusher_xy + dt * velocity, params)
+    twist_world = (*_rotated(cos_yaw, sin_yaw, twist_body[:2]), twist_body[2])
+    new_box = [pose + dt * rate for pose, rate in zip(box_pose, twist_world, strict=True)]
+    moved = [pusher_xy[0] + dt * velocity[0], pusher_xy[1] + dt * velocity[1]]
     return PushStepResult(
-        box_pose=new_box, box_twist=twist_world, in_contact=in_contact,
-        face=face if in_contact else None, mode=mode, pusher_xy=new_pusher,
-        force=force if in_contact else np.zeros(2), slip_velocity=slip)
+        box_pose=np.array(new_box), box_twist=np.array(twist_world), in_contact=in_contact,
+        face=face if in_contact else None, mode=mode,
+        pusher_xy=np.array(_project_out_of_box(new_box, moved, params)),
+        force=np.array(force if in_contact else (0.0, 0.0)), slip_velocity=slip)
+
+
+# The model in plain floats: NumPy's per-call overhead dwarfs the arithmetic on 2-vectors.
+# A box-frame vector is a pair of floats; the face directions are tuples of FACE_NORMALS.
+_NORMALS = tuple(tuple(row) for row in FACE_NORMALS.tolist())
+_TANGENTS = tuple(tuple(row) for row in FACE_TANGENTS.tolist())
+
+
+def _floats(values):
+    """A short vector (array, list or tuple) as a list of Python floats."""
+    return np.asarray(values, dtype=float).tolist()
+
+
+def _dot(u, v):
+    return u[0] * v[0] + u[1] * v[1]
+
+
+def _rotated(cos_angle, sin_angle, vector):
+    """``vector`` turned by the angle with this cosine and sine."""
+    x, y = vector[0], vector[1]
+    return cos_angle * x - sin_angle * y, sin_angle * x + cos_angle * y
+
+
+def _box_frame(box_pose, point):
+    """A world point in the frame of the box at ``box_pose`` (x, y, yaw floats)."""
+    x, y, yaw = box_pose
+    return _rotated(math.cos(yaw), -math.sin(yaw), (point[0] - x, point[1] - y))
+
+
+def _world_frame(box_pose, local):
+    """A box-frame point in the world."""
+    x, y, yaw = box_pose
+    turned = _rotated(math.cos(yaw), math.sin(yaw), local)
+    return x + turned[0], y + turned[1]
+
+
+def _face_gaps(local, params):
+    """Gaps and tangential coordinates (lists of 4) of a box-frame pusher centre."""
+    gaps = [_dot(local, _NORMALS[face]) - params.face_depth(face) - params.pusher_radius
+            for face in range(4)]
+    return gaps, [_dot(local, tangent) for tangent in _TANGENTS]
+
+
+def _touching_face(local, params):
+    """The face a box-frame pusher centre touches (within the tolerance), or None."""
+    gaps, coordinates = _face_gaps(local, params)
+    best = None
+    for face in range(4):
+        on_face = abs(coordinates[face]) <= params.face_half_width(face)
+        if on_face and abs(gaps[face]) <= params.contact_tolerance:
+            if best is None or abs(gaps[face]) < abs(gaps[best]):
+                best = face
+    return best
+
+
+def _contact_point(face, face_coordinate, params):
+    depth = params.face_depth(face)
+    (normal_x, normal_y), (tangent_x, tangent_y) = _NORMALS[face], _TANGENTS[face]
+    return (depth * normal_x + face_coordinate * tangent_x,
+            depth * normal_y + face_coordinate * tangent_y)
+
+
+def _spin_lever(face, face_coordinate, params):
+    """Velocity of the contact point per unit box spin: ``J_c``'s last column."""
+    x, y = _contact_point(face, face_coordinate, params)
+    return -y, x
+
+
+def _mobility_times(lever, inverse_c2, vector):
+    """``J_c L J_c^T @ vector``: with ``L`` diagonal this is ``v + (1/c^2) q (q . v)``,
+    ``q`` the spin lever, the identity plus a rank-one term."""
+    spin = inverse_c2 * _dot(lever, vector)
+    return vector[0] + spin * lever[0], vector[1] + spin * lever[1]
+
+
+def _mobility_solve(lever, inverse_c2, vector):
+    """``(J_c L J_c^T)^-1 @ vector`` in closed form (Sherman-Morrison of the rank-one term)."""
+    spin = inverse_c2 * _dot(lever, vector) / (1.0 + inverse_c2 * _dot(lever, lever))
+    return vector[0] - spin * lever[0], vector[1] - spin * lever[1]
+
+
+def _contact_force(face, face_coordinate, velocity_box, params):
+    """``((f_n, f_t), mode)`` of ``contact_force`` with a float box-frame velocity."""
+    normal_x, normal_y = _NORMALS[face]
+    normal_in = (-normal_x, -normal_y)
+    tangent = _TANGENTS[face]
+    lever = _spin_lever(face, face_coordinate, params)
+    inverse_c2 = 1.0 / params.limit_radius ** 2
+    sticking = _mobility_solve(lever, inverse_c2, velocity_box)
+    f_n, f_t = _dot(sticking, normal_in), _dot(sticking, tangent)
+    if f_n <= 0.0:
+        return None, 'none'
+    if abs(f_t) <= params.mu_p * f_n:
+        return (f_n, f_t), 'stick'
+    sign = 1.0 if f_t > 0.0 else -1.0
+    edge = (normal_in[0] + sign * params.mu_p * tangent[0],
+            normal_in[1] + sign * params.mu_p * tangent[1])
+    # the pusher keeps touching: normal velocities of pusher and contact point agree
+    f_n = _dot(normal_in, velocity_box) / _dot(normal_in, _mobility_times(lever, inverse_c2,
+                                                                         edge))
+    if f_n <= 0.0:
+        return None, 'none'
+    return (f_n, sign * params.mu_p * f_n), 'slide_pos' if sign > 0 else 'slide_neg'
+
+
+def _body_twist(face, face_coordinate, f_n, f_t, params):
+    """``L J_c^T (-f_n o_i + f_t t_i)`` as a float triple (vx, vy, omega)."""
+    (normal_x, normal_y), (tangent_x, tangent_y) = _NORMALS[face], _TANGENTS[face]
+    direction = (-f_n * normal_x + f_t * tangent_x, -f_n * normal_y + f_t * tangent_y)
+    lever = _spin_lever(face, face_coordinate, params)
+    return (*direction, _dot(lever, direction) / params.limit_radius ** 2)
+
+
+def _slip_velocity(face, face_coordinate, velocity_box, twist_body, params):
+    """Pusher velocity along ``t_i`` relative to the contact point of the moving box."""
+    lever = _spin_lever(face, face_coordinate, params)
+    vx, vy, omega = twist_body
+    point = (vx + omega * lever[0], vy + omega * lever[1])
+    return _dot(_TANGENTS[face], (velocity_box[0] - point[0], velocity_box[1] - point[1]))
+
+
+def _project_out_of_box(box_pose, pusher_xy, params):
+    """``project_out_of_box`` on floats: returns the pusher centre as a float pair."""
+    local_x, local_y = _box_frame(box_pose, pusher_xy)
+    half_x, half_y = params.half_size
+    radius = params.pusher_radius
+    closest_x = min(max(local_x, -half_x), half_x)
+    closest_y = min(max(local_y, -half_y), half_y)
+    offset_x, offset_y = local_x - closest_x, local_y - closest_y
+    distance = math.hypot(offset_x, offset_y)
+    if distance >= radius:
+        return pusher_xy[0], pusher_xy[1]
+    if distance > 1e-12:
+        local = (closest_x + offset_x / distance * radius,
+                 closest_y + offset_y / distance * radius)
+    elif half_x - abs(local_x) <= half_y - abs(local_y):   # inside: leave by the nearest face
+        local = (math.copysign(half_x + radius, local_x or 1.0), local_y)
+    else:
+        local = (local_x, math.copysign(half_y + radius, local_y or 1.0))
+    return _world_frame(box_pose, local)
