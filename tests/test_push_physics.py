@@ -11,9 +11,13 @@ import pytest
 
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
 from shared_autonomy_planner.problems.pushing.physics import (
+    body_twist,
     contact_force,
+    contact_jacobian,
+    contact_point,
     FACE_NORMALS,
     FACE_TANGENTS,
+    limit_surface_matrix,
     limit_surface_radius,
     push_step,
     PushParams,
@@ -124,6 +128,27 @@ def test_projection_out_of_a_corner_keeps_the_pusher_radius_from_the_corner():
     corner = np.array([0.045, 0.045])
     result = push_step(np.zeros(3), corner + 0.02, [-0.19, -0.19], 0.1, PARAMS)
     assert np.linalg.norm(result.pusher_xy - corner) == pytest.approx(0.008, abs=1e-12)
+
+
+def test_the_closed_forms_equal_the_matrix_model():
+    # V = L J_c^T f, and sticking solves (J_c L J_c^T) f = the pusher velocity
+    rng = np.random.default_rng(5)
+    limit = limit_surface_matrix(PARAMS)
+    for face in range(4):
+        for _ in range(20):
+            coordinate = rng.uniform(-0.045, 0.045)
+            jacobian = contact_jacobian(contact_point(face, coordinate, PARAMS))
+            force = np.abs(rng.normal(0.0, 0.05, 2))
+            direction = -force[0] * FACE_NORMALS[face] + force[1] * FACE_TANGENTS[face]
+            np.testing.assert_allclose(body_twist(face, coordinate, force, PARAMS),
+                                       limit @ jacobian.T @ direction, rtol=0.0, atol=1e-15)
+            velocity = -0.05 * FACE_NORMALS[face] + rng.normal(0.0, 0.005, 2)
+            sticking = np.linalg.solve(jacobian @ limit @ jacobian.T, velocity)
+            force, mode = contact_force(face, coordinate, velocity, PARAMS)
+            if mode == 'stick':
+                np.testing.assert_allclose(
+                    force, [-sticking @ FACE_NORMALS[face], sticking @ FACE_TANGENTS[face]],
+                    rtol=0.0, atol=1e-15)
 
 
 def test_the_tangent_of_each_face_is_its_normal_turned_left():

@@ -23,7 +23,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     FACE_NORMALS,
     project_out_of_box,
     push_step,
-    rotation,
+    to_box_frame_vector,
     touching_face,
 )
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
@@ -73,7 +73,7 @@ def check_plan(scenario, params, plan, settings):
     for k in range(knots):
         end, faces = integrate_interval(box[k], pusher[k], pusher[k + 1], dt,
                                         settings.integration_substeps, params)
-        position_error = max(position_error, np.linalg.norm(end[:2] - box[k + 1, :2]))
+        position_error = max(position_error, math.dist(end[:2], box[k + 1, :2]))
         yaw_error = max(yaw_error, abs(end[2] - box[k + 1, 2]))
         if int(plan.face[k]) not in faces:
             mismatches += 1
@@ -92,16 +92,17 @@ def check_plan(scenario, params, plan, settings):
         cone_error = max(cone_error, abs(f_t) - params.mu_p * f_n, -f_n)
     add('contact_gap', gap_error, settings.contact_gap_tol)
     add('friction_cone', cone_error, settings.cone_tol)
-    half = scenario.box.half_size
+    half = scenario.box.half_size.tolist()
     centers, radii = scenario.obstacle_arrays()
+    walls = list(zip(centers.tolist(), radii.tolist(), strict=True))
     box_overlap, wall_box, wall_pusher = 0.0, 0.0, 0.0
-    for k in range(knots + 1):
+    for box_k, pusher_k in zip(box.tolist(), pusher.tolist(), strict=True):
         box_overlap = max(box_overlap, params.pusher_radius
-                          - box_circle_distance(box[k], half, pusher[k]))
-        for center, radius in zip(centers, radii, strict=True):
-            wall_box = max(wall_box, radius - box_circle_distance(box[k], half, center))
+                          - box_circle_distance(box_k, half, pusher_k))
+        for center, radius in walls:
+            wall_box = max(wall_box, radius - box_circle_distance(box_k, half, center))
             wall_pusher = max(wall_pusher, radius + params.pusher_radius
-                              - float(np.linalg.norm(pusher[k] - center)))
+                              - math.dist(pusher_k, center))
     add('pusher_box_overlap', box_overlap, settings.clearance_tol)
     add('box_wall_overlap', wall_box, settings.clearance_tol)
     add('pusher_wall_overlap', wall_pusher, settings.clearance_tol)
@@ -111,7 +112,7 @@ def check_plan(scenario, params, plan, settings):
     add('speed_excess', np.max(np.linalg.norm(velocity, axis=1)) - scenario.pusher.max_speed,
         settings.bounds_tol)
     goal = np.array(scenario.goal.pose)
-    add('goal_position_error', np.linalg.norm(box[-1, :2] - goal[:2]),
+    add('goal_position_error', math.dist(box[-1, :2], goal[:2]),
         scenario.goal.position_tolerance)
     add('goal_yaw_error', abs(box[-1, 2] - goal[2]), scenario.goal.yaw_tolerance)
     rolled = box[0].copy()
@@ -119,9 +120,9 @@ def check_plan(scenario, params, plan, settings):
     for k in range(knots):
         rolled, _ = integrate_interval(rolled, pusher[k], pusher[k + 1], dt,
                                        settings.integration_substeps, params)
-        rollout_error = max(rollout_error, np.linalg.norm(rolled[:2] - box[k + 1, :2]))
+        rollout_error = max(rollout_error, math.dist(rolled[:2], box[k + 1, :2]))
     add('open_loop_rollout_position', rollout_error, None)
-    add('rollout_goal_position_error', np.linalg.norm(rolled[:2] - goal[:2]),
+    add('rollout_goal_position_error', math.dist(rolled[:2], goal[:2]),
         scenario.goal.position_tolerance)
     add('rollout_goal_yaw_error', abs(math.remainder(rolled[2] - goal[2], math.tau)),
         scenario.goal.yaw_tolerance)
@@ -145,11 +146,11 @@ def integrate_interval(box_pose, start_xy, end_xy, dt, substeps, params):
     start_xy = np.asarray(start_xy, dtype=float)
     velocity = (np.asarray(end_xy, dtype=float) - start_xy) / dt
     step = dt / substeps
-    reach = (params.contact_tolerance + params.pusher_radius
-             + float(np.linalg.norm(velocity)) * step)
+    reach = params.contact_tolerance + params.pusher_radius + math.hypot(*velocity) * step
+    # the pusher at the start of each substep, all at once: the line does not depend on the box
+    pushers = start_xy + np.outer(np.arange(substeps) * step, velocity)
     faces = set()
-    for index in range(substeps):
-        pusher = start_xy + velocity * (index * step)
+    for pusher in pushers:
         if box_circle_distance(box, params.half_size, pusher) > reach:
             faces.add(-1)    # cannot reach the contact band in this substep: box at rest
             continue
@@ -169,8 +170,8 @@ def integrate_interval(box_pose, start_xy, end_xy, dt, substeps, params):
 def _band_entry(box, pusher, velocity, step, params):
     """Time (s, < step) at which a free pusher moving at ``velocity`` enters a face's
     contact band during the step, or None (the box stays put while the pusher is free)."""
-    gaps, _ = face_gaps(box, pusher, params)
-    normal_speeds = FACE_NORMALS @ (rotation(box[2]).T @ velocity)
+    gaps = face_gaps(box, pusher, params)[0].tolist()
+    normal_speeds = (FACE_NORMALS @ to_box_frame_vector(box[2], velocity)).tolist()
     entry = None
     for face in range(4):
         if normal_speeds[face] >= 0.0 or gaps[face] <= params.contact_tolerance:

@@ -94,13 +94,22 @@ def to_box_frame(box_pose, point):
     return np.array(_box_frame(_floats(box_pose), _floats(point)))
 
 
+def to_box_frame_vector(yaw, vector):
+    """A world vector (2,), such as a velocity, in the frame of a box at ``yaw``."""
+    return np.array(_rotated(math.cos(yaw), -math.sin(yaw), _floats(vector)))
+
+
 def contact_point(face, face_coordinate, params):
     """Point on face ``face`` at tangential coordinate ``s`` (box frame), m."""
     return np.array(_contact_point(face, float(face_coordinate), params))
 
 
 def contact_jacobian(point):
-    """``J_c``: body twist (vx, vy, omega) -> velocity of the box point ``point``."""
+    """``J_c``: body twist (vx, vy, omega) -> velocity of the box point ``point``.
+
+    This and ``limit_surface_matrix`` are the model's matrices as the literature writes
+    them; the step uses their closed forms (``_spin_lever``, ``_mobility_solve``).
+    """
     return np.array([[1.0, 0.0, -point[1]], [0.0, 1.0, point[0]]])
 
 
@@ -111,7 +120,8 @@ def limit_surface_matrix(params):
 def body_twist(face, face_coordinate, force, params):
     """Body twist of the box under pusher force (f_n, f_t) on a face."""
     f_n, f_t = _floats(force)
-    return np.array(_body_twist(face, float(face_coordinate), f_n, f_t, params))
+    lever = _spin_lever(face, float(face_coordinate), params)
+    return np.array(_body_twist(face, lever, f_n, f_t, params))
 
 
 def face_gaps(box_pose, pusher_xy, params):
@@ -130,7 +140,8 @@ def contact_force(face, face_coordinate, velocity_box, params):
 
     Returns ``(None, 'none')`` when the pusher moves away from the face.
     """
-    force, mode = _contact_force(face, float(face_coordinate), _floats(velocity_box), params)
+    lever = _spin_lever(face, float(face_coordinate), params)
+    force, mode = _contact_force(face, lever, _floats(velocity_box), params)
     return (None if force is None else np.array(force)), mode
 
 
@@ -156,11 +167,11 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params):
     face = _touching_face(local, params)
     force, mode, twist_body, slip = None, 'none', (0.0, 0.0, 0.0), 0.0
     if face is not None and _dot(velocity_box, _NORMALS[face]) < 0.0:
-        coordinate = _dot(local, _TANGENTS[face])
-        force, mode = _contact_force(face, coordinate, velocity_box, params)
+        lever = _spin_lever(face, _dot(local, _TANGENTS[face]), params)
+        force, mode = _contact_force(face, lever, velocity_box, params)
         if force is not None:
-            twist_body = _body_twist(face, coordinate, *force, params)
-            slip = _slip_velocity(face, coordinate, velocity_box, twist_body, params)
+            twist_body = _body_twist(face, lever, *force, params)
+            slip = _slip_velocity(face, lever, velocity_box, twist_body)
     in_contact = force is not None
     twist_world = (*_rotated(cos_yaw, sin_yaw, twist_body[:2]), twist_body[2])
     new_box = [pose + dt * rate for pose, rate in zip(box_pose, twist_world, strict=True)]
@@ -251,12 +262,11 @@ def _mobility_solve(lever, inverse_c2, vector):
     return vector[0] - spin * lever[0], vector[1] - spin * lever[1]
 
 
-def _contact_force(face, face_coordinate, velocity_box, params):
-    """``((f_n, f_t), mode)`` of ``contact_force`` with a float box-frame velocity."""
+def _contact_force(face, lever, velocity_box, params):
+    """``((f_n, f_t), mode)`` of ``contact_force``, from the contact point's spin lever."""
     normal_x, normal_y = _NORMALS[face]
     normal_in = (-normal_x, -normal_y)
     tangent = _TANGENTS[face]
-    lever = _spin_lever(face, face_coordinate, params)
     inverse_c2 = 1.0 / params.limit_radius ** 2
     sticking = _mobility_solve(lever, inverse_c2, velocity_box)
     f_n, f_t = _dot(sticking, normal_in), _dot(sticking, tangent)
@@ -275,17 +285,15 @@ def _contact_force(face, face_coordinate, velocity_box, params):
     return (f_n, sign * params.mu_p * f_n), 'slide_pos' if sign > 0 else 'slide_neg'
 
 
-def _body_twist(face, face_coordinate, f_n, f_t, params):
+def _body_twist(face, lever, f_n, f_t, params):
     """``L J_c^T (-f_n o_i + f_t t_i)`` as a float triple (vx, vy, omega)."""
     (normal_x, normal_y), (tangent_x, tangent_y) = _NORMALS[face], _TANGENTS[face]
     direction = (-f_n * normal_x + f_t * tangent_x, -f_n * normal_y + f_t * tangent_y)
-    lever = _spin_lever(face, face_coordinate, params)
     return (*direction, _dot(lever, direction) / params.limit_radius ** 2)
 
 
-def _slip_velocity(face, face_coordinate, velocity_box, twist_body, params):
+def _slip_velocity(face, lever, velocity_box, twist_body):
     """Pusher velocity along ``t_i`` relative to the contact point of the moving box."""
-    lever = _spin_lever(face, face_coordinate, params)
     vx, vy, omega = twist_body
     point = (vx + omega * lever[0], vy + omega * lever[1])
     return _dot(_TANGENTS[face], (velocity_box[0] - point[0], velocity_box[1] - point[1]))

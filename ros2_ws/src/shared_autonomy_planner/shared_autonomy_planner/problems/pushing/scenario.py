@@ -278,14 +278,14 @@ def _resolve(text, base_dir, name):
 
 def box_circle_distance(box_pose, half_size, center):
     """Signed distance from a point to the box rectangle (negative inside), metres."""
-    x, y, yaw = box_pose
+    x, y, yaw = (float(value) for value in box_pose)
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
-    dx, dy = center[0] - x, center[1] - y
-    local = np.array([cos_yaw * dx + sin_yaw * dy, -sin_yaw * dx + cos_yaw * dy])
-    outside = np.abs(local) - np.asarray(half_size)
-    if np.all(outside <= 0.0):
-        return float(np.max(outside))
-    return float(np.linalg.norm(np.maximum(outside, 0.0)))
+    dx, dy = float(center[0]) - x, float(center[1]) - y
+    outside_x = abs(cos_yaw * dx + sin_yaw * dy) - float(half_size[0])
+    outside_y = abs(-sin_yaw * dx + cos_yaw * dy) - float(half_size[1])
+    if outside_x <= 0.0 and outside_y <= 0.0:
+        return max(outside_x, outside_y)
+    return math.hypot(max(outside_x, 0.0), max(outside_y, 0.0))
 
 
 def _check_geometry(scenario):
