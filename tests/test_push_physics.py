@@ -214,6 +214,9 @@ def test_box_circle_distance_reproduces_the_frozen_reference():
         assert_close(distance, case['distance'])
 
 
+# The fig4 plan's rollout meets two band entries: its numbers hold only while the push
+# at each entry is decided as it was (see decided_by_rounding); the float model takes no
+# BLAS kernel's rounding, so it decides them alike on every CPU.
 @pytest.mark.parametrize('case', REFERENCE['check_plan'], ids=lambda case: case['name'])
 def test_check_plan_reproduces_the_frozen_verdict_and_numbers(case):
     scenario = load_push_scenario(Path(__file__).parents[1] / REFERENCE['scenario'])
