@@ -329,5 +329,5 @@ def test_config_pushing_yaml_holds_the_built_in_defaults():
 def test_unknown_settings_are_refused(tmp_path):
     path = tmp_path / 'settings.yaml'
     path.write_text('solver: {ipopt_tolerance: 1.0e-6}\n')
-    with pytest.raises(InputError, match='unknown setting solver.ipopt_tolerance'):
+    with pytest.raises(InputError, match='unknown key solver.ipopt_tolerance'):
         load_push_settings(path)

@@ -4,12 +4,12 @@
 ``config/navigation_paper.yaml`` the paper-like choices that ``--paper-settings`` selects.
 """
 
-from dataclasses import dataclass, field, fields, replace
-import math
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
+from shared_autonomy_planner.settings_io import settings_from_mapping
 
 COST_FORMS = ('squared', 'norm')           # sum ||u||^2 dt, or the paper's sum ||u|| dt
 OBSTACLE_FORMS = ('squared', 'distance')   # ||x-c||^2 >= r^2, or ||x-c|| >= r
@@ -108,57 +108,20 @@ _CHOICES = {
 }
 
 
-def _checked_value(section, name, current, value):
-    where = f'{section}.{name}'
-    if isinstance(current, bool):
-        if not isinstance(value, bool):
-            raise InputError(f'{where}: expected true or false, got {value!r}')
-        return value
-    if isinstance(current, int):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise InputError(f'{where}: expected a non-negative integer, got {value!r}')
-        return value
-    if isinstance(current, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value) or value < 0:
-            raise InputError(f'{where}: expected a non-negative number, got {value!r}')
-        return float(value)
-    choices = _CHOICES.get((section, name))
-    if choices is not None and value not in choices:
-        raise InputError(f'{where}: expected one of {", ".join(choices)}, got {value!r}')
-    return value
-
-
-def config_from_mapping(mapping, base=None):
+def config_from_mapping(mapping, base=None, where='navigation config'):
     """``base`` (default ``NavigationConfig()``) with the sections of ``mapping`` applied."""
-    config = base or NavigationConfig()
-    if not isinstance(mapping, dict):
-        raise InputError(f'navigation config: expected a mapping, got {mapping!r}')
-    sections = {f.name for f in fields(NavigationConfig)}
-    for section, values in mapping.items():
-        if section not in sections:
-            raise InputError(f'navigation config: unknown section {section!r}')
-        current = getattr(config, section)
-        if not isinstance(values, dict):
-            raise InputError(f'navigation config: {section} must be a mapping')
-        names = {f.name for f in fields(current)}
-        changes = {}
-        for name, value in values.items():
-            if name not in names:
-                raise InputError(f'navigation config: unknown key {section}.{name}')
-            changes[name] = _checked_value(section, name, getattr(current, name), value)
-        config = replace(config, **{section: replace(current, **changes)})
+    config = settings_from_mapping(mapping, base or NavigationConfig(), where, _CHOICES)
     world = config.world
     if world.min_radius > world.max_radius or world.min_obstacles > world.max_obstacles:
-        raise InputError('navigation config: world minimums must not exceed the maximums')
+        raise InputError(f'{where}: world minimums must not exceed the maximums')
     if config.problem.obstacle_slot_step < 1:
-        raise InputError('navigation config: problem.obstacle_slot_step must be at least 1')
+        raise InputError(f'{where}: problem.obstacle_slot_step must be at least 1')
     return config
 
 
 def load_navigation_config(path, base=None):
     """A ``NavigationConfig`` from a YAML file of sections (problem, solver, ...)."""
-    return config_from_mapping(load_yaml_mapping(Path(path)), base)
+    return config_from_mapping(load_yaml_mapping(Path(path)), base, where=str(path))
 
 
 def config_to_mapping(config):

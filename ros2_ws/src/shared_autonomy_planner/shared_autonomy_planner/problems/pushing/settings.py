@@ -4,11 +4,12 @@
 ``load_push_settings(path)`` reads a file of the same shape, every key optional.
 """
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
+from shared_autonomy_planner.settings_io import settings_from_mapping
 
 SOLVERS = ('ipopt', 'bonmin')
 
@@ -102,30 +103,20 @@ class PushSettings:
     study: StudySettings = field(default_factory=StudySettings)
 
 
+# The strings a settings file may give (bonmin's algorithms: its B-* choices).
+_CHOICES = {
+    ('solver', 'default_solver'): SOLVERS,
+    ('solver', 'bonmin_algorithm'): ('B-BB', 'B-OA', 'B-QG', 'B-Hyb', 'B-Ecp', 'B-iFP'),
+}
+_STUDY_RANGES = ('box_start_x', 'box_start_y', 'goal_x', 'goal_y', 'gap_width')
+
+
 def load_push_settings(path):
     """Settings from a YAML file shaped like config/pushing.yaml; unknown keys are errors."""
-    document = load_yaml_mapping(Path(path))
-    settings = PushSettings()
-    for group in fields(PushSettings):
-        values = document.get(group.name, {}) or {}
-        if not isinstance(values, dict):
-            raise InputError(f'{path}: {group.name} must be a mapping')
-        current = getattr(settings, group.name)
-        known = {f.name: f for f in fields(current)}
-        changes = {}
-        for key, value in values.items():
-            if key not in known:
-                raise InputError(f'{path}: unknown setting {group.name}.{key}')
-            default = getattr(current, key)
-            if isinstance(default, tuple):
-                value = tuple(value)
-            elif isinstance(default, float) and isinstance(value, int):
-                value = float(value)
-            if type(value) is not type(default):
-                raise InputError(f'{path}: {group.name}.{key} must be '
-                                 f'{type(default).__name__}, got {value!r}')
-            changes[key] = value
-        settings = replace(settings, **{group.name: replace(current, **changes)})
-    if settings.solver.default_solver not in SOLVERS:
-        raise InputError(f'{path}: solver.default_solver must be one of {SOLVERS}')
+    settings = settings_from_mapping(load_yaml_mapping(Path(path)), PushSettings(), str(path),
+                                     _CHOICES)
+    for name in _STUDY_RANGES:
+        low_high = getattr(settings.study, name)
+        if len(low_high) != 2 or low_high[0] > low_high[1]:
+            raise InputError(f'{path}: study.{name} must be [low, high], got {list(low_high)}')
     return settings
