@@ -23,13 +23,14 @@ import io
 import json
 import os
 from pathlib import Path
-import platform
 import statistics
 import subprocess
 import sys
 import tarfile
 import tempfile
 import time
+
+from machine import machine_description
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / 'bench' / 'results' / 'check_speed.json'
@@ -140,18 +141,6 @@ def worker(arguments):
     return 0
 
 
-def machine():
-    model = ''
-    cpuinfo = Path('/proc/cpuinfo')
-    if cpuinfo.exists():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    return {'cpu': model or platform.processor(), 'cores_visible': os.cpu_count(),
-            'python': platform.python_version(), 'platform': platform.platform()}
-
-
 def shown(value, unit):
     return f'{1e3 * value:,.2f} ms' if unit == 'ms' else f'{value:,.0f} {unit}'
 
@@ -188,7 +177,7 @@ def main():
                      'this_tree': after, 'speedup': speedup,
                      'speedup_per_round': per_round})
     results = {
-        'machine': machine(), 'baseline_revision': arguments.baseline,
+        'machine': machine_description(), 'baseline_revision': arguments.baseline,
         'pinned_to_one_core': hasattr(os, 'sched_setaffinity'), 'rounds': arguments.rounds,
         'check_calls': arguments.check_calls, 'steps': arguments.steps,
         'plan_calls': arguments.plan_calls, 'measures': rows,

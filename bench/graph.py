@@ -21,12 +21,12 @@ import importlib.util
 import json
 import os
 from pathlib import Path
-import platform
 import statistics
 import sys
 import threading
 import time
 
+from machine import machine_description
 import numpy as np
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -199,8 +199,7 @@ def main(argv=None):
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
         'benchmark': 'graph',
-        'machine': {'platform': platform.platform(), 'processor': platform.processor(),
-                    'cpus': os.cpu_count(), 'python': platform.python_version()},
+        'machine': machine_description(),
         'note': "all processes share this machine; times in s at this process's subscribers",
         'session': str(session.relative_to(REPO_ROOT)),
         'conditions': rows,

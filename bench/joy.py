@@ -19,7 +19,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import platform
 import signal
 import subprocess
 import sys
@@ -33,6 +32,7 @@ RESULTS = REPO_ROOT / 'bench' / 'results' / 'joy.json'
 os.environ.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
+from machine import machine_description  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
@@ -193,12 +193,6 @@ def bench_replay(context, rate_hz, count):
     }
 
 
-def machine():
-    return {'platform': platform.platform(), 'python': platform.python_version(),
-            'cpus': os.cpu_count(), 'load_average_1min': os.getloadavg()[0],
-            'rmw': os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}
-
-
 def median_of(rows, *keys):
     values = []
     for row in rows:
@@ -252,7 +246,7 @@ def main():
         'lost': ('lost',)})
     for entry, row in zip(replay, runs[0]['replay_timing'], strict=True):
         entry['messages'] = row['messages']
-    results = {'machine': machine(),
+    results = {'machine': machine_description(),
                'date_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
                'repeats': args.repeats, 'bridge_events': args.events,
                'replay_seconds': args.seconds,

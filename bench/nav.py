@@ -10,11 +10,11 @@ not absolute times across runs.
 
 import argparse
 import json
-import os
 from pathlib import Path
-import platform
 import statistics
 import time
+
+from machine import machine_description
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments.nav import run_study
@@ -125,8 +125,7 @@ def sensitivity(trials, jobs, only=None):
     path = SENSITIVITY_RESULTS
     if only:
         path = path.with_name(f"nav_sensitivity_{only.replace(' ', '_')}.json")
-    report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
-                         'shared with other jobs (loaded)',
+    report = {'machine': machine_description(),
               'trials': trials, 'seed': 0, 'variants': {}}
     print(f"{'variant':<38} {'C1 %':>6} {'C2 %':>6} {'C3 %':>6} {'C1 it':>6} {'C3 m':>6}")
     for name, make in VARIANTS.items():
@@ -160,8 +159,7 @@ def main():
     args = parser.parse_args()
     if args.sensitivity:
         return sensitivity(args.trials, args.jobs, args.only)
-    report = {'machine': f'{platform.node()} {platform.machine()} {os.cpu_count()} cores, '
-                         'shared with other jobs (loaded)',
+    report = {'machine': machine_description(),
               'trials': args.trials, 'jobs': args.jobs, 'targets': TARGETS, 'studies': {}}
     all_records = []
     for seed in TARGET_SEEDS + HELD_OUT_SEEDS:

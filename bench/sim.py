@@ -25,10 +25,10 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')
 import argparse  # noqa: E402 - BLAS threads are set before numpy loads
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
+from machine import machine_description  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pusher_sim.arm_trajectory import validate_arm_trajectory  # noqa: E402
@@ -146,18 +146,6 @@ def time_ik_cold(kinematics, height):
     return durations
 
 
-def machine():
-    model = ''
-    cpuinfo = Path('/proc/cpuinfo')
-    if cpuinfo.exists():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    return {'cpu': model or platform.processor(), 'cores_visible': os.cpu_count(),
-            'python': platform.python_version(), 'platform': platform.platform()}
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeats', type=int, default=5, help='repetitions of each timing')
@@ -191,7 +179,7 @@ def main():
     sim_rate = 1.0 / statistics.median(simulator)
     pushing_rate = 1.0 / statistics.median(pushing)
     results = {
-        'machine': machine(),
+        'machine': machine_description(),
         'pinned_to_one_core': hasattr(os, 'sched_setaffinity'),
         'repeats': arguments.repeats,
         'core_step': {
