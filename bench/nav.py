@@ -18,6 +18,7 @@ from machine import machine_description
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments.nav import run_study
+from shared_autonomy_planner.plots.nav import plot_iterations_figure
 from shared_autonomy_planner.problems.navigation.config import (
     config_from_mapping,
     config_to_mapping,
@@ -31,7 +32,7 @@ from shared_autonomy_planner.problems.navigation.study import summarise
 RESULTS = Path(__file__).resolve().parent / 'results' / 'nav.json'
 SENSITIVITY_RESULTS = RESULTS.with_name('nav_sensitivity.json')
 TARGET_SEEDS = (0, 1)
-HELD_OUT_SEEDS = (2,)
+HELD_OUT_SEEDS = (2, 3)   # 2 was looked at while fixing its failures; 3 never was
 TARGETS = {'success_c2_c3_min': 0.99, 'c3_gradient_max': 0.55, 'study_wall_time_max_s': 120.0,
            'c3_median_solve_30_35_max_s': 0.020}
 
@@ -76,7 +77,7 @@ NAIVE_OVERRIDES = {
     'problem': {'obstacle_form': 'distance', 'clearance_margin': 0.0},
     'solver': {'default_solver': 'ipopt', 'success_criterion': 'converged',
                'warm_mu_init': 0.1, 'warm_bound_push': 0.01, 'ipopt_max_iter': 500,
-               'retry_cold': False},
+               'retry_cold': False, 'clear_seed': False},
     'corridor': {'enabled': False},
 }
 
@@ -100,6 +101,7 @@ VARIANTS = {
     'ours, cold barrier for human seeds': lambda: _ours(
         solver={'warm_mu_init': 0.1, 'warm_bound_push': 0.01}),
     'ours, no corridor': lambda: _ours(corridor={'enabled': False}),
+    'ours, human seed as clicked (not cleared)': lambda: _ours(solver={'clear_seed': False}),
     'ours, knot-only constraint': lambda: _ours(
         problem={'obstacle_form': 'distance', 'clearance_margin': 0.0}),
     'ours, 20 knots': lambda: _ours(world={'knots': 20}),
@@ -152,6 +154,9 @@ def main():
     parser.add_argument('--trials', type=int, default=130)
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--repeats', type=int, default=3, help='timed solves per world')
+    parser.add_argument('--seeds', default=None,
+                        help='comma-separated study seeds (default: the tuned and held-out '
+                             'ones); the solver comparison uses the tuned ones among them')
     parser.add_argument('--sensitivity', action='store_true',
                         help="run the study of the paper's unstated choices instead")
     parser.add_argument('--only', default=None,
@@ -162,13 +167,19 @@ def main():
     report = {'machine': machine_description(),
               'trials': args.trials, 'jobs': args.jobs, 'targets': TARGETS, 'studies': {}}
     all_records = []
-    for seed in TARGET_SEEDS + HELD_OUT_SEEDS:
+    seeds = TARGET_SEEDS + HELD_OUT_SEEDS
+    if args.seeds is not None:
+        seeds = tuple(int(seed) for seed in args.seeds.split(','))
+    for seed in seeds:
         rows, records, wall = study(seed, args.trials, args.jobs)
         if seed in TARGET_SEEDS:
             all_records += records
-        report['studies'][str(seed)] = {'wall_time_s': wall, 'conditions': summarise(rows),
+        summary = summarise(rows)
+        report['studies'][str(seed)] = {'wall_time_s': wall, 'conditions': summary,
                                         'held_out': seed in HELD_OUT_SEEDS}
-    report['c3_30_35_obstacles'] = solver_comparison(all_records, args.repeats)
+        plot_iterations_figure(rows, summary, RESULTS.with_name(f'nav_fig3_seed{seed}.png'))
+    if all_records:
+        report['c3_30_35_obstacles'] = solver_comparison(all_records, args.repeats)
 
     print(f"\nnavigation study, {args.trials} trials, jobs {args.jobs} ({report['machine']})")
     print(f"{'seed':>4} {'cond':>4} {'success %':>9} {'m':>7} {'c':>6} {'rho':>8} "
@@ -179,14 +190,15 @@ def main():
             print(f"{seed:>4} {name:>4} {100 * summary['success_rate']:>9.2f} {fit['m']:>7.3f} "
                   f"{fit['c']:>6.1f} {fit['rho']:>8.0f} {summary['median_iterations']:>6.1f} "
                   f"{1000 * summary['median_solve_time_s']:>7.2f} {entry['wall_time_s']:>8.1f}")
-    comparison = report['c3_30_35_obstacles']
-    print('\nC3 with 30..35 obstacles (same run, solvers alternating):')
-    for solver in ('fatrop', 'ipopt'):
-        entry = comparison[solver]
-        print(f"  {solver:>6}: {entry['worlds']} worlds, success "
-              f"{100 * entry['success_rate']:.1f} %, median {entry['median_iterations']} it, "
-              f"{1000 * entry['median_solve_time_s']:.2f} ms")
-    print(f"  fatrop/IPOPT time ratio: {comparison['fatrop_over_ipopt_time']:.3f}")
+    comparison = report.get('c3_30_35_obstacles')
+    if comparison:
+        print('\nC3 with 30..35 obstacles (same run, solvers alternating):')
+        for solver in ('fatrop', 'ipopt'):
+            entry = comparison[solver]
+            print(f"  {solver:>6}: {entry['worlds']} worlds, success "
+                  f"{100 * entry['success_rate']:.1f} %, median {entry['median_iterations']} "
+                  f"it, {1000 * entry['median_solve_time_s']:.2f} ms")
+        print(f"  fatrop/IPOPT time ratio: {comparison['fatrop_over_ipopt_time']:.3f}")
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(json.dumps(report, indent=2) + '\n')
     print(f'wrote {RESULTS}')

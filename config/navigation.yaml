@@ -19,6 +19,9 @@ solver:
   warm_mu_init: 0.0001
   warm_bound_push: 1.0e-05
   retry_cold: true
+  clear_seed: true
+  clear_seed_margin: 0.005
+  clear_seed_passes: 10
   success_criterion: verified
 corridor:
   enabled: true

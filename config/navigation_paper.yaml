@@ -6,6 +6,7 @@ solver:
   warm_bound_push: 0.01
   ipopt_max_iter: 500
   retry_cold: false
+  clear_seed: false
 corridor:
   enabled: false
 world:

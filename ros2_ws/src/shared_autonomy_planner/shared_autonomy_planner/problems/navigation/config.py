@@ -44,6 +44,9 @@ class SolverSettings:
     warm_mu_init: float = 1e-4         # the same from a human seed (near a solution)
     warm_bound_push: float = 1e-5
     retry_cold: bool = True            # a warm solve that does not converge is run again cold
+    clear_seed: bool = True            # move the human seed's knots out of the circles first
+    clear_seed_margin: float = 0.005   # m beyond a circle's edge a moved knot lands
+    clear_seed_passes: int = 10        # at most this many sweeps over the circles
     success_criterion: str = 'verified'
 
 
@@ -130,13 +133,13 @@ def config_to_mapping(config):
 
 # The paper-like choices, also written as config/navigation_paper.yaml: the paper's solver
 # (IPOPT) with none of our additions (no small barrier for human seeds, no corridor, no
-# cold retry), on worlds with larger circles. The sensitivity study in
+# cold retry, the human seed as clicked), on worlds with larger circles. The sensitivity study in
 # The README's navigation section shows the radii are what moves C1 into the paper's range while
 # C2 and C3 stay near 98 %. The printed psi = ||u|| is not among them: IPOPT fails on it
 # from either seed, which the paper's C2 and C3 rates rule out.
 PAPER_OVERRIDES = {
     'solver': {'default_solver': 'ipopt', 'warm_mu_init': 0.1, 'warm_bound_push': 0.01,
-               'ipopt_max_iter': 500, 'retry_cold': False},
+               'ipopt_max_iter': 500, 'retry_cold': False, 'clear_seed': False},
     'corridor': {'enabled': False},
     'world': {'min_radius': 0.05, 'max_radius': 0.15},
 }

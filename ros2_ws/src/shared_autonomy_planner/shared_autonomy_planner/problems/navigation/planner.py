@@ -10,6 +10,7 @@ from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.clicks import heuristic_from_clicks
 from shared_autonomy_planner.problems.navigation.config import NavigationConfig, SOLVERS
 from shared_autonomy_planner.problems.navigation.nlp import NlpCache, NlpShape
+from shared_autonomy_planner.problems.navigation.seed import cleared_seed
 from shared_autonomy_planner.problems.navigation.verify import segment_clearance, verify_plan
 
 
@@ -92,6 +93,15 @@ class NavigationPlanner:
             seed_controls=seed[1], reference=heuristic,
             weights=(problem.state_weight, problem.control_weight))
 
+    def _solve_retrying(self, scenario, indices, regularise, solver, seed, reference, warm):
+        """Solution, summed stats and whether a stalled warm solve was run again cold."""
+        solution = self._solve(scenario, indices, regularise, solver, seed, reference, warm)
+        if not warm or solution.stats.converged or not self.config.solver.retry_cold:
+            return solution, solution.stats, False
+        # The small barrier can stall in a narrow gap; the default one gets through.
+        cold = self._solve(scenario, indices, regularise, solver, seed, reference, warm=False)
+        return cold, _summed(solution.stats, cold.stats), True
+
     def plan(self, scenario, condition, solver=None):
         """``NavPlan`` of ``scenario`` under ``condition`` (C1..C3 or a free-mode mix)."""
         solver = solver or self.config.solver.default_solver
@@ -112,26 +122,26 @@ class NavigationPlanner:
         if needs_human and self.config.corridor.enabled:
             indices = corridor_obstacles(scenario, heuristic.states, self.config.corridor.width)
         reference = heuristic if condition.regularise else None
+        settings = self.config.solver
+        if condition.seed == Seed.HUMAN and settings.clear_seed and len(indices):
+            states = cleared_seed(seed[0], scenario.centers[indices],
+                                  scenario.radii[indices] + self.config.problem.clearance_margin,
+                                  settings.clear_seed_margin, settings.clear_seed_passes)
+            seed = (states, np.diff(states, axis=0) / scenario.dt)
 
         warm = condition.seed == Seed.HUMAN
-        solution = self._solve(scenario, indices, condition.regularise, solver, seed, reference,
-                               warm)
-        stats, retried = solution.stats, False
-        if warm and not stats.converged and self.config.solver.retry_cold:
-            # The small barrier can stall in a narrow gap; the default one gets through.
-            solution = self._solve(scenario, indices, condition.regularise, solver, seed,
-                                   reference, warm=False)
-            stats, retried = _summed(stats, solution.stats), True
+        solution, stats, retried = self._solve_retrying(scenario, indices, condition.regularise,
+                                                        solver, seed, reference, warm)
         check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
                             self.config.verify)
         refined = False
         if not check.passed and len(indices) < scenario.obstacle_count \
                 and check.worst_obstacle not in set(indices.tolist()):
             # The corridor left out an obstacle the plan now hits: solve again with all.
-            retry = self._solve(scenario, all_obstacles, condition.regularise, solver, seed,
-                                reference, warm)
-            solution, refined, indices = retry, True, all_obstacles
-            stats = _summed(stats, retry.stats)
+            solution, retry_stats, retried_again = self._solve_retrying(
+                scenario, all_obstacles, condition.regularise, solver, seed, reference, warm)
+            refined, indices = True, all_obstacles
+            stats, retried = _summed(stats, retry_stats), retried or retried_again
             check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
                                 self.config.verify)
         return self._result(condition, solution, stats, check, scenario, seed, heuristic,
