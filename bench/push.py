@@ -13,13 +13,13 @@ import argparse
 from dataclasses import replace
 import datetime
 import json
-import os
 from pathlib import Path
-import platform
 import statistics
 import sys
 import time
 from types import SimpleNamespace
+
+from machine import machine_description
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments import push as study
@@ -144,10 +144,8 @@ def main(argv=None):
     parser.add_argument('--skip-random', action='store_true')
     parser.add_argument('--skip-fig4', action='store_true')
     args = parser.parse_args(argv)
-    machine = {'platform': platform.platform(), 'python': platform.python_version(),
-               'cpus': os.cpu_count(), 'processor': platform.processor() or 'unknown',
-               'date_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
-               'note': 'shared machine (other agents running); wall times are noisy'}
+    machine = dict(machine_description(),
+                   date_utc=datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'))
     fig4 = []
     if not args.skip_fig4:
         print('fig4_channel with the shipped sessions:', flush=True)
