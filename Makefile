@@ -45,8 +45,11 @@ demo: $(BUILD_STAMP)
 	@test -f scripts/demo.py || { echo 'make demo: scripts/demo.py (the node-graph demo of issue 7) does not exist yet; nothing to run' >&2; exit 1; }
 	$(ENV) && python scripts/demo.py --condition $(CONDITION)
 
+# bench/machine.py is the scripts' shared module, not a benchmark.
+BENCH_SCRIPTS := joy nav push sim check_speed graph
+
 bench: $(BUILD_STAMP)
-	$(ENV) && for script in bench/*.py; do python "$$script" || exit 1; done
+	$(ENV) && for name in $(BENCH_SCRIPTS); do python "bench/$$name.py" || exit 1; done
 
 lock:
 	rm -rf .lock-venv && $(PYTHON) -m venv .lock-venv
