@@ -124,6 +124,13 @@ def body_twist(face, face_coordinate, force, params):
     return np.array(_body_twist(face, lever, f_n, f_t, params))
 
 
+def slip_velocity(face, face_coordinate, velocity_box, twist_body, params):
+    """Pusher velocity along ``t_i`` relative to the contact point of a box moving with
+    ``twist_body`` (box frame), m/s."""
+    lever = _spin_lever(face, float(face_coordinate), params)
+    return _slip_velocity(face, lever, _floats(velocity_box), _floats(twist_body))
+
+
 def face_gaps(box_pose, pusher_xy, params):
     """Per face: (gap between pusher circle and face plane, tangential coordinate), m."""
     gaps, coordinates = _face_gaps(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)

@@ -20,12 +20,11 @@ from shared_autonomy_planner.problems.pushing.nlp import NlpShape, PushNlp
 from shared_autonomy_planner.problems.pushing.physics import (
     body_twist,
     contact_force,
-    contact_jacobian,
-    contact_point,
     face_gaps,
-    FACE_TANGENTS,
     PushParams,
     rotation,
+    slip_velocity,
+    to_box_frame_vector,
 )
 from shared_autonomy_planner.problems.pushing.settings import PushSettings
 
@@ -290,9 +289,8 @@ def _slip_mode(solution, k, face, params):
     pusher = 0.5 * (solution.pusher_xy[k] + solution.pusher_xy[k + 1])
     _, coordinates = face_gaps(box, pusher, params)
     twist = body_twist(face, coordinates[face], solution.forces[k, face], params)
-    velocity_box = rotation(box[2]).T @ solution.pusher_velocity[k]
-    jacobian = contact_jacobian(contact_point(face, coordinates[face], params))
-    slip = float(FACE_TANGENTS[face] @ (velocity_box - jacobian @ twist))
+    velocity_box = to_box_frame_vector(box[2], solution.pusher_velocity[k])
+    slip = slip_velocity(face, coordinates[face], velocity_box, twist, params)
     if slip > _SLIP_FLOOR:
         return MODE_SLIDE_POS
     if slip < -_SLIP_FLOOR:
