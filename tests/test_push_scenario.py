@@ -4,12 +4,14 @@ import copy
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from shared_autonomy_planner.errors import ScenarioError
 from shared_autonomy_planner.problems.pushing.scenario import (
     box_circle_distance,
+    box_circle_distances,
     load_push_scenario,
 )
 
@@ -90,3 +92,15 @@ def test_every_shipped_push_scene_loads_inside_the_reach(name):
                                           REACH_LOWER, REACH_UPPER, strict=True):
         assert reach_lo <= lo < hi <= reach_hi
     assert scenario.workspace.contains(scenario.pusher.start)
+
+
+def test_box_circle_distances_is_box_circle_distance_on_arrays():
+    rng = np.random.default_rng(3)
+    boxes = np.column_stack([rng.uniform(-0.1, 0.1, 40), rng.uniform(-0.1, 0.1, 40),
+                             rng.uniform(-math.pi, math.pi, 40)])
+    points = rng.uniform(-0.15, 0.15, (30, 2))   # inside, beside and beyond the corners
+    half = (0.045, 0.06)
+    table = box_circle_distances(boxes, half, points)
+    expected = [[box_circle_distance(box, half, point) for point in points] for box in boxes]
+    np.testing.assert_allclose(table, expected, rtol=0.0, atol=1e-15)
+    assert (table < 0.0).any() and (table > 0.0).any()

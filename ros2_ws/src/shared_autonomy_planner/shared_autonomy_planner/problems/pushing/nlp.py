@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
 from shared_autonomy_planner.solvers.stats import SolverStats, stats_from_casadi
 
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
@@ -529,13 +530,7 @@ class PushNlp:
 
 def _wall_distances(box_pose, pusher_xy, centers, radii, half_size, pusher_radius):
     """(K+1, n): per knot and wall circle, the smaller clearance of box and pusher, m."""
-    offset = centers[None, :, :] - box_pose[:, None, :2]
-    cos_yaw, sin_yaw = np.cos(box_pose[:, 2])[:, None], np.sin(box_pose[:, 2])[:, None]
-    local = np.stack([cos_yaw * offset[..., 0] + sin_yaw * offset[..., 1],
-                      -sin_yaw * offset[..., 0] + cos_yaw * offset[..., 1]], axis=-1)
-    outside = np.abs(local) - half_size
-    box_distance = np.where(np.all(outside <= 0.0, axis=-1), np.max(outside, axis=-1),
-                            np.linalg.norm(np.maximum(outside, 0.0), axis=-1))
+    box_distance = box_circle_distances(box_pose, half_size, centers)
     pusher_distance = np.linalg.norm(centers[None, :, :] - pusher_xy[:, None, :], axis=-1) \
         - pusher_radius
     return np.minimum(box_distance, pusher_distance) - radii[None, :]

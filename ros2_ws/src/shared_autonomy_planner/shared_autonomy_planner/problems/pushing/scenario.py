@@ -288,6 +288,18 @@ def box_circle_distance(box_pose, half_size, center):
     return math.hypot(max(outside_x, 0.0), max(outside_y, 0.0))
 
 
+def box_circle_distances(box_poses, half_size, centers):
+    """``box_circle_distance`` of every point of ``centers`` (n, 2) to every box of
+    ``box_poses`` (K, 3), as a (K, n) array: the same formula on arrays, for many pairs."""
+    offset = centers[None, :, :] - box_poses[:, None, :2]
+    cos_yaw, sin_yaw = np.cos(box_poses[:, 2])[:, None], np.sin(box_poses[:, 2])[:, None]
+    local = np.stack([cos_yaw * offset[..., 0] + sin_yaw * offset[..., 1],
+                      -sin_yaw * offset[..., 0] + cos_yaw * offset[..., 1]], axis=-1)
+    outside = np.abs(local) - np.asarray(half_size)
+    return np.where(np.all(outside <= 0.0, axis=-1), np.max(outside, axis=-1),
+                    np.linalg.norm(np.maximum(outside, 0.0), axis=-1))
+
+
 def _check_geometry(scenario):
     half = scenario.box.half_size
     radius = scenario.pusher.radius
