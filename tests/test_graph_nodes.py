@@ -193,9 +193,10 @@ def push_then_turn_script(t):
 
 
 def stamped_joy(axes, buttons, seconds):
+    from rclpy.time import Time
+
     message = joy(axes, buttons)
-    message.header.stamp.sec = int(seconds)
-    message.header.stamp.nanosec = round((seconds - int(seconds)) * 1e9)
+    message.header.stamp = Time(nanoseconds=round(seconds * 1e9)).to_msg()
     return message
 
 

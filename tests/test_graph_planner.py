@@ -90,11 +90,11 @@ class PlannerHarness:
         self.description.publish(String(data=URDF.read_text() if text is None else text))
 
     def publish_demonstration(self, lists, stamp_s=0.0):
-        from builtin_interfaces.msg import Time
+        from rclpy.time import Time
 
         from shared_autonomy_planner.nodes.messages import joint_trajectory_message
 
-        stamp = Time(sec=int(stamp_s), nanosec=round((stamp_s - int(stamp_s)) * 1e9))
+        stamp = Time(nanoseconds=round(stamp_s * 1e9)).to_msg()
         self.demonstration.publish(joint_trajectory_message(lists, stamp=stamp))
 
     def stages(self):
