@@ -37,6 +37,7 @@ class BoxStep:
     mode: str                   # 'none' | 'stick' | 'slide_pos' | 'slide_neg'
     tool_velocity: np.ndarray   # (2,) m/s of the tip on the table
     tool_overlap_m: float       # how far the tip's circle is inside the box (0: not)
+    physics_problem: str = ''   # why the physics held its last valid state ('' if it did not)
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,10 @@ class BoxWorld:
             in_contact=contact is not None, face=contact.face if contact else None,
             mode=contact.mode if contact else 'none', tool_velocity=velocity,
             tool_overlap_m=overlap)
+
+    def place(self, pose):
+        """Put the box at ``pose`` (x, y, yaw) at rest: a reset or a disturbance."""
+        self.box_pose = np.array(pose, dtype=float)
 
     def tool_overlap(self, tool_xyz):
         """Depth (m) by which the tip's circle overlaps the box footprint; 0 if it does not."""

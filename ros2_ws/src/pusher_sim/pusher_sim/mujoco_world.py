@@ -1,0 +1,247 @@
+"""The box on the table as MuJoCo simulates it: an independent check of the pushing model.
+
+Nothing here calls the planner's pushing model. MuJoCo integrates a rigid box (free joint,
+the world's mass, size and centre of mass) standing on the table, and the tool tip as a
+kinematic (mocap) capsule that the caller places where Pinocchio's forward kinematics of
+the arm put it: the arm is not pushed back by the box, as a position-controlled robot is
+not. Only the contacts are simulated:
+
+- tool-box: a capsule of the pusher's radius from the tip upwards, against the box's faces,
+  with the world's pusher-box friction;
+- box-table: the box stands on a grid of ``FOOT_GRID`` x ``FOOT_GRID`` small spheres
+  spread over its base, each with the world's box-table friction. MuJoCo's box-plane
+  collision gives at most four corner contacts, a limit surface of four point supports;
+  the grid spreads the pressure over the base as the quasi-static model assumes, and a
+  centre of mass off the middle shifts it as it would on a real table.
+
+The settings (``MujocoSettings``; time step, solver, cone, contact softness) and why they
+were chosen are in docs/world.md. A step that goes wrong (a NaN, MuJoCo's own "bad
+acceleration" reset, a contact deeper than ``penetration_limit_m``) is not kept: the world
+holds its last valid state (the box at rest where it was) and says why in
+``BoxStep.physics_problem``.
+"""
+
+from dataclasses import dataclass
+import math
+
+import mujoco
+import numpy as np
+
+from pusher_sim.box_world import BoxStep, BoxWorld
+from shared_autonomy_planner.problems.pushing.physics import face_gaps
+
+FOOT_GRID = 4                   # feet per side of the box base
+FOOT_RADIUS_M = 0.002
+TOOL_LENGTH_M = 0.15            # the capsule from the tip upwards
+PARKED_TOOL = (0.0, 0.0, 2.0)   # m: where the tool waits before the first step
+SETTLE_S = 0.3                  # s the box is left to settle on the table when placed
+STICK_SLIP_SHARE = 0.1          # slip below this share of the tool's speed counts as sticking
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """MuJoCo's options for the pushing cell (docs/world.md says why these)."""
+
+    integrator: str = 'implicitfast'
+    solver: str = 'Newton'
+    cone: str = 'elliptic'         # friction cones as the Coulomb law draws them
+    impratio: float = 10.0         # friction dimensions stiffer than normal: less creep
+    iterations: int = 50
+    tolerance: float = 1e-8
+    contact_solref: tuple = (0.005, 1.0)   # s, damping ratio of the contact spring
+    contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
+    penetration_limit_m: float = 0.005     # a deeper contact means the step went wrong
+    gravity: float = 9.81                  # m/s^2
+
+
+def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()):
+    """MJCF text of the table, the box of ``scenario`` and the tool."""
+    length, width = (float(value) for value in scenario.box.size)
+    height = float(scenario.box.height)
+    mass = float(scenario.box.mass)
+    inertia = (mass / 12.0 * (width ** 2 + height ** 2),
+               mass / 12.0 * (length ** 2 + height ** 2),
+               mass / 12.0 * (length ** 2 + width ** 2))
+    friction_box_table = float(scenario.friction.box_table)
+    friction_pusher_box = float(scenario.friction.pusher_box)
+    radius = float(scenario.pusher.radius)
+    feet, pairs = [], []
+    for i in range(FOOT_GRID):
+        for j in range(FOOT_GRID):
+            x = ((i + 0.5) / FOOT_GRID - 0.5) * (length - 2 * FOOT_RADIUS_M)
+            y = ((j + 0.5) / FOOT_GRID - 0.5) * (width - 2 * FOOT_RADIUS_M)
+            name = f'foot_{i}_{j}'
+            feet.append(f'<geom name="{name}" type="sphere" size="{FOOT_RADIUS_M}" '
+                        f'pos="{x:.9g} {y:.9g} {-height / 2 + FOOT_RADIUS_M:.9g}" '
+                        'contype="0" conaffinity="0" mass="0"/>')
+            pairs.append(f'<pair geom1="table" geom2="{name}" condim="3" '
+                         f'friction="{friction_box_table:.9g} {friction_box_table:.9g} '
+                         '0 0 0"/>')
+    solref = ' '.join(f'{value:g}' for value in settings.contact_solref)
+    solimp = ' '.join(f'{value:g}' for value in settings.contact_solimp)
+    feet_xml, pairs_xml = '\n      '.join(feet), '\n    '.join(pairs)
+    parked = ' '.join(f'{value:g}' for value in PARKED_TOOL)
+    return f"""<mujoco model="pushing_cell">
+  <compiler angle="radian" inertiafromgeom="false"/>
+  <option integrator="{settings.integrator}" solver="{settings.solver}"
+          cone="{settings.cone}" impratio="{settings.impratio:g}"
+          iterations="{settings.iterations}" tolerance="{settings.tolerance:g}"
+          gravity="0 0 {-settings.gravity:g}"/>
+  <default><pair solref="{solref}" solimp="{solimp}"/></default>
+  <worldbody>
+    <geom name="table" type="plane" size="2 2 0.01" contype="0" conaffinity="0"/>
+    <body name="box" pos="0 0 {height / 2:.9g}">
+      <freejoint name="box"/>
+      <inertial pos="{com_offset[0]:.9g} {com_offset[1]:.9g} 0" mass="{mass:.9g}"
+                diaginertia="{inertia[0]:.9g} {inertia[1]:.9g} {inertia[2]:.9g}"/>
+      <geom name="box" type="box" size="{length / 2:.9g} {width / 2:.9g} {height / 2:.9g}"
+            contype="0" conaffinity="0"/>
+      {feet_xml}
+    </body>
+    <body name="tool" mocap="true" pos="{parked}">
+      <geom name="tool" type="capsule" size="{radius:.9g}"
+            fromto="0 0 0 0 0 {TOOL_LENGTH_M}" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+  <contact>
+    <pair geom1="tool" geom2="box" condim="3"
+          friction="{friction_pusher_box:.9g} {friction_pusher_box:.9g} 0 0 0"/>
+    {pairs_xml}
+  </contact>
+</mujoco>
+"""
+
+
+class MujocoBoxWorld(BoxWorld):
+    """``BoxWorld``'s interface (step, place, goal_error, ...) on MuJoCo's contact physics."""
+
+    def __init__(self, scenario, com_offset=(0.0, 0.0), max_substep_s=0.002,
+                 settings=MujocoSettings()):
+        super().__init__(scenario, max_substep_s=max_substep_s)
+        self.settings = settings
+        self.com_offset = tuple(float(value) for value in com_offset)
+        self.model = mujoco.MjModel.from_xml_string(cell_mjcf(scenario, com_offset, settings))
+        self.data = mujoco.MjData(self.model)
+        self._tool_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, 'tool')
+        self._box_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, 'box')
+        self._rest_z = float(scenario.box.height) / 2.0
+        self.problems = 0          # steps that were not kept
+        self.place(scenario.box.start)
+        self._settle()
+        self._last_tool = None
+
+    def place(self, pose):
+        """Put the box at ``pose`` (x, y, yaw) at rest on the table: a reset or a kick."""
+        self._set_box(pose, self._rest_z)
+        self.box_pose = self._planar_pose()
+
+    def _settle(self):
+        """Let the box come to rest on the table, the tool parked away from it."""
+        self.data.mocap_pos[0] = PARKED_TOOL
+        self.model.opt.timestep = self.max_substep_s
+        for _ in range(int(math.ceil(SETTLE_S / self.max_substep_s))):
+            mujoco.mj_step(self.model, self.data)
+        self._rest_z = float(self.data.qpos[2])
+        self.place(self._planar_pose())
+
+    def step(self, tool_xyz, dt):
+        """Advance ``dt`` s with the tool tip moving in a straight line to ``tool_xyz``."""
+        tool_xyz = np.asarray(tool_xyz, dtype=float)
+        previous = self._last_tool if self._last_tool is not None else tool_xyz
+        self._last_tool = tool_xyz.copy()
+        velocity = (tool_xyz[:2] - previous[:2]) / dt if dt > 0.0 else np.zeros(2)
+        problem = ''
+        touched = False
+        if dt > 0.0:
+            saved_qpos = self.data.qpos.copy()
+            warnings = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+            substeps = max(1, math.ceil(dt / self.max_substep_s))
+            self.model.opt.timestep = dt / substeps
+            for index in range(substeps):
+                self.data.mocap_pos[0] = previous + (tool_xyz - previous) * \
+                    ((index + 1) / substeps)
+                mujoco.mj_step(self.model, self.data)
+                problem = self._problem(warnings)
+                if problem:
+                    break
+                touched = touched or self._tool_touches()
+            if problem:
+                self.problems += 1
+                self.data.qpos[:] = saved_qpos
+                self.data.qvel[:] = 0.0
+                self.data.mocap_pos[0] = tool_xyz
+                mujoco.mj_forward(self.model, self.data)
+                touched = False
+        else:
+            self.data.mocap_pos[0] = tool_xyz
+            mujoco.mj_forward(self.model, self.data)
+        self.box_pose = self._planar_pose()
+        twist = np.array([self.data.qvel[0], self.data.qvel[1], self._yaw_rate()])
+        face, mode = (self._contact_face_and_mode(tool_xyz, velocity, twist) if touched
+                      else (None, 'none'))
+        overlap = self.tool_overlap(tool_xyz) if tool_xyz[2] <= self.scenario.box.height \
+            else 0.0
+        return BoxStep(box_pose=self.box_pose.copy(), box_twist=twist,
+                       in_contact=touched, face=face, mode=mode, tool_velocity=velocity,
+                       tool_overlap_m=overlap, physics_problem=problem)
+
+    def _set_box(self, pose, z):
+        x, y, yaw = (float(value) for value in pose)
+        self.data.qpos[:7] = (x, y, z, math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def _planar_pose(self):
+        x, y = self.data.qpos[0], self.data.qpos[1]
+        w, qx, qy, qz = self.data.qpos[3:7]
+        yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        return np.array([x, y, yaw])
+
+    def _yaw_rate(self):
+        """World z component of the box's angular velocity (MuJoCo gives it in the body
+        frame for a free joint)."""
+        rotation = self.data.xmat[self.model.body('box').id].reshape(3, 3)
+        return float((rotation @ self.data.qvel[3:6])[2])
+
+    def _tool_touches(self):
+        geoms = self.data.contact.geom
+        return bool(np.any(((geoms[:, 0] == self._tool_geom) & (geoms[:, 1] == self._box_geom))
+                           | ((geoms[:, 1] == self._tool_geom)
+                              & (geoms[:, 0] == self._box_geom))))
+
+    def _problem(self, bad_acceleration_warnings):
+        """Why the last substep cannot be kept, or ''."""
+        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+            return 'MuJoCo state became NaN or infinite'
+        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > \
+                bad_acceleration_warnings:
+            return 'MuJoCo reported an unstable (bad) acceleration'
+        limit = self.settings.penetration_limit_m
+        depths = -self.data.contact.dist
+        if len(depths) and float(np.max(depths)) > limit:
+            deepest = int(np.argmax(depths))
+            names = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, int(geom))
+                     for geom in self.data.contact.geom[deepest]]
+            return (f'MuJoCo contact {names[0]}-{names[1]} penetrates '
+                    f'{float(depths[deepest]):.4f} m (limit {limit:g} m)')
+        return ''
+
+    def _contact_face_and_mode(self, tool_xyz, velocity, twist):
+        """The face the tool pushes and whether it sticks (slip small against its speed)."""
+        gaps, coordinates = face_gaps(self.box_pose, tool_xyz[:2], self.params)
+        on_face = [abs(coordinates[face]) <= self.params.face_half_width(face) + 1e-3
+                   for face in range(4)]
+        candidates = [face for face in range(4) if on_face[face]] or list(range(4))
+        face = min(candidates, key=lambda item: abs(gaps[item]))
+        yaw = self.box_pose[2]
+        cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
+        offset = tool_xyz[:2] - self.box_pose[:2]
+        point_velocity = twist[:2] + twist[2] * np.array([-offset[1], offset[0]])
+        relative = velocity - point_velocity
+        tangents = ((-sin_yaw, cos_yaw), (-cos_yaw, -sin_yaw), (sin_yaw, -cos_yaw),
+                    (cos_yaw, sin_yaw))
+        slip = float(np.dot(relative, tangents[face]))
+        speed = float(np.linalg.norm(velocity))
+        if abs(slip) <= STICK_SLIP_SHARE * speed or speed == 0.0:
+            return face, 'stick'
+        return face, 'slide_pos' if slip > 0.0 else 'slide_neg'
