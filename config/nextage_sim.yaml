@@ -11,3 +11,5 @@ nextage_sim:
     rate: 100.0                                    # Hz: tracking, physics, /joint_states, poses
     status_rate: 10.0                              # Hz: /task/status and ~/markers
     max_substep: 0.002                             # s, longest physics substep
+    physics: model                                 # box physics: model (the planner's) or mujoco
+    world: ''                                      # world file (docs/world.md); '' = the scenario

@@ -2,8 +2,12 @@
 
 Publishes /robot_description (transient local), /joint_states at ``rate``, /pusher/pose
 and /box/pose (table frame) at ``rate``, /task/status and ~/markers at ``status_rate``;
-follows trajectories from /arm_controller/joint_trajectory. The node converts messages
-and calls the ROS-free simulation (pusher_sim.simulation); nothing else.
+follows trajectories from /arm_controller/joint_trajectory; ``~/reset`` (std_srvs/Trigger)
+puts box and arm back. ``physics`` picks the box physics (``model``: the planner's, or
+``mujoco``), ``world`` a world file (pusher_sim.world) where the cell differs from the
+scenario: /task/status reports the true box, /box/pose what perception would (noise,
+delay). The node converts messages and calls the ROS-free simulation
+(pusher_sim.simulation); nothing else.
 """
 
 import math
@@ -20,12 +24,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pusher_sim.arm_trajectory import validate_arm_trajectory
 from pusher_sim.description import cell_description, installed_urdf_path
-from pusher_sim.simulation import NextageSimulation
+from pusher_sim.simulation import NextageSimulation, PHYSICS
+from pusher_sim.world import load_world, World
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -54,6 +60,10 @@ PARAMETERS = {
     'rate': (100.0, 'Hz: arm tracking, box physics, /joint_states and poses'),
     'status_rate': (10.0, 'Hz: /task/status and ~/markers'),
     'max_substep': (0.002, 's, longest physics substep within one step'),
+    'physics': ('model', "box physics: 'model' (the planner's quasi-static model) or "
+                "'mujoco' (MuJoCo contact dynamics)"),
+    'world': ('', "world file (YAML) where the cell differs from the scenario; '' is the "
+              'scenario itself'),
 }
 
 
@@ -82,8 +92,11 @@ class NextageSimNode(Node):
         kinematics = RobotKinematics.from_urdf_string(self._description, self._config,
                                                       source=str(urdf_path))
         self._scenario = load_push_scenario(Path(values['scenario']))
+        world = load_world(Path(values['world'])) if values['world'] else World()
         self._sim = NextageSimulation(kinematics, self._scenario, kinematics.home_positions,
-                                      max_substep_s=values['max_substep'])
+                                      max_substep_s=values['max_substep'], world=world,
+                                      physics=values['physics'])
+        self._physics_problems = 0
         self._joint_names = list(kinematics.joint_names)
         self._limits = {name: (kinematics.lower_limits[name], kinematics.upper_limits[name])
                         for name in self._joint_names}
@@ -104,11 +117,13 @@ class NextageSimNode(Node):
         self._markers = self.create_publisher(MarkerArray, '~/markers', 10)
         self.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
                                  self._on_trajectory, 10)
+        self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_timer(1.0 / values['rate'], self._on_step)
         self.create_timer(1.0 / values['status_rate'], self._on_status)
         self.get_logger().info(
             f'{values["arm"]} arm at home, scenario {self._scenario.name} '
-            f'({len(self._scenario.obstacles)} wall circles), stepping at {values["rate"]} Hz')
+            f'({len(self._scenario.obstacles)} wall circles), stepping at {values["rate"]} '
+            f'Hz, physics {values["physics"]}, world {world.summary()}')
 
     def _now(self):
         return self.get_clock().now().nanoseconds * 1e-9
@@ -128,7 +143,7 @@ class NextageSimNode(Node):
             return
         replacing = self._sim.trajectory is not None and self._step is not None and \
             self._step.trajectory_state in ('waiting', 'tracking')
-        self._sim.accept(trajectory)
+        self._sim.accept(trajectory, now_s=now)
         self._accepted += 1
         self._clamp_reported = False
         self.get_logger().info(
@@ -143,6 +158,15 @@ class NextageSimNode(Node):
         self._last_step = now
         step = self._sim.step(now, dt)
         self._step = step
+        for kick in step.disturbances:
+            self.get_logger().info(f'world disturbance at {kick.t:g} s: box moved by '
+                                   f'({kick.dx:g}, {kick.dy:g}) m, {kick.dyaw:g} rad')
+        if step.box.physics_problem:
+            self._physics_problems += 1
+            if self._physics_problems == 1 or self._physics_problems % 100 == 0:
+                self.get_logger().error(
+                    f'{step.box.physics_problem}: holding the last valid box state '
+                    f'({self._physics_problems} step(s) so far)')
         if step.clamped_joints and not self._clamp_reported:
             self._clamp_reported = True
             self.get_logger().warning(
@@ -157,9 +181,20 @@ class NextageSimNode(Node):
         self._joint_states.publish(state)
         self._pusher_pose.publish(_pose_stamped(stamp, self._frame, step.tool_in_table[:3, 3],
                                                 _quaternion(step.tool_in_table[:3, :3])))
-        box = step.box.box_pose
+        box = step.box_measured
         self._box_pose.publish(_pose_stamped(stamp, self._frame, (box[0], box[1], 0.0),
                                              _yaw_quaternion(box[2])))
+
+    def _on_reset(self, request, response):
+        """~/reset: box to its start, arm home, trajectory stopped and cleared."""
+        message = self._sim.reset()
+        self._last_step = None
+        self._step = None
+        self._clamp_reported = False
+        response.success = True
+        response.message = message
+        self.get_logger().info(f'reset: {message}')
+        return response
 
     def _on_status(self):
         if self._step is None:
@@ -184,6 +219,8 @@ class NextageSimNode(Node):
             problems.append(f'tool tip {-tool[2]:.3f} m below the table surface')
         if step.box.tool_overlap_m > self._sim.box.params.contact_tolerance:
             problems.append(f'tool {step.box.tool_overlap_m:.3f} m inside the box')
+        if step.box.physics_problem:
+            problems.append(f'physics held its last valid state: {step.box.physics_problem}')
         contact = (f'pushing face {FACE_NAMES[face]} ({step.box.mode})' if step.box.in_contact
                    else 'no contact')
         summary = (f'{step.trajectory_state} {100.0 * step.progress:.0f} %; box '
@@ -208,6 +245,8 @@ class NextageSimNode(Node):
             'velocity_clamped': self._clamp_reported,
             'accepted_trajectories': self._accepted,
             'rejected_trajectories': self._rejected,
+            'physics': self._sim.physics,
+            'physics_problems': self._physics_problems,
         }
         status.values = [KeyValue(key=key, value=_text(value)) for key, value in values.items()]
         return status
@@ -235,7 +274,7 @@ class NextageSimNode(Node):
                (size[0], size[1], 0.02), (0.76, 0.60, 0.42, 1.0))
         box = step.box.box_pose
         marker('box', Marker.CUBE, (box[0], box[1], box_height / 2.0), _yaw_quaternion(box[2]),
-               (*scenario.box.size, box_height), (0.20, 0.45, 0.85, 1.0))
+               (*self._sim.world_scenario.box.size, box_height), (0.20, 0.45, 0.85, 1.0))
         goal = scenario.goal.pose
         marker('goal', Marker.CUBE, (goal[0], goal[1], box_height / 2.0),
                _yaw_quaternion(goal[2]), (*scenario.box.size, box_height),
@@ -265,6 +304,9 @@ def _check_parameters(values):
     for name in ('scenario', 'robot_config', 'arm'):
         if not values[name]:
             raise InputError(f'parameter {name} must not be empty')
+    if values['physics'] not in PHYSICS:
+        raise InputError(f'parameter physics must be one of {", ".join(PHYSICS)}, got '
+                         f'{values["physics"]!r}')
 
 
 def _trajectory_lists(message):

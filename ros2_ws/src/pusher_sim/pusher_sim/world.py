@@ -101,6 +101,13 @@ class World:
             parts.append(f'{len(self.disturbances)} disturbance(s)')
         return ', '.join(parts)
 
+    def summary(self):
+        """'the scenario', or the file and how it differs, for logs and demo summaries."""
+        if self.source is None and self == World():
+            return 'the scenario'
+        name = str(self.source) if self.source is not None else 'world'
+        return f'{name} ({self.describe() or "as the scenario"})'
+
     def _where(self):
         return f'{self.source}: ' if self.source is not None else ''
 
