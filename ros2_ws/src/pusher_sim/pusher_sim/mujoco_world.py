@@ -2,9 +2,12 @@
 
 Nothing here calls the planner's pushing model. MuJoCo integrates a rigid box (free joint,
 the world's mass, size and centre of mass) standing on the table, and the tool tip as a
-kinematic (mocap) capsule that the caller places where Pinocchio's forward kinematics of
-the arm put it: the arm is not pushed back by the box, as a position-controlled robot is
-not. Only the contacts are simulated:
+kinematic capsule that the caller places where Pinocchio's forward kinematics of the arm
+put it: the arm is not pushed back by the box, as a position-controlled robot is not.
+The capsule rides on three slide joints whose position and velocity are prescribed at
+every substep (a mocap body would do for the normal force, but MuJoCo gives a mocap body
+zero velocity in the contact solver, so its friction could never drag the box sideways;
+docs/world.md). Only the contacts are simulated:
 
 - tool-box: a capsule of the pusher's radius from the tip upwards, against the box's faces,
   with the world's pusher-box friction;
@@ -33,6 +36,7 @@ from shared_autonomy_planner.problems.pushing.physics import face_gaps
 FOOT_GRID = 4                   # feet per side of the box base
 FOOT_RADIUS_M = 0.002
 TOOL_LENGTH_M = 0.15            # the capsule from the tip upwards
+TOOL_MASS_KG = 1000.0           # the contact solver moves the box, hardly the tool
 PARKED_TOOL = (0.0, 0.0, 2.0)   # m: where the tool waits before the first step
 SETTLE_S = 0.3                  # s the box is left to settle on the table when placed
 STICK_SLIP_SHARE = 0.1          # slip below this share of the tool's speed counts as sticking
@@ -80,7 +84,6 @@ def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()):
     solref = ' '.join(f'{value:g}' for value in settings.contact_solref)
     solimp = ' '.join(f'{value:g}' for value in settings.contact_solimp)
     feet_xml, pairs_xml = '\n      '.join(feet), '\n    '.join(pairs)
-    parked = ' '.join(f'{value:g}' for value in PARKED_TOOL)
     return f"""<mujoco model="pushing_cell">
   <compiler angle="radian" inertiafromgeom="false"/>
   <option integrator="{settings.integrator}" solver="{settings.solver}"
@@ -98,7 +101,11 @@ def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()):
             contype="0" conaffinity="0"/>
       {feet_xml}
     </body>
-    <body name="tool" mocap="true" pos="{parked}">
+    <body name="tool" gravcomp="1">
+      <joint name="tool_x" type="slide" axis="1 0 0"/>
+      <joint name="tool_y" type="slide" axis="0 1 0"/>
+      <joint name="tool_z" type="slide" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="{TOOL_MASS_KG:g}" diaginertia="1 1 1"/>
       <geom name="tool" type="capsule" size="{radius:.9g}"
             fromto="0 0 0 0 0 {TOOL_LENGTH_M}" contype="0" conaffinity="0"/>
     </body>
@@ -122,8 +129,6 @@ class MujocoBoxWorld(BoxWorld):
         self.com_offset = tuple(float(value) for value in com_offset)
         self.model = mujoco.MjModel.from_xml_string(cell_mjcf(scenario, com_offset, settings))
         self.data = mujoco.MjData(self.model)
-        self._tool_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, 'tool')
-        self._box_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, 'box')
         self._rest_z = float(scenario.box.height) / 2.0
         self.problems = 0          # steps that were not kept
         self.place(scenario.box.start)
@@ -137,7 +142,7 @@ class MujocoBoxWorld(BoxWorld):
 
     def _settle(self):
         """Let the box come to rest on the table, the tool parked away from it."""
-        self.data.mocap_pos[0] = PARKED_TOOL
+        self._set_tool(PARKED_TOOL, (0.0, 0.0, 0.0))
         self.model.opt.timestep = self.max_substep_s
         for _ in range(int(math.ceil(SETTLE_S / self.max_substep_s))):
             mujoco.mj_step(self.model, self.data)
@@ -150,6 +155,7 @@ class MujocoBoxWorld(BoxWorld):
         previous = self._last_tool if self._last_tool is not None else tool_xyz
         self._last_tool = tool_xyz.copy()
         velocity = (tool_xyz[:2] - previous[:2]) / dt if dt > 0.0 else np.zeros(2)
+        motion = tool_xyz - previous
         problem = ''
         touched = False
         if dt > 0.0:
@@ -158,23 +164,21 @@ class MujocoBoxWorld(BoxWorld):
             substeps = max(1, math.ceil(dt / self.max_substep_s))
             self.model.opt.timestep = dt / substeps
             for index in range(substeps):
-                self.data.mocap_pos[0] = previous + (tool_xyz - previous) * \
-                    ((index + 1) / substeps)
+                self._set_tool(previous + motion * (index / substeps), motion / dt)
                 mujoco.mj_step(self.model, self.data)
-                problem = self._problem(warnings)
-                if problem:
-                    break
                 touched = touched or self._tool_touches()
+            # NaN, MuJoCo's warning count and a deep contact all outlast the substep that
+            # caused them: one check per step is enough.
+            problem = self._problem(warnings)
             if problem:
                 self.problems += 1
                 self.data.qpos[:] = saved_qpos
                 self.data.qvel[:] = 0.0
-                self.data.mocap_pos[0] = tool_xyz
-                mujoco.mj_forward(self.model, self.data)
                 touched = False
+            self._set_tool(tool_xyz, motion / dt)
         else:
-            self.data.mocap_pos[0] = tool_xyz
-            mujoco.mj_forward(self.model, self.data)
+            self._set_tool(tool_xyz, (0.0, 0.0, 0.0))
+        mujoco.mj_forward(self.model, self.data)
         self.box_pose = self._planar_pose()
         twist = np.array([self.data.qvel[0], self.data.qvel[1], self._yaw_rate()])
         face, mode = (self._contact_face_and_mode(tool_xyz, velocity, twist) if touched
@@ -188,8 +192,13 @@ class MujocoBoxWorld(BoxWorld):
     def _set_box(self, pose, z):
         x, y, yaw = (float(value) for value in pose)
         self.data.qpos[:7] = (x, y, z, math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
-        self.data.qvel[:] = 0.0
+        self.data.qvel[:6] = 0.0
         mujoco.mj_forward(self.model, self.data)
+
+    def _set_tool(self, xyz, velocity):
+        """The tool's slide joints at ``xyz`` (m) moving at ``velocity`` (m/s)."""
+        self.data.qpos[7:10] = xyz
+        self.data.qvel[6:9] = velocity
 
     def _planar_pose(self):
         x, y = self.data.qpos[0], self.data.qpos[1]
@@ -204,10 +213,9 @@ class MujocoBoxWorld(BoxWorld):
         return float((rotation @ self.data.qvel[3:6])[2])
 
     def _tool_touches(self):
-        geoms = self.data.contact.geom
-        return bool(np.any(((geoms[:, 0] == self._tool_geom) & (geoms[:, 1] == self._box_geom))
-                           | ((geoms[:, 1] == self._tool_geom)
-                              & (geoms[:, 0] == self._box_geom))))
+        """The tool pushed in the last substep: only its contact with the box acts on its
+        joints."""
+        return bool(np.any(self.data.qfrc_constraint[6:9] != 0.0))
 
     def _problem(self, bad_acceleration_warnings):
         """Why the last substep cannot be kept, or ''."""
