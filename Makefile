@@ -13,12 +13,15 @@ ENV := source $(VENV)/bin/activate && source ros2_ws/install/setup.bash
 COLCON_BUILD := colcon --log-base ros2_ws/log build --base-paths ros2_ws/src --build-base ros2_ws/build \
 	--install-base ros2_ws/install --symlink-install --event-handlers console_direct- console_stderr+
 CONDITION ?= C4
+PHYSICS ?= model
+WORLD ?=
 PYTEST_ARGS ?=
 
 .PHONY: help venv build test demo lock bench clean
 
 help:
-	@echo 'make demo   run the node graph on the shipped joystick session (CONDITION=C1..C5)'
+	@echo 'make demo   run the node graph on the shipped joystick session (CONDITION=C1..C5,'
+	@echo '            PHYSICS=model|mujoco, WORLD=world file; docs/world.md)'
 	@echo 'make test   set up everything that is missing, then run the whole test suite'
 	@echo 'make bench  run every benchmark in bench/ and write bench/results/*.json'
 	@echo 'make lock   re-resolve requirements.txt from requirements.in'
@@ -43,10 +46,11 @@ test: $(BUILD_STAMP)
 
 demo: $(BUILD_STAMP)
 	@test -f scripts/demo.py || { echo 'make demo: scripts/demo.py (the node-graph demo of issue 7) does not exist yet; nothing to run' >&2; exit 1; }
-	$(ENV) && python scripts/demo.py --condition $(CONDITION)
+	$(ENV) && python scripts/demo.py --condition $(CONDITION) --physics $(PHYSICS) \
+		$(if $(WORLD),--world $(WORLD))
 
 # bench/machine.py is the scripts' shared module, not a benchmark.
-BENCH_SCRIPTS := joy nav push sim check_speed graph
+BENCH_SCRIPTS := joy nav push sim check_speed graph world
 
 bench: $(BUILD_STAMP)
 	$(ENV) && for name in $(BENCH_SCRIPTS); do python "bench/$$name.py" || exit 1; done

@@ -10,6 +10,10 @@ Exit code 0 when the box reached the goal within the scenario's tolerance, 1 whe
 graph ran but the push did not get there (or a stage failed or timed out), 2 for bad input.
 
     python scripts/demo.py --condition C4 [--scenario FILE] [--session BAG] [--out DIR]
+                           [--world FILE] [--physics model|mujoco]
+
+``--world`` and ``--physics`` go to nextage_sim (docs/world.md): the cell then differs from
+the planner's scenario; the verdict is on the true box (/task/status), never on /box/pose.
 """
 
 import argparse
@@ -98,12 +102,13 @@ class ProcessGroup:
         return '\n'.join(f'    {line}' for line in text[-lines:])
 
 
-def graph_commands(condition, scenario, solver, demonstration_dir):
+def graph_commands(condition, scenario, solver, demonstration_dir, sim_overrides=()):
     """The three long-running nodes in start order, with the demo's overrides."""
     shared = (('scenario', scenario),)
     return {
         'nextage_sim': NodeCommand('pusher_sim', 'nextage_sim',
-                                   CONFIG_DIR / 'nextage_sim.yaml', shared),
+                                   CONFIG_DIR / 'nextage_sim.yaml',
+                                   shared + tuple(sim_overrides)),
         'heuristic_model': NodeCommand('shared_autonomy_planner', 'heuristic_model',
                                        CONFIG_DIR / 'heuristic_model.yaml',
                                        shared + (('output_dir', demonstration_dir),)),
@@ -151,6 +156,11 @@ def parse_arguments(argv):
                         help='where the PNG, summary.json and node logs go (default out/demo)')
     parser.add_argument('--timeout', type=float, default=300.0,
                         help='s to wait for each stage before giving up (default 300)')
+    parser.add_argument('--world', type=Path, default=None,
+                        help="world file for nextage_sim (docs/world.md; default: the "
+                             "scenario's world)")
+    parser.add_argument('--physics', default='model', choices=('model', 'mujoco'),
+                        help="nextage_sim's box physics (default model)")
     return parser.parse_args(argv)
 
 
@@ -169,6 +179,10 @@ def validated_inputs(arguments):
         raise InputError(f'session {session}: no such bag')
     if arguments.timeout <= 0.0:
         raise InputError('--timeout must be positive')
+    if arguments.world is not None:
+        from pusher_sim.world import load_world
+
+        load_world(arguments.world).scenario_for(scenario)   # refused here, not in the graph
     if not (INSTALL_DIR / 'setup.bash').exists():
         raise InputError('ros2_ws is not built: run `make demo` (it builds what is missing)')
     return condition, scenario, Path(session).resolve()
@@ -207,7 +221,8 @@ def run_demo(condition, scenario, session, arguments):
     spinner = threading.Thread(target=_spin, args=(executor, context), daemon=True)
     spinner.start()
     previous_term = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-    outcome = DemoOutcome(condition=condition)
+    outcome = DemoOutcome(condition=condition, physics=arguments.physics,
+                          world=str(arguments.world.resolve()) if arguments.world else '')
     try:
         outcome = _drive(group, watcher, condition, scenario, session, arguments, env,
                          outcome)
@@ -234,6 +249,8 @@ def run_demo(condition, scenario, session, arguments):
 @dataclass
 class DemoOutcome:
     condition: str
+    physics: str = 'model'
+    world: str = ''                 # the world file, '' for the scenario's own world
     failure: str = ''
     iterations: object = None
     solve_time_s: object = None
@@ -250,8 +267,10 @@ class DemoOutcome:
 def _drive(group, watcher, condition, scenario, session, arguments, env, outcome):
     """Start the graph, replay the session, wait for the arm; fill ``outcome``."""
     timeout = arguments.timeout
+    sim_overrides = (('physics', arguments.physics),) + (
+        (('world', str(arguments.world.resolve())),) if arguments.world else ())
     commands = graph_commands(condition, str(arguments.scenario.resolve()), arguments.solver,
-                              str(arguments.out / 'demonstrations'))
+                              str(arguments.out / 'demonstrations'), sim_overrides)
     for name, command in commands.items():
         group.start(name, command, env)
     print(f'demo: started {", ".join(commands)}; waiting for the graph to connect')
@@ -284,13 +303,24 @@ def _drive(group, watcher, condition, scenario, session, arguments, env, outcome
     if not _wait(group, lambda: watcher.execution_finished(), timeout + outcome.arm_duration_s,
                  'the simulated arm to finish', outcome):
         return outcome
-    errors = watcher.box_error_to_goal()
+    errors = _true_box_error(watcher)
     outcome.box_position_error_m, outcome.box_yaw_error_rad = errors
     outcome.reached_goal = (errors[0] <= scenario.goal.position_tolerance
                             and errors[1] <= scenario.goal.yaw_tolerance)
     if not outcome.reached_goal:
         outcome.failure = "the box did not reach the goal within the scenario's tolerance"
     return outcome
+
+
+def _true_box_error(watcher):
+    """(position m, |yaw| rad) of the true box to the goal: /task/status, not /box/pose
+    (which a world file may make noisy and late)."""
+    values = watcher.task_values or {}
+    try:
+        return (float(values['goal_position_error_m']),
+                abs(float(values['goal_yaw_error_rad'])))
+    except (KeyError, ValueError):
+        return watcher.box_error_to_goal()
 
 
 def _wait(group, predicate, timeout, what, outcome):
@@ -327,6 +357,8 @@ def _figure_title(outcome):
 def _print_summary(outcome, out_dir):
     rows = [
         ('condition', outcome.condition),
+        ('physics', outcome.physics),
+        ('world', outcome.world or "the scenario's"),
         ('iterations', outcome.iterations),
         ('solve time (s)', outcome.solve_time_s),
         ('demonstration -> arm trajectory (s)', f'{outcome.latency_s:.3f}'),

@@ -229,3 +229,14 @@ def test_an_unstable_mujoco_step_holds_the_last_valid_state(scenario):
     np.testing.assert_allclose(step.box_pose, before, atol=1e-9)
     assert world.problems == 1
     assert np.all(np.isfinite(world.data.qpos))
+
+
+def test_every_grid_world_survives_a_round_trip_through_its_world_file(tmp_path, scenario):
+    import yaml
+
+    from pusher_sim.world import world_document
+
+    for item in robustness_worlds(scenario):
+        path = tmp_path / f'{item.name}.yaml'
+        path.write_text(yaml.safe_dump(world_document(item.world)))
+        assert load_world(path) == item.world, item.name

@@ -210,6 +210,34 @@ def world_from_mapping(mapping, where='world', source=None):
         seed=seed, source=source)
 
 
+def world_document(world) -> dict:
+    """The world-file mapping of ``world`` (``load_world`` of its YAML gives it back)."""
+    document = {}
+    friction = {key: value for key, value in (('pusher_box', world.pusher_box_friction),
+                                              ('box_table', world.box_table_friction))
+                if value is not None}
+    box = {key: list(value) if isinstance(value, tuple) else value
+           for key, value in (('size', world.box_size), ('start', world.box_start),
+                              ('mass', world.box_mass)) if value is not None}
+    if any(world.com_offset):
+        box['com_offset'] = list(world.com_offset)
+    if friction:
+        document['friction'] = friction
+    if box:
+        document['box'] = box
+    if world.position_noise_m or world.yaw_noise_rad:
+        document['pose_noise'] = {'position_m': world.position_noise_m,
+                                  'yaw_rad': world.yaw_noise_rad}
+    if world.pose_delay_s:
+        document['pose_delay_s'] = world.pose_delay_s
+    if world.disturbances:
+        document['disturbances'] = [{'t': item.t, 'dx': item.dx, 'dy': item.dy,
+                                     'dyaw': item.dyaw} for item in world.disturbances]
+    if world.seed:
+        document['seed'] = world.seed
+    return document
+
+
 def _disturbances(items, where):
     if items is None:
         return ()
