@@ -7,6 +7,9 @@ description with config/robot.yaml's right arm and the fig4_channel scene:
   the box (the box in contact at every step); target at least 1,000 steps per second;
 - simulator step: what nextage_sim does per 100 Hz tick (tracking with velocity clamping,
   FK, the box world's substeps of at most 2 ms), while pushing; its real-time factor;
+- MuJoCo physics (``physics: mujoco``): one 100 Hz tick of the MuJoCo box world (five 2 ms
+  substeps) with the tool pushing the box, and the whole simulator tick with it; target
+  real time with room to spare (real-time factor well above 1 at 100 Hz);
 - IK per waypoint: the warm-started tool-path IK along a pushing path of the scene's kind
   (one waypoint after the other, each timed); target median at most 1 ms; and cold solves
   from home over the whole pushing area, for comparison.
@@ -32,6 +35,7 @@ from machine import machine_description  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pusher_sim.arm_trajectory import validate_arm_trajectory  # noqa: E402
+from pusher_sim.mujoco_world import MujocoBoxWorld  # noqa: E402
 from pusher_sim.simulation import NextageSimulation  # noqa: E402
 from shared_autonomy_planner.problems.pushing.physics import (  # noqa: E402
     push_step,
@@ -80,7 +84,24 @@ def time_core_steps(kinematics, scenario, steps):
     return elapsed / steps, contacts
 
 
-def time_simulator_steps(kinematics, scenario, points, speed=0.05):
+def time_mujoco_ticks(scenario, ticks, dt=0.01):
+    """MujocoBoxWorld steps of ``dt`` (2 ms substeps), the tool pushing the box along -y:
+    seconds per tick, share of ticks in contact."""
+    world = MujocoBoxWorld(scenario, max_substep_s=0.002)
+    x, y, _ = scenario.box.start
+    behind = y + scenario.box.size[1] / 2 + scenario.pusher.radius + 0.002
+    tool = np.array([x, behind, 0.02])
+    world.step(tool, 0.0)
+    contacts = 0
+    start = time.perf_counter()
+    for tick in range(ticks):
+        tool[1] = behind - 0.02 * dt * (tick + 1)    # 2 cm/s: the box stays in reach
+        contacts += world.step(tool, dt).in_contact
+    elapsed = time.perf_counter() - start
+    return elapsed / ticks, contacts / ticks
+
+
+def time_simulator_steps(kinematics, scenario, points, speed=0.05, physics='model'):
     """A whole push in nextage_sim's steps (100 Hz): seconds per step, contact steps."""
     start_positions = dict(kinematics.home_positions)
     steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
@@ -94,7 +115,7 @@ def time_simulator_steps(kinematics, scenario, points, speed=0.05):
               for name in kinematics.joint_names}
     trajectory = validate_arm_trajectory(lists, ((),) * len(times), ((),) * len(times),
                                          0.0, 0.0, limits)
-    sim = NextageSimulation(kinematics, scenario, start_positions)
+    sim = NextageSimulation(kinematics, scenario, start_positions, physics=physics)
     sim.accept(trajectory)
     dt = 0.01
     count = int(np.ceil((times[-1] + 0.5) / dt))
@@ -151,6 +172,9 @@ def main():
     parser.add_argument('--repeats', type=int, default=5, help='repetitions of each timing')
     parser.add_argument('--core-steps', type=int, default=5000,
                         help='FK + push_step steps per repetition')
+    parser.add_argument('--mujoco-ticks', type=int, default=500,
+                        help='MuJoCo 100 Hz ticks per repetition')
+    parser.add_argument('--out', type=Path, default=RESULTS, help='JSON file to write')
     arguments = parser.parse_args()
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -160,6 +184,8 @@ def main():
     points = pushing_path(scenario, config.tool_height)
 
     core, simulator, pushing, ik_waypoint, ik_path, ik_cold = [], [], [], [], [], []
+    mujoco_tick, mujoco_simulator, mujoco_pushing = [], [], []
+    mujoco_contact_share = 0.0
     contacts = sim_contacts = 0
     moved = 0.0
     iterations = []
@@ -170,6 +196,12 @@ def main():
         simulator.append(float(durations.mean()))
         pushing.append(float(np.median(durations[in_contact])))
         sim_contacts = int(in_contact.sum())
+        per_tick, mujoco_contact_share = time_mujoco_ticks(scenario, arguments.mujoco_ticks)
+        mujoco_tick.append(per_tick)
+        durations_mj, in_contact_mj, _ = time_simulator_steps(kinematics, scenario, points,
+                                                              physics='mujoco')
+        mujoco_simulator.append(float(durations_mj.mean()))
+        mujoco_pushing.append(float(np.median(durations_mj[in_contact_mj])))
         durations, iterations = time_ik_waypoints(kinematics, points)
         ik_waypoint.extend(durations)
         ik_path.append(time_ik_path(kinematics, points))
@@ -178,6 +210,9 @@ def main():
     core_rate = 1.0 / statistics.median(core)
     sim_rate = 1.0 / statistics.median(simulator)
     pushing_rate = 1.0 / statistics.median(pushing)
+    mujoco_tick_rate = 1.0 / statistics.median(mujoco_tick)
+    mujoco_sim_rate = 1.0 / statistics.median(mujoco_simulator)
+    mujoco_pushing_rate = 1.0 / statistics.median(mujoco_pushing)
     results = {
         'machine': machine_description(),
         'pinned_to_one_core': hasattr(os, 'sched_setaffinity'),
@@ -191,6 +226,17 @@ def main():
             'steps_per_s': sim_rate, 'real_time_factor_at_100_hz': sim_rate / 100.0,
             'steps_per_s_while_pushing': pushing_rate,
             'steps': len(durations), 'steps_in_contact': sim_contacts, 'box_moved_m': moved},
+        'mujoco_tick': {
+            'what': 'MujocoBoxWorld.step of 0.01 s (five 2 ms substeps), tool pushing',
+            'ticks_per_s': mujoco_tick_rate, 'substeps_per_s': 5 * mujoco_tick_rate,
+            'real_time_factor_at_100_hz': mujoco_tick_rate / 100.0,
+            'ticks_in_contact_share': mujoco_contact_share,
+            'target_real_time_factor': '> 1 with room to spare'},
+        'mujoco_simulator_step': {
+            'what': 'nextage_sim tick with physics mujoco: tracking + FK + MuJoCo substeps',
+            'steps_per_s': mujoco_sim_rate,
+            'real_time_factor_at_100_hz': mujoco_sim_rate / 100.0,
+            'steps_per_s_while_pushing': mujoco_pushing_rate},
         'ik_per_waypoint': {
             'what': 'warm-started tool-path IK, 2 mm apart along a push with approach',
             'waypoints': len(ik_waypoint), 'median_ms': 1e3 * statistics.median(ik_waypoint),
@@ -208,6 +254,11 @@ def main():
         ('simulator tick, whole push (mean)', f'{sim_rate:,.0f} steps/s',
          f'RTF {sim_rate / 100.0:.0f} at 100 Hz'),
         ('simulator tick while pushing (median)', f'{pushing_rate:,.0f} steps/s', ''),
+        ('MuJoCo tick, 5 x 2 ms substeps, pushing', f'{mujoco_tick_rate:,.0f} ticks/s',
+         f'RTF {mujoco_tick_rate / 100.0:.1f} at 100 Hz (> 1)'),
+        ('simulator tick, mujoco, whole push (mean)', f'{mujoco_sim_rate:,.0f} steps/s',
+         f'RTF {mujoco_sim_rate / 100.0:.1f} at 100 Hz'),
+        ('simulator tick, mujoco, while pushing', f'{mujoco_pushing_rate:,.0f} steps/s', ''),
         ('IK per waypoint, warm-started (median)',
          f'{results["ik_per_waypoint"]["median_ms"]:.3f} ms', '<= 1 ms'),
         ('IK per waypoint, warm-started (p95)', f'{results["ik_per_waypoint"]["p95_ms"]:.3f} ms',
@@ -222,9 +273,9 @@ def main():
     for name, value, target in rows:
         print(f'{name.ljust(width)}  {value:>16}  {target}')
     print(f'machine: {results["machine"]["cpu"]}, one core, {arguments.repeats} repeats')
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + '\n')
-    print(f'wrote {RESULTS.relative_to(REPO_ROOT)}')
+    arguments.out.parent.mkdir(parents=True, exist_ok=True)
+    arguments.out.write_text(json.dumps(results, indent=2) + '\n')
+    print(f'wrote {arguments.out}')
     return 0
 
 
