@@ -240,3 +240,72 @@ def test_every_grid_world_survives_a_round_trip_through_its_world_file(tmp_path,
         path = tmp_path / f'{item.name}.yaml'
         path.write_text(yaml.safe_dump(world_document(item.world)))
         assert load_world(path) == item.world, item.name
+
+
+ONE_BOX = {
+    'task': 'pushing', 'name': 'one_box',
+    'box': {'size': [0.09, 0.09], 'height': 0.065, 'start': [0.45, 0.0, 0.0]},
+    'pusher': {'radius': 0.008, 'start': [0.35, 0.0]},
+    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
+    'goal': {'pose': [0.51, 0.0, 0.0], 'tolerance': {'position': 0.01, 'yaw': 0.1}},
+    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
+    'obstacles': [],
+}
+
+
+def straight_push_motion(kinematics, height=0.02):
+    """Down behind the -x face, 9 cm along +x at 5 cm/s, up: an ArmMotion-shaped record."""
+    from types import SimpleNamespace
+
+    corners = np.array([(0.37, 0.0, 0.10), (0.37, 0.0, height), (0.46, 0.0, height),
+                        (0.46, 0.0, 0.10)])
+    points = [corners[0]]
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
+        count = int(np.ceil(np.linalg.norm(b - a) / 0.004))
+        points += [a + (b - a) * (i / count) for i in range(1, count + 1)]
+    points = np.array(points)
+    times = 1.0 + np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0),
+                                                                  axis=1)) / 0.05])
+    path = kinematics.solve_tool_path(points[:, :2], times, dict(kinematics.home_positions),
+                                      heights=points[:, 2])
+    return SimpleNamespace(joint_names=path.joint_names, times=times,
+                           positions=path.positions, velocities=None)
+
+
+@pytest.mark.parametrize('physics', ['model', 'mujoco'])
+def test_the_ros_free_loop_executes_a_push_in_a_world(kinematics, physics):
+    from pusher_sim.execution import execute_arm_motion
+
+    scenario = load_push_scenario(ONE_BOX)
+    motion = straight_push_motion(kinematics)
+    nominal = execute_arm_motion(kinematics, scenario, motion, physics=physics)
+    assert nominal.reached and nominal.contact_steps > 50 and nominal.physics_problems == 0
+    assert nominal.final_box[0] > 0.50
+    world = World(disturbances=(Disturbance(t=6.0, dy=0.03),), position_noise_m=0.002,
+                  seed=4)
+    kicked = execute_arm_motion(kinematics, scenario, motion, world=world, physics=physics,
+                                record=True)
+    assert kicked.disturbances == 1 and not kicked.reached
+    assert kicked.final_box[1] == pytest.approx(0.03, abs=0.005)
+    noise = kicked.measured_poses[:, :2] - kicked.box_poses[:, :2]
+    assert np.std(noise) == pytest.approx(0.002, rel=0.15)
+
+
+def test_the_loop_controller_can_replace_the_trajectory(kinematics):
+    from pusher_sim.arm_trajectory import ArmTrajectory
+    from pusher_sim.execution import execute_arm_motion
+
+    scenario = load_push_scenario(ONE_BOX)
+    motion = straight_push_motion(kinematics)
+
+    def stop_at_one_second(now_s, step, simulation):
+        if now_s == pytest.approx(1.0):
+            current = simulation.positions[kinematics.joint_indices(motion.joint_names)]
+            return ArmTrajectory(joint_names=tuple(motion.joint_names), start_time=now_s,
+                                 times=np.array([0.5]), positions=current[None, :],
+                                 velocities=None)
+        return None
+
+    result = execute_arm_motion(kinematics, scenario, motion, controller=stop_at_one_second)
+    assert result.contact_steps == 0
+    np.testing.assert_allclose(result.final_box, scenario.box.start, atol=1e-12)

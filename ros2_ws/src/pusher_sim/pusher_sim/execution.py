@@ -74,7 +74,8 @@ def arm_trajectory_of(motion, start_time=0.0) -> ArmTrajectory:
     return ArmTrajectory(joint_names=tuple(motion.joint_names), start_time=float(start_time),
                          times=np.asarray(motion.times, dtype=float),
                          positions=np.asarray(motion.positions, dtype=float),
-                         velocities=np.asarray(motion.velocities, dtype=float))
+                         velocities=None if motion.velocities is None
+                         else np.asarray(motion.velocities, dtype=float))
 
 
 def arm_motion_of_plan(kinematics, plan, current_positions=None,
