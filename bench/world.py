@@ -137,6 +137,29 @@ def print_tables(rows, plans, worlds, physics_list):
         print(f'  reached {reached}/{total}')
 
 
+def markdown_tables(document) -> str:
+    """The open-loop grid of a world.json document as Markdown, one table per physics."""
+    runs = document['runs']
+    plans = list(document['plans'])
+    by = {(row['plan'], row['world'], row['physics']): row for row in runs}
+    lines = []
+    for physics in document['success']:
+        lines += [f'Physics `{physics}`: final box error to goal, position and yaw '
+                  '(ok: within tolerance)', '',
+                  '| world | ' + ' | '.join(plans) + ' |',
+                  '|---|' + '---|' * len(plans)]
+        for world in document['worlds']:
+            cells = [' '.join(cell(by.get((key, world['name'], physics))).split())
+                     .replace('--', 'missed') for key in plans]
+            lines.append(f'| {world["description"]} | ' + ' | '.join(cells) + ' |')
+        total = {key: sum(1 for row in runs if row['physics'] == physics
+                          and row['plan'] == key) for key in plans}
+        lines.append('| **reached** | ' + ' | '.join(
+            f'{document["success"][physics][key]}/{total[key]}' for key in plans) + ' |')
+        lines.append('')
+    return '\n'.join(lines)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--jobs', type=int, default=1, help='worker processes for the grid')
@@ -149,7 +172,13 @@ def main(argv=None):
                         help=f'how many of the node-graph runs to do (0..{len(GRAPH_RUNS)})')
     parser.add_argument('--graph-timeout', type=float, default=300.0)
     parser.add_argument('--out', type=Path, default=RESULTS)
+    parser.add_argument('--markdown', type=Path, default=None,
+                        help='print the tables of an existing world.json as Markdown, '
+                             'run nothing')
     arguments = parser.parse_args(argv)
+    if arguments.markdown is not None:
+        print(markdown_tables(json.loads(arguments.markdown.read_text())))
+        return 0
     started = datetime.datetime.now(datetime.UTC)
     machine = machine_description()
     scenario = load_push_scenario(FIG4)
