@@ -26,6 +26,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 
 import argparse  # noqa: E402 - BLAS threads are set before numpy loads
+import datetime  # noqa: E402
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
 import statistics  # noqa: E402
@@ -214,6 +215,7 @@ def main():
     mujoco_sim_rate = 1.0 / statistics.median(mujoco_simulator)
     mujoco_pushing_rate = 1.0 / statistics.median(mujoco_pushing)
     results = {
+        'date_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
         'machine': machine_description(),
         'pinned_to_one_core': hasattr(os, 'sched_setaffinity'),
         'repeats': arguments.repeats,

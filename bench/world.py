@@ -231,6 +231,7 @@ def main(argv=None):
                   f'  (loop: {cell(twin) if twin else "-"})')
     document = {
         'benchmark': 'world', 'started_utc': started.isoformat(timespec='seconds'),
+        'date_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
         'finished_utc': datetime.datetime.now(datetime.UTC).isoformat(
             timespec='seconds'),
         'machine': dict(machine, load_average_1min_end=round(os.getloadavg()[0], 2)),
