@@ -97,7 +97,19 @@ def worker(arguments):
     params = PushParams.from_scenario(scenario)
     frozen = next(case for case in json.loads(REFERENCE.read_text())['check_plan']
                   if case['name'] == 'c4')
-    plan = SimpleNamespace(**{key: np.array(value) for key, value in frozen['plan'].items()})
+    arrays = frozen['plan']
+    try:
+        from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
+    except ImportError:   # a baseline from before PushTrajectory: check_plan read loose arrays
+        plan = SimpleNamespace(**{key: np.array(value) for key, value in arrays.items()})
+    else:
+        face = np.array(arrays['face'])
+        plan = PushTrajectory.from_intervals(
+            times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
+            pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
+            pusher_velocity=arrays['pusher_velocity'], face=face,
+            mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
+            forces=arrays['forces'])
     check_plan(scenario, params, plan, CheckSettings())
     check_times = []
     for _ in range(arguments.check_calls):

@@ -47,6 +47,7 @@ from shared_autonomy_planner.problems.pushing.scenario import (
     load_push_scenario,
 )
 from shared_autonomy_planner.problems.pushing.settings import CheckSettings
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 REPO = Path(__file__).resolve().parents[1]
 OUTPUT = REPO / 'tests' / 'data' / 'push_reference.json'
@@ -132,7 +133,7 @@ def push_step_cases(rng):
                         'box_pose': floats(result.box_pose),
                         'box_twist': floats(result.box_twist),
                         'in_contact': bool(result.in_contact), 'face': result.face,
-                        'mode': result.mode, 'pusher_xy': floats(result.pusher_xy),
+                        'mode': result.mode.label, 'pusher_xy': floats(result.pusher_xy),
                         'force': floats(result.force),
                         'slip_velocity': float(result.slip_velocity)}})
     return cases
@@ -210,8 +211,10 @@ def check_plan_cases():
     scenario = load_push_scenario(FIG4)
     demonstration = demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
     plan = plan_push(scenario, demonstration, condition_from_name('C4'))
-    planned = plan_arrays(plan.box_pose, plan.pusher_xy, plan.pusher_velocity[:-1],
-                          plan.face[:-1], plan.forces[:-1])
+    trajectory = plan.trajectory
+    planned = plan_arrays(trajectory.box_pose, trajectory.pusher_xy,
+                          trajectory.pusher_velocity[:-1], trajectory.face[:-1],
+                          trajectory.forces[:-1])
     jumped = np.array(planned['box_pose'])
     jumped[10:, 1] += 0.005                 # the box jumps with nothing pushing it
     in_wall = np.array(planned['pusher_xy'])
@@ -227,16 +230,22 @@ def check_plan_cases():
     params = PushParams.from_scenario(scenario)
     cases = []
     for name, arrays in variants.items():
-        view = _PlanArrays(**{key: np.array(value) for key, value in arrays.items()})
-        report = check_plan(scenario, params, view, CheckSettings())
+        report = check_plan(scenario, params, plan_trajectory(scenario, arrays),
+                            CheckSettings())
         cases.append({'name': name, 'plan': arrays, 'report': report.to_dict()})
     return cases
 
 
-class _PlanArrays:
-    def __init__(self, box_pose, pusher_xy, pusher_velocity, face, forces):
-        self.box_pose, self.pusher_xy = box_pose, pusher_xy
-        self.pusher_velocity, self.face, self.forces = pusher_velocity, face, forces
+def plan_trajectory(scenario, arrays):
+    """The ``PushTrajectory`` of stored plan arrays (the check reads no modes: sticking
+    stands for every contact)."""
+    face = np.array(arrays['face'])
+    return PushTrajectory.from_intervals(
+        times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
+        pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
+        pusher_velocity=arrays['pusher_velocity'], face=face,
+        mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
+        forces=arrays['forces'])
 
 
 def main():

@@ -210,7 +210,6 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         duration_from_seconds,
         joint_trajectory_message,
     )
-    from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
     # The planner is told of a goal beyond the pusher's workspace: it must fail, and say so.
     document = yaml.safe_load(SCENARIO.read_text())
@@ -273,8 +272,7 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         # trajectory follows, the sim keeps publishing.
         graph.watcher.reset_run()
         good = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
-        demonstration.publish(joint_trajectory_message(virtual_joint_trajectory(
-            push_motion_of(good))))
+        demonstration.publish(joint_trajectory_message(good.to_joint_trajectory()))
         assert graph.spin_until(graph.watcher.planner_finished, 120)
         status = graph.watcher.planner_result()
         assert status['stage'] == 'failed' and status['success'] == 'false'

@@ -14,10 +14,10 @@ from ros_helpers import REPO_ROOT, spin_until
 
 from shared_autonomy_planner.heuristics.demonstration import load_demonstration
 from shared_autonomy_planner.trajectories import (
-    MODE_NONE,
-    push_motion_from_arrays,
+    ContactMode,
+    NO_FACE,
+    PushTrajectory,
     VIRTUAL_JOINT_NAMES,
-    virtual_joint_trajectory,
 )
 
 SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
@@ -308,10 +308,12 @@ def scripted_motion(count=40):
         np.r_[np.full(half, 0.38), np.linspace(0.38, 0.51, count - half)],
         np.r_[np.linspace(0.08, -0.07, half), np.full(count - half, -0.07)],
         np.zeros(count)])
-    mode = np.r_[np.ones(half - 1), [MODE_NONE], np.ones(count - half - 1), [MODE_NONE]]
-    face = np.where(mode > 0, np.r_[np.full(half, 1), np.full(count - half, 2)], -1)
-    return push_motion_from_arrays(times, pusher, box, np.zeros((count, 2)), mode.astype(int),
-                                   face)
+    stick, free = [ContactMode.STICK], [ContactMode.NONE]
+    mode = np.r_[stick * (half - 1), free, stick * (count - half - 1), free]
+    face = np.where(mode != ContactMode.NONE,
+                    np.r_[np.full(half, 1), np.full(count - half, 2)], NO_FACE)
+    return PushTrajectory(times=times, pusher_xy=pusher, box_pose=box,
+                          pusher_velocity=np.zeros((count, 2)), face=face, mode=mode)
 
 
 def pose_stamped(x, y, z=0.0, yaw=0.0):
@@ -370,7 +372,7 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
         assert node._state.box_pose == pytest.approx((0.38, 0.06, 0.0))
 
         motion = scripted_motion()
-        trajectory = joint_trajectory_message(virtual_joint_trajectory(motion))
+        trajectory = joint_trajectory_message(motion.to_joint_trajectory())
         publish['/heuristic/demonstration'].publish(trajectory)
         assert spin_until(ros_executor, lambda: node._state.demonstration is not None, 30)
         publish['/planner/plan'].publish(trajectory)
@@ -399,7 +401,7 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
             (0.43, 0.07)), 30)   # the raised tool is drawn but not part of the push
 
         # A malformed plan is dropped with a warning; the drawing keeps the last good one.
-        broken = joint_trajectory_message(virtual_joint_trajectory(motion))
+        broken = joint_trajectory_message(motion.to_joint_trajectory())
         broken.points[3].time_from_start = broken.points[2].time_from_start
         publish['/planner/plan'].publish(broken)
         assert spin_until(ros_executor, lambda: probe.warnings('scene_viewer'), 30)

@@ -12,11 +12,7 @@ import pytest
 from ros_helpers import REPO_ROOT, spin_until
 import yaml
 
-from shared_autonomy_planner.trajectories import (
-    push_motion_of,
-    VIRTUAL_JOINT_NAMES,
-    virtual_joint_trajectory,
-)
+from shared_autonomy_planner.trajectories import PushTrajectory, VIRTUAL_JOINT_NAMES
 
 SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
 SESSION = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
@@ -129,13 +125,12 @@ def test_planner_keeps_serving_while_solving_then_publishes_plan_and_arm_traject
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
     from shared_autonomy_planner.push_execution import kinematics_for_arm
     from shared_autonomy_planner.robot.arm_config import load_arm_config
-    from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
 
     harness = PlannerHarness(ros_context)
     try:
         assert harness.connected()
-        harness.publish_demonstration(virtual_joint_trajectory(
-            push_motion_of(session_demonstration)), stamp_s=1234.5)
+        harness.publish_demonstration(session_demonstration.to_joint_trajectory(),
+                                      stamp_s=1234.5)
         # The plan comes first; the arm trajectory needs /robot_description, which is only
         # published now. Its callback runs while the worker waits: the executor is free.
         assert harness.spin_until(lambda: harness.plans)
@@ -158,7 +153,7 @@ def test_planner_keeps_serving_while_solving_then_publishes_plan_and_arm_traject
     finally:
         harness.close()
 
-    plan = push_motion_from_joint_trajectory(joint_trajectory_lists(harness.plans[0]))
+    plan = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(harness.plans[0]))
     assert list(harness.plans[0].joint_names) == list(VIRTUAL_JOINT_NAMES)
     scenario = load_push_scenario(SCENARIO)
     goal = np.array(scenario.goal.pose)
@@ -195,7 +190,7 @@ def test_planner_keeps_serving_while_solving_then_publishes_plan_and_arm_traject
 def test_planner_drops_malformed_demonstrations_and_descriptions(ros_context,
                                                                  session_demonstration):
     harness = PlannerHarness(ros_context)
-    good = virtual_joint_trajectory(push_motion_of(session_demonstration))
+    good = session_demonstration.to_joint_trajectory()
     repeated = list(good.times)
     repeated[5] = repeated[4]
     nan_positions = list(good.positions)
@@ -239,8 +234,7 @@ def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
     try:
         assert harness.connected()
         harness.publish_urdf()
-        harness.publish_demonstration(virtual_joint_trajectory(
-            push_motion_of(session_demonstration)))
+        harness.publish_demonstration(session_demonstration.to_joint_trajectory())
         assert harness.spin_until(lambda: harness.last_final_status() is not None, 120.0)
         status = harness.last_final_status()
         assert status['stage'] == 'failed' and status['success'] == 'false'

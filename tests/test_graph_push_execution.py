@@ -12,7 +12,7 @@ from shared_autonomy_planner.push_execution import (
 )
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import UnreachableWaypoint
-from shared_autonomy_planner.trajectories import push_motion_from_arrays
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 URDF = REPO_ROOT / 'ros2_ws' / 'src' / 'pusher_sim' / 'urdf' / 'nextage.urdf'
 ROBOT_CONFIG = REPO_ROOT / 'config' / 'robot.yaml'
@@ -27,8 +27,9 @@ def straight_push(duration, start=(0.38, 0.15), end=(0.46, -0.07), count=31):
     times = np.linspace(0.0, duration, count)
     pusher = np.linspace(start, end, count)
     velocity = np.gradient(pusher, times, axis=0)
-    return push_motion_from_arrays(times, pusher, np.zeros((count, 3)), velocity,
-                                   np.zeros(count, int), np.full(count, -1))
+    return PushTrajectory(times=times, pusher_xy=pusher, box_pose=np.zeros((count, 3)),
+                          pusher_velocity=velocity, face=np.full(count, NO_FACE),
+                          mode=np.full(count, ContactMode.NONE))
 
 
 def tool_tips(kinematics, motion):

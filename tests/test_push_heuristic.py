@@ -1,13 +1,13 @@
 """The joystick heuristic model H, demonstrations, /joy sessions and the scripted operator."""
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from shared_autonomy_planner.errors import SessionError
+from shared_autonomy_planner.errors import InputError, SessionError
 from shared_autonomy_planner.heuristics.joystick import (
-    Demonstration,
     demonstration_from_joy_samples,
     JoyMapping,
     JoystickHeuristic,
@@ -18,10 +18,13 @@ from shared_autonomy_planner.heuristics.joystick import (
 )
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 REPO = Path(__file__).resolve().parents[1]
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 SESSIONS = REPO / 'data' / 'sessions'
+# fig4_a resampled to 31 samples, written by save_demonstration before PushTrajectory existed
+OLD_FILE = REPO / 'tests' / 'data' / 'fig4_a_demonstration_31.json'
 # key_joy layout: axes[0] +y, axes[1] +x, axes[2] rotation; buttons[0] trigger, [1] end
 IDLE = ((0.0, 0.0, 0.0), (0, 0))
 
@@ -64,7 +67,8 @@ def test_trigger_held_pushes_the_box_released_the_pusher_moves_freely(fig4):
     demonstration = heuristic.demonstration()
     faces = [face for _, _, face in demonstration.contact_phases()]
     assert faces == [1, 1]
-    assert set(demonstration.mode[demonstration.in_contact]) <= {1, 2, 3}
+    assert set(demonstration.mode[demonstration.in_contact]) <= {
+        ContactMode.STICK, ContactMode.SLIDE_POS, ContactMode.SLIDE_NEG}
 
 
 def test_the_pusher_stays_inside_the_workspace(fig4):
@@ -144,7 +148,7 @@ def test_resampling_keeps_dynamics_consistent_and_modes_at_interval_middles(fig4
     np.testing.assert_allclose(knots.pusher_xy[1:],
                                knots.pusher_xy[:-1] + knots.pusher_velocity[:-1] * dt[:, None],
                                atol=1e-12)
-    assert knots.face[-1] == -1 and not knots.in_contact[-1]
+    assert knots.face[-1] == NO_FACE and not knots.in_contact[-1]
     assert [f for _, _, f in knots.contact_phases()] == [1, 2]
     for (s0, e0, _), (s1, e1, _) in zip(demonstration.contact_phases(),
                                         knots.contact_phases(), strict=True):
@@ -154,9 +158,9 @@ def test_resampling_keeps_dynamics_consistent_and_modes_at_interval_middles(fig4
 def make_demo(faces):
     n = len(faces)
     faces = np.array(faces)
-    return Demonstration(times=np.arange(n) * 0.1, pusher_xy=np.zeros((n, 2)),
-                         box_pose=np.zeros((n, 3)), pusher_velocity=np.zeros((n, 2)),
-                         in_contact=faces >= 0, face=faces, mode=(faces >= 0).astype(int))
+    return PushTrajectory(times=np.arange(n) * 0.1, pusher_xy=np.zeros((n, 2)),
+                          box_pose=np.zeros((n, 3)), pusher_velocity=np.zeros((n, 2)),
+                          face=faces, mode=(faces >= 0).astype(int))
 
 
 def test_contact_phases_are_runs_of_one_face():
@@ -179,11 +183,50 @@ def test_demonstration_files_round_trip_and_bad_ones_are_refused(tmp_path, fig4)
 
 
 def test_inconsistent_demonstrations_are_refused():
-    with pytest.raises(SessionError, match='increase strictly'):
-        Demonstration(times=np.array([0.0, 0.0]), pusher_xy=np.zeros((2, 2)),
-                      box_pose=np.zeros((2, 3)), pusher_velocity=np.zeros((2, 2)),
-                      in_contact=np.zeros(2, bool), face=-np.ones(2, int),
-                      mode=np.zeros(2, int))
+    with pytest.raises(InputError, match='not strictly increasing'):
+        PushTrajectory(times=np.array([0.0, 0.0]), pusher_xy=np.zeros((2, 2)),
+                       box_pose=np.zeros((2, 3)), pusher_velocity=np.zeros((2, 2)),
+                       face=-np.ones(2, int), mode=np.zeros(2, int))
+
+
+def test_files_written_before_push_trajectory_read_back_and_are_written_the_same(tmp_path,
+                                                                                 fig4):
+    demonstration = demonstration_from_joy_samples(read_joy_session(SESSIONS / 'fig4_a'),
+                                                   fig4).resampled(31)
+    loaded = load_demonstration(OLD_FILE)
+    for name in ('times', 'pusher_xy', 'box_pose', 'pusher_velocity', 'face', 'mode'):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(demonstration, name))
+    assert [face for _, _, face in loaded.contact_phases()] == [1, 2]
+    save_demonstration(loaded, tmp_path / 'again.json')
+    assert (tmp_path / 'again.json').read_text() == OLD_FILE.read_text()
+
+
+@pytest.mark.parametrize(('change', 'reason'), [
+    ({'times': 'soon'}, 'malformed demonstration .*times is not numeric'),
+    ({'in_contact': [False] * 31}, 'demonstration in_contact, face and mode disagree'),
+    ({'mode': [0] * 31}, "malformed demonstration .*contact mode 'none' with face 1"),
+    ({'version': 2}, 'unsupported demonstration version 2'),
+    ({'pusher_xy': None}, 'malformed demonstration'),
+])
+def test_unusable_demonstration_files_are_refused_with_the_file_named(tmp_path, change,
+                                                                       reason):
+    document = {**json.loads(OLD_FILE.read_text()), **change}
+    path = tmp_path / 'bad.json'
+    path.write_text(json.dumps(document))
+    with pytest.raises(SessionError, match=f'bad.json: {reason}'):
+        load_demonstration(path)
+
+
+def test_demonstration_files_must_start_at_zero_and_hold_every_field(tmp_path):
+    document = json.loads(OLD_FILE.read_text())
+    path = tmp_path / 'late.json'
+    path.write_text(json.dumps({**document, 'times': [t + 1.0 for t in document['times']]}))
+    with pytest.raises(SessionError, match='times must start at 0'):
+        load_demonstration(path)
+    del document['face']
+    path.write_text(json.dumps(document))
+    with pytest.raises(SessionError, match="lacks field 'face'"):
+        load_demonstration(path)
 
 
 def test_mapping_validation():

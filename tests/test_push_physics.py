@@ -4,7 +4,6 @@ frozen reference of the model and the plan check."""
 import json
 import math
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -27,6 +26,7 @@ from shared_autonomy_planner.problems.pushing.scenario import (
     load_push_scenario,
 )
 from shared_autonomy_planner.problems.pushing.settings import CheckSettings
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 PARAMS = PushParams(half_size=(0.045, 0.045), limit_radius=limit_surface_radius((0.045, 0.045)),
                     mu_p=0.3, pusher_radius=0.008)
@@ -44,7 +44,7 @@ def test_a_central_sticking_push_translates_the_box_along_the_push(face):
     pusher = TOUCH * FACE_NORMALS[face]
     velocity = -0.05 * FACE_NORMALS[face]
     result = push_step(np.zeros(3), pusher, velocity, 0.1, PARAMS)
-    assert result.in_contact and result.face == face and result.mode == 'stick'
+    assert result.in_contact and result.face == face and result.mode is ContactMode.STICK
     np.testing.assert_allclose(result.box_twist, [*velocity, 0.0], atol=1e-12)
     np.testing.assert_allclose(result.box_pose, [*(0.1 * velocity), 0.0], atol=1e-12)
     # the pusher stays on the face it pushes
@@ -58,7 +58,7 @@ def test_an_off_centre_sticking_push_turns_the_box_and_the_contact_point_does_no
     pusher = box[:2] + frame @ np.array([-TOUCH, 0.02])
     velocity = frame @ np.array([0.05, 0.0])
     result = push_step(box, pusher, velocity, 0.01, PARAMS)
-    assert result.mode == 'stick' and result.face == 2
+    assert result.mode is ContactMode.STICK and result.face == 2
     assert result.box_twist[2] < 0.0     # pushed left of centre on the -x face: turns right
     assert abs(result.slip_velocity) < 1e-12
     assert result.force[0] > 0.0 and abs(result.force[1]) <= PARAMS.mu_p * result.force[0]
@@ -69,18 +69,18 @@ def test_sliding_puts_the_force_on_the_cone_edge_that_opposes_the_box_surface_sl
     # face 2 (-x): normal push +x, tangent t = (0, -1); a large tangential pusher velocity
     velocity = np.array([0.02, tangential])
     result = push_step(np.zeros(3), [-TOUCH, 0.0], velocity, 0.01, PARAMS)
-    assert result.in_contact and result.mode in ('slide_pos', 'slide_neg')
+    assert result.in_contact and result.mode in (ContactMode.SLIDE_POS, ContactMode.SLIDE_NEG)
     f_n, f_t = result.force
     assert f_n > 0.0
     assert abs(f_t) == pytest.approx(PARAMS.mu_p * f_n, rel=1e-12)
     # the pusher slips along t with the sign of the mode ...
-    assert np.sign(result.slip_velocity) == (1.0 if result.mode == 'slide_pos' else -1.0)
+    assert np.sign(result.slip_velocity) == (1.0 if result.mode is ContactMode.SLIDE_POS else -1.0)
     # ... the friction on the pusher (-f_t) opposes its slip, i.e. the box surface, which
     # slips by -slip relative to the pusher, feels a friction force opposing that slip
     assert -f_t * result.slip_velocity < 0.0
     assert f_t * (-result.slip_velocity) < 0.0
     # pusher moving along -y on face 2 (t = (0, -1)) slips along +t: slide_pos
-    assert result.mode == ('slide_neg' if tangential > 0 else 'slide_pos')
+    assert result.mode is (ContactMode.SLIDE_NEG if tangential > 0 else ContactMode.SLIDE_POS)
     # and the box is dragged the way the pusher slips
     assert np.sign(result.box_twist[1]) == np.sign(tangential)
     # the pusher keeps touching: its normal velocity equals the contact point's
@@ -93,14 +93,14 @@ def test_sliding_puts_the_force_on_the_cone_edge_that_opposes_the_box_surface_sl
 def test_sliding_dissipates_at_most_what_the_sticking_force_would_transmit():
     # maximum dissipation: the sliding force is the cone edge, not inside it
     force, mode = contact_force(2, 0.0, np.array([0.01, 0.09]), PARAMS)
-    assert mode == 'slide_neg'
+    assert mode is ContactMode.SLIDE_NEG
     assert force[1] == pytest.approx(-PARAMS.mu_p * force[0])
 
 
 def test_no_contact_leaves_the_box_still():
     box = np.array([0.4, 0.0, 0.3])
     result = push_step(box, [0.4, 0.2], [0.0, -0.05], 0.1, PARAMS)
-    assert not result.in_contact and result.face is None and result.mode == 'none'
+    assert not result.in_contact and result.face is None and result.mode is ContactMode.NONE
     np.testing.assert_array_equal(result.box_pose, box)
     np.testing.assert_allclose(result.pusher_xy, [0.4, 0.195])
 
@@ -145,7 +145,7 @@ def test_the_closed_forms_equal_the_matrix_model():
             velocity = -0.05 * FACE_NORMALS[face] + rng.normal(0.0, 0.005, 2)
             sticking = np.linalg.solve(jacobian @ limit @ jacobian.T, velocity)
             force, mode = contact_force(face, coordinate, velocity, PARAMS)
-            if mode == 'stick':
+            if mode is ContactMode.STICK:
                 np.testing.assert_allclose(
                     force, [-sticking @ FACE_NORMALS[face], sticking @ FACE_TANGENTS[face]],
                     rtol=0.0, atol=1e-15)
@@ -183,7 +183,7 @@ def test_push_step_reproduces_the_frozen_reference():
         result = push_step(np.array(case['box_pose']), np.array(case['pusher_xy']),
                            np.array(case['velocity']), case['dt'], BOXES[case['box']])
         expected = case['result']
-        assert (result.in_contact, result.face, result.mode) == \
+        assert (result.in_contact, result.face, result.mode.label) == \
             (expected['in_contact'], expected['face'], expected['mode']), index
         for name in ('box_pose', 'box_twist', 'pusher_xy', 'force'):
             value = getattr(result, name)
@@ -220,7 +220,14 @@ def test_box_circle_distance_reproduces_the_frozen_reference():
 @pytest.mark.parametrize('case', REFERENCE['check_plan'], ids=lambda case: case['name'])
 def test_check_plan_reproduces_the_frozen_verdict_and_numbers(case):
     scenario = load_push_scenario(Path(__file__).parents[1] / REFERENCE['scenario'])
-    plan = SimpleNamespace(**{key: np.array(value) for key, value in case['plan'].items()})
+    arrays = case['plan']
+    face = np.array(arrays['face'])
+    plan = PushTrajectory.from_intervals(   # the check reads no modes: stick for each contact
+        times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
+        pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
+        pusher_velocity=arrays['pusher_velocity'], face=face,
+        mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
+        forces=arrays['forces'])
     report = check_plan(scenario, PushParams.from_scenario(scenario), plan, CheckSettings())
     expected = case['report']
     assert (report.passed, report.failure) == (expected['passed'], expected['failure'])

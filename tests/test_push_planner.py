@@ -38,6 +38,7 @@ from shared_autonomy_planner.problems.pushing.settings import (
     PushSettings,
     SolverSettings,
 )
+from shared_autonomy_planner.trajectories import NO_FACE
 
 REPO = Path(__file__).resolve().parents[1]
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
@@ -102,7 +103,7 @@ def test_casadi_model_equals_the_numpy_model_on_random_states():
 def face_runs(faces):
     runs = []
     for face in faces:
-        if face >= 0 and (not runs or runs[-1] != face):
+        if face != NO_FACE and (not runs or runs[-1] != face):
             runs.append(int(face))
     return runs
 
@@ -111,29 +112,23 @@ def test_c4_fixes_the_human_faces_and_gives_a_checked_plan(c4_plan, demonstratio
                                                           fig4_short):
     assert c4_plan.success, c4_plan.failure_reason
     assert c4_plan.check.passed and c4_plan.stats.converged
-    assert face_runs(c4_plan.face) == [1, 2]
+    assert face_runs(c4_plan.trajectory.face) == [1, 2]
     reference = demonstration.resampled(46)
-    np.testing.assert_array_equal(c4_plan.face[:-1] >= 0, reference.face[:-1] >= 0)
+    np.testing.assert_array_equal(c4_plan.trajectory.in_contact[:-1],
+                                  reference.in_contact[:-1])
     goal = np.array(fig4_short.goal.pose)
-    assert np.linalg.norm(c4_plan.box_pose[-1, :2] - goal[:2]) <= 0.01
+    assert np.linalg.norm(c4_plan.trajectory.box_pose[-1, :2] - goal[:2]) <= 0.01
     lower, upper = fig4_short.workspace.lower, fig4_short.workspace.upper
-    assert np.all(c4_plan.pusher_xy >= np.array(lower) - 1e-6)
-    assert np.all(c4_plan.pusher_xy <= np.array(upper) + 1e-6)
+    assert np.all(c4_plan.trajectory.pusher_xy >= np.array(lower) - 1e-6)
+    assert np.all(c4_plan.trajectory.pusher_xy <= np.array(upper) + 1e-6)
 
 
 def test_the_check_rejects_a_plan_whose_box_does_not_follow_the_pusher(c4_plan, fig4_short):
     params = PushParams.from_scenario(fig4_short)
-    moved = c4_plan.box_pose.copy()
+    moved = c4_plan.trajectory.box_pose.copy()
     moved[10:, 1] += 0.005    # the box jumps sideways with nothing pushing it
-
-    class Plan:
-        box_pose = moved
-        pusher_xy = c4_plan.pusher_xy
-        pusher_velocity = c4_plan.pusher_velocity[:-1]
-        face = c4_plan.face[:-1]
-        forces = c4_plan.forces[:-1]
-
-    report = check_plan(fig4_short, params, Plan, CheckSettings())
+    plan = replace(c4_plan.trajectory, box_pose=moved)
+    report = check_plan(fig4_short, params, plan, CheckSettings())
     assert not report.passed
     assert 'box_step_position' in report.failure
 
@@ -141,17 +136,10 @@ def test_the_check_rejects_a_plan_whose_box_does_not_follow_the_pusher(c4_plan, 
 def test_the_check_rejects_a_pusher_inside_a_wall(c4_plan, fig4_short):
     params = PushParams.from_scenario(fig4_short)
     wall = np.array(fig4_short.obstacles[0].center)
-    pusher = c4_plan.pusher_xy.copy()
+    pusher = c4_plan.trajectory.pusher_xy.copy()
     pusher[-1] = wall
-
-    class Plan:
-        box_pose = c4_plan.box_pose
-        pusher_xy = pusher
-        pusher_velocity = c4_plan.pusher_velocity[:-1]
-        face = c4_plan.face[:-1]
-        forces = c4_plan.forces[:-1]
-
-    report = check_plan(fig4_short, params, Plan, CheckSettings())
+    plan = replace(c4_plan.trajectory, pusher_xy=pusher)
+    report = check_plan(fig4_short, params, plan, CheckSettings())
     assert not report.passed
     failing = {item.name for item in report.items if not item.passed}
     assert 'pusher_wall_overlap' in failing
@@ -193,9 +181,9 @@ def test_fine_integration_starts_the_push_where_the_pusher_enters_the_contact_ba
 
 def test_the_c4_plan_is_what_the_simulator_would_execute(c4_plan, fig4_short):
     params = PushParams.from_scenario(fig4_short)
-    executed = simulator_rollout(c4_plan.box_pose[0], c4_plan.pusher_xy,
+    executed = simulator_rollout(c4_plan.trajectory.box_pose[0], c4_plan.trajectory.pusher_xy,
                                  fig4_short.horizon.duration, 64, params)
-    planned = c4_plan.box_pose[-1]
+    planned = c4_plan.trajectory.box_pose[-1]
     assert np.linalg.norm(executed[:2] - planned[:2]) <= 5e-4
     assert abs(executed[2] - planned[2]) <= 5e-3
     goal = np.array(fig4_short.goal.pose)
@@ -207,16 +195,12 @@ def test_the_c4_plan_is_what_the_simulator_would_execute(c4_plan, fig4_short):
 
 def test_the_check_decides_the_goal_on_the_executed_push(c4_plan, fig4_short):
     params = PushParams.from_scenario(fig4_short)
-    resting = np.repeat(c4_plan.pusher_xy[:1], len(c4_plan.pusher_xy), axis=0)
-
-    class Plan:    # the box arrives, but the pusher never moves: nothing pushes it there
-        box_pose = c4_plan.box_pose
-        pusher_xy = resting
-        pusher_velocity = np.zeros_like(c4_plan.pusher_velocity[:-1])
-        face = c4_plan.face[:-1]
-        forces = c4_plan.forces[:-1]
-
-    report = check_plan(fig4_short, params, Plan, CheckSettings())
+    planned = c4_plan.trajectory
+    resting = np.repeat(planned.pusher_xy[:1], len(planned.pusher_xy), axis=0)
+    # the box arrives, but the pusher never moves: nothing pushes it there
+    plan = replace(planned, pusher_xy=resting,
+                   pusher_velocity=np.zeros_like(planned.pusher_velocity))
+    report = check_plan(fig4_short, params, plan, CheckSettings())
     failing = {item.name for item in report.items if not item.passed}
     assert 'rollout_goal_position_error' in failing
     assert 'goal_position_error' not in failing
@@ -229,7 +213,7 @@ def test_c3_from_the_human_seed_with_free_modes_gives_a_checked_plan(fig4_short,
                                                                    demonstration):
     plan = plan_push(fig4_short, demonstration, condition_from_name('C3'))
     assert plan.success, plan.failure_reason
-    assert face_runs(plan.face) == [1, 2]
+    assert face_runs(plan.trajectory.face) == [1, 2]
 
 
 def test_c2_from_the_human_seed_alone_gives_a_checked_plan(fig4_short, demonstration):
@@ -238,7 +222,7 @@ def test_c2_from_the_human_seed_alone_gives_a_checked_plan(fig4_short, demonstra
     plan = plan_push(fig4_short, demonstration, condition_from_name('C2'))
     assert plan.success, plan.failure_reason
     assert plan.iterations_per_step[0] > 0
-    assert face_runs(plan.face) == [1, 2]
+    assert face_runs(plan.trajectory.face) == [1, 2]
 
 
 def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
@@ -246,8 +230,8 @@ def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
     plan = plan_push(scenario, None, condition_from_name('C1'))
     assert plan.success, plan.failure_reason
     assert len(plan.iterations_per_step) > 1       # the homotopy ran
-    assert face_runs(plan.face) == [2]             # pushed from behind, on the -x face
-    assert plan.box_pose[-1, 0] > 0.45
+    assert face_runs(plan.trajectory.face) == [2]   # pushed from behind, on the -x face
+    assert plan.trajectory.box_pose[-1, 0] > 0.45
 
 
 def test_c5_is_solved_by_bonmin_and_reports_honestly_under_its_time_limit():

@@ -24,6 +24,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     PushParams,
 )
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
+from shared_autonomy_planner.trajectories import ContactMode
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ class BoxStep:
     box_twist: np.ndarray       # (3,) vx, vy (m/s), omega (rad/s), last substep
     in_contact: bool            # the tool pushed the box during the step
     face: int | None            # 0:+x, 1:+y, 2:-x, 3:-y of the box frame, None if free
-    mode: str                   # 'none' | 'stick' | 'slide_pos' | 'slide_neg'
+    mode: ContactMode           # of the last substep in contact; NONE if free
     tool_velocity: np.ndarray   # (2,) m/s of the tip on the table
     tool_overlap_m: float       # how far the tip's circle is inside the box (0: not)
 
@@ -81,7 +82,7 @@ class BoxWorld:
             box_pose=self.box_pose.copy(),
             box_twist=result.box_twist if result is not None else np.zeros(3),
             in_contact=contact is not None, face=contact.face if contact else None,
-            mode=contact.mode if contact else 'none', tool_velocity=velocity,
+            mode=contact.mode if contact else ContactMode.NONE, tool_velocity=velocity,
             tool_overlap_m=overlap)
 
     def tool_overlap(self, tool_xyz):

@@ -184,8 +184,8 @@ class NextageSimNode(Node):
             problems.append(f'tool tip {-tool[2]:.3f} m below the table surface')
         if step.box.tool_overlap_m > self._sim.box.params.contact_tolerance:
             problems.append(f'tool {step.box.tool_overlap_m:.3f} m inside the box')
-        contact = (f'pushing face {FACE_NAMES[face]} ({step.box.mode})' if step.box.in_contact
-                   else 'no contact')
+        contact = (f'pushing face {FACE_NAMES[face]} ({step.box.mode.label})'
+                   if step.box.in_contact else 'no contact')
         summary = (f'{step.trajectory_state} {100.0 * step.progress:.0f} %; box '
                    f'{error.position_m:.3f} m, {error.yaw_rad:+.3f} rad from goal'
                    f'{" (reached)" if error.reached else ""}; {contact}')
@@ -200,7 +200,7 @@ class NextageSimNode(Node):
             'goal_position_error_m': error.position_m, 'goal_yaw_error_rad': error.yaw_rad,
             'goal_reached': error.reached,
             'in_contact': step.box.in_contact, 'contact_face': -1 if face is None else face,
-            'contact_mode': step.box.mode,
+            'contact_mode': step.box.mode.label,
             'tool_x': tool[0], 'tool_y': tool[1], 'tool_height_m': tool[2],
             'tool_in_box_m': step.box.tool_overlap_m, 'wall_clearance_m': clearance,
             'trajectory_state': step.trajectory_state,

@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.heuristics.demonstration import Demonstration
 from shared_autonomy_planner.robot.kinematics import JointVelocityLimitExceeded, RobotKinematics
+from shared_autonomy_planner.trajectories import PushTrajectory
 
 
 @dataclass(frozen=True)
@@ -57,16 +57,9 @@ def kinematics_for_arm(urdf_text, arm_config):
                                             source='/robot_description')
 
 
-def demonstration_from_push_motion(motion):
-    """The core ``Demonstration`` of a validated virtual-joint ``PushMotion``."""
-    return Demonstration(
-        times=motion.times - motion.times[0], pusher_xy=motion.pusher_xy,
-        box_pose=motion.box_pose, pusher_velocity=motion.pusher_velocity,
-        in_contact=motion.in_contact, face=motion.face, mode=motion.mode)
-
-
-def arm_motion_for_push(kinematics, push, current_positions, settings):
-    """``ArmMotion`` that executes the pusher path of ``push`` (a ``PushMotion``).
+def arm_motion_for_push(kinematics, push: PushTrajectory, current_positions,
+                        settings) -> ArmMotion:
+    """``ArmMotion`` that executes the pusher path of ``push`` (a ``PushTrajectory``).
 
     ``current_positions`` maps joint names to where the arm is now (from /joint_states);
     joints it does not name start from the configured home posture. Raises

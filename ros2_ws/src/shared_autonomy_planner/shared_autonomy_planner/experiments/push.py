@@ -22,6 +22,7 @@ from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperato
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import load_push_settings, PushSettings
+from shared_autonomy_planner.trajectories import NO_FACE
 
 # study condition name -> (preset, switch overrides); the extra combinations of issue 5
 STUDY_CONDITIONS = {
@@ -109,7 +110,7 @@ def run_trial(job):
                 'solver_status': plan.stats.status, 'iterations': plan.stats.iterations,
                 'solve_time_s': plan.stats.solve_time_s, 'wall_time_s': wall,
                 'cost': plan.stats.cost, 'travel_m': travel,
-                'gap_m': _gap(scenario), 'faces': _face_sequence(plan.face),
+                'gap_m': _gap(scenario), 'faces': _face_sequence(plan.trajectory.face),
                 'demo_faces': _face_sequence(demonstration.resampled(61).face),
                 'goal_position_error': plan.check.value('goal_position_error'),
             })
@@ -125,7 +126,7 @@ def _gap(scenario):
 def _face_sequence(faces):
     sequence = []
     for face in faces:
-        if face >= 0 and (not sequence or sequence[-1] != int(face)):
+        if face != NO_FACE and (not sequence or sequence[-1] != int(face)):
             sequence.append(int(face))
     return sequence
 

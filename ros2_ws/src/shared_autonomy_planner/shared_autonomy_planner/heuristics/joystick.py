@@ -20,22 +20,19 @@ import numpy as np
 
 from shared_autonomy_planner.errors import SessionError
 from shared_autonomy_planner.heuristics.demonstration import (  # noqa: F401 - re-exported
-    Demonstration,
     load_demonstration,
-    MODE_NONE,
-    MODE_STICK,
     save_demonstration,
 )
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
-    MODE_CODES,
     project_out_of_box,
     push_step,
     PushParams,
     rotation,
     touching_face,
 )
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 JOY_TOPIC = '/joy'
 JOY_TYPE = 'sensor_msgs/msg/Joy'
@@ -154,7 +151,7 @@ class JoystickHeuristic:
                 self._held_face = self._capture()
         else:
             self._held_face = None
-        face, mode = -1, MODE_NONE
+        face, mode = NO_FACE, ContactMode.NONE
         if self._held_face is not None:
             frame = rotation(self.box_pose[2])
             normal = frame @ FACE_NORMALS[self._held_face]
@@ -163,7 +160,7 @@ class JoystickHeuristic:
                 velocity = velocity - outward * normal
             result = push_step(self.box_pose, self.pusher_xy, velocity, dt, self.params)
             face = self._held_face
-            mode = MODE_CODES[result.mode] if result.in_contact else MODE_STICK
+            mode = result.mode if result.in_contact else ContactMode.STICK
             self._record(velocity, face, mode)
             self.box_pose, self.pusher_xy = result.box_pose, result.pusher_xy
             if touching_face(self.box_pose, self.pusher_xy, self.params) != self._held_face:
@@ -199,32 +196,32 @@ class JoystickHeuristic:
     def _close(self):
         if self._rows:
             self._rows.append((self._last_time - self._start_time, self.pusher_xy.copy(),
-                               self.box_pose.copy(), np.zeros(2), -1, MODE_NONE))
+                               self.box_pose.copy(), np.zeros(2), NO_FACE,
+                               ContactMode.NONE))
         self.finished = True
 
-    def demonstration(self):
+    def demonstration(self) -> PushTrajectory:
         """The recorded demonstration (closing it if the end button was never pressed)."""
         rows = list(self._rows)
         if not self.finished and rows:
             rows.append((self._last_time - self._start_time, self.pusher_xy.copy(),
-                         self.box_pose.copy(), np.zeros(2), -1, MODE_NONE))
+                         self.box_pose.copy(), np.zeros(2), NO_FACE, ContactMode.NONE))
         # updates of zero length would give repeated times; keep the first of each
         times = np.array([row[0] for row in rows])
         keep = np.concatenate([[True], np.diff(times) > 0.0]) if len(rows) else []
         rows = [row for row, kept in zip(rows, keep, strict=True) if kept]
         if len(rows) < 2:
             raise SessionError('the session is too short to give a demonstration')
-        face = np.array([row[4] for row in rows], dtype=int)
-        return Demonstration(
+        return PushTrajectory(
             times=np.array([row[0] for row in rows]),
             pusher_xy=np.array([row[1] for row in rows]),
             box_pose=np.array([row[2] for row in rows]),
             pusher_velocity=np.array([row[3] for row in rows]),
-            in_contact=face >= 0, face=face,
+            face=np.array([row[4] for row in rows], dtype=int),
             mode=np.array([row[5] for row in rows], dtype=int))
 
 
-def demonstration_from_joy_samples(samples, scenario, mapping=None):
+def demonstration_from_joy_samples(samples, scenario, mapping=None) -> PushTrajectory:
     """Replay ``(t_seconds, axes, buttons)`` samples through the heuristic model.
 
     The model updates at ``mapping.rate_hz`` with the latest sample (zero-order hold, as

@@ -29,7 +29,7 @@ from shared_autonomy_planner.nodes.messages import (
     stamp_text,
 )
 from shared_autonomy_planner.plots.scene_view import SceneState
-from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
+from shared_autonomy_planner.trajectories import PushTrajectory
 
 # Who must be listening before a session is replayed: topic -> subscribing node.
 REQUIRED_SUBSCRIBERS = {
@@ -49,7 +49,7 @@ class GraphWatcher(Node):
         self.robot_description = None
         self.last_joy_time = None               # monotonic s of the latest /joy
         self.joy_count = 0
-        self.demonstration = None                # PushMotion
+        self.demonstration = None                # PushTrajectory
         self.demonstration_time = None           # monotonic s of its arrival
         self.demonstration_message = None
         self.demonstration_stamp = None          # its header stamp, as the planner names it
@@ -169,7 +169,7 @@ class GraphWatcher(Node):
     def _on_demonstration(self, message):
         now = time.monotonic()
         try:
-            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'malformed demonstration seen: {error}')
             return
@@ -181,7 +181,7 @@ class GraphWatcher(Node):
 
     def _on_plan(self, message):
         try:
-            self.plan = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            self.plan = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'malformed plan seen: {error}')
 

@@ -36,7 +36,6 @@ from shared_autonomy_planner.nodes.messages import (
     yaw_quaternion,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
 PARAMETERS = {
     'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
@@ -210,18 +209,18 @@ class HeuristicModelNode(Node):
             return
         try:
             demonstration = heuristic.demonstration()
-            motion = push_motion_of(demonstration)
         except InputError as error:
             self.get_logger().warning(f'demonstration ended ({why}) but is unusable: {error}')
             return
         self._demonstration_publisher.publish(joint_trajectory_message(
-            virtual_joint_trajectory(motion), stamp=self.get_clock().now().to_msg(),
+            demonstration.to_joint_trajectory(), stamp=self.get_clock().now().to_msg(),
             frame_id=self._frame_id))
         self.demonstrations_published += 1
         where = self._save(demonstration)
         self.get_logger().info(
-            f'demonstration ended ({why}): {len(motion.times)} samples, '
-            f'{motion.times[-1]:.2f} s, {len(motion.contact_phases())} contact phases'
+            f'demonstration ended ({why}): {len(demonstration.times)} samples, '
+            f'{demonstration.times[-1]:.2f} s, {len(demonstration.contact_phases())} contact '
+            'phases'
             + (f'; written to {where}' if where else ''))
 
     def _save(self, demonstration):

@@ -43,17 +43,11 @@ from shared_autonomy_planner.problems.pushing.settings import (
 from shared_autonomy_planner.push_execution import (
     arm_motion_for_push,
     ArmMotionSettings,
-    demonstration_from_push_motion,
     kinematics_for_arm,
 )
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import KinematicsError
-from shared_autonomy_planner.trajectories import (
-    arm_joint_trajectory,
-    push_motion_from_joint_trajectory,
-    push_motion_of,
-    virtual_joint_trajectory,
-)
+from shared_autonomy_planner.trajectories import arm_joint_trajectory, PushTrajectory
 
 PARAMETERS = {
     'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
@@ -134,7 +128,7 @@ class PlannerNode(Node):
     def _on_demonstration(self, message):
         received = time.monotonic()
         try:
-            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'dropped demonstration: {error}')
             return
@@ -182,8 +176,7 @@ class PlannerNode(Node):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
         try:
-            demonstration = demonstration_from_push_motion(motion)
-            plan = plan_push(self._scenario, demonstration, self._condition,
+            plan = plan_push(self._scenario, motion.starting_at_zero(), self._condition,
                              solver=self._solver or None, settings=self._settings)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
@@ -193,9 +186,8 @@ class PlannerNode(Node):
         if not plan.success:
             self._fail(plan.failure_reason or 'plan did not pass the check', plan.stats)
             return
-        plan_motion = push_motion_of(plan)
         self._plan_publisher.publish(joint_trajectory_message(
-            virtual_joint_trajectory(plan_motion), frame_id='table'))
+            plan.trajectory.to_joint_trajectory(), frame_id='table'))
         kinematics = self._wait_for_kinematics()
         if kinematics is None:
             self._fail('no /robot_description received: cannot map the plan to the arm',
@@ -203,7 +195,7 @@ class PlannerNode(Node):
             return
         arm_started = time.monotonic()
         try:
-            arm_motion = arm_motion_for_push(kinematics, plan_motion, self._joint_positions,
+            arm_motion = arm_motion_for_push(kinematics, plan.trajectory, self._joint_positions,
                                              self._motion_settings)
         except KinematicsError as error:
             self._fail(f'arm cannot reach the plan: {error}', plan.stats)

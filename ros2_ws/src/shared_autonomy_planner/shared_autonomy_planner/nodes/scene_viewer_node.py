@@ -35,7 +35,7 @@ from shared_autonomy_planner.plots.scene_view import (
     SceneState,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
+from shared_autonomy_planner.trajectories import PushTrajectory
 
 PARAMETERS = {
     'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
@@ -97,7 +97,7 @@ class SceneViewerNode(Node):
 
     def _on_demonstration(self, message):
         try:
-            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'dropped demonstration: {error}')
             return
@@ -105,7 +105,7 @@ class SceneViewerNode(Node):
 
     def _on_plan(self, message):
         try:
-            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'dropped plan: {error}')
             return

@@ -7,9 +7,12 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-# contact mode code -> colour and label (physics.MODES order)
-MODE_STYLE = {0: ('0.6', 'free'), 1: ('tab:green', 'stick'), 2: ('tab:orange', 'slide +t'),
-              3: ('tab:red', 'slide -t')}
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE  # noqa: E402
+
+# contact mode -> colour and label of the pusher path
+CONTACT_STYLE = {ContactMode.NONE: ('0.6', 'free'), ContactMode.STICK: ('tab:green', 'stick'),
+              ContactMode.SLIDE_POS: ('tab:orange', 'slide +t'),
+              ContactMode.SLIDE_NEG: ('tab:red', 'slide -t')}
 FACE_COLOURS = ('tab:blue', 'tab:purple', 'tab:cyan', 'tab:olive')
 FACE_NAMES = ('face +x', 'face +y', 'face -x', 'face -y')
 
@@ -41,20 +44,23 @@ def draw_scene(axes, scenario):
     axes.set_ylabel('y (m)')
 
 
-def draw_trajectory(axes, scenario, box_pose, pusher_xy, mode, face, every=6, label=True):
-    """Pusher path coloured by contact mode; box outlines coloured by the face pushed."""
+def draw_trajectory(axes, scenario, trajectory, every=6, label=True) -> None:
+    """Pusher path of a ``PushTrajectory`` coloured by contact mode; box outlines coloured
+    by the face pushed."""
     half = scenario.box.half_size
+    box_pose, pusher_xy = trajectory.box_pose, trajectory.pusher_xy
+    mode, face = trajectory.mode, trajectory.face
     for k in range(0, len(box_pose), every):
-        colour = FACE_COLOURS[face[k]] if face[k] >= 0 else '0.7'
+        colour = FACE_COLOURS[face[k]] if face[k] != NO_FACE else '0.7'
         axes.add_patch(Polygon(box_corners(box_pose[k], half), closed=True, fill=False,
                                edgecolor=colour, linewidth=0.7, alpha=0.8))
     if label:
-        for pushed in sorted({int(f) for f in face if f >= 0}):
+        for pushed in sorted({int(f) for f in face if f != NO_FACE}):
             axes.plot([], [], color=FACE_COLOURS[pushed], linewidth=0.8,
                       label=f'box, pushed on {FACE_NAMES[pushed]}')
     seen = set()
     for k in range(len(pusher_xy) - 1):
-        colour, name = MODE_STYLE[int(mode[k])]
+        colour, name = CONTACT_STYLE[ContactMode(mode[k])]
         axes.plot(pusher_xy[k:k + 2, 0], pusher_xy[k:k + 2, 1], color=colour, linewidth=2.2,
                   label=f'pusher: {name}' if label and name not in seen else None)
         seen.add(name)
@@ -73,7 +79,7 @@ def plot_plan(scenario, plan, demonstration, path):
                   color='tab:blue', linewidth=1.0, label='operator pusher (H)')
         axes.plot(demonstration.box_pose[:, 0], demonstration.box_pose[:, 1], ':',
                   color='tab:blue', linewidth=1.0, label='operator box (H)')
-    draw_trajectory(axes, scenario, plan.box_pose, plan.pusher_xy, plan.mode, plan.face)
+    draw_trajectory(axes, scenario, plan.trajectory)
     status = 'checked plan' if plan.success else f'FAILED: {plan.failure_reason}'
     axes.set_title(f'{scenario.name}, {plan.condition}: {plan.stats.iterations} iterations, '
                    f'{plan.stats.solve_time_s:.2f} s\n{status}', fontsize=9)
@@ -91,8 +97,7 @@ def plot_study_trajectories(scenes, path, columns=3):
     for index, (scenario, name, plan) in enumerate(scenes):
         axes = grid[index // columns][index % columns]
         draw_scene(axes, scenario)
-        draw_trajectory(axes, scenario, plan.box_pose, plan.pusher_xy, plan.mode, plan.face,
-                        label=index == 0)
+        draw_trajectory(axes, scenario, plan.trajectory, label=index == 0)
         axes.set_title(f'{scenario.name} {name}: '
                        f'{"ok" if plan.success else "failed"}, {plan.stats.iterations} it',
                        fontsize=9)

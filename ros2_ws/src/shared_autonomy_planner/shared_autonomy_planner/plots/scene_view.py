@@ -13,6 +13,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon, Rectangle
 import numpy as np
 
+from shared_autonomy_planner.trajectories import PushTrajectory
+
 FACE_COLOURS = ('tab:red', 'tab:green', 'tab:purple', 'tab:orange')  # faces +x, +y, -x, -y
 FACE_LABELS = ('+x face', '+y face', '-x face', '-y face')
 FREE_COLOUR = 'tab:gray'
@@ -39,8 +41,8 @@ class SceneState:
     box_pose: tuple | None = None           # (x, y, yaw) now
     pusher_xy: tuple | None = None          # (x, y) now
     in_contact: bool = False
-    demonstration: object = None            # trajectories.PushMotion of the human
-    plan: object = None                     # trajectories.PushMotion of the optimiser
+    demonstration: PushTrajectory | None = None   # of the human
+    plan: PushTrajectory | None = None            # of the optimiser
     executed_pusher: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # m
     executed_box: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))     # m, rad
     executed_face: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # -1 free

@@ -27,6 +27,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     touching_face,
 )
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
+from shared_autonomy_planner.trajectories import NO_FACE
 
 
 @dataclass(frozen=True)
@@ -51,10 +52,12 @@ class CheckReport:
         return next(item.value for item in self.items if item.name == name)
 
 
-def check_plan(scenario, params, plan, settings):
-    """Check ``plan`` (box_pose, pusher_xy, pusher_velocity, face, forces arrays)."""
+def check_plan(scenario, params, plan, settings) -> CheckReport:
+    """Check ``plan``, a ``PushTrajectory`` of K intervals with forces (its last row, the
+    final knot, carries no control or contact)."""
     box, pusher = plan.box_pose, plan.pusher_xy
-    velocity = plan.pusher_velocity
+    velocity = plan.pusher_velocity[:-1]
+    faces, forces = plan.face[:-1], plan.forces[:-1]
     knots = len(velocity)
     dt = scenario.horizon.duration / knots
     items = []
@@ -71,24 +74,24 @@ def check_plan(scenario, params, plan, settings):
         settings.dynamics_tol)
     position_error, yaw_error, mismatches = 0.0, 0.0, 0
     for k in range(knots):
-        end, faces = integrate_interval(box[k], pusher[k], pusher[k + 1], dt,
-                                        settings.integration_substeps, params)
+        end, pushed = integrate_interval(box[k], pusher[k], pusher[k + 1], dt,
+                                         settings.integration_substeps, params)
         position_error = max(position_error, math.dist(end[:2], box[k + 1, :2]))
         yaw_error = max(yaw_error, abs(end[2] - box[k + 1, 2]))
-        if int(plan.face[k]) not in faces:
+        if int(faces[k]) not in pushed:
             mismatches += 1
     add('box_step_position', position_error, settings.step_position_tol)
     add('box_step_yaw', yaw_error, settings.step_yaw_tol)
     add('contact_mismatches', mismatches, None)
     gap_error, cone_error = 0.0, 0.0
     for k in range(knots):
-        face = int(plan.face[k])
-        if face < 0:
+        face = int(faces[k])
+        if face == NO_FACE:
             continue
         gaps, coordinates = face_gaps(box[k], pusher[k], params)
         outside = abs(coordinates[face]) - params.face_half_width(face)
         gap_error = max(gap_error, abs(gaps[face]), outside)
-        f_n, f_t = plan.forces[k]
+        f_n, f_t = forces[k]
         cone_error = max(cone_error, abs(f_t) - params.mu_p * f_n, -f_n)
     add('contact_gap', gap_error, settings.contact_gap_tol)
     add('friction_cone', cone_error, settings.cone_tol)

@@ -8,9 +8,9 @@ from shared_autonomy_planner.heuristics.joystick import (
     load_demonstration,
     read_joy_session,
 )
-from shared_autonomy_planner.problems.pushing.physics import MODES as MODE_NAMES
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import ContactMode
 
 
 def load_operator_demonstration(scenario, session=None):
@@ -36,8 +36,10 @@ def plan_to_dict(scenario, plan, condition):
     """The JSON object of one push plan: the documented keys and the pushing extras."""
     stats = plan.stats
     knots = plan.knots
-    states = [[*box, *pusher] for box, pusher in zip(plan.box_pose.tolist(),
-                                                      plan.pusher_xy.tolist(), strict=True)]
+    trajectory = plan.trajectory
+    states = [[*box, *pusher] for box, pusher in zip(trajectory.box_pose.tolist(),
+                                                      trajectory.pusher_xy.tolist(),
+                                                      strict=True)]
     return {
         'task': 'pushing',
         'condition': plan.condition,
@@ -56,13 +58,13 @@ def plan_to_dict(scenario, plan, condition):
         'knots': knots,
         'state_names': ['box_x', 'box_y', 'box_yaw', 'pusher_x', 'pusher_y'],
         'states': states,
-        'controls': plan.pusher_velocity[:knots].tolist(),
-        'times': plan.times.tolist(),
-        'box_pose': plan.box_pose.tolist(),
-        'pusher_xy': plan.pusher_xy.tolist(),
-        'modes': [MODE_NAMES[int(mode)] for mode in plan.mode[:knots]],
-        'faces': [int(face) for face in plan.face[:knots]],
-        'forces': plan.forces[:knots].tolist(),
+        'controls': trajectory.pusher_velocity[:knots].tolist(),
+        'times': trajectory.times.tolist(),
+        'box_pose': trajectory.box_pose.tolist(),
+        'pusher_xy': trajectory.pusher_xy.tolist(),
+        'modes': [ContactMode(mode).label for mode in trajectory.mode[:knots]],
+        'faces': [int(face) for face in trajectory.face[:knots]],
+        'forces': trajectory.forces[:knots].tolist(),
         'goal': list(scenario.goal.pose),
         'check': plan.check.to_dict(),
     }

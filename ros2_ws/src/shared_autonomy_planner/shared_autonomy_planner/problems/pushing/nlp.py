@@ -46,6 +46,7 @@ import numpy as np
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
 from shared_autonomy_planner.solvers.stats import SolverStats, stats_from_casadi
+from shared_autonomy_planner.trajectories import ContactMode
 
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _BIG_GAP = 0.5                       # m, big-M for gaps (far larger than any scene)
@@ -59,7 +60,7 @@ class NlpShape:
     slots: int                 # wall-circle capacity per knot
     modes: str                 # 'free' | 'fixed' | 'binary'
     regularise: bool
-    pattern: tuple | None      # fixed: per interval (face or -1, mode code 0..3)
+    pattern: tuple | None      # fixed: per interval (face or -1, ContactMode)
     solver: str = 'ipopt'
 
 
@@ -260,12 +261,12 @@ class PushNlp:
             layout.equal(gaps_next[face])
             layout.constrain(coordinates[face] ** 2 - width ** 2, -np.inf, 0.0)
             slip = model.slip_velocity[face](*middle, u, twist)
-            if mode == 1:
+            if mode == ContactMode.STICK:
                 layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
                                  0.0, np.inf)
                 layout.equal(slip)
             else:
-                sign = 1.0 if mode == 2 else -1.0
+                sign = 1.0 if mode == ContactMode.SLIDE_POS else -1.0
                 layout.equal(force[1] - sign * mu * force[0])
                 layout.constrain(sign * slip, 0.0, np.inf)
             return

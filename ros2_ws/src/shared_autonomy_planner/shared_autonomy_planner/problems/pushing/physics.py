@@ -10,10 +10,11 @@ contact Coulomb friction holds, ``|f_t| <= mu_p f_n``, ``f_n >= 0``:
 
 - sticking: the contact point does not slip, ``J_c V`` equals the pusher velocity;
 - sliding: ``f`` lies on the cone edge ``f_t = +mu_p f_n`` when the pusher slips along
-  ``+t`` relative to the box (``slide_pos``), ``-mu_p f_n`` when it slips along ``-t``
-  (``slide_neg``). The friction the box feels opposes the slip of its own surface against
-  the pusher (its surface moves along ``-t`` relative to the pusher when the pusher
-  slips along ``+t``), and the friction on the pusher opposes the pusher's slip.
+  ``+t`` relative to the box (``ContactMode.SLIDE_POS``), ``-mu_p f_n`` when it slips
+  along ``-t`` (``SLIDE_NEG``). The friction the box feels opposes the slip of its own
+  surface against the pusher (its surface moves along ``-t`` relative to the pusher when
+  the pusher slips along ``+t``), and the friction on the pusher opposes the pusher's
+  slip.
 
 Faces are numbered in the box frame: 0 is +x, 1 is +y, 2 is -x, 3 is -y. Face ``i`` has
 outward normal ``o_i`` at angle ``i * pi / 2``, tangent ``t_i`` = ``o_i`` turned by
@@ -27,8 +28,7 @@ import math
 
 import numpy as np
 
-MODES = ('none', 'stick', 'slide_pos', 'slide_neg')   # index = Demonstration.mode code
-MODE_CODES = {name: code for code, name in enumerate(MODES)}
+from shared_autonomy_planner.trajectories import ContactMode
 
 FACE_NORMALS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 FACE_TANGENTS = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])
@@ -66,7 +66,7 @@ class PushStepResult:
     box_twist: np.ndarray       # (3,) world vx, vy (m/s), omega (rad/s) during the step
     in_contact: bool
     face: int | None            # 0:+x, 1:+y, 2:-x, 3:-y in the box frame; None if free
-    mode: str                   # 'none' | 'stick' | 'slide_pos' | 'slide_neg'
+    mode: ContactMode           # NONE when free
     pusher_xy: np.ndarray       # (2,) after the step, projected out of the box
     force: np.ndarray           # (2,) (f_n, f_t) in the model's scaled units
     slip_velocity: float        # pusher slip along t_i relative to the box, m/s
@@ -145,7 +145,7 @@ def touching_face(box_pose, pusher_xy, params):
 def contact_force(face, face_coordinate, velocity_box, params):
     """Force (f_n, f_t) and mode for a pusher moving at ``velocity_box`` on a face.
 
-    Returns ``(None, 'none')`` when the pusher moves away from the face.
+    Returns ``(None, ContactMode.NONE)`` when the pusher moves away from the face.
     """
     lever = _spin_lever(face, float(face_coordinate), params)
     force, mode = _contact_force(face, lever, _floats(velocity_box), params)
@@ -172,7 +172,7 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params):
     local = _box_frame(box_pose, pusher_xy)
     velocity_box = _rotated(cos_yaw, -sin_yaw, velocity)
     face = _touching_face(local, params)
-    force, mode, twist_body, slip = None, 'none', (0.0, 0.0, 0.0), 0.0
+    force, mode, twist_body, slip = None, ContactMode.NONE, (0.0, 0.0, 0.0), 0.0
     if face is not None and _dot(velocity_box, _NORMALS[face]) < 0.0:
         lever = _spin_lever(face, _dot(local, _TANGENTS[face]), params)
         force, mode = _contact_force(face, lever, velocity_box, params)
@@ -278,9 +278,9 @@ def _contact_force(face, lever, velocity_box, params):
     sticking = _mobility_solve(lever, inverse_c2, velocity_box)
     f_n, f_t = _dot(sticking, normal_in), _dot(sticking, tangent)
     if f_n <= 0.0:
-        return None, 'none'
+        return None, ContactMode.NONE
     if abs(f_t) <= params.mu_p * f_n:
-        return (f_n, f_t), 'stick'
+        return (f_n, f_t), ContactMode.STICK
     sign = 1.0 if f_t > 0.0 else -1.0
     edge = (normal_in[0] + sign * params.mu_p * tangent[0],
             normal_in[1] + sign * params.mu_p * tangent[1])
@@ -288,8 +288,9 @@ def _contact_force(face, lever, velocity_box, params):
     f_n = _dot(normal_in, velocity_box) / _dot(normal_in, _mobility_times(lever, inverse_c2,
                                                                          edge))
     if f_n <= 0.0:
-        return None, 'none'
-    return (f_n, sign * params.mu_p * f_n), 'slide_pos' if sign > 0 else 'slide_neg'
+        return None, ContactMode.NONE
+    return ((f_n, sign * params.mu_p * f_n),
+            ContactMode.SLIDE_POS if sign > 0 else ContactMode.SLIDE_NEG)
 
 
 def _body_twist(face, lever, f_n, f_t, params):

@@ -6,15 +6,8 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.conditions import Modes, Seed
-from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.heuristics.demonstration import (
-    Demonstration,
-    MODE_NONE,
-    MODE_SLIDE_NEG,
-    MODE_SLIDE_POS,
-    MODE_STICK,
-)
-from shared_autonomy_planner.problems.pushing.check import check_plan
+from shared_autonomy_planner.errors import InputError, SolveError
+from shared_autonomy_planner.problems.pushing.check import check_plan, CheckReport
 from shared_autonomy_planner.problems.pushing.model import PushModel
 from shared_autonomy_planner.problems.pushing.nlp import NlpShape, PushNlp
 from shared_autonomy_planner.problems.pushing.physics import (
@@ -27,6 +20,8 @@ from shared_autonomy_planner.problems.pushing.physics import (
     to_box_frame_vector,
 )
 from shared_autonomy_planner.problems.pushing.settings import PushSettings
+from shared_autonomy_planner.solvers.stats import SolverStats
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 _SLOT_STEP = 8          # wall-circle capacity of a built shape: multiples of this
 _FORCE_FLOOR = 1e-3     # model units (m/s): smaller normal forces count as no contact
@@ -37,37 +32,30 @@ _NLP_CACHE = {}
 
 @dataclass(frozen=True)
 class PushPlan:
+    """One planned push: the trajectory, how the solve went and the independent check."""
+
     condition: str
     success: bool               # the solver converged AND the independent check passed
     failure_reason: str | None
-    stats: object               # solvers.stats.SolverStats
-    times: np.ndarray           # (K+1,) s
-    pusher_xy: np.ndarray       # (K+1, 2) m
-    box_pose: np.ndarray        # (K+1, 3) m, rad
-    pusher_velocity: np.ndarray    # (K+1, 2) m/s over the interval from each knot (last 0)
-    mode: np.ndarray            # (K+1,) 0 none, 1 stick, 2 slide_pos, 3 slide_neg (last 0)
-    face: np.ndarray            # (K+1,) -1..3 (last -1)
-    forces: np.ndarray          # (K+1, 2) (f_n, f_t) on the active face, model units
-    check: object               # check.CheckReport
+    stats: SolverStats
+    trajectory: PushTrajectory  # K+1 knots, with forces; the last row closed (no contact)
+    check: CheckReport
     iterations_per_step: tuple  # IPOPT iterations of each homotopy step
     knots: int                  # intervals K
 
     @property
-    def dt(self):
-        return float(self.times[1] - self.times[0])
-
-    def demonstration(self):
-        """The plan as a Demonstration (the format of /planner/plan's virtual joints)."""
-        return Demonstration(times=self.times, pusher_xy=self.pusher_xy,
-                             box_pose=self.box_pose, pusher_velocity=self.pusher_velocity,
-                             in_contact=self.face >= 0, face=self.face, mode=self.mode)
+    def dt(self) -> float:
+        """Knot spacing, s."""
+        return float(self.trajectory.times[1] - self.trajectory.times[0])
 
 
-def plan_push(scenario, demonstration, condition, solver=None, settings=None):
+def plan_push(scenario, demonstration, condition, solver=None, settings=None) -> PushPlan:
     """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
 
-    ``demonstration`` (heuristics.Demonstration, or None for conditions that use no human
-    input) is resampled to the scenario's knots over the scenario's duration.
+    ``demonstration`` (a ``PushTrajectory``, or None for conditions that use no human
+    input) is resampled to the scenario's knots over the scenario's duration. A plan that
+    did not converge or failed the check comes back with ``success`` false and the reason;
+    ``SolveError`` (with the stats) only when the solver returned no finite values.
     """
     settings = settings or PushSettings()
     solver = _solver_name(condition, solver, settings)
@@ -102,48 +90,24 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
                          reference=reference if condition.regularise else None,
                          warm=condition.seed == Seed.HUMAN)
     face, mode, forces = _contact_of(solution, pattern, params, scenario)
-    times = np.linspace(0.0, scenario.horizon.duration, knots + 1)
-    velocity = np.vstack([solution.pusher_velocity, np.zeros((1, 2))])
-    plan = PushPlan(
-        condition=condition.name, success=False, failure_reason=None, stats=solution.stats,
-        times=times, pusher_xy=solution.pusher_xy, box_pose=solution.box_pose,
-        pusher_velocity=velocity, mode=np.append(mode, MODE_NONE),
-        face=np.append(face, -1), forces=np.vstack([forces, np.zeros((1, 2))]),
-        check=None, iterations_per_step=solution.iterations_per_step, knots=knots)
-    report = check_plan(scenario, params, _CheckView(plan), settings.check)
+    if not all(np.all(np.isfinite(values)) for values in (
+            solution.pusher_xy, solution.box_pose, solution.pusher_velocity, forces)):
+        raise SolveError(f'the solver returned non-finite values ({solution.stats.status})',
+                         solution.stats)
+    trajectory = PushTrajectory.from_intervals(
+        times=np.linspace(0.0, scenario.horizon.duration, knots + 1),
+        pusher_xy=solution.pusher_xy, box_pose=solution.box_pose,
+        pusher_velocity=solution.pusher_velocity, face=face, mode=mode, forces=forces)
+    report = check_plan(scenario, params, trajectory, settings.check)
     failure = None
     if not solution.stats.converged:
         failure = f'solver did not converge: {solution.stats.status}'
     elif not report.passed:
         failure = report.failure
-    return replace(plan, success=failure is None, failure_reason=failure, check=report)
-
-
-@dataclass(frozen=True)
-class _CheckView:
-    """The arrays of a plan as check_plan reads them: per interval, not per knot."""
-
-    plan: PushPlan
-
-    @property
-    def box_pose(self):
-        return self.plan.box_pose
-
-    @property
-    def pusher_xy(self):
-        return self.plan.pusher_xy
-
-    @property
-    def pusher_velocity(self):
-        return self.plan.pusher_velocity[:-1]
-
-    @property
-    def face(self):
-        return self.plan.face[:-1]
-
-    @property
-    def forces(self):
-        return self.plan.forces[:-1]
+    return PushPlan(condition=condition.name, success=failure is None,
+                    failure_reason=failure, stats=solution.stats, trajectory=trajectory,
+                    check=report, iterations_per_step=solution.iterations_per_step,
+                    knots=knots)
 
 
 def _solver_name(condition, solver, settings):
@@ -173,30 +137,23 @@ def _nlp(shape, params, settings):
 
 def _reference(demonstration, scenario):
     """The demonstration at the knots, its time scaled onto the scenario's horizon."""
-    knots = scenario.horizon.knots
-    resampled = demonstration.resampled(knots + 1)
-    times = np.linspace(0.0, scenario.horizon.duration, knots + 1)
-    velocity = np.zeros((knots + 1, 2))
-    velocity[:-1] = np.diff(resampled.pusher_xy, axis=0) / np.diff(times)[:, None]
-    return Demonstration(times=times, pusher_xy=resampled.pusher_xy,
-                         box_pose=resampled.box_pose, pusher_velocity=velocity,
-                         in_contact=resampled.in_contact, face=resampled.face,
-                         mode=resampled.mode)
+    return demonstration.resampled(scenario.horizon.knots + 1,
+                                   duration=scenario.horizon.duration)
 
 
 def _mode_pattern(reference, scenario, params):
     """z_H per interval: (face, mode); a face change needs a free interval in between,
     and a contact cannot begin at the start unless the pusher starts on that face."""
-    pattern = [(int(face), int(mode)) for face, mode in
+    pattern = [(int(face), ContactMode(mode)) for face, mode in
                zip(reference.face[:-1], reference.mode[:-1], strict=True)]
     gaps, _ = face_gaps(np.array(scenario.box.start), np.array(scenario.pusher.start), params)
     for k, (face, _) in enumerate(pattern):
-        previous = pattern[k - 1][0] if k > 0 else -1
-        starts_here = face >= 0 and face != previous
-        if starts_here and previous >= 0:
-            pattern[k] = (-1, MODE_NONE)
+        previous = pattern[k - 1][0] if k > 0 else NO_FACE
+        starts_here = face != NO_FACE and face != previous
+        if starts_here and previous != NO_FACE:
+            pattern[k] = (NO_FACE, ContactMode.NONE)
         elif starts_here and k == 0 and abs(gaps[face]) > params.contact_tolerance:
-            pattern[k] = (-1, MODE_NONE)
+            pattern[k] = (NO_FACE, ContactMode.NONE)
     return tuple(pattern)
 
 
@@ -219,9 +176,7 @@ def _goal_blended(reference, scenario, settings):
                      scenario.workspace.upper)
     velocity = np.zeros_like(reference.pusher_velocity)
     velocity[:-1] = np.diff(pusher, axis=0) / np.diff(reference.times)[:, None]
-    return Demonstration(times=reference.times, pusher_xy=pusher, box_pose=box,
-                         pusher_velocity=velocity, in_contact=reference.in_contact,
-                         face=reference.face, mode=reference.mode)
+    return replace(reference, pusher_xy=pusher, box_pose=box, pusher_velocity=velocity)
 
 
 def _straight_seed(scenario):
@@ -235,10 +190,10 @@ def _straight_seed(scenario):
     dt = scenario.horizon.duration / knots
     velocity = np.zeros((knots + 1, 2))
     velocity[:-1] = np.diff(pusher, axis=0) / dt
-    face = -np.ones(knots + 1, dtype=int)
-    return Demonstration(times=np.linspace(0.0, scenario.horizon.duration, knots + 1),
-                         pusher_xy=pusher, box_pose=box, pusher_velocity=velocity,
-                         in_contact=face >= 0, face=face, mode=np.zeros(knots + 1, dtype=int))
+    return PushTrajectory(times=np.linspace(0.0, scenario.horizon.duration, knots + 1),
+                          pusher_xy=pusher, box_pose=box, pusher_velocity=velocity,
+                          face=np.full(knots + 1, NO_FACE, dtype=int),
+                          mode=np.full(knots + 1, ContactMode.NONE, dtype=int))
 
 
 def _seed_forces(seed, params, pattern):
@@ -247,7 +202,7 @@ def _seed_forces(seed, params, pattern):
     forces = np.zeros((knots, 4, 2))
     for k in range(knots):
         face = int(seed.face[k]) if pattern is None else pattern[k][0]
-        if face < 0:
+        if face == NO_FACE:
             continue
         _, coordinates = face_gaps(seed.box_pose[k], seed.pusher_xy[k], params)
         velocity_box = rotation(seed.box_pose[k, 2]).T @ seed.pusher_velocity[k]
@@ -263,13 +218,13 @@ def _seed_forces(seed, params, pattern):
 def _contact_of(solution, pattern, params, scenario):
     """Face, mode and active force per interval of a solution."""
     knots = len(solution.pusher_velocity)
-    face = -np.ones(knots, dtype=int)
-    mode = np.zeros(knots, dtype=int)
+    face = np.full(knots, NO_FACE, dtype=int)
+    mode = np.full(knots, ContactMode.NONE, dtype=int)
     forces = np.zeros((knots, 2))
     for k in range(knots):
         if pattern is not None:
             face[k], mode[k] = pattern[k]
-            if face[k] >= 0:
+            if face[k] != NO_FACE:
                 forces[k] = solution.forces[k, face[k]]
             continue
         normal = solution.forces[k, :, 0]
@@ -292,7 +247,7 @@ def _slip_mode(solution, k, face, params):
     velocity_box = to_box_frame_vector(box[2], solution.pusher_velocity[k])
     slip = slip_velocity(face, coordinates[face], velocity_box, twist, params)
     if slip > _SLIP_FLOOR:
-        return MODE_SLIDE_POS
+        return ContactMode.SLIDE_POS
     if slip < -_SLIP_FLOOR:
-        return MODE_SLIDE_NEG
-    return MODE_STICK
+        return ContactMode.SLIDE_NEG
+    return ContactMode.STICK
