@@ -21,7 +21,7 @@ from pusher_sim.simulation import DONE, NextageSimulation
 from shared_autonomy_planner.push_execution import arm_motion_for_push, ArmMotionSettings
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
-from shared_autonomy_planner.trajectories import push_motion_of
+from shared_autonomy_planner.trajectories import PushTrajectory
 
 REST_SPEED = 1e-4        # m/s and rad/s: the box counts as at rest below this
 SETTLE_S = 0.5           # s simulated after the trajectory ends (the box may still slide)
@@ -80,9 +80,10 @@ def arm_trajectory_of(motion, start_time=0.0) -> ArmTrajectory:
 
 def arm_motion_of_plan(kinematics, plan, current_positions=None,
                        settings=DEFAULT_MOTION):
-    """The planner's ``ArmMotion`` for a ``PushPlan`` (or anything ``push_motion_of`` takes),
-    from ``current_positions`` (default: home)."""
-    return arm_motion_for_push(kinematics, push_motion_of(plan),
+    """The planner's ``ArmMotion`` for a ``PushPlan`` (or a ``PushTrajectory``), from
+    ``current_positions`` (default: home)."""
+    push = plan if isinstance(plan, PushTrajectory) else plan.trajectory
+    return arm_motion_for_push(kinematics, push,
                                dict(current_positions or kinematics.home_positions), settings)
 
 
