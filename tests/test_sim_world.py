@@ -14,6 +14,7 @@ from pusher_sim.world_grid import robustness_worlds
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.physics import push_step, PushParams
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import ContactMode
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
@@ -184,7 +185,7 @@ def test_mujoco_centred_push_at_constant_speed_moves_the_box_straight(scenario):
     moved = poses[-1] - poses[0]
     assert moved[1] < -0.10                       # pushed along -y most of the tool's way
     assert abs(moved[0]) < 0.002 and abs(moved[2]) < 0.01
-    assert step.in_contact and step.face == 1 and step.mode == 'stick'
+    assert step.in_contact and step.face == 1 and step.mode == ContactMode.STICK
     assert world.problems == 0
 
 
