@@ -23,6 +23,8 @@ from machine import machine_description
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments import push as study
+from shared_autonomy_planner.experiments.executors import LocalExecutor
+from shared_autonomy_planner.experiments.runner import run_study
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
     read_joy_session,
@@ -30,7 +32,7 @@ from shared_autonomy_planner.heuristics.joystick import (
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
-from shared_autonomy_planner.problems.pushing.settings import PushSettings, SolverSettings
+from shared_autonomy_planner.problems.pushing.settings import PushSettings, TimeLimitSettings
 
 REPO = Path(__file__).resolve().parents[1]
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
@@ -82,7 +84,7 @@ def fig4_block():
 
 def c5_scan(limit_s):
     """C5 (bonmin) and C4 at growing horizons on a straight push and on fig4."""
-    settings = PushSettings(solver=SolverSettings(bonmin_time_limit_s=limit_s))
+    settings = PushSettings(time_limits=TimeLimitSettings(c5=limit_s))
     rows = []
     scenes = (('straight', load_push_scenario(STRAIGHT), (3, 4, 5, 6, 8)),
               ('fig4_channel', load_push_scenario(FIG4), (6, 10)))
@@ -118,20 +120,28 @@ def random_block(trials, jobs, c1_trials, c5_trials, limit_s):
                            c5_trials=c5_trials, c5_knots=None, settings=None)
     settings_path = out / 'bench_settings.yaml'
     out.mkdir(parents=True, exist_ok=True)
-    settings_path.write_text(f'solver: {{bonmin_time_limit_s: {limit_s}}}\n')
+    settings_path.write_text(f'time_limits: {{c5: {limit_s}}}\n')
     args.settings = settings_path
-    study.run(args)
+    _run(args)
     summary = json.loads((out / 'summary.json').read_text())
     if c1_trials:
         c1_out = out / 'c1'
-        study.run(SimpleNamespace(trials=c1_trials, seed=0, out=c1_out, jobs=jobs,
-                                  conditions='C1', c5_trials=0, c5_knots=None,
-                                  settings=None))
+        _run(SimpleNamespace(trials=c1_trials, seed=0, out=c1_out, jobs=jobs,
+                             conditions='C1', c5_trials=0, c5_knots=None, settings=None))
         summary.update(json.loads((c1_out / 'summary.json').read_text()))
         from shared_autonomy_planner.plots.push import plot_iterations
         plot_iterations(summary, out / 'iterations.png',
                         title=f'Pushing, {trials} random scenes (C1: first {c1_trials})')
     return summary
+
+
+def _run(args):
+    """The study ``sa-experiment push`` runs with these options, in a fresh directory."""
+    for name in ('trials.jsonl', 'plans.jsonl', 'study.json'):
+        (Path(args.out) / name).unlink(missing_ok=True)
+    args = SimpleNamespace(time_limit=None, **vars(args))
+    run_study(study, study.new_manifest(args), Path(args.out), LocalExecutor(args.jobs),
+              progress=True)
 
 
 def main(argv=None):

@@ -45,3 +45,7 @@ world:
 operator:
   waypoints: 3
   noise_std: 0.02
+time_limits:            # wall-clock limit of one solve per condition, s (0: none)
+  c1: 60.0
+  c2: 60.0
+  c3: 60.0

@@ -29,7 +29,6 @@ solver:
   warm_bound_push: 1.0e-4
   free_warm_start_point: true    # free modes from a seed: IPOPT warm_start_init_point
   warm_mult_bound_push: 1.0e-2   # its floor of the bound multipliers
-  bonmin_time_limit_s: 60.0      # C5; bonmin checks it between nodes, so runs overshoot it
   bonmin_algorithm: B-BB
   bonmin_node_max_iter: 500
 check:
@@ -48,3 +47,9 @@ study:
   goal_y: [-0.10, -0.03]
   gap_width: [0.13, 0.16]        # m of free width between the walls
   c5_knots: 8
+time_limits:                     # wall-clock limit of one solve per condition, s (0: none)
+  c1: 300.0
+  c2: 120.0
+  c3: 120.0
+  c4: 120.0
+  c5: 60.0                       # bonmin checks it between nodes; a study kills overruns

@@ -4,6 +4,7 @@ import json
 import subprocess
 
 import numpy as np
+import pytest
 from ros_helpers import installed_executable
 
 from shared_autonomy_planner.problems.navigation.config import OperatorSettings, WorldSettings
@@ -61,6 +62,7 @@ def test_line_fit_recovers_a_known_line():
     assert abs(fit['m'] - 1.5) < 1e-9 and abs(fit['c'] - 20) < 1e-9 and fit['rho'] < 1e-9
 
 
+@pytest.mark.timeout(900)   # two studies of 12 solves each on a loaded machine
 def test_sa_experiment_nav_writes_trials_summary_and_figure(child_env, tmp_path):
     outputs = {}
     for jobs in (1, 2):
@@ -69,7 +71,7 @@ def test_sa_experiment_nav_writes_trials_summary_and_figure(child_env, tmp_path)
             [SA_EXPERIMENT, 'nav', '--trials', '4', '--seed', '5', '--out', str(out),
              '--jobs', str(jobs)], capture_output=True, text=True, env=child_env, timeout=600)
         assert result.returncode == 0, result.stderr
-        assert '4/4' in result.stderr   # the progress bar
+        assert '12/12' in result.stderr   # the progress bar: one tick per solve
         outputs[jobs] = out
     out = outputs[1]
     rows = [json.loads(line) for line in (out / 'trials.jsonl').read_text().splitlines()]

@@ -36,7 +36,7 @@ from shared_autonomy_planner.problems.pushing.settings import (
     CheckSettings,
     load_push_settings,
     PushSettings,
-    SolverSettings,
+    TimeLimitSettings,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -252,7 +252,7 @@ def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
 
 def test_c5_is_solved_by_bonmin_and_reports_honestly_under_its_time_limit():
     scenario = load_push_scenario({**STRAIGHT, 'horizon': {'knots': 3, 'duration': 1.5}})
-    settings = PushSettings(solver=SolverSettings(bonmin_time_limit_s=5.0))
+    settings = PushSettings(time_limits=TimeLimitSettings(c5=5.0))
     plan = plan_push(scenario, None, condition_from_name('C5'), settings=settings)
     assert plan.stats.solver == 'bonmin'
     assert plan.success == (plan.stats.converged and plan.check.passed)

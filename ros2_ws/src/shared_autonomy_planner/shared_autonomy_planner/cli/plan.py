@@ -1,13 +1,17 @@
 """``sa-plan``: solve one scenario under one condition and report it.
 
 Exit codes: 0 solved (solver converged and the independent check passed), 1 the solver
-or the check failed, 2 bad input (one line on stderr saying what was wrong).
+or the check failed or the solve reached its time limit, 2 bad input (one line on stderr
+saying what was wrong). The solve runs in a solve process (experiments.executors) that is
+stopped at its wall-clock limit (``--time-limit``, or the task's default for the
+condition); the pushing solver also gets the limit as its own.
 """
 
 import argparse
 from dataclasses import dataclass
 import importlib
 import json
+import math
 from pathlib import Path
 import sys
 
@@ -32,6 +36,7 @@ class PlanOptions:
     paper_settings: bool      # the settings that reproduce the paper, not our defaults
     session: Path | None      # pushing: operator session overriding the scenario's
     plot: Path | None         # write a PNG of the plan here
+    time_limit_s: float | None = None   # wall-clock limit, s (0: none; None: the default)
 
 
 def build_parser():
@@ -55,8 +60,67 @@ def build_parser():
     parser.add_argument('--session', type=Path, default=None,
                         help='pushing: operator session (rosbag2 or demonstration file)')
     parser.add_argument('--plot', type=Path, default=None, help='write a PNG of the plan')
+    parser.add_argument('--time-limit', type=_seconds, default=None, metavar='S',
+                        help='wall-clock limit of the solve, s (0: none; default: the '
+                        "task settings' time_limits for the condition)")
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     return parser
+
+
+def _seconds(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected seconds, got {text}') from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f'expected non-negative seconds, got {text}')
+    return value
+
+
+def time_limit_of(options, task):
+    """The wall-clock limit of a solve: ``--time-limit``, else the task's default."""
+    if options.time_limit_s is not None:
+        return options.time_limit_s
+    if task == 'pushing':
+        from shared_autonomy_planner.problems.pushing.settings import PushSettings
+        return PushSettings().time_limits.for_condition(options.condition)
+    from shared_autonomy_planner.problems.navigation.config import NavigationConfig
+    return NavigationConfig().time_limits.for_condition(options.condition)
+
+
+def plan_in_process(options):
+    """``plan_scenario`` for a solve process: the result, or the input error's text."""
+    try:
+        return {'result': plan_scenario(options)}
+    except InputError as error:
+        return {'input_error': str(error)}
+
+
+def plan_limited(options):
+    """Solve in a solve process stopped at the time limit; InputError for bad input."""
+    from shared_autonomy_planner.experiments.executors import Call, SolveProcess
+
+    document = load_yaml_mapping(options.scenario_path)
+    task = document.get('task')
+    if task not in TASK_PLANNERS:
+        raise ScenarioError(f'{options.scenario_path}: task must be one of '
+                            f'{", ".join(TASK_PLANNERS)}, got {task!r}')
+    limit = time_limit_of(options, task)
+    process = SolveProcess()
+    try:
+        outcome = process.run(Call(__name__, 'plan_in_process', options, limit))
+    finally:
+        process.close()
+    if not outcome.ok:
+        return {'task': task, 'condition': options.condition.name,
+                'solver': options.solver, 'success': False,
+                'solver_status': 'stopped at the time limit' if outcome.timed_out
+                else 'error', 'iterations': None, 'solve_time_s': outcome.elapsed_s,
+                'cost': None, 'failure_reason': 'time_limit' if outcome.timed_out
+                else f'error: {outcome.error}', 'time_limit_s': limit}
+    if 'input_error' in outcome.result:
+        raise InputError(outcome.result['input_error'])
+    return {**outcome.result['result'], 'time_limit_s': limit}
 
 
 def plan_scenario(options):
@@ -85,8 +149,9 @@ def main(argv=None):
                                         regularise=args.regularise, modes=args.modes)
         options = PlanOptions(
             scenario_path=args.scenario, condition=condition, solver=args.solver,
-            paper_settings=args.paper_settings, session=args.session, plot=args.plot)
-        result = plan_scenario(options)
+            paper_settings=args.paper_settings, session=args.session, plot=args.plot,
+            time_limit_s=args.time_limit)
+        result = plan_limited(options)
     except InputError as error:
         print(f'sa-plan: {error}', file=sys.stderr)
         return 2

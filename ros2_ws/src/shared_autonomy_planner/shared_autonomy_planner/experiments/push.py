@@ -3,25 +3,33 @@
 Each trial draws a scene (box start, goal, gap between the two L-shaped walls) from the
 trial's own seed, records a session with the scripted operator, turns it into a
 demonstration through the joystick heuristic model, and plans under every requested
-condition. C5 (bonmin) runs at a shorter horizon, with C4 at that same horizon beside it
-for the wall-time ratio. Same ``--seed``, same scenes and sessions.
+condition, one solve at a time (experiments.runner). C5 (bonmin) runs at a shorter
+horizon, with C4 at that same horizon beside it for the wall-time ratio. Same
+``--seed``, same scenes and sessions.
 """
 
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import asdict, replace
+import functools
 import json
 from pathlib import Path
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.experiments.executors import Call
+from shared_autonomy_planner.experiments.runner import read_jsonl, row_key
 from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
-from shared_autonomy_planner.problems.pushing.settings import load_push_settings, PushSettings
+from shared_autonomy_planner.problems.pushing.settings import (
+    load_push_settings,
+    PushSettings,
+)
+from shared_autonomy_planner.settings_io import settings_from_mapping
 
 # study condition name -> (preset, switch overrides); the extra combinations of issue 5
 STUDY_CONDITIONS = {
@@ -33,7 +41,9 @@ STUDY_CONDITIONS = {
     'C1+fixed': ('C1', {'modes': 'fixed'}),
     'C5': ('C5', {}),
 }
-DEFAULT_CONDITIONS = 'C1,C2,C3,C4,C4+reg,C1+fixed,C5'
+# human-seeded: seconds to a minute a solve; C1, C1+fixed, C5 take minutes up to their limits
+DEFAULT_CONDITIONS = 'C2,C3,C4'
+FIGURE_SCENES = 6        # trials drawn in trajectories.png
 WALL_RADIUS = 0.01       # m
 WALL_SPACING = 0.015     # m
 WALL_X = 0.48            # m, mouth of the channel
@@ -41,10 +51,12 @@ CHANNEL_END_X = 0.58     # m
 
 
 def add_arguments(parser):
-    parser.add_argument('--conditions', default=DEFAULT_CONDITIONS,
-                        help=f'comma-separated, of {", ".join(STUDY_CONDITIONS)}')
-    parser.add_argument('--c5-trials', type=int, default=5,
-                        help='run C5 (bonmin, slow) on the first N trials only')
+    parser.add_argument('--conditions', default=None,
+                        help=f'comma-separated, of {", ".join(STUDY_CONDITIONS)} (default '
+                        f'{DEFAULT_CONDITIONS}: 3 scenes take minutes; C1, C1+fixed and C5 '
+                        'take minutes per solve, up to their time limits)')
+    parser.add_argument('--c5-trials', type=int, default=None,
+                        help='run C5 (bonmin, slow) on the first N trials only (default 5)')
     parser.add_argument('--c5-knots', type=int, default=None,
                         help='horizon of the C5 runs (default: study.c5_knots)')
     parser.add_argument('--settings', type=Path, default=None,
@@ -78,43 +90,71 @@ def random_scene(rng, study, name):
     }
 
 
-def run_trial(job):
-    """One scene, every condition; rows for trials.jsonl and the plans for figures."""
-    trial, seed, conditions, settings, c5_trials, c5_knots = job
+@functools.lru_cache(maxsize=8)
+def _scene(seed, trial, study):
+    """Scenario and scripted-operator demonstration of one trial (cached per process)."""
     rng = np.random.default_rng([seed, trial])
-    scenario = load_push_scenario(random_scene(rng, settings.study, f'scene{trial:03d}'))
+    scenario = load_push_scenario(random_scene(rng, study, f'scene{trial:03d}'))
     samples, _ = ScriptedOperator(scenario, seed=int(rng.integers(1 << 31))).record()
-    demonstration = demonstration_from_joy_samples(samples, scenario)
-    rows, plans = [], {}
+    return scenario, demonstration_from_joy_samples(samples, scenario)
+
+
+def _scene_only(seed, trial, study):
+    """The scenario of one trial without its session (what a row needs when it has no plan)."""
+    rng = np.random.default_rng([seed, trial])
+    return load_push_scenario(random_scene(rng, study, f'scene{trial:03d}'))
+
+
+def _preset(name):
+    """Preset and switch overrides of the study condition ``name``."""
+    return STUDY_CONDITIONS['C4' if name.startswith('C4@') else name]
+
+
+def _run_of(name, scenario, c5_knots):
+    """Condition and scenario of the study condition ``name`` (``C4@K``: C4 at K knots)."""
+    preset, switches = _preset(name)
+    if name == 'C5' or name.startswith('C4@'):
+        scenario = replace(scenario, horizon=Horizon(c5_knots, scenario.horizon.duration))
+    return condition_from_name(preset, **switches), scenario
+
+
+def solve(job):
+    """One solve of the study, in a solve process: its row and (figure scenes) its plan."""
+    settings = job['settings']
+    scenario, demonstration = _scene(job['seed'], job['trial'], settings.study)
+    condition, run_scenario = _run_of(job['condition'], scenario, job['c5_knots'])
+    started = time.perf_counter()
+    plan = plan_push(run_scenario, demonstration, condition, settings=settings,
+                     time_limit_s=job['time_limit_s'])
+    wall = time.perf_counter() - started
+    row = _row(job, scenario, run_scenario.horizon.knots)
+    row.update({
+        'success': plan.success, 'converged': plan.stats.converged,
+        'failure_reason': plan.failure_reason, 'solver_status': plan.stats.status,
+        'iterations': plan.stats.iterations, 'solve_time_s': plan.stats.solve_time_s,
+        'wall_time_s': wall, 'cost': plan.stats.cost, 'faces': _face_sequence(plan.face),
+        'demo_faces': _face_sequence(demonstration.resampled(61).face),
+        'goal_position_error': plan.check.value('goal_position_error'),
+    })
+    drawn = None
+    if job['figure']:
+        drawn = {'trial': job['trial'], 'condition': job['condition'],
+                 'success': plan.success, 'iterations': plan.stats.iterations,
+                 'box_pose': plan.box_pose.tolist(), 'pusher_xy': plan.pusher_xy.tolist(),
+                 'mode': plan.mode.tolist(), 'face': plan.face.tolist()}
+    return {'row': row, 'plan': drawn}
+
+
+def _row(job, scenario, knots):
+    """The fields of a row that do not depend on the solve."""
     travel = float(np.linalg.norm(np.subtract(scenario.goal.pose[:2],
                                               scenario.box.start[:2])))
-    for name in conditions:
-        runs = [(name, scenario)]
-        if name == 'C5':
-            if trial >= c5_trials:
-                continue
-            short = replace(scenario, horizon=Horizon(c5_knots, scenario.horizon.duration))
-            runs = [('C5', short), (f'C4@{c5_knots}', short)]
-        for run_name, run_scenario in runs:
-            preset, switches = STUDY_CONDITIONS['C4' if run_name.startswith('C4@')
-                                                else run_name]
-            condition = condition_from_name(preset, **switches)
-            started = time.perf_counter()
-            plan = plan_push(run_scenario, demonstration, condition, settings=settings)
-            wall = time.perf_counter() - started
-            rows.append({
-                'trial': trial, 'seed': seed, 'condition': run_name,
-                'knots': run_scenario.horizon.knots, 'success': plan.success,
-                'converged': plan.stats.converged, 'failure_reason': plan.failure_reason,
-                'solver_status': plan.stats.status, 'iterations': plan.stats.iterations,
-                'solve_time_s': plan.stats.solve_time_s, 'wall_time_s': wall,
-                'cost': plan.stats.cost, 'travel_m': travel,
-                'gap_m': _gap(scenario), 'faces': _face_sequence(plan.face),
-                'demo_faces': _face_sequence(demonstration.resampled(61).face),
-                'goal_position_error': plan.check.value('goal_position_error'),
-            })
-            plans[run_name] = plan
-    return scenario, rows, plans
+    return {'trial': job['trial'], 'seed': job['seed'], 'condition': job['condition'],
+            'knots': knots, 'time_limit_s': job['time_limit_s'], 'success': False,
+            'converged': False, 'failure_reason': None, 'solver_status': None,
+            'iterations': -1, 'solve_time_s': None, 'wall_time_s': None, 'cost': None,
+            'travel_m': travel, 'gap_m': _gap(scenario), 'faces': [], 'demo_faces': None,
+            'goal_position_error': None}
 
 
 def _gap(scenario):
@@ -137,11 +177,14 @@ def summarise(rows):
     names = list(dict.fromkeys(row['condition'] for row in rows))
     for name in names:
         selected = [row for row in rows if row['condition'] == name]
-        iterations = np.array([row['iterations'] for row in selected], dtype=float)
+        # a solve stopped at its limit has no iteration count (-1)
+        counted = [row for row in selected if row['iterations'] >= 0] or \
+            [{**row, 'iterations': 0} for row in selected]
+        iterations = np.array([row['iterations'] for row in counted], dtype=float)
         times = np.array([row['solve_time_s'] for row in selected])
-        travel = np.array([row['travel_m'] for row in selected])
+        travel = np.array([row['travel_m'] for row in counted])
         fit = {'m': None, 'c': None, 'rho': None}
-        if len(selected) >= 2 and np.ptp(travel) > 0:
+        if len(counted) >= 2 and np.ptp(travel) > 0:
             slope, intercept = np.polyfit(travel, iterations, 1)
             residual = iterations - (slope * travel + intercept)
             fit = {'m': float(slope), 'c': float(intercept), 'rho': float(residual @ residual)}
@@ -155,6 +198,7 @@ def summarise(rows):
             'median_solve_time_s': float(np.median(times)),
             'max_solve_time_s': float(np.max(times)),
             'fit_iterations_vs_travel_m': fit,
+            'time_limited': sum(row.get('failure_reason') == 'time_limit' for row in selected),
         }
     c4_short = next((name for name in names if name.startswith('C4@')), None)
     if 'C5' in summary and c4_short:
@@ -168,48 +212,113 @@ def summarise(rows):
     return summary
 
 
-def run(args):
+def study_settings(manifest):
+    """The PushSettings a manifest records."""
+    return settings_from_mapping(manifest['settings'], PushSettings(), 'study.json settings')
+
+
+def figure_condition(conditions):
+    return 'C4' if 'C4' in conditions else conditions[0]
+
+
+def calls(manifest):
+    """Every solve of the study, in study order: ``[((trial, condition), Call)]``."""
+    settings = study_settings(manifest)
+    conditions = manifest['conditions']
+    drawn = figure_condition(conditions)
+    work = []
+    for trial in range(manifest['trials']):
+        for name in conditions:
+            names = [name]
+            if name == 'C5':
+                if trial >= manifest['c5_trials']:
+                    continue
+                names = ['C5', f'C4@{manifest["c5_knots"]}']
+            for run_name in names:
+                preset, switches = _preset(run_name)
+                condition = condition_from_name(preset, **switches)
+                limit = manifest['time_limit_s']
+                if limit is None:
+                    limit = settings.time_limits.for_condition(condition)
+                job = {'seed': manifest['seed'], 'trial': trial, 'condition': run_name,
+                       'c5_knots': manifest['c5_knots'], 'settings': settings,
+                       'time_limit_s': float(limit),
+                       'figure': trial < FIGURE_SCENES and run_name == drawn}
+                work.append(((trial, run_name), Call(__name__, 'solve', job, float(limit))))
+    return work
+
+
+def record(manifest, key, outcome):
+    """The row (and side records) of a finished, stopped or failed solve."""
+    if outcome.ok:
+        result = outcome.result
+        return result['row'], ({'plans.jsonl': result['plan']} if result['plan'] else {})
+    trial, name = key
+    settings = study_settings(manifest)
+    scenario = _scene_only(manifest['seed'], trial, settings.study)
+    knots = manifest['c5_knots'] if name == 'C5' or name.startswith('C4@') \
+        else scenario.horizon.knots
+    limit = next(call.time_limit_s for k, call in calls(manifest) if k == key)
+    row = _row({'trial': trial, 'seed': manifest['seed'], 'condition': name,
+                'time_limit_s': limit}, scenario, knots)
+    row.update({'solve_time_s': outcome.elapsed_s, 'wall_time_s': outcome.elapsed_s})
+    if outcome.timed_out:
+        row.update({'failure_reason': 'time_limit',
+                    'solver_status': 'stopped by the study at its time limit'})
+    else:
+        row.update({'failure_reason': f'error: {outcome.error}', 'solver_status': 'error'})
+    return row, {}
+
+
+def write_outputs(directory, manifest, rows):
+    """summary.json, trajectories.png and iterations.png from the rows there are."""
+    directory = Path(directory)
+    summary = summarise(rows)
+    (directory / 'summary.json').write_text(json.dumps(summary, indent=2))
+    if not rows:
+        return
+    from shared_autonomy_planner.plots.push import plot_iterations, plot_study_trajectories
+    settings = study_settings(manifest)
+    drawn = {}
+    for item in read_jsonl(directory / 'plans.jsonl'):
+        drawn.setdefault(row_key(item), item)
+    scenes = []
+    for key in sorted(drawn)[:FIGURE_SCENES]:
+        item = drawn[key]
+        plan = SimpleNamespace(
+            success=item['success'], stats=SimpleNamespace(iterations=item['iterations']),
+            **{name: np.array(item[name]) for name in ('box_pose', 'pusher_xy', 'mode',
+                                                       'face')})
+        scenes.append((_scene_only(manifest['seed'], key[0], settings.study), key[1], plan))
+    if scenes:
+        plot_study_trajectories(scenes, directory / 'trajectories.png')
+    trials = len({row['trial'] for row in rows})
+    if not any(entry['median_iterations'] > 0 for entry in summary.values()):
+        return   # no condition with an iteration count (all C5, or all stopped at the limit)
+    plot_iterations(summary, directory / 'iterations.png',
+                    title=f'Pushing, {trials} random scenes (seed {manifest["seed"]})')
+
+
+def new_manifest(args):
+    """What ``sa-experiment push`` with ``args`` is asked to run."""
     settings = load_push_settings(args.settings) if args.settings else PushSettings()
-    conditions = [name.strip() for name in args.conditions.split(',') if name.strip()]
+    conditions = [name.strip() for name in (args.conditions or DEFAULT_CONDITIONS).split(',')
+                  if name.strip()]
     unknown = [name for name in conditions if name not in STUDY_CONDITIONS]
     if unknown:
         raise InputError(f'unknown study conditions {unknown}; known: '
                          f'{", ".join(STUDY_CONDITIONS)}')
+    if not conditions:
+        raise InputError('--conditions: give at least one condition')
     c5_knots = args.c5_knots or settings.study.c5_knots
     if c5_knots < 2:
         raise InputError(f'--c5-knots must be at least 2, got {c5_knots}')
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = [(trial, args.seed, conditions, settings, args.c5_trials, c5_knots)
-            for trial in range(args.trials)]
-    from tqdm import tqdm
+    c5_trials = 5 if args.c5_trials is None else args.c5_trials
+    if c5_trials < 0:
+        raise InputError(f'--c5-trials must be non-negative, got {c5_trials}')
+    return {'study': 'push', 'seed': args.seed, 'trials': args.trials,
+            'conditions': conditions, 'c5_trials': c5_trials, 'c5_knots': c5_knots,
+            'time_limit_s': args.time_limit, 'settings': asdict(settings)}
 
-    rows, figure_scenes = [], []
-    with (out / 'trials.jsonl').open('w') as trials_file:
-        results = _results(jobs, args.jobs)
-        for scenario, trial_rows, plans in tqdm(results, total=len(jobs), desc='push trials',
-                                                unit='scene'):
-            for row in trial_rows:
-                trials_file.write(json.dumps(row) + '\n')
-            trials_file.flush()
-            rows.extend(trial_rows)
-            if len(figure_scenes) < 6:
-                name = 'C4' if 'C4' in plans else next(iter(plans), None)
-                if name is not None:
-                    figure_scenes.append((scenario, name, plans[name]))
-    summary = summarise(rows)
-    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
-    from shared_autonomy_planner.plots.push import plot_iterations, plot_study_trajectories
-    if figure_scenes:
-        plot_study_trajectories(figure_scenes, out / 'trajectories.png')
-    plot_iterations(summary, out / 'iterations.png',
-                    title=f'Pushing, {args.trials} random scenes (seed {args.seed})')
-    return 0
-
-
-def _results(jobs, workers):
-    if workers <= 1:
-        yield from map(run_trial, jobs)
-        return
-    with ProcessPoolExecutor(max_workers=workers) as executor:
-        yield from executor.map(run_trial, jobs)
+# options that a resumed study takes from its study.json
+RECORDED_OPTIONS = ('conditions', 'c5_trials', 'c5_knots', 'settings')

@@ -93,6 +93,23 @@ class OperatorSettings:
 
 
 @dataclass(frozen=True)
+class TimeLimitSettings:
+    """Wall-clock limit of one solve per condition, s (0: none); a study stops a solve
+    that overruns it (experiments.executors)."""
+
+    c1: float = 60.0
+    c2: float = 60.0
+    c3: float = 60.0
+
+    def for_condition(self, condition) -> float:
+        """The limit of ``condition`` (conditions.Condition): C1's for a straight-line
+        seed, C3's with the regulariser, C2's otherwise."""
+        if condition.seed.value == 'straight':
+            return self.c1
+        return self.c3 if condition.regularise else self.c2
+
+
+@dataclass(frozen=True)
 class NavigationConfig:
     problem: ProblemSettings = field(default_factory=ProblemSettings)
     solver: SolverSettings = field(default_factory=SolverSettings)
@@ -100,6 +117,7 @@ class NavigationConfig:
     verify: VerifySettings = field(default_factory=VerifySettings)
     world: WorldSettings = field(default_factory=WorldSettings)
     operator: OperatorSettings = field(default_factory=OperatorSettings)
+    time_limits: TimeLimitSettings = field(default_factory=TimeLimitSettings)
 
 
 _CHOICES = {

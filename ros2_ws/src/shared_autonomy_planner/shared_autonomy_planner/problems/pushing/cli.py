@@ -84,7 +84,8 @@ def plan(document, options):
     demonstration = None
     if needs_human or options.session is not None:
         demonstration = load_operator_demonstration(scenario, options.session)
-    result = plan_push(scenario, demonstration, condition, solver=options.solver)
+    result = plan_push(scenario, demonstration, condition, solver=options.solver,
+                       time_limit_s=getattr(options, 'time_limit_s', None))
     if options.plot is not None:
         from shared_autonomy_planner.plots.push import plot_plan
         plot_plan(scenario, result, demonstration, options.plot)

@@ -35,7 +35,7 @@ or the pusher, the NLP is solved again (warm) with the new choice.
 """
 
 import contextlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import os
 import sys
 import time
@@ -319,22 +319,25 @@ class PushNlp:
 
     # --- solving ----------------------------------------------------------------------
 
-    def _solver(self, start):
+    def _solver(self, start, time_limit_s=0.0):
         """The solver for a start: 'cold' (straight seed), 'seed' (a human seed, no
-        multipliers) or 'step' (a homotopy or wall step from the previous solution)."""
-        key = start
+        multipliers) or 'step' (a homotopy or wall step from the previous solution), with
+        the solver's own wall-clock limit (0: none)."""
+        key = (start, time_limit_s)
         if key not in self._solvers:
-            options = self._options(start)
+            options = self._options(start, time_limit_s)
             plugin = 'bonmin' if self.shape.modes == 'binary' else 'ipopt'
             self._solvers[key] = ca.nlpsol(f'push_{self.shape.modes}', plugin, self._nlp,
                                            options)
         return self._solvers[key]
 
-    def _options(self, start):
+    def _options(self, start, time_limit_s=0.0):
         solver = self.settings.solver
         if self.shape.modes == 'binary':
+            # bonmin checks time_limit between nodes only; a node's own IPOPT wall limit
+            # would make bonmin prune the node as infeasible, so the caller enforces the rest
             return {'discrete': self.layout.discrete, 'print_time': False,
-                    'bonmin': {'print_level': 0, 'time_limit': solver.bonmin_time_limit_s,
+                    'bonmin': {'print_level': 0, 'time_limit': time_limit_s or 1e10,
                                'algorithm': solver.bonmin_algorithm,
                                'bb_log_level': 0, 'nlp_log_level': 0, 'lp_log_level': 0,
                                'tol': solver.ipopt_tol, 'max_iter': solver.bonmin_node_max_iter,
@@ -342,6 +345,8 @@ class PushNlp:
         ipopt = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
                  'max_iter': solver.ipopt_max_iter,
                  'obj_scaling_factor': solver.objective_scaling}
+        if time_limit_s:
+            ipopt['max_wall_time'] = time_limit_s
         if start in ('seed', 'step'):
             mu_init = solver.free_warm_mu_init if self.shape.modes == 'free' \
                 else solver.warm_mu_init
@@ -458,12 +463,15 @@ class PushNlp:
             guess[neg_slice] = max(-slip, 0.0)
         return guess
 
-    def solve(self, scenario, guess, relaxations=(0.0,), reference=None, warm=False):
+    def solve(self, scenario, guess, relaxations=(0.0,), reference=None, warm=False,
+              time_limit_s=0.0):
         """Solve from ``guess``; free modes run the homotopy over ``relaxations``.
 
         Then, while a wall circle left out of a knot's slots comes closer than
         ``wall_reselect_distance``, solve again (warm, at the last relaxation) with the
-        circles chosen around the solution.
+        circles chosen around the solution. ``time_limit_s`` (0: none) is each solver
+        call's own wall-clock limit, and no further step starts once the steps together
+        have used it (the status is then 'time_limit').
         """
         lower, upper = self.bounds(scenario)
         guess = np.clip(guess, lower, upper)
@@ -476,13 +484,16 @@ class PushNlp:
         steps = [(relaxation, 'step' if index else 'seed' if warm else 'cold')
                  for index, relaxation in enumerate(relaxations)]
         while steps:
+            if time_limit_s and per_step and total_time >= time_limit_s:
+                stats = replace(stats, converged=False, status='time_limit')
+                break
             relaxation, start = steps.pop(0)
             if per_step:    # a homotopy step: the circles nearest to the last solution
                 chosen, _ = self.wall_selection(scenario, *self._states(guess))
                 if any(set(a) != set(b) for a, b in zip(chosen, selection, strict=True)):
                     selection = chosen
                     dual_x, dual_g = None, None   # the rows now mean other circles
-            solver = self._solver(start)
+            solver = self._solver(start, time_limit_s)
             arguments = {'x0': guess, 'lbx': lower, 'ubx': upper,
                          'lbg': self.layout.row_lower, 'ubg': self.layout.row_upper,
                          'p': self.parameter_vector(scenario, relaxation, reference,

@@ -33,6 +33,9 @@ _FORCE_FLOOR = 1e-3     # model units (m/s): smaller normal forces count as no c
 _SLIP_FLOOR = 1e-4      # m/s: smaller slip counts as sticking
 
 _NLP_CACHE = {}
+# solver statuses of a solve stopped by its wall-clock limit (IPOPT, bonmin, PushNlp)
+TIME_LIMIT_STATUSES = ('Maximum_WallTime_Exceeded', 'Maximum_CpuTime_Exceeded',
+                       'LIMIT_EXCEEDED', 'time_limit')
 
 
 @dataclass(frozen=True)
@@ -63,13 +66,18 @@ class PushPlan:
                              in_contact=self.face >= 0, face=self.face, mode=self.mode)
 
 
-def plan_push(scenario, demonstration, condition, solver=None, settings=None):
+def plan_push(scenario, demonstration, condition, solver=None, settings=None,
+              time_limit_s=None):
     """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
 
     ``demonstration`` (heuristics.Demonstration, or None for conditions that use no human
     input) is resampled to the scenario's knots over the scenario's duration.
+    ``time_limit_s`` (None: the condition's ``settings.time_limits``; 0: none) goes to the
+    solver as its own wall-clock limit; a solve that reaches it fails with 'time_limit'.
     """
     settings = settings or PushSettings()
+    if time_limit_s is None:
+        time_limit_s = settings.time_limits.for_condition(condition)
     solver = _solver_name(condition, solver, settings)
     uses_human = (condition.seed == Seed.HUMAN or condition.regularise
                   or condition.modes == Modes.FIXED)
@@ -100,7 +108,7 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
             else settings.homotopy.cold_relaxations
     solution = nlp.solve(scenario, guess, relaxations=relaxations,
                          reference=reference if condition.regularise else None,
-                         warm=condition.seed == Seed.HUMAN)
+                         warm=condition.seed == Seed.HUMAN, time_limit_s=time_limit_s)
     face, mode, forces = _contact_of(solution, pattern, params, scenario)
     times = np.linspace(0.0, scenario.horizon.duration, knots + 1)
     velocity = np.vstack([solution.pusher_velocity, np.zeros((1, 2))])
@@ -112,7 +120,10 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
         check=None, iterations_per_step=solution.iterations_per_step, knots=knots)
     report = check_plan(scenario, params, _CheckView(plan), settings.check)
     failure = None
-    if not solution.stats.converged:
+    if time_limit_s and (solution.stats.status in TIME_LIMIT_STATUSES or (
+            not solution.stats.converged and solution.stats.solve_time_s >= time_limit_s)):
+        failure = 'time_limit'
+    elif not solution.stats.converged:
         failure = f'solver did not converge: {solution.stats.status}'
     elif not report.passed:
         failure = report.failure

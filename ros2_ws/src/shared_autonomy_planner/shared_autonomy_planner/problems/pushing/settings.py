@@ -7,6 +7,7 @@
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from shared_autonomy_planner.conditions import Modes, Seed
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
 from shared_autonomy_planner.settings_io import settings_from_mapping
@@ -63,9 +64,35 @@ class SolverSettings:
     # split, fig4 C2 107 / 93 iterations -> 78 / 66; README, pushing benchmark)
     free_warm_start_point: bool = True
     warm_mult_bound_push: float = 1e-2
-    bonmin_time_limit_s: float = 60.0      # C5 limit (checked between nodes), s
     bonmin_algorithm: str = 'B-BB'     # NLP-based branch and bound
     bonmin_node_max_iter: int = 500    # IPOPT iterations per branch-and-bound node
+
+
+@dataclass(frozen=True)
+class TimeLimitSettings:
+    """Wall-clock limit of one solve per condition, s (0: none).
+
+    A condition that is not a preset takes the limit of its switches: binary modes C5,
+    fixed modes C4, free modes from a straight line C1, from the human seed C3 with the
+    regulariser and C2 without. The solver gets the limit as its own (IPOPT
+    ``max_wall_time``, bonmin ``time_limit``); a study also stops a solve that overruns it.
+    """
+
+    c1: float = 300.0       # contact-implicit from a straight line: thousands of iterations
+    c2: float = 120.0
+    c3: float = 120.0
+    c4: float = 120.0
+    c5: float = 60.0        # bonmin; it checks its limit between nodes only
+
+    def for_condition(self, condition) -> float:
+        """The limit of ``condition`` (conditions.Condition), s; 0 means none."""
+        if condition.modes == Modes.BINARY:
+            return self.c5
+        if condition.modes == Modes.FIXED:
+            return self.c4
+        if condition.seed == Seed.STRAIGHT:
+            return self.c1
+        return self.c3 if condition.regularise else self.c2
 
 
 @dataclass(frozen=True)
@@ -101,6 +128,7 @@ class PushSettings:
     solver: SolverSettings = field(default_factory=SolverSettings)
     check: CheckSettings = field(default_factory=CheckSettings)
     study: StudySettings = field(default_factory=StudySettings)
+    time_limits: TimeLimitSettings = field(default_factory=TimeLimitSettings)
 
 
 # The strings a settings file may give (bonmin's algorithms: its B-* choices).
