@@ -72,6 +72,9 @@ def main(argv=None):
             if first_rows is None:
                 first_rows = rows
             run['rows_identical_to_first_run'] = rows == first_rows
+            run['fields_differing_from_first_run'] = sorted(
+                f'trial {key[0]} {key[1]}: {name}' for key in rows
+                for name in rows[key] if rows[key][name] != first_rows.get(key, {}).get(name))
             identical &= run['rows_identical_to_first_run']
             runs.append(run)
             print(f'{executor_name:>8} {workers:7d} {run["solves"]:6d} '
