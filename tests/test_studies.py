@@ -22,9 +22,11 @@ from shared_autonomy_planner.experiments.runner import read_jsonl, row_key
 
 SA_EXPERIMENT = str(installed_executable('shared_autonomy_planner', 'sa-experiment'))
 DASK = str(Path(sys.executable).with_name('dask'))
-# a limit no solve reaches even on a loaded machine: rows that do not depend on the load
+# a limit no solve reaches and worlds without RRT*'s time budget, even on a loaded
+# machine: rows that do not depend on the load
 STUDY = ['nav', '--trials', '4', '--seed', '5', '--no-plot', '--no-progress',
-         '--time-limit', '900']
+         '--time-limit', '900', '--config',
+         str(Path(__file__).parent / 'data' / 'nav_study_no_rrt_budget.yaml')]
 SOLVES = 12
 TIMING = ('solve_time_s', 'wall_time_s')
 
