@@ -28,6 +28,9 @@ _FORCE_FLOOR = 1e-3     # model units (m/s): smaller normal forces count as no c
 _SLIP_FLOOR = 1e-4      # m/s: smaller slip counts as sticking
 
 _NLP_CACHE = {}
+# solver statuses of a solve stopped by its wall-clock limit (IPOPT, bonmin, PushNlp)
+TIME_LIMIT_STATUSES = ('Maximum_WallTime_Exceeded', 'Maximum_CpuTime_Exceeded',
+                       'LIMIT_EXCEEDED', 'time_limit')
 
 
 @dataclass(frozen=True)
@@ -49,15 +52,20 @@ class PushPlan:
         return float(self.trajectory.times[1] - self.trajectory.times[0])
 
 
-def plan_push(scenario, demonstration, condition, solver=None, settings=None) -> PushPlan:
+def plan_push(scenario, demonstration, condition, solver=None, settings=None,
+              time_limit_s=None) -> PushPlan:
     """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
 
     ``demonstration`` (a ``PushTrajectory``, or None for conditions that use no human
     input) is resampled to the scenario's knots over the scenario's duration. A plan that
     did not converge or failed the check comes back with ``success`` false and the reason;
     ``SolveError`` (with the stats) only when the solver returned no finite values.
+    ``time_limit_s`` (None: the condition's ``settings.time_limits``; 0: none) goes to the
+    solver as its own wall-clock limit; a solve that reaches it fails with 'time_limit'.
     """
     settings = settings or PushSettings()
+    if time_limit_s is None:
+        time_limit_s = settings.time_limits.for_condition(condition)
     solver = _solver_name(condition, solver, settings)
     uses_human = (condition.seed == Seed.HUMAN or condition.regularise
                   or condition.modes == Modes.FIXED)
@@ -88,7 +96,7 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None) ->
             else settings.homotopy.cold_relaxations
     solution = nlp.solve(scenario, guess, relaxations=relaxations,
                          reference=reference if condition.regularise else None,
-                         warm=condition.seed == Seed.HUMAN)
+                         warm=condition.seed == Seed.HUMAN, time_limit_s=time_limit_s)
     face, mode, forces = _contact_of(solution, pattern, params, scenario)
     if not all(np.all(np.isfinite(values)) for values in (
             solution.pusher_xy, solution.box_pose, solution.pusher_velocity, forces)):
@@ -100,7 +108,10 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None) ->
         pusher_velocity=solution.pusher_velocity, face=face, mode=mode, forces=forces)
     report = check_plan(scenario, params, trajectory, settings.check)
     failure = None
-    if not solution.stats.converged:
+    if time_limit_s and (solution.stats.status in TIME_LIMIT_STATUSES or (
+            not solution.stats.converged and solution.stats.solve_time_s >= time_limit_s)):
+        failure = 'time_limit'
+    elif not solution.stats.converged:
         failure = f'solver did not converge: {solution.stats.status}'
     elif not report.passed:
         failure = report.failure
