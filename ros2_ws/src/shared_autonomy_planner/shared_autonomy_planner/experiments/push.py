@@ -133,7 +133,8 @@ def solve(job):
         'success': plan.success, 'converged': plan.stats.converged,
         'failure_reason': plan.failure_reason, 'solver_status': plan.stats.status,
         'iterations': plan.stats.iterations, 'solve_time_s': plan.stats.solve_time_s,
-        'wall_time_s': wall, 'cost': plan.stats.cost, 'faces': _face_sequence(plan.trajectory.face),
+        'wall_time_s': wall, 'cost': plan.stats.cost,
+        'faces': _face_sequence(plan.trajectory.face),
         'demo_faces': _face_sequence(demonstration.resampled(61).face),
         'goal_position_error': plan.check.value('goal_position_error'),
     })
@@ -287,10 +288,12 @@ def write_outputs(directory, manifest, rows):
     scenes = []
     for key in sorted(drawn)[:FIGURE_SCENES]:
         item = drawn[key]
+        # what draw_trajectory reads of a plan's PushTrajectory, as plans.jsonl keeps it
+        drawn_trajectory = SimpleNamespace(**{name: np.array(item[name]) for name in (
+            'box_pose', 'pusher_xy', 'mode', 'face')})
         plan = SimpleNamespace(
             success=item['success'], stats=SimpleNamespace(iterations=item['iterations']),
-            **{name: np.array(item[name]) for name in ('box_pose', 'pusher_xy', 'mode',
-                                                       'face')})
+            trajectory=drawn_trajectory)
         scenes.append((_scene_only(manifest['seed'], key[0], settings.study), key[1], plan))
     if scenes:
         plot_study_trajectories(scenes, directory / 'trajectories.png')
