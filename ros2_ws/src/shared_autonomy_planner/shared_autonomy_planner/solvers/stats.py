@@ -21,11 +21,13 @@ class SolverStats:
     solve_time_s: float    # wall time of the solve call, seconds
     cost: float            # objective value at the returned point
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
+        """The fields as a plain dict (the JSON form)."""
         return asdict(self)
 
 
-def stats_from_casadi(solver_name, casadi_stats, cost, wall_time_s):
+def stats_from_casadi(solver_name: str, casadi_stats: dict, cost: float,
+                      wall_time_s: float) -> 'SolverStats':
     """Build ``SolverStats`` from ``casadi.Function.stats()`` of an nlpsol or qpsol."""
     status = str(casadi_stats.get('return_status', casadi_stats.get('status', 'unknown')))
     converged = bool(casadi_stats.get('success', False)) or status in _CONVERGED_STATUSES
@@ -44,3 +46,13 @@ def stats_from_casadi(solver_name, casadi_stats, cost, wall_time_s):
         solve_time_s=float(wall_time_s),
         cost=cost,
     )
+
+
+def readable_status(casadi_stats: dict) -> dict:
+    """The stats with an integer return code (fatrop) named by CasADi's unified status."""
+    casadi_stats = dict(casadi_stats)
+    code = casadi_stats.get('return_status')
+    if not isinstance(code, str):
+        unified = casadi_stats.get('unified_return_status', 'unknown')
+        casadi_stats['return_status'] = f'{unified} (code {code})'
+    return casadi_stats

@@ -1,0 +1,107 @@
+"""The problem builder: declare once, build per solver and ordering, solve many times."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from shared_autonomy_planner.solvers.problem import ProblemBuilder, ProblemError, SolverChoice
+
+STAGES = 12
+
+
+def _declare(implicit):
+    """A point on a line steered to a goal: x_{k+1} = x_k + dt (u_k - sin x), the sine at
+    x_k (explicit) or at the interval's midpoint (implicit); |u| <= 2; cost sum u^2 dt."""
+    builder = ProblemBuilder('tiny')
+    start, goal, dt = builder.parameter('start'), builder.parameter('goal'), \
+        builder.parameter('dt')
+    x = [builder.variable('x', 1, stage=k, role='state') for k in range(STAGES + 1)]
+    for k in range(STAGES):
+        u = builder.variable('u', 1, stage=k, lower=-2.0, upper=2.0)
+        drift = ca.sin(0.5 * (x[k] + x[k + 1])) if implicit else ca.sin(x[k])
+        builder.equality('dynamics', x[k + 1] - x[k] - dt * (u - drift), stage=k)
+        builder.cost('effort', u ** 2 * dt, stage=k)
+    builder.equality('start', x[0] - start, stage=0)
+    builder.constraint('goal', x[STAGES] - goal, -1e-3, 1e-3, stage=STAGES)
+    return builder
+
+
+PARAMETERS = {'start': 0.0, 'goal': 1.0, 'dt': 0.1}
+
+
+def _seed():
+    return {'x': np.linspace(0.0, 1.0, STAGES + 1)[:, None], 'u': np.ones((STAGES, 1))}
+
+
+@pytest.mark.parametrize('implicit', [False, True])
+def test_ipopt_and_fatrop_solve_the_same_declaration_to_the_same_point(implicit):
+    builder = _declare(implicit)
+    ipopt = builder.build(SolverChoice('ipopt', {'print_time': False,
+                                                 'ipopt': {'print_level': 0, 'sb': 'yes'}}))
+    fatrop = builder.build(SolverChoice('fatrop', {'print_time': False,
+                                                   'fatrop': {'print_level': 0}}))
+    first = ipopt.solve(PARAMETERS, _seed())
+    second = fatrop.solve(PARAMETERS, _seed())
+    assert first.stats.converged and second.stats.converged, second.stats.status
+    assert first.stats.solver == 'ipopt' and second.stats.solver == 'fatrop'
+    assert first['x'].shape == (STAGES + 1, 1) and first['u'].shape == (STAGES, 1)
+    np.testing.assert_allclose(first['x'], second['x'], atol=1e-5)
+    np.testing.assert_allclose(first['u'], second['u'], atol=1e-5)
+    assert first['x'][0, 0] == pytest.approx(0.0, abs=1e-7)
+    assert abs(first.at('x', STAGES)[0] - 1.0) <= 1e-3 + 1e-7
+
+
+def test_parameters_change_between_solves_of_one_build_and_multipliers_warm_start():
+    built = _declare(False).build(SolverChoice('ipopt', {'print_time': False,
+                                                         'ipopt': {'print_level': 0,
+                                                                   'sb': 'yes'}},
+                                               starts={'warm': {'ipopt': {
+                                                   'warm_start_init_point': 'yes'}}}))
+    near = built.solve(PARAMETERS, _seed())
+    far = built.solve({**PARAMETERS, 'goal': 1.5}, _seed())
+    assert abs(far['x'][-1, 0] - 1.5) <= 1e-3 + 1e-7
+    again = built.solve(PARAMETERS, near.values, warm_start='warm',
+                        multipliers=near.multipliers)
+    assert again.stats.converged
+    assert again.stats.iterations < near.stats.iterations
+    np.testing.assert_allclose(again['x'], near['x'], atol=1e-6)
+
+
+def test_bounds_can_be_replaced_at_solve_time():
+    built = _declare(False).build()
+    solution = built.solve(PARAMETERS, _seed(), bounds={'u': (-1.5, 1.5)}, clip_seed=True)
+    assert solution.stats.converged
+    assert np.max(np.abs(solution['u'])) <= 1.5 + 1e-7
+    assert np.max(np.abs(solution['u'])) > 1.0   # the declared bound 2 was not active
+
+
+def test_bad_inputs_raise_one_line_problem_errors():
+    built = _declare(False).build()
+    with pytest.raises(ProblemError, match="parameter 'goal' is missing"):
+        built.solve({'start': 0.0, 'dt': 0.1}, _seed())
+    with pytest.raises(ProblemError, match="unknown parameter 'speed'"):
+        built.solve({**PARAMETERS, 'speed': 1.0}, _seed())
+    with pytest.raises(ProblemError, match="parameter 'dt' must have shape"):
+        built.solve({**PARAMETERS, 'dt': [0.1, 0.2]}, _seed())
+    with pytest.raises(ProblemError, match="variable 'x' needs shape"):
+        built.solve(PARAMETERS, {'x': np.zeros(3)})
+    with pytest.raises(ProblemError, match="unknown variable 'y'"):
+        built.solve(PARAMETERS, {'y': np.zeros(1)})
+    with pytest.raises(ProblemError, match="unknown start profile 'warm'"):
+        built.solve(PARAMETERS, _seed(), warm_start='warm')
+    with pytest.raises(ProblemError, match='fatrop needs the stagewise ordering'):
+        _declare(False).build(SolverChoice('fatrop', ordering='declaration'))
+
+
+def test_the_stagewise_ordering_rejects_unstaged_or_cross_stage_declarations():
+    builder = _declare(False)
+    builder.variable('slack', 1)
+    with pytest.raises(ProblemError, match="'slack' has none"):
+        builder.build(SolverChoice('fatrop'))
+    builder = ProblemBuilder('cross')
+    x = [builder.variable('x', 1, stage=k, role='state') for k in range(3)]
+    for k in range(2):
+        builder.variable('u', 1, stage=k)
+    builder.constraint('reach', x[2] - x[0], 0.0, 1.0, stage=1)
+    with pytest.raises(ProblemError, match="'reach' of stage 1 reads variables of other"):
+        builder.build(SolverChoice('fatrop'))
