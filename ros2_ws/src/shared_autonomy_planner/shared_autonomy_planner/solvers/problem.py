@@ -183,7 +183,7 @@ class ProblemBuilder:
             raise ProblemError(f'variable {name!r}: every stage needs the same size and '
                                'either all or none of its declarations need a stage')
         self._sizes[name] = (size, stage is not None)
-        label = name if stage is None else f'{name}_{stage}'
+        label = name if stage is None else f'{name}[{stage}]'
         symbol = ca.SX.sym(label, size)
         variable = _Variable(name, stage, role, symbol,
                              np.broadcast_to(np.asarray(lower, float), size).copy(),
@@ -302,6 +302,8 @@ def _stagewise_layout(builder) -> _Layout:
         raise ProblemError(f'the last stage ({last}) of a stagewise problem has no controls')
     state_of = {k: ca.vertcat(*[v.symbol for v in states[k]]) if states[k] else ca.SX(0, 1)
                 for k in range(last + 1)}
+    variable_names = {element.name() for v in builder._variables
+                      for element in ca.symvar(v.symbol)}
     blocks, rows, lower, upper = [], [], [], []
     nx, nu, ng, equality = [], [], [], []
     costs_of = {k: [c for c in builder._costs if c.stage == k] for k in range(last + 1)}
@@ -316,7 +318,7 @@ def _stagewise_layout(builder) -> _Layout:
         stage_controls = list(controls[k])
         substitute = None
         if k < last and not _is_explicit_gap(reads_next, next_state):
-            copy = ca.SX.sym(f'lifted_{k}', next_state.numel())
+            copy = ca.SX.sym(f'lifted[{k}]', next_state.numel())
             stage_controls.append(_Variable('_lifted', k, 'control', copy,
                                             np.full(copy.numel(), -np.inf),
                                             np.full(copy.numel(), np.inf), False))
@@ -328,12 +330,13 @@ def _stagewise_layout(builder) -> _Layout:
             current = ca.vertcat(current, copy)
         else:
             gap = reads_next
+        allowed = {element.name() for element in ca.symvar(current)}
         for row in path:
-            stray = [s for s in ca.symvar(row.expression)
-                     if _is_variable(builder, s) and not ca.depends_on(current, s)]
+            stray = [name for name in (e.name() for e in ca.symvar(row.expression))
+                     if name in variable_names and name not in allowed]
             if stray:
                 raise ProblemError(f'constraint {row.name!r} of stage {k} reads variables '
-                                   f'of other stages ({stray[0].name()})')
+                                   f'of other stages ({stray[0]})')
         for term in costs_of[k]:
             expression = term.expression
             if substitute is not None:
@@ -354,10 +357,6 @@ def _stagewise_layout(builder) -> _Layout:
                  'ng': ng, 'equality': [bool(e) for e in equality]}
     return _Layout(blocks, rows, np.concatenate(lower) if lower else np.zeros(0),
                    np.concatenate(upper) if upper else np.zeros(0), objective, structure)
-
-
-def _is_variable(builder, symbol) -> bool:
-    return any(ca.depends_on(v.symbol, symbol) for v in builder._variables)
 
 
 def _merged(base: Mapping, extra: Mapping) -> dict:

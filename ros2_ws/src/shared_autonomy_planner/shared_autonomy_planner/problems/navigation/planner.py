@@ -75,15 +75,14 @@ class NavigationPlanner:
     def shapes_built(self):
         return len(self._cache)
 
-    def _shape(self, scenario, count, regularise, solver, warm):
+    def _shape(self, scenario, count, regularise, solver):
         step = self.config.problem.obstacle_slot_step
         return NlpShape(knots=scenario.knots, slots=int(math.ceil(count / step) * step),
                         regularise=regularise, cost_form=self.config.problem.cost_form,
-                        obstacle_form=self.config.problem.obstacle_form, solver=solver,
-                        warm=warm)
+                        obstacle_form=self.config.problem.obstacle_form, solver=solver)
 
     def _solve(self, scenario, indices, regularise, solver, seed, heuristic, warm):
-        nlp = self._cache.get(self._shape(scenario, len(indices), regularise, solver, warm))
+        nlp = self._cache.get(self._shape(scenario, len(indices), regularise, solver))
         problem = self.config.problem
         return nlp.solve(
             start=scenario.start, goal=scenario.goal, dt=scenario.dt,
@@ -91,7 +90,7 @@ class NavigationPlanner:
             radii=scenario.radii[indices] + problem.clearance_margin,
             lower=scenario.lower, upper=scenario.upper, seed_states=seed[0],
             seed_controls=seed[1], reference=heuristic,
-            weights=(problem.state_weight, problem.control_weight))
+            weights=(problem.state_weight, problem.control_weight), warm=warm)
 
     def _solve_retrying(self, scenario, indices, regularise, solver, seed, reference, warm):
         """Solution, summed stats and whether a stalled warm solve was run again cold."""
