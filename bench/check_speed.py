@@ -89,7 +89,11 @@ def worker(arguments):
     )
     from shared_autonomy_planner.problems.pushing.check import check_plan
     from shared_autonomy_planner.problems.pushing.physics import push_step, PushParams
-    from shared_autonomy_planner.problems.pushing.planner import plan_push
+    try:   # a planner keeps its built problem; trees before it had a module cache
+        from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+        plan_push = PushPlanner().plan
+    except ImportError:
+        from shared_autonomy_planner.problems.pushing.planner import plan_push
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
     from shared_autonomy_planner.problems.pushing.settings import CheckSettings
 

@@ -19,14 +19,14 @@ from machine import machine_description
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments.nav import run_study
 from shared_autonomy_planner.plots.nav import plot_iterations_figure
-from shared_autonomy_planner.problems.navigation.config import (
-    config_from_mapping,
-    config_to_mapping,
-    NavigationConfig,
-    paper_config,
-)
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import load_nav_scenario
+from shared_autonomy_planner.problems.navigation.settings import (
+    navigation_settings_from_mapping,
+    navigation_settings_to_mapping,
+    NavigationSettings,
+    paper_settings,
+)
 from shared_autonomy_planner.problems.navigation.study import summarise
 
 RESULTS = Path(__file__).resolve().parent / 'results' / 'nav.json'
@@ -39,7 +39,7 @@ TARGETS = {'success_c2_c3_min': 0.99, 'c3_gradient_max': 0.55, 'study_wall_time_
 
 def study(seed, trials, jobs, config=None, progress=True):
     started = time.perf_counter()
-    rows, records = run_study(config or NavigationConfig(), seed, trials, ('C1', 'C2', 'C3'),
+    rows, records = run_study(config or NavigationSettings(), seed, trials, ('C1', 'C2', 'C3'),
                               jobs=jobs, progress=progress)
     return rows, records, time.perf_counter() - started
 
@@ -87,11 +87,11 @@ def _naive(**sections):
     mapping = {name: dict(values) for name, values in NAIVE_OVERRIDES.items()}
     for name, values in sections.items():
         mapping.setdefault(name, {}).update(values)
-    return config_from_mapping(mapping)
+    return navigation_settings_from_mapping(mapping)
 
 
 def _ours(**sections):
-    return config_from_mapping(sections)
+    return navigation_settings_from_mapping(sections)
 
 
 # One choice changed at a time, from our defaults and from a naive re-run.
@@ -107,7 +107,7 @@ VARIANTS = {
     'ours, 20 knots': lambda: _ours(world={'knots': 20}),
     'ours, radii 0.04..0.12 m': lambda: _ours(world={'min_radius': 0.04, 'max_radius': 0.12}),
     'ours, radii 0.05..0.15 m': lambda: _ours(world={'min_radius': 0.05, 'max_radius': 0.15}),
-    'paper settings (--paper-settings)': paper_config,
+    'paper settings (--paper-settings)': paper_settings,
     'naive re-run': lambda: _naive(),
     'naive, success = verified': lambda: _naive(solver={'success_criterion': 'verified'}),
     'naive, squared clearance': lambda: _naive(problem={'obstacle_form': 'squared'}),
@@ -137,7 +137,7 @@ def sensitivity(trials, jobs, only=None):
         rows, _, wall = study(0, trials, jobs, config, progress=False)
         summary = summarise(rows)
         report['variants'][name] = {'wall_time_s': wall, 'conditions': summary,
-                                    'config': config_to_mapping(config)}
+                                    'settings': navigation_settings_to_mapping(config)}
         print(f"{name:<38} {100 * summary['C1']['success_rate']:>6.1f} "
               f"{100 * summary['C2']['success_rate']:>6.1f} "
               f"{100 * summary['C3']['success_rate']:>6.1f} "

@@ -26,7 +26,7 @@ solver:
 corridor:
   enabled: true
   width: 0.1
-verify:
+check:
   dynamics_tol: 1.0e-06
   endpoint_tol: 1.0e-06
   bounds_tol: 1.0e-06

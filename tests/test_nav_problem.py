@@ -7,18 +7,18 @@ from ros_helpers import REPO_ROOT
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError, ScenarioError
 from shared_autonomy_planner.heuristics.clicks import heuristic_from_clicks
-from shared_autonomy_planner.problems.navigation.config import (
-    load_navigation_config,
-    NavigationConfig,
-    paper_config,
-    VerifySettings,
-)
+from shared_autonomy_planner.problems.navigation.check import check_plan
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import (
     load_nav_scenario,
     save_nav_scenario,
 )
-from shared_autonomy_planner.problems.navigation.verify import verify_plan
+from shared_autonomy_planner.problems.navigation.settings import (
+    CheckSettings,
+    load_navigation_settings,
+    NavigationSettings,
+    paper_settings,
+)
 
 CLUTTER = {
     'task': 'navigation', 'start': [0.05, 0.05], 'goal': [0.95, 0.95],
@@ -107,7 +107,7 @@ def good_plan(planner, scenario):
 
 
 def _check(scenario, states, controls):
-    return verify_plan(scenario, states, controls, scenario.dt, VerifySettings())
+    return check_plan(scenario, states, controls, scenario.dt, CheckSettings())
 
 
 def test_verifier_rejects_a_knot_inside_an_obstacle(scenario, good_plan):
@@ -183,7 +183,8 @@ def test_bad_scenarios_raise_one_line_errors(change, message):
 
 
 def test_shipped_config_files_match_the_code():
-    assert load_navigation_config(REPO_ROOT / 'config' / 'navigation.yaml') == NavigationConfig()
-    paper = load_navigation_config(REPO_ROOT / 'config' / 'navigation_paper.yaml')
-    assert paper == paper_config()
-    assert paper != NavigationConfig()
+    shipped = load_navigation_settings(REPO_ROOT / 'config' / 'navigation.yaml')
+    assert shipped == NavigationSettings()
+    paper = load_navigation_settings(REPO_ROOT / 'config' / 'navigation_paper.yaml')
+    assert paper == paper_settings()
+    assert paper != NavigationSettings()

@@ -7,10 +7,10 @@ from ros_helpers import REPO_ROOT
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.heuristics.clicks import heuristic_from_clicks
-from shared_autonomy_planner.problems.navigation.config import config_from_mapping
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import load_nav_scenario
 from shared_autonomy_planner.problems.navigation.seed import cleared_seed, overlap_clusters
+from shared_autonomy_planner.problems.navigation.settings import navigation_settings_from_mapping
 
 DATA = REPO_ROOT / 'tests' / 'data'
 MARGIN = 0.005
@@ -19,7 +19,7 @@ MARGIN = 0.005
 @pytest.fixture(scope='module')
 def planners():
     return {'cleared': NavigationPlanner(),
-            'as clicked': NavigationPlanner(config_from_mapping(
+            'as clicked': NavigationPlanner(navigation_settings_from_mapping(
                 {'solver': {'clear_seed': False}}))}
 
 

@@ -6,10 +6,10 @@ import subprocess
 import numpy as np
 from ros_helpers import installed_executable
 
-from shared_autonomy_planner.problems.navigation.config import OperatorSettings, WorldSettings
+from shared_autonomy_planner.problems.navigation.check import segment_clearance
+from shared_autonomy_planner.problems.navigation.settings import OperatorSettings, WorldSettings
 from shared_autonomy_planner.problems.navigation.study import fit_line
 from shared_autonomy_planner.problems.navigation.synthetic_operator import synthetic_clicks
-from shared_autonomy_planner.problems.navigation.verify import segment_clearance
 from shared_autonomy_planner.problems.navigation.worlds import GOAL, make_world, START
 
 SA_EXPERIMENT = str(installed_executable('shared_autonomy_planner', 'sa-experiment'))

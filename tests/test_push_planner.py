@@ -51,13 +51,13 @@ STRAIGHT = {
     'goal': {'pose': [0.46, 0.01, 0.0]},
     'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
     'obstacles': [{'center': [0.45, 0.10], 'radius': 0.02}],
-    'horizon': {'knots': 12, 'duration': 2.0},
+    'horizon': {'intervals': 12, 'duration': 2.0},
 }
 
 
 @pytest.fixture(scope='module')
 def fig4_short():
-    """fig4 at 45 knots (tests stay fast; full studies are in bench/push.py)."""
+    """fig4 at 45 intervals (tests stay fast; full studies are in bench/push.py)."""
     scenario = load_push_scenario(FIG4)
     return replace(scenario, horizon=Horizon(45, scenario.horizon.duration))
 
@@ -251,7 +251,7 @@ def test_c1_contact_implicit_from_a_straight_line_finds_the_push():
 
 
 def test_c5_is_solved_by_bonmin_and_reports_honestly_under_its_time_limit():
-    scenario = load_push_scenario({**STRAIGHT, 'horizon': {'knots': 3, 'duration': 1.5}})
+    scenario = load_push_scenario({**STRAIGHT, 'horizon': {'intervals': 3, 'duration': 1.5}})
     settings = PushSettings(solver=SolverSettings(bonmin_time_limit_s=5.0))
     plan = plan_push(scenario, None, condition_from_name('C5'), settings=settings)
     assert plan.stats.solver == 'bonmin'
@@ -275,7 +275,7 @@ def sa_plan(*args, env):
 
 def test_sa_plan_prints_the_pushing_json(tmp_path, child_env):
     document = yaml.safe_load(FIG4.read_text())
-    document['horizon']['knots'] = 45
+    document['horizon']['intervals'] = 45
     document['operator'] = {'session': str(SESSION)}
     path = tmp_path / 'fig4_45.yaml'
     path.write_text(yaml.safe_dump(document))

@@ -3,10 +3,10 @@
 import pytest
 
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.problems.navigation.config import (
-    config_from_mapping,
-    load_navigation_config,
-    NavigationConfig,
+from shared_autonomy_planner.problems.navigation.settings import (
+    load_navigation_settings,
+    navigation_settings_from_mapping,
+    NavigationSettings,
 )
 from shared_autonomy_planner.problems.pushing.settings import load_push_settings, PushSettings
 from shared_autonomy_planner.settings_io import settings_from_mapping
@@ -61,16 +61,16 @@ def test_both_tasks_read_their_files_by_the_same_rules(tmp_path):
                           ('solver: {default_solver: cplex}\n', 'expected one of')):
         path = tmp_path / 'settings.yaml'
         path.write_text(body)
-        for load in (load_push_settings, load_navigation_config):
+        for load in (load_push_settings, load_navigation_settings):
             with pytest.raises(InputError, match=message) as error:
                 load(path)
             assert str(error.value).startswith(str(path))
     # Task rules on top of the shared ones.
     with pytest.raises(InputError, match='world minimums'):
-        config_from_mapping({'world': {'min_radius': 0.2, 'max_radius': 0.1}})
+        navigation_settings_from_mapping({'world': {'min_radius': 0.2, 'max_radius': 0.1}})
     path.write_text('study: {goal_x: [0.52, 0.49]}\n')
     with pytest.raises(InputError, match=r'study.goal_x must be \[low, high\]'):
         load_push_settings(path)
     path.write_text('study: {goal_y: [-0.1, -0.03]}\n')
     assert load_push_settings(path).study.goal_y == (-0.1, -0.03)
-    assert config_from_mapping({}) == NavigationConfig()
+    assert navigation_settings_from_mapping({}) == NavigationSettings()

@@ -12,5 +12,5 @@ workspace: {lower: [0.31, -0.21], upper: [0.59, 0.17]}
 walls:
   - {points: [[0.48, 0.10], [0.48, 0.01], [0.58, 0.01]], radius: 0.01, spacing: 0.015}
   - {points: [[0.48, -0.21], [0.48, -0.15], [0.58, -0.15]], radius: 0.01, spacing: 0.015}
-horizon: {knots: 60, duration: 9.0}
+horizon: {intervals: 60, duration: 9.0}
 operator: {session: data/sessions/fig4_a}

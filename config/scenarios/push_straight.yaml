@@ -9,4 +9,4 @@ goal: {pose: [0.46, 0.0, 0.0], tolerance: {position: 0.01, yaw: 0.1}}
 workspace: {lower: [0.31, -0.21], upper: [0.59, 0.17]}
 obstacles:
   - {center: [0.45, 0.10], radius: 0.02}
-horizon: {knots: 12, duration: 3.0}
+horizon: {intervals: 12, duration: 3.0}

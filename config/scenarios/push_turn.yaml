@@ -9,4 +9,4 @@ goal: {pose: [0.50, -0.02, -0.5], tolerance: {position: 0.01, yaw: 0.1}}
 workspace: {lower: [0.31, -0.21], upper: [0.59, 0.17]}
 walls:
   - {points: [[0.56, 0.15], [0.56, 0.06]], radius: 0.01, spacing: 0.015}
-horizon: {knots: 40, duration: 6.0}
+horizon: {intervals: 40, duration: 6.0}

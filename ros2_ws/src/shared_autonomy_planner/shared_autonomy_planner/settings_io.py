@@ -1,6 +1,6 @@
 """Settings of a task: a frozen dataclass of sections, each a frozen dataclass of values.
 
-Both tasks keep their settings this way (``problems/navigation/config.py``,
+Both tasks keep their settings this way (``problems/navigation/settings.py``,
 ``problems/pushing/settings.py``) and read overrides with ``settings_from_mapping``: a
 mapping ``{section: {key: value}}``, every section and key optional. An unknown section or
 key is an error, and so is a value of another kind than its default's: booleans stay

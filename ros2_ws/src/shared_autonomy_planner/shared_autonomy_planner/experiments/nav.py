@@ -14,22 +14,22 @@ from tqdm import tqdm
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.problems.navigation.config import (
-    config_to_mapping,
-    load_navigation_config,
-    NavigationConfig,
-    paper_config,
+from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
+from shared_autonomy_planner.problems.navigation.settings import (
+    load_navigation_settings,
+    navigation_settings_to_mapping,
+    NavigationSettings,
+    paper_settings,
     SOLVERS,
 )
-from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.study import CONDITIONS, run_trial, summarise
 
 _worker_planner = None   # one planner per worker process, so each shape is built once there
 
 
 def add_arguments(parser):
-    parser.add_argument('--config', type=Path, default=None,
-                        help='navigation config YAML (sections as config/navigation.yaml)')
+    parser.add_argument('--settings', '--config', dest='settings', type=Path, default=None,
+                        help='navigation settings YAML (sections as config/navigation.yaml)')
     parser.add_argument('--paper-settings', action='store_true',
                         help='the paper-like choices (config/navigation_paper.yaml)')
     parser.add_argument('--solver', choices=SOLVERS, default=None,
@@ -41,9 +41,9 @@ def add_arguments(parser):
 
 def study_config(args):
     """The configuration an invocation asks for."""
-    base = paper_config() if args.paper_settings else NavigationConfig()
-    if args.config is not None:
-        return load_navigation_config(args.config, base)
+    base = paper_settings() if args.paper_settings else NavigationSettings()
+    if args.settings is not None:
+        return load_navigation_settings(args.settings, base)
     return base
 
 
@@ -109,7 +109,7 @@ def run(args):
         'study': 'nav', 'seed': args.seed, 'trials': args.trials, 'jobs': args.jobs,
         'solver': args.solver or config.solver.default_solver,
         'paper_settings': bool(args.paper_settings), 'wall_time_s': wall_time,
-        'conditions': summarise(rows), 'config': config_to_mapping(config),
+        'conditions': summarise(rows), 'settings': navigation_settings_to_mapping(config),
     }
     write_jsonl(out / 'trials.jsonl', rows)
     write_jsonl(out / 'worlds.jsonl', records)

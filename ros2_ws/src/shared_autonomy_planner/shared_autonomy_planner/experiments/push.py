@@ -19,7 +19,7 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import load_push_settings, PushSettings
 
@@ -40,7 +40,7 @@ WALL_X = 0.48            # m, mouth of the channel
 CHANNEL_END_X = 0.58     # m
 
 
-def add_arguments(parser):
+def add_arguments(parser) -> None:
     parser.add_argument('--conditions', default=DEFAULT_CONDITIONS,
                         help=f'comma-separated, of {", ".join(STUDY_CONDITIONS)}')
     parser.add_argument('--c5-trials', type=int, default=5,
@@ -51,7 +51,7 @@ def add_arguments(parser):
                         help='pushing settings YAML (default: built-in = config/pushing.yaml)')
 
 
-def random_scene(rng, study, name):
+def random_scene(rng, study, name) -> dict:
     """A scene document of the fig4 family drawn from ``rng``."""
     box_x = rng.uniform(*study.box_start_x)
     box_y = rng.uniform(*study.box_start_y)
@@ -74,13 +74,27 @@ def random_scene(rng, study, name):
             {'points': [[WALL_X, -0.21], [WALL_X, lower], [CHANNEL_END_X, lower]],
              'radius': WALL_RADIUS, 'spacing': WALL_SPACING},
         ],
-        'horizon': {'knots': 60, 'duration': 9.0},
+        'horizon': {'intervals': 60, 'duration': 9.0},
     }
 
 
-def run_trial(job):
-    """One scene, every condition; rows for trials.jsonl and the plans for figures."""
+def _init_worker(settings):
+    global _worker_planner
+    _worker_planner = PushPlanner(settings)
+
+
+def _trial(job):
+    return run_trial(job, _worker_planner)
+
+
+def run_trial(job, planner: PushPlanner | None = None) -> tuple:
+    """One scene, every condition; rows for trials.jsonl and the plans for figures.
+
+    ``planner`` (one with the job's settings) keeps the problems it builds for the next
+    trials; without one the trial plans with a planner of its own.
+    """
     trial, seed, conditions, settings, c5_trials, c5_knots = job
+    planner = planner or PushPlanner(settings)
     rng = np.random.default_rng([seed, trial])
     scenario = load_push_scenario(random_scene(rng, settings.study, f'scene{trial:03d}'))
     samples, _ = ScriptedOperator(scenario, seed=int(rng.integers(1 << 31))).record()
@@ -100,11 +114,11 @@ def run_trial(job):
                                                 else run_name]
             condition = condition_from_name(preset, **switches)
             started = time.perf_counter()
-            plan = plan_push(run_scenario, demonstration, condition, settings=settings)
+            plan = planner.plan(run_scenario, demonstration, condition)
             wall = time.perf_counter() - started
             rows.append({
                 'trial': trial, 'seed': seed, 'condition': run_name,
-                'knots': run_scenario.horizon.knots, 'success': plan.success,
+                'intervals': run_scenario.horizon.intervals, 'success': plan.success,
                 'converged': plan.stats.converged, 'failure_reason': plan.failure_reason,
                 'solver_status': plan.stats.status, 'iterations': plan.stats.iterations,
                 'solve_time_s': plan.stats.solve_time_s, 'wall_time_s': wall,
@@ -130,7 +144,7 @@ def _face_sequence(faces):
     return sequence
 
 
-def summarise(rows):
+def summarise(rows) -> dict:
     """Per condition: success rate, iteration and time statistics, a line fit of
     iterations against the box's travel, and (C5) the wall-time ratio to C4."""
     summary = {}
@@ -168,7 +182,7 @@ def summarise(rows):
     return summary
 
 
-def run(args):
+def run(args) -> int:
     settings = load_push_settings(args.settings) if args.settings else PushSettings()
     conditions = [name.strip() for name in args.conditions.split(',') if name.strip()]
     unknown = [name for name in conditions if name not in STUDY_CONDITIONS]
@@ -208,8 +222,13 @@ def run(args):
 
 
 def _results(jobs, workers):
-    if workers <= 1:
-        yield from map(run_trial, jobs)
+    if not jobs:
         return
-    with ProcessPoolExecutor(max_workers=workers) as executor:
-        yield from executor.map(run_trial, jobs)
+    settings = jobs[0][3]
+    if workers <= 1:
+        planner = PushPlanner(settings)
+        yield from (run_trial(job, planner) for job in jobs)
+        return
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                             initargs=(settings,)) as executor:
+        yield from executor.map(_trial, jobs)

@@ -33,7 +33,7 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     stamp_text,
 )
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -91,6 +91,7 @@ class PlannerNode(Node):
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
         self._settings = _push_settings(parameters)
+        self._planner = PushPlanner(self._settings)   # keeps its built problems
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
                                            tuple(parameters['table_xyz']),
@@ -183,8 +184,8 @@ class PlannerNode(Node):
         started = time.monotonic()
         try:
             demonstration = demonstration_from_push_motion(motion)
-            plan = plan_push(self._scenario, demonstration, self._condition,
-                             solver=self._solver or None, settings=self._settings)
+            plan = self._planner.plan(self._scenario, demonstration, self._condition,
+                                      solver=self._solver or None)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)

@@ -54,13 +54,15 @@ class SolverChoice:
     ``warm_start`` argument of ``solve``) to options merged over them; the profile
     ``'cold'`` needs no entry. ``ordering`` is ``'declaration'`` or ``'stagewise'``
     (fatrop needs ``'stagewise'``; ``None`` picks it for fatrop and declaration order for
-    the rest).
+    the rest). ``objective_scale`` multiplies the objective the plugin sees (for plugins
+    without a scaling option of their own, e.g. fatrop); costs are reported unscaled.
     """
 
     plugin: str = 'ipopt'
     options: Mapping = field(default_factory=dict)
     starts: Mapping = field(default_factory=dict)
     ordering: str | None = None
+    objective_scale: float = 1.0
 
     def resolved_ordering(self) -> str:
         """The ordering this choice builds with."""
@@ -410,7 +412,9 @@ class BuiltProblem:
         self._x = ca.vertcat(*[b.symbol for b in layout.blocks])
         self._p = ca.vertcat(*[ca.vec(symbol) for symbol in self._parameters.values()]) \
             if self._parameters else ca.SX(0, 1)
-        self._nlp = {'x': self._x, 'p': self._p, 'f': layout.objective,
+        objective = layout.objective if choice.objective_scale == 1.0 \
+            else choice.objective_scale * layout.objective
+        self._nlp = {'x': self._x, 'p': self._p, 'f': objective,
                      'g': ca.vertcat(*layout.rows) if layout.rows else ca.SX(0, 1)}
         self._solvers: dict[str, ca.Function] = {}
         self.build_time_s = time.perf_counter() - started
@@ -517,6 +521,20 @@ class BuiltProblem:
         """The declared lower and upper bounds by name."""
         return self.unflat(self._lower), self.unflat(self._upper)
 
+    def bound_vectors(self, bounds: Mapping | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Flat lower and upper bounds: the declared ones with ``bounds`` (``{name:
+        (lower, upper)}``, broadcast to the variable's shape) in their place."""
+        lower, upper = self._lower.copy(), self._upper.copy()
+        for name, (low, high) in (bounds or {}).items():
+            indices = self.indices(name)
+            lower[indices] = np.broadcast_to(np.asarray(low, float), indices.shape)
+            upper[indices] = np.broadcast_to(np.asarray(high, float), indices.shape)
+        return lower, upper
+
+    def clipped(self, values: Mapping, bounds: Mapping | None = None) -> dict[str, np.ndarray]:
+        """Every variable by name, ``values`` (left-out ones 0) moved inside the bounds."""
+        return self.unflat(np.clip(self.flat(values), *self.bound_vectors(bounds)))
+
     def evaluator(self, expression) -> Callable[[Mapping], np.ndarray]:
         """A function of variables by name (as ``flat`` takes them) returning
         ``expression`` (which may read variables only) as a flat array."""
@@ -538,12 +556,7 @@ class BuiltProblem:
         the variable's shape). ``clip_seed``: move the seed inside the bounds first.
         """
         p = self.parameter_vector(parameters)
-        lower, upper = self._lower.copy(), self._upper.copy()
-        for name, (low, high) in (bounds or {}).items():
-            self._check_variable(name)
-            indices = self.indices(name)
-            lower[indices] = np.broadcast_to(np.asarray(low, float), indices.shape)
-            upper[indices] = np.broadcast_to(np.asarray(high, float), indices.shape)
+        lower, upper = self.bound_vectors(bounds)
         x0 = self.flat(seed)
         if clip_seed:
             x0 = np.clip(x0, lower, upper)
@@ -558,7 +571,7 @@ class BuiltProblem:
         result = solver(**arguments)
         elapsed = time.perf_counter() - started
         stats = stats_from_casadi(self.choice.plugin, readable_status(solver.stats()),
-                                  float(result['f']), elapsed)
+                                  float(result['f']) / self.choice.objective_scale, elapsed)
         flat = np.array(result['x']).ravel()
         return Solution(values=self.unflat(flat),
                         stages={name: tuple(s) for name, s in self._stages.items()},

@@ -15,12 +15,12 @@ import numpy as np
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.plots.nav import draw_plan, draw_world
-from shared_autonomy_planner.problems.navigation.config import NavigationConfig, paper_config
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import (
     load_nav_scenario,
     save_nav_scenario,
 )
+from shared_autonomy_planner.problems.navigation.settings import NavigationSettings, paper_settings
 from shared_autonomy_planner.problems.navigation.worlds import rrt_star_path
 
 _CONDITION_KEYS = {'1': 'C1', '2': 'C2', '3': 'C3'}
@@ -37,7 +37,7 @@ class NavViewer:
         self.png_path = None if png_path is None else Path(png_path)
         self.condition = condition_from_name(condition)
         self.solver = solver
-        self.config = config or NavigationConfig()
+        self.config = config or NavigationSettings()
         self.planner = NavigationPlanner(self.config)
         initial = scenario.waypoints if scenario.waypoints is not None else np.zeros((0, 2))
         self.waypoints = [tuple(point) for point in initial]
@@ -136,7 +136,7 @@ def main(argv=None):
     import matplotlib.pyplot as plt
 
     figure = plt.figure(figsize=(7, 7.4))
-    config = paper_config() if args.paper_settings else NavigationConfig()
+    config = paper_settings() if args.paper_settings else NavigationSettings()
     NavViewer(figure, scenario, args.save or args.scenario, args.condition, args.solver,
               config, args.png)
     plt.show()

@@ -1,9 +1,9 @@
 """``sa-plan`` for task 'navigation': ``plan(document, options) -> dict`` (DESIGN.md 4)."""
 
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.problems.navigation.config import NavigationConfig, paper_config
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import load_nav_scenario
+from shared_autonomy_planner.problems.navigation.settings import NavigationSettings, paper_settings
 from shared_autonomy_planner.problems.navigation.worlds import rrt_star_path
 
 
@@ -42,7 +42,7 @@ def plan(document, options):
     if options.solver not in (None, 'ipopt', 'fatrop'):
         raise InputError(f'navigation solves with ipopt or fatrop, not {options.solver}')
     scenario = load_nav_scenario(document)
-    config = paper_config() if options.paper_settings else NavigationConfig()
+    config = paper_settings() if options.paper_settings else NavigationSettings()
     result = NavigationPlanner(config).plan(scenario, options.condition, options.solver)
     if options.plot is not None:
         from shared_autonomy_planner.plots.nav import plot_plan

@@ -8,10 +8,10 @@ import numpy as np
 from shared_autonomy_planner.conditions import Modes, Seed
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.clicks import heuristic_from_clicks
-from shared_autonomy_planner.problems.navigation.config import NavigationConfig, SOLVERS
+from shared_autonomy_planner.problems.navigation.check import check_plan, segment_clearance
 from shared_autonomy_planner.problems.navigation.nlp import NlpCache, NlpShape
 from shared_autonomy_planner.problems.navigation.seed import cleared_seed
-from shared_autonomy_planner.problems.navigation.verify import segment_clearance, verify_plan
+from shared_autonomy_planner.problems.navigation.settings import NavigationSettings, SOLVERS
 
 
 @dataclass(frozen=True)
@@ -34,13 +34,13 @@ class NavPlan:
     retried_cold: bool             # a stalled warm solve was run again with the cold barrier
 
 
-def straight_line(start, goal, knots, dt):
+def straight_line(start, goal, knots, dt) -> tuple[np.ndarray, np.ndarray]:
     """States and controls of the constant-velocity line from start to goal."""
     states = np.linspace(np.asarray(start, float), np.asarray(goal, float), knots)
     return states, np.diff(states, axis=0) / dt
 
 
-def corridor_obstacles(scenario, path, width):
+def corridor_obstacles(scenario, path, width) -> np.ndarray:
     """Indices of the obstacles within ``width`` of the polyline ``path`` (K, 2)."""
     if scenario.obstacle_count == 0:
         return np.zeros(0, dtype=int)
@@ -67,23 +67,24 @@ def _summed(first, second):
 class NavigationPlanner:
     """Plans scenarios with one configuration, keeping the built NLP shapes between calls."""
 
-    def __init__(self, config=None):
-        self.config = config or NavigationConfig()
-        self._cache = NlpCache(self.config.solver)
+    def __init__(self, settings: NavigationSettings | None = None) -> None:
+        self.settings = settings or NavigationSettings()
+        self._cache = NlpCache(self.settings.solver)
 
     @property
-    def shapes_built(self):
+    def shapes_built(self) -> int:
+        """How many problem shapes this planner holds."""
         return len(self._cache)
 
     def _shape(self, scenario, count, regularise, solver):
-        step = self.config.problem.obstacle_slot_step
+        step = self.settings.problem.obstacle_slot_step
         return NlpShape(knots=scenario.knots, slots=int(math.ceil(count / step) * step),
-                        regularise=regularise, cost_form=self.config.problem.cost_form,
-                        obstacle_form=self.config.problem.obstacle_form, solver=solver)
+                        regularise=regularise, cost_form=self.settings.problem.cost_form,
+                        obstacle_form=self.settings.problem.obstacle_form, solver=solver)
 
     def _solve(self, scenario, indices, regularise, solver, seed, heuristic, warm):
         nlp = self._cache.get(self._shape(scenario, len(indices), regularise, solver))
-        problem = self.config.problem
+        problem = self.settings.problem
         return nlp.solve(
             start=scenario.start, goal=scenario.goal, dt=scenario.dt,
             centers=scenario.centers[indices],
@@ -95,15 +96,15 @@ class NavigationPlanner:
     def _solve_retrying(self, scenario, indices, regularise, solver, seed, reference, warm):
         """Solution, summed stats and whether a stalled warm solve was run again cold."""
         solution = self._solve(scenario, indices, regularise, solver, seed, reference, warm)
-        if not warm or solution.stats.converged or not self.config.solver.retry_cold:
+        if not warm or solution.stats.converged or not self.settings.solver.retry_cold:
             return solution, solution.stats, False
         # The small barrier can stall in a narrow gap; the default one gets through.
         cold = self._solve(scenario, indices, regularise, solver, seed, reference, warm=False)
         return cold, _summed(solution.stats, cold.stats), True
 
-    def plan(self, scenario, condition, solver=None):
+    def plan(self, scenario, condition, solver: str | None = None) -> NavPlan:
         """``NavPlan`` of ``scenario`` under ``condition`` (C1..C3 or a free-mode mix)."""
-        solver = solver or self.config.solver.default_solver
+        solver = solver or self.settings.solver.default_solver
         if solver not in SOLVERS:
             raise InputError(f'navigation solver must be one of {", ".join(SOLVERS)}, '
                              f'got {solver!r}')
@@ -118,21 +119,21 @@ class NavigationPlanner:
             seed = straight_line(scenario.start, scenario.goal, scenario.knots, scenario.dt)
         all_obstacles = np.arange(scenario.obstacle_count)
         indices = all_obstacles
-        if needs_human and self.config.corridor.enabled:
-            indices = corridor_obstacles(scenario, heuristic.states, self.config.corridor.width)
+        if needs_human and self.settings.corridor.enabled:
+            indices = corridor_obstacles(scenario, heuristic.states, self.settings.corridor.width)
         reference = heuristic if condition.regularise else None
-        settings = self.config.solver
+        settings = self.settings.solver
         if condition.seed == Seed.HUMAN and settings.clear_seed and len(indices):
             states = cleared_seed(seed[0], scenario.centers[indices],
-                                  scenario.radii[indices] + self.config.problem.clearance_margin,
+                                  scenario.radii[indices] + self.settings.problem.clearance_margin,
                                   settings.clear_seed_margin, settings.clear_seed_passes)
             seed = (states, np.diff(states, axis=0) / scenario.dt)
 
         warm = condition.seed == Seed.HUMAN
         solution, stats, retried = self._solve_retrying(scenario, indices, condition.regularise,
                                                         solver, seed, reference, warm)
-        check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
-                            self.config.verify)
+        check = check_plan(scenario, solution.states, solution.controls, scenario.dt,
+                            self.settings.check)
         refined = False
         if not check.passed and len(indices) < scenario.obstacle_count \
                 and check.worst_obstacle not in set(indices.tolist()):
@@ -141,14 +142,14 @@ class NavigationPlanner:
                 scenario, all_obstacles, condition.regularise, solver, seed, reference, warm)
             refined, indices = True, all_obstacles
             stats, retried = _summed(stats, retry_stats), retried or retried_again
-            check = verify_plan(scenario, solution.states, solution.controls, scenario.dt,
-                                self.config.verify)
+            check = check_plan(scenario, solution.states, solution.controls, scenario.dt,
+                                self.settings.check)
         return self._result(condition, solution, stats, check, scenario, seed, heuristic,
                             len(indices), refined, retried)
 
     def _result(self, condition, solution, stats, check, scenario, seed, heuristic,
                 obstacles_in_nlp, refined, retried):
-        if self.config.solver.success_criterion == 'converged':
+        if self.settings.solver.success_criterion == 'converged':
             success = stats.converged
         else:
             success = stats.converged and check.passed

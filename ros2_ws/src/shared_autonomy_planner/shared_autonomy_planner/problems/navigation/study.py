@@ -17,7 +17,7 @@ def operator_rng(seed, trial):
 
 def run_trial(planner, seed, trial, conditions, solver=None):
     """Rows (one per condition) and the world record of trial ``trial`` of study ``seed``."""
-    config = planner.config
+    config = planner.settings
     world = make_world(seed, trial, config.world)
     clicks = synthetic_clicks(world.rrt_path, world.scenario.lower, world.scenario.upper,
                               config.operator, operator_rng(seed, trial))

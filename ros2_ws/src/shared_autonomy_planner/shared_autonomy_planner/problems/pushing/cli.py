@@ -35,7 +35,7 @@ def load_operator_demonstration(scenario, session=None):
 def plan_to_dict(scenario, plan, condition):
     """The JSON object of one push plan: the documented keys and the pushing extras."""
     stats = plan.stats
-    knots = plan.knots
+    intervals = plan.knots   # PushPlan.knots counts intervals K
     states = [[*box, *pusher] for box, pusher in zip(plan.box_pose.tolist(),
                                                       plan.pusher_xy.tolist(), strict=True)]
     return {
@@ -53,16 +53,17 @@ def plan_to_dict(scenario, plan, condition):
         'cost': stats.cost,
         'failure_reason': plan.failure_reason,
         'dt': plan.dt,
-        'knots': knots,
+        'knots': intervals + 1,
+        'intervals': intervals,
         'state_names': ['box_x', 'box_y', 'box_yaw', 'pusher_x', 'pusher_y'],
         'states': states,
-        'controls': plan.pusher_velocity[:knots].tolist(),
+        'controls': plan.pusher_velocity[:intervals].tolist(),
         'times': plan.times.tolist(),
         'box_pose': plan.box_pose.tolist(),
         'pusher_xy': plan.pusher_xy.tolist(),
-        'modes': [MODE_NAMES[int(mode)] for mode in plan.mode[:knots]],
-        'faces': [int(face) for face in plan.face[:knots]],
-        'forces': plan.forces[:knots].tolist(),
+        'modes': [MODE_NAMES[int(mode)] for mode in plan.mode[:intervals]],
+        'faces': [int(face) for face in plan.face[:intervals]],
+        'forces': plan.forces[:intervals].tolist(),
         'goal': list(scenario.goal.pose),
         'check': plan.check.to_dict(),
     }

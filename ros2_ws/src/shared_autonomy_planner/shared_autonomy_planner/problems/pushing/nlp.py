@@ -1,4 +1,5 @@
-"""Transcription of the push as an NLP (or MINLP), built once per shape, solved many times.
+"""Transcription of the push as an NLP (or MINLP), declared into the problem builder once
+per shape and solved many times.
 
 Knots ``k = 0..K``: box pose ``q_k`` and pusher centre ``p_k``; intervals ``k = 0..K-1``:
 pusher velocity ``u_k`` and contact forces. ``p_{k+1} = p_k + dt u_k``; the box by the
@@ -12,18 +13,17 @@ the timing is not left free), plus, when it is on, the regulariser
 box and pusher clear of every wall circle (smooth superellipse outline of the grown
 box), start fixed, final box pose inside the goal box.
 
-Contact, by the ``modes`` switch:
+Contact: one of the four treatments of contact.py (free, fixed, fixed faces, binary)
+declares the force variables and contact rows of each interval; this module has no branch
+on the treatment.
 
-- ``fixed`` (C4): per interval a face and stick / slide_pos / slide_neg from z_H. A contact
-  interval has one force ``(f_n, f_t)``, the pusher on the face plane at both its knots,
-  the contact point within the face, ``f_n >= 0``; stick: ``|f_t| <= mu f_n`` and zero
-  slip; slide: ``f_t = +-mu f_n`` and slip of that sign. Free intervals have no force.
-- ``free`` (C1..C3): forces on all four faces with the complementarity conditions
-  ``|f_n * gap| <= eps`` at both knots, ``f_n * (s^2 - w^2) <= eps`` (contact inside the
-  face), and the slip split ``slip = v+ - v-`` with ``v+ (mu f_n - f_t) <= eps``,
-  ``v- (mu f_n + f_t) <= eps``; ``eps`` is a parameter that the homotopy tightens.
-- ``binary`` (C5): per interval and face a binary contact variable ``z`` and per interval
-  two binary slide variables, with big-M forms of the same conditions (bonmin).
+``intervals`` is K, the number of control intervals (K + 1 knots, dt = T / K), as the
+pushing scenario files give it (``horizon.intervals``); see docs/solvers.md.
+
+Variables are declared knot by knot (q_k, p_k, u_k, forces_k), rows interval by interval
+then the clearance rows knot by knot; IPOPT and bonmin solve that declaration order, fatrop
+the stage-wise layout the builder derives from it (the implicit midpoint rule lifts every
+stage: see solvers/problem.py).
 
 Start, goal, workspace and dt are bounds and parameters; walls are parameter slots per
 knot (unused slots are parked far away with radius 0), so one shape serves many scenes.
@@ -38,33 +38,37 @@ import contextlib
 from dataclasses import dataclass
 import os
 import sys
-import time
 
 import casadi as ca
 import numpy as np
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.problems.pushing.contact import ContactChoice, Interval, Physics
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
-from shared_autonomy_planner.solvers.stats import SolverStats, stats_from_casadi
+from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
+from shared_autonomy_planner.solvers.stats import SolverStats
 
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
-_BIG_GAP = 0.5                       # m, big-M for gaps (far larger than any scene)
 # a pushing interval's midpoint lies on the face only to first order when the box turns
 _MIDPOINT_SLACK = 1e-3               # in units of the (dimensionless) box clearance
+SOLVERS = ('ipopt', 'fatrop')        # for the continuous treatments; binary is bonmin's
 
 
 @dataclass(frozen=True)
 class NlpShape:
-    knots: int                 # intervals K
+    """What a built pushing problem is fixed to (everything else is a parameter)."""
+
+    intervals: int             # control intervals K (K + 1 knots)
     slots: int                 # wall-circle capacity per knot
-    modes: str                 # 'free' | 'fixed' | 'binary'
+    contacts: ContactChoice    # the contact treatment
     regularise: bool
-    pattern: tuple | None      # fixed: per interval (face or -1, mode code 0..3)
-    solver: str = 'ipopt'
+    solver: str = 'ipopt'      # 'ipopt' | 'fatrop' (binary treatments: bonmin)
 
 
 @dataclass(frozen=True)
 class NlpSolution:
+    """The solved motion with its summed statistics."""
+
     box_pose: np.ndarray       # (K+1, 3)
     pusher_xy: np.ndarray      # (K+1, 2)
     pusher_velocity: np.ndarray    # (K, 2)
@@ -90,442 +94,265 @@ def _native_stdout_silenced(active):
             os.close(saved)
 
 
-class _Layout:
-    """Decision variables with default bounds, constraints with bounds, in build order."""
+def declare_push(builder: ProblemBuilder, shape: NlpShape, treatment, physics: Physics) -> None:
+    """Declare the push of ``shape`` into ``builder`` with a contact ``treatment``.
 
-    def __init__(self):
-        self.blocks, self.lower, self.upper, self.discrete = [], [], [], []
-        self.rows, self.row_lower, self.row_upper = [], [], []
-        self.size = 0
+    Variables ``q`` (box pose, state, stages 0..K), ``p`` (pusher centre, state), ``u``
+    (pusher velocity, control, stages 0..K-1) and the treatment's force variables;
+    parameters ``dt``, ``v_max``, ``centers`` (2, slots (K+1)), ``radii``, ``eps`` (with
+    a relaxed treatment) and, with the regulariser, ``x_ref`` (5, K+1), ``u_ref`` (2, K),
+    ``xi_x``, ``xi_u``.
+    """
+    model, params, problem = physics.model, physics.params, physics.problem
+    intervals = shape.intervals
+    dt = builder.parameter('dt')
+    speed_limit = builder.parameter('v_max')
+    centers = builder.parameter('centers', (2, shape.slots * (intervals + 1)))
+    radii = builder.parameter('radii', shape.slots * (intervals + 1))
+    relaxation = builder.parameter('eps') if treatment.uses_relaxation else ca.SX(0)
+    if shape.regularise:
+        reference_x = builder.parameter('x_ref', (5, intervals + 1))
+        reference_u = builder.parameter('u_ref', (2, intervals))
+        xi_x, xi_u = builder.parameter('xi_x'), builder.parameter('xi_u')
+    q, p, u, forces = [], [], [], []
+    for k in range(intervals + 1):
+        q.append(builder.variable('q', 3, stage=k, role='state'))
+        p.append(builder.variable('p', 2, stage=k, role='state'))
+        if k == intervals:
+            break
+        u.append(builder.variable('u', 2, stage=k))
+        forces.append(treatment.variables(builder, k, physics))
+    # push_step touches within its contact tolerance, so a real approach starts pushing
+    # there: contacts are planned at that gap, not at zero
+    offset = problem.contact_gap
+    for k in range(intervals):
+        # implicit midpoint (second order): twist and slip at the interval's midpoint
+        middle_q, middle_p = 0.5 * (q[k] + q[k + 1]), 0.5 * (p[k] + p[k + 1])
+        faces = [face for face in range(4) if face in forces[k]]
+        twist = 0
+        for face in faces:
+            twist += model.body_twist[face](middle_q, middle_p, forces[k][face][0])
+        builder.equality('pusher_dynamics', p[k + 1] - p[k] - dt * u[k], stage=k)
+        builder.equality('box_dynamics', q[k + 1] - q[k] - dt * model.world_twist(middle_q,
+                                                                                 twist),
+                         stage=k)
+        builder.constraint('speed', ca.sumsqr(u[k]) - speed_limit ** 2, -np.inf, 0.0,
+                           stage=k)
+        gaps_now, coordinates = model.face_gaps(q[k], p[k])
+        gaps_next, _ = model.face_gaps(q[k + 1], p[k + 1])
+        treatment.constrain(builder, Interval(k, u[k], (middle_q, middle_p), twist,
+                                              gaps_now - offset, gaps_next - offset,
+                                              coordinates, relaxation),
+                            forces[k], physics)
+        builder.cost('effort', problem.control_weight * ca.sumsqr(u[k]) * dt, stage=k)
+        for face in faces:
+            builder.cost('force', problem.force_weight * ca.sumsqr(forces[k][face][0]) * dt,
+                         stage=k)
+        if shape.regularise:
+            state = ca.vertcat(q[k + 1], p[k + 1])
+            builder.cost('state_reference',
+                         xi_x * ca.sumsqr(state - reference_x[:, k + 1]) * dt, stage=k)
+            builder.cost('control_reference',
+                         xi_u * ca.sumsqr(u[k] - reference_u[:, k]) * dt, stage=k)
+    for k in range(1, intervals + 1):
+        builder.constraint('box_clearance',
+                           model.box_clearance(q[k], p[k], params.pusher_radius), 0.0,
+                           np.inf, stage=k)
+        # and half-way along each interval, so that the pusher cannot cut a corner of the
+        # box between two knots (push_step would see it touch and push there)
+        if not treatment.touches(k - 1):
+            middle_q, middle_p = 0.5 * (q[k - 1] + q[k]), 0.5 * (p[k - 1] + p[k])
+            builder.constraint('midpoint_clearance',
+                               model.box_clearance(middle_q, middle_p, params.pusher_radius),
+                               -_MIDPOINT_SLACK, np.inf, stage=k - 1)
+        for index, slot in enumerate(range(k * shape.slots, (k + 1) * shape.slots)):
+            grown = radii[slot] + problem.clearance_margin
+            builder.constraint(f'wall_{index}', ca.vertcat(
+                ca.sumsqr(p[k] - centers[:, slot]) - (grown + params.pusher_radius) ** 2,
+                model.box_clearance(q[k], centers[:, slot], grown)), 0.0, np.inf, stage=k)
+    treatment.declare_cost(builder, physics, dt)
 
-    def variable(self, name, count, lower=-np.inf, upper=np.inf, discrete=False):
-        symbol = ca.SX.sym(name, count)
-        self.blocks.append(symbol)
-        self.lower.extend([lower] * count)
-        self.upper.extend([upper] * count)
-        self.discrete.extend([discrete] * count)
-        start = self.size
-        self.size += count
-        return symbol, slice(start, start + count)
 
-    def constrain(self, expression, lower, upper):
-        expression = ca.vec(expression)
-        count = expression.numel()
-        self.rows.append(expression)
-        self.row_lower.extend(np.broadcast_to(lower, count).tolist())
-        self.row_upper.extend(np.broadcast_to(upper, count).tolist())
+def solver_choice(plugin: str, treatment, solver) -> SolverChoice:
+    """The solver of a treatment with ``solver`` (settings.SolverSettings).
 
-    def equal(self, expression):
-        self.constrain(expression, 0.0, 0.0)
+    Start profiles: ``cold`` (a straight seed), ``seed`` (a human seed, no multipliers)
+    and ``step`` (a homotopy or wall step from the previous solution, with multipliers).
+    """
+    if plugin == 'bonmin':
+        return SolverChoice('bonmin', {'print_time': False, 'bonmin': {
+            'print_level': 0, 'time_limit': solver.bonmin_time_limit_s,
+            'algorithm': solver.bonmin_algorithm, 'bb_log_level': 0, 'nlp_log_level': 0,
+            'lp_log_level': 0, 'tol': solver.ipopt_tol,
+            'max_iter': solver.bonmin_node_max_iter,
+            'obj_scaling_factor': solver.objective_scaling}}, starts={'seed': {}, 'step': {}})
+    relaxed = treatment.uses_relaxation
+    mu_init = solver.free_warm_mu_init if relaxed else solver.warm_mu_init
+    warm = {'mu_init': mu_init, 'bound_push': solver.warm_bound_push,
+            'bound_frac': solver.warm_bound_push}
+    if plugin == 'fatrop':
+        base = {'print_level': 0, 'tol': solver.ipopt_tol, 'max_iter': solver.ipopt_max_iter}
+        return SolverChoice('fatrop', {'print_time': False, 'fatrop': base},
+                            starts={'cold': {'fatrop': {'mu_init': solver.cold_mu_init}},
+                                    'seed': {'fatrop': warm}, 'step': {'fatrop': warm}},
+                            objective_scale=solver.objective_scaling)
+    seed = dict(warm)
+    # only a seed: from a previous solution (C1's homotopy) the warm start point with its
+    # multipliers costs IPOPT iterations instead of saving them (docs/solvers.md)
+    if relaxed and solver.free_warm_start_point:
+        seed.update({'warm_start_init_point': 'yes',
+                     'warm_start_bound_push': solver.warm_bound_push,
+                     'warm_start_bound_frac': solver.warm_bound_push,
+                     'warm_start_mult_bound_push': solver.warm_mult_bound_push})
+    base = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
+            'max_iter': solver.ipopt_max_iter, 'obj_scaling_factor': solver.objective_scaling}
+    return SolverChoice('ipopt', {'print_time': False, 'ipopt': base},
+                        starts={'cold': {'ipopt': {'mu_init': solver.cold_mu_init}},
+                                'seed': {'ipopt': seed}, 'step': {'ipopt': warm}})
 
 
 class PushNlp:
-    """One transcription shape with its solver; ``solve`` takes the scene and the seed."""
+    """One built transcription shape; ``solve`` takes the scene and the seed."""
 
-    def __init__(self, shape, model, settings):
+    def __init__(self, shape: NlpShape, model, settings) -> None:
         self.shape = shape
         self.model = model
         self.settings = settings
         self.params = model.params
-        problem = settings.problem
-        layout = _Layout()
-        knots = shape.knots
-        parameter_dt = ca.SX.sym('dt')
-        speed_limit = ca.SX.sym('v_max')
-        centers = ca.SX.sym('centers', 2, shape.slots * (knots + 1))
-        radii = ca.SX.sym('radii', shape.slots * (knots + 1))
-        relaxation = ca.SX.sym('eps')
-        reference_x = ca.SX.sym('x_ref', 5, knots + 1)
-        reference_u = ca.SX.sym('u_ref', 2, knots)
-        xi_x, xi_u = ca.SX.sym('xi_x'), ca.SX.sym('xi_u')
-        parameters = [parameter_dt, speed_limit, ca.vec(centers), radii, relaxation,
-                      ca.vec(reference_x), ca.vec(reference_u), xi_x, xi_u]
-        self._q_slices, self._p_slices, self._u_slices, self._force_slices = [], [], [], []
-        self._slip_penalty = 0
-        self._slip_split = []    # free modes: (slip expression, v+ slice, v- slice)
-        self._slides = {}
-        q, p, u, forces = [], [], [], []
-        for k in range(knots + 1):
-            q_k, q_slice = layout.variable(f'q{k}', 3)
-            p_k, p_slice = layout.variable(f'p{k}', 2)
-            q.append(q_k)
-            p.append(p_k)
-            self._q_slices.append(q_slice)
-            self._p_slices.append(p_slice)
-            if k == knots:
-                break
-            u_k, u_slice = layout.variable(f'u{k}', 2)
-            u.append(u_k)
-            self._u_slices.append(u_slice)
-            forces.append(self._force_variables(layout, k))
-        cost = 0
-        for k in range(knots):
-            # implicit midpoint (second order): twist and slip at the interval's midpoint
-            middle_q, middle_p = 0.5 * (q[k] + q[k + 1]), 0.5 * (p[k] + p[k + 1])
-            twist = 0
-            for face, (force, _) in forces[k].items():
-                twist += model.body_twist[face](middle_q, middle_p, force)
-            layout.equal(p[k + 1] - p[k] - parameter_dt * u[k])
-            layout.equal(q[k + 1] - q[k]
-                         - parameter_dt * model.world_twist(middle_q, twist))
-            layout.constrain(ca.sumsqr(u[k]) - speed_limit ** 2, -np.inf, 0.0)
-            self._contact_rows(layout, k, q, p, u[k], forces, twist, relaxation,
-                               (middle_q, middle_p))
-            cost += problem.control_weight * ca.sumsqr(u[k]) * parameter_dt
-            for force, _ in forces[k].values():
-                cost += problem.force_weight * ca.sumsqr(force) * parameter_dt
-            if shape.regularise:
-                state = ca.vertcat(q[k + 1], p[k + 1])
-                cost += xi_x * ca.sumsqr(state - reference_x[:, k + 1]) * parameter_dt
-                cost += xi_u * ca.sumsqr(u[k] - reference_u[:, k]) * parameter_dt
-        for k in range(1, knots + 1):
-            layout.constrain(model.box_clearance(q[k], p[k], self.params.pusher_radius),
-                             0.0, np.inf)
-            # and half-way along each interval, so that the pusher cannot cut a corner of
-            # the box between two knots (push_step would see it touch and push there)
-            if shape.modes != 'fixed' or shape.pattern[k - 1][0] < 0:
-                middle_q, middle_p = 0.5 * (q[k - 1] + q[k]), 0.5 * (p[k - 1] + p[k])
-                layout.constrain(model.box_clearance(middle_q, middle_p,
-                                                     self.params.pusher_radius),
-                                 -_MIDPOINT_SLACK, np.inf)
-            for slot in range(k * shape.slots, (k + 1) * shape.slots):
-                grown = radii[slot] + problem.clearance_margin
-                layout.constrain(ca.sumsqr(p[k] - centers[:, slot])
-                                 - (grown + self.params.pusher_radius) ** 2, 0.0, np.inf)
-                layout.constrain(model.box_clearance(q[k], centers[:, slot], grown), 0.0, np.inf)
-        cost += problem.slip_weight * self._slip_penalty * parameter_dt
-        self.layout = layout
-        nlp = {'x': ca.vertcat(*layout.blocks), 'f': cost, 'g': ca.vertcat(*layout.rows),
-               'p': ca.vertcat(*parameters)}
-        self._solvers = {}
-        self._nlp = nlp
-        self._slip_of = None
-        if self._slip_split:
-            self._slip_of = ca.Function('slip_of', [nlp['x']], [ca.vertcat(
-                *[slip for slip, _, _ in self._slip_split])])
+        self.treatment = shape.contacts.treatment()
+        plugin = self.treatment.plugin if self.treatment.plugin == 'bonmin' else shape.solver
+        if plugin not in (*SOLVERS, 'bonmin'):
+            raise InputError(f'pushing NLPs are solved by {", ".join(SOLVERS)} or bonmin, '
+                             f'not {plugin}')
+        builder = ProblemBuilder(f'push_{shape.contacts.kind}')
+        declare_push(builder, shape, self.treatment,
+                     Physics(model, self.params, settings.problem))
+        self.problem = builder.build(solver_choice(plugin, self.treatment, settings.solver))
 
-    # --- building ---------------------------------------------------------------------
-
-    def _force_variables(self, layout, k):
-        """Per face in use at interval k: (force symbol, extra symbols dict)."""
-        limit = self.settings.problem.max_normal_force
-        shape = self.shape
-        if shape.modes == 'fixed':
-            face, _ = shape.pattern[k]
-            if face < 0:
-                return {}
-            force, slice_ = layout.variable(f'f{k}', 2, -limit, limit)
-            layout.lower[slice_.start] = 0.0
-            self._force_slices.append((k, face, slice_))
-            return {face: (force, {})}
-        result = {}
-        for face in range(4):
-            force, slice_ = layout.variable(f'f{k}_{face}', 2, -limit, limit)
-            layout.lower[slice_.start] = 0.0
-            self._force_slices.append((k, face, slice_))
-            extras = {}
-            if shape.modes == 'free':
-                extras['slip_pos'], extras['pos_slice'] = layout.variable(f'vp{k}_{face}',
-                                                                          1, 0.0)
-                extras['slip_neg'], extras['neg_slice'] = layout.variable(f'vn{k}_{face}',
-                                                                          1, 0.0)
-                self._slip_penalty = self._slip_penalty + extras['slip_pos'] + \
-                    extras['slip_neg']
-            else:
-                extras['contact'], _ = layout.variable(f'z{k}_{face}', 1, 0.0, 1.0, True)
-            result[face] = (force, extras)
-        if shape.modes == 'binary':
-            self._slides[k] = layout.variable(f'sigma{k}', 2, 0.0, 1.0, True)[0]
-        return result
-
-    def _contact_rows(self, layout, k, q, p, u, forces, twist, relaxation, middle):
-        model, mu = self.model, self.params.mu_p
-        margin = self.settings.problem.face_margin
-        # push_step touches within its contact tolerance, so a real approach starts
-        # pushing there: contacts are planned at that gap, not at zero
-        offset = self.settings.problem.contact_gap
-        gaps_now, coordinates = model.face_gaps(q[k], p[k])
-        gaps_next, _ = model.face_gaps(q[k + 1], p[k + 1])
-        gaps_now, gaps_next = gaps_now - offset, gaps_next - offset
-        interval = forces[k]
-        if self.shape.modes == 'fixed':
-            face, mode = self.shape.pattern[k]
-            if face < 0:
-                return
-            force, _ = interval[face]
-            width = self.params.face_half_width(face) - margin
-            previous = self.shape.pattern[k - 1][0] if k > 0 else -1
-            if previous != face:
-                layout.equal(gaps_now[face])
-            layout.equal(gaps_next[face])
-            layout.constrain(coordinates[face] ** 2 - width ** 2, -np.inf, 0.0)
-            slip = model.slip_velocity[face](*middle, u, twist)
-            if mode == 1:
-                layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
-                                 0.0, np.inf)
-                layout.equal(slip)
-            else:
-                sign = 1.0 if mode == 2 else -1.0
-                layout.equal(force[1] - sign * mu * force[0])
-                layout.constrain(sign * slip, 0.0, np.inf)
-            return
-        if self.shape.modes == 'free':
-            for face in range(4):
-                force, extras = interval[face]
-                width = self.params.face_half_width(face) - margin
-                slip = model.slip_velocity[face](*middle, u, twist)
-                layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
-                                 0.0, np.inf)
-                products = ca.vertcat(force[0] * gaps_now[face], force[0] * gaps_next[face])
-                layout.constrain(products - relaxation, -np.inf, 0.0)
-                layout.constrain(products + relaxation, 0.0, np.inf)
-                layout.constrain(force[0] * (coordinates[face] ** 2 - width ** 2) - relaxation,
-                                 -np.inf, 0.0)
-                layout.equal(slip - extras['slip_pos'] + extras['slip_neg'])
-                self._slip_split.append((slip, extras['pos_slice'], extras['neg_slice']))
-                layout.constrain(ca.vertcat(
-                    extras['slip_pos'] * (mu * force[0] - force[1]),
-                    extras['slip_neg'] * (mu * force[0] + force[1])) - relaxation,
-                    -np.inf, 0.0)
-            return
-        # binary: big-M forms; at most one face, at most one slide direction
-        limit = self.settings.problem.max_normal_force
-        sigma = self._slides[k]
-        contacts = [interval[face][1]['contact'] for face in range(4)]
-        layout.constrain(ca.sum1(ca.vertcat(*contacts)), -np.inf, 1.0)
-        layout.constrain(sigma[0] + sigma[1] - ca.sum1(ca.vertcat(*contacts)), -np.inf, 0.0)
-        slip_limit = 4.0 * self.settings.problem.max_normal_force
-        for face in range(4):
-            force, extras = interval[face]
-            z = extras['contact']
-            width = self.params.face_half_width(face) - margin
-            slip = model.slip_velocity[face](*middle, u, twist)
-            layout.constrain(force[0] - limit * z, -np.inf, 0.0)
-            layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
-                             0.0, np.inf)
-            for gap in (gaps_now[face], gaps_next[face]):
-                layout.constrain(ca.vertcat(gap - _BIG_GAP * (1 - z), -gap - _BIG_GAP * (1 - z)),
-                                 -np.inf, 0.0)
-            layout.constrain(coordinates[face] ** 2 - width ** 2 - _BIG_GAP * (1 - z),
-                             -np.inf, 0.0)
-            # stick (no sigma): zero slip; slide_pos: f_t = mu f_n, slip >= 0; slide_neg
-            free_slip = slip_limit * (1 - z + sigma[0] + sigma[1])
-            layout.constrain(ca.vertcat(slip - free_slip, -slip - free_slip), -np.inf, 0.0)
-            for index, sign in ((0, 1.0), (1, -1.0)):
-                off = 1 - sigma[index]
-                layout.constrain(ca.vertcat(
-                    sign * force[1] - mu * force[0] + 2 * limit * off,
-                    sign * slip + slip_limit * (off + 1 - z)), 0.0, np.inf)
-
-    # --- solving ----------------------------------------------------------------------
-
-    def _solver(self, start):
-        """The solver for a start: 'cold' (straight seed), 'seed' (a human seed, no
-        multipliers) or 'step' (a homotopy or wall step from the previous solution)."""
-        key = start
-        if key not in self._solvers:
-            options = self._options(start)
-            plugin = 'bonmin' if self.shape.modes == 'binary' else 'ipopt'
-            self._solvers[key] = ca.nlpsol(f'push_{self.shape.modes}', plugin, self._nlp,
-                                           options)
-        return self._solvers[key]
-
-    def _options(self, start):
-        solver = self.settings.solver
-        if self.shape.modes == 'binary':
-            return {'discrete': self.layout.discrete, 'print_time': False,
-                    'bonmin': {'print_level': 0, 'time_limit': solver.bonmin_time_limit_s,
-                               'algorithm': solver.bonmin_algorithm,
-                               'bb_log_level': 0, 'nlp_log_level': 0, 'lp_log_level': 0,
-                               'tol': solver.ipopt_tol, 'max_iter': solver.bonmin_node_max_iter,
-                               'obj_scaling_factor': solver.objective_scaling}}
-        ipopt = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
-                 'max_iter': solver.ipopt_max_iter,
-                 'obj_scaling_factor': solver.objective_scaling}
-        if start in ('seed', 'step'):
-            mu_init = solver.free_warm_mu_init if self.shape.modes == 'free' \
-                else solver.warm_mu_init
-            ipopt.update({'mu_init': mu_init,
-                          'bound_push': solver.warm_bound_push,
-                          'bound_frac': solver.warm_bound_push})
-            # only a seed: from a previous solution (C1's homotopy) the warm start
-            # point with its multipliers took fig4's C1 from 1259 to 2831 iterations
-            if start == 'seed' and self.shape.modes == 'free' and \
-                    solver.free_warm_start_point:
-                ipopt.update({'warm_start_init_point': 'yes',
-                              'warm_start_bound_push': solver.warm_bound_push,
-                              'warm_start_bound_frac': solver.warm_bound_push,
-                              'warm_start_mult_bound_push': solver.warm_mult_bound_push})
-        else:
-            ipopt['mu_init'] = solver.cold_mu_init
-        return {'print_time': False, 'ipopt': ipopt}
-
-    def bounds(self, scenario):
-        """Variable bounds of this scene: start fixed, goal box, workspace."""
-        lower = np.array(self.layout.lower, dtype=float)
-        upper = np.array(self.layout.upper, dtype=float)
+    def bounds(self, scenario) -> dict:
+        """Variable bounds of this scene by name: start fixed, goal box, workspace."""
+        intervals = self.shape.intervals
         fraction = self.settings.problem.goal_fraction
         position = fraction * scenario.goal.position_tolerance / np.sqrt(2.0)
         yaw = fraction * scenario.goal.yaw_tolerance
         # the box centre cannot leave the pusher's reach by more than a box diagonal
         reach = float(np.hypot(*scenario.box.size))
         start_yaw = scenario.box.start[2]
-        for u_slice in self._u_slices:
-            lower[u_slice] = -scenario.pusher.max_speed
-            upper[u_slice] = scenario.pusher.max_speed
-        for k, (q_slice, p_slice) in enumerate(zip(self._q_slices, self._p_slices,
-                                                   strict=True)):
-            lower[p_slice] = scenario.workspace.lower
-            upper[p_slice] = scenario.workspace.upper
-            lower[q_slice] = [*(np.array(scenario.workspace.lower) - reach), start_yaw - np.pi]
-            upper[q_slice] = [*(np.array(scenario.workspace.upper) + reach), start_yaw + np.pi]
-            if k == 0:
-                lower[q_slice] = upper[q_slice] = scenario.box.start
-                lower[p_slice] = upper[p_slice] = scenario.pusher.start
-            if k == self.shape.knots:
-                goal = np.array(scenario.goal.pose)
-                lower[q_slice] = goal - [position, position, yaw]
-                upper[q_slice] = goal + [position, position, yaw]
-        return lower, upper
+        box_lower = np.tile([*(np.array(scenario.workspace.lower) - reach), start_yaw - np.pi],
+                            (intervals + 1, 1))
+        box_upper = np.tile([*(np.array(scenario.workspace.upper) + reach), start_yaw + np.pi],
+                            (intervals + 1, 1))
+        pusher_lower = np.tile(scenario.workspace.lower, (intervals + 1, 1)).astype(float)
+        pusher_upper = np.tile(scenario.workspace.upper, (intervals + 1, 1)).astype(float)
+        box_lower[0] = box_upper[0] = scenario.box.start
+        pusher_lower[0] = pusher_upper[0] = scenario.pusher.start
+        goal = np.array(scenario.goal.pose)
+        box_lower[intervals] = goal - [position, position, yaw]
+        box_upper[intervals] = goal + [position, position, yaw]
+        speed = scenario.pusher.max_speed
+        return {'q': (box_lower, box_upper), 'p': (pusher_lower, pusher_upper),
+                'u': (-speed, speed)}
 
-    def wall_selection(self, scenario, box_pose, pusher_xy, used=None):
+    def wall_selection(self, scenario, box_pose, pusher_xy, used=None) -> tuple:
         """Per knot the indices of the ``slots`` wall circles nearest to box and pusher
         (all of them when the scene has no more), and the smallest clearance of a circle
         that ``used`` (a previous selection) left out at its knot (inf without one)."""
         centers, radii = scenario.obstacle_arrays()
-        knots, slots = self.shape.knots, self.shape.slots
+        intervals, slots = self.shape.intervals, self.shape.slots
         if not len(radii):
-            return [np.zeros(0, dtype=int)] * (knots + 1), np.inf
+            return [np.zeros(0, dtype=int)] * (intervals + 1), np.inf
         distances = _wall_distances(box_pose, pusher_xy, centers, radii,
                                     np.asarray(self.params.half_size),
                                     self.params.pusher_radius)
         order = np.argsort(distances, axis=1)
-        chosen = [order[k, :slots] for k in range(knots + 1)]
+        chosen = [order[k, :slots] for k in range(intervals + 1)]
         left_out = np.inf
         if used is not None:
-            for k in range(1, knots + 1):
+            for k in range(1, intervals + 1):
                 outside = np.ones(len(radii), dtype=bool)
                 outside[used[k]] = False
                 if np.any(outside):
                     left_out = min(left_out, float(np.min(distances[k, outside])))
         return chosen, left_out
 
-    def parameter_vector(self, scenario, relaxation, reference=None, selection=None):
+    def parameters(self, scenario, relaxation, reference=None, selection=None) -> dict:
+        """The parameters by name: dt, speed limit, the wall slots of ``selection`` (all
+        circles when None), the relaxation and the regulariser's reference."""
         centers, radii = scenario.obstacle_arrays()
-        knots, slots = self.shape.knots, self.shape.slots
+        intervals, slots = self.shape.intervals, self.shape.slots
         if selection is None:
             if len(radii) > slots:
                 raise InputError(f'{len(radii)} wall circles exceed the {slots} slots')
-            selection = [np.arange(len(radii))] * (knots + 1)
-        slot_centers = np.tile(_PARKED[:, None], (1, slots * (knots + 1)))
-        slot_radii = np.zeros(slots * (knots + 1))
+            selection = [np.arange(len(radii))] * (intervals + 1)
+        slot_centers = np.tile(_PARKED[:, None], (1, slots * (intervals + 1)))
+        slot_radii = np.zeros(slots * (intervals + 1))
         for k, chosen in enumerate(selection):
             start = k * slots
             slot_centers[:, start:start + len(chosen)] = centers[chosen].T
             slot_radii[start:start + len(chosen)] = radii[chosen]
-        reference_x = np.zeros((5, knots + 1))
-        reference_u = np.zeros((2, knots))
-        if reference is not None:
-            reference_x = np.vstack([reference.box_pose.T, reference.pusher_xy.T])
-            reference_u = reference.pusher_velocity[:knots].T
-        problem = self.settings.problem
-        return np.concatenate([
-            [scenario.horizon.duration / knots, scenario.pusher.max_speed],
-            slot_centers.T.ravel(), slot_radii, [relaxation],
-            reference_x.T.ravel(), reference_u.T.ravel(),
-            [problem.state_weight, problem.reference_control_weight]])
+        values = {'dt': scenario.horizon.duration / intervals, 'v_max': scenario.pusher.max_speed,
+                  'centers': slot_centers, 'radii': slot_radii}
+        if self.treatment.uses_relaxation:
+            values['eps'] = relaxation
+        if self.shape.regularise:
+            if reference is None:
+                raise InputError('the regulariser needs a reference trajectory')
+            problem = self.settings.problem
+            values.update(x_ref=np.vstack([reference.box_pose.T, reference.pusher_xy.T]),
+                          u_ref=reference.pusher_velocity[:intervals].T,
+                          xi_x=problem.state_weight, xi_u=problem.reference_control_weight)
+        return values
 
-    def initial_guess(self, box_pose, pusher_xy, pusher_velocity, forces):
-        guess = np.zeros(self.layout.size)
-        for k, (q_slice, p_slice) in enumerate(zip(self._q_slices, self._p_slices,
-                                                   strict=True)):
-            guess[q_slice] = box_pose[k]
-            guess[p_slice] = pusher_xy[k]
-        for k, u_slice in enumerate(self._u_slices):
-            guess[u_slice] = pusher_velocity[k]
-        for k, face, f_slice in self._force_slices:
-            guess[f_slice] = forces[k, face]
-        return self._with_slip_split(guess)
+    def initial_guess(self, box_pose, pusher_xy, pusher_velocity, forces) -> dict:
+        """Seed values by name: the motion, its forces (K, 4, 2) on the treatment's
+        variables (and what the treatment derives from them, e.g. the slip split)."""
+        values = {'q': box_pose, 'p': pusher_xy, 'u': pusher_velocity[:self.shape.intervals]}
+        return self.treatment.seed(self.problem, values, forces)
 
-    def _with_slip_split(self, guess):
-        """Free modes: the slip split ``v+ - v-`` of the guess equal to its slip (the
-        positive and negative parts), so that the seed satisfies those rows."""
-        if self._slip_of is None:
-            return guess
-        slips = np.array(self._slip_of(guess)).ravel()
-        for slip, (_, pos_slice, neg_slice) in zip(slips, self._slip_split, strict=True):
-            guess[pos_slice] = max(slip, 0.0)
-            guess[neg_slice] = max(-slip, 0.0)
-        return guess
-
-    def solve(self, scenario, guess, relaxations=(0.0,), reference=None, warm=False):
-        """Solve from ``guess``; free modes run the homotopy over ``relaxations``.
+    def solve(self, scenario, guess: dict, relaxations=(0.0,), reference=None,
+              warm: bool = False) -> NlpSolution:
+        """Solve from ``guess``; relaxed treatments run the homotopy over ``relaxations``.
 
         Then, while a wall circle left out of a knot's slots comes closer than
         ``wall_reselect_distance``, solve again (warm, at the last relaxation) with the
         circles chosen around the solution.
         """
-        lower, upper = self.bounds(scenario)
-        guess = np.clip(guess, lower, upper)
+        bounds = self.bounds(scenario)
+        guess = self.problem.clipped(guess, bounds)
         total_iterations, total_time, per_step = 0, 0.0, []
-        stats = None
-        result = None
-        dual_x, dual_g = None, None
+        stats, multipliers = None, None
         problem = self.settings.problem
-        selection, _ = self.wall_selection(scenario, *self._states(guess))
+        selection, _ = self.wall_selection(scenario, guess['q'], guess['p'])
         steps = [(relaxation, 'step' if index else 'seed' if warm else 'cold')
                  for index, relaxation in enumerate(relaxations)]
         while steps:
             relaxation, start = steps.pop(0)
             if per_step:    # a homotopy step: the circles nearest to the last solution
-                chosen, _ = self.wall_selection(scenario, *self._states(guess))
+                chosen, _ = self.wall_selection(scenario, guess['q'], guess['p'])
                 if any(set(a) != set(b) for a, b in zip(chosen, selection, strict=True)):
                     selection = chosen
-                    dual_x, dual_g = None, None   # the rows now mean other circles
-            solver = self._solver(start)
-            arguments = {'x0': guess, 'lbx': lower, 'ubx': upper,
-                         'lbg': self.layout.row_lower, 'ubg': self.layout.row_upper,
-                         'p': self.parameter_vector(scenario, relaxation, reference,
-                                                    selection)}
-            if dual_x is not None:
-                arguments.update(lam_x0=dual_x, lam_g0=dual_g)
-            started = time.perf_counter()
-            with _native_stdout_silenced(self.shape.modes == 'binary'):
-                result = solver(**arguments)
-            elapsed = time.perf_counter() - started
-            stats = stats_from_casadi(self.shape.solver if self.shape.modes != 'binary'
-                                      else 'bonmin', solver.stats(), float(result['f']),
-                                      elapsed)
+                    multipliers = None   # the rows now mean other circles
+            with _native_stdout_silenced(self.problem.choice.plugin == 'bonmin'):
+                solution = self.problem.solve(
+                    self.parameters(scenario, relaxation, reference, selection), guess,
+                    warm_start=start, multipliers=multipliers, bounds=bounds)
+            stats = solution.stats
             total_iterations += max(stats.iterations, 0)
-            total_time += elapsed
+            total_time += stats.solve_time_s
             per_step.append(stats.iterations)
-            guess = np.array(result['x']).ravel()
-            dual_x, dual_g = result['lam_x'], result['lam_g']
+            guess, multipliers = solution.values, solution.multipliers
             if not steps and len(per_step) < len(relaxations) + problem.wall_reselections:
-                chosen, left_out = self.wall_selection(scenario, *self._states(guess),
+                chosen, left_out = self.wall_selection(scenario, guess['q'], guess['p'],
                                                        used=selection)
                 if left_out < problem.wall_reselect_distance:
                     steps.append((relaxation, 'step'))
         stats = SolverStats(solver=stats.solver, converged=stats.converged,
                             status=stats.status, iterations=total_iterations,
                             solve_time_s=total_time, cost=stats.cost)
-        return self._unpack(guess, stats, tuple(per_step))
-
-    def _states(self, values):
-        """Box poses (K+1, 3) and pusher positions (K+1, 2) of a decision vector."""
-        return (np.array([values[s] for s in self._q_slices]),
-                np.array([values[s] for s in self._p_slices]))
-
-    def _unpack(self, values, stats, per_step):
-        knots = self.shape.knots
-        forces = np.zeros((knots, 4, 2))
-        for k, face, f_slice in self._force_slices:
-            forces[k, face] = values[f_slice]
-        return NlpSolution(
-            box_pose=np.array([values[s] for s in self._q_slices]),
-            pusher_xy=np.array([values[s] for s in self._p_slices]),
-            pusher_velocity=np.array([values[s] for s in self._u_slices]),
-            forces=forces, stats=stats, iterations_per_step=per_step)
+        return NlpSolution(box_pose=solution['q'], pusher_xy=solution['p'],
+                           pusher_velocity=solution['u'],
+                           forces=self.treatment.read(solution), stats=stats,
+                           iterations_per_step=tuple(per_step))
 
 
 def _wall_distances(box_pose, pusher_xy, centers, radii, half_size, pusher_radius):

@@ -1,4 +1,8 @@
-"""``plan_push``: one push under one condition (seed, regulariser, modes), checked."""
+"""``PushPlanner``: one push under one condition (seed, regulariser, modes), checked.
+
+The planner keeps the problems it built (one per shape) for its lifetime; ``plan_push`` is
+the one-call form with a planner of its own.
+"""
 
 from dataclasses import dataclass, replace
 import math
@@ -7,32 +11,22 @@ import numpy as np
 
 from shared_autonomy_planner.conditions import Modes, Seed
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.heuristics.demonstration import (
-    Demonstration,
-    MODE_NONE,
-    MODE_SLIDE_NEG,
-    MODE_SLIDE_POS,
-    MODE_STICK,
-)
+from shared_autonomy_planner.heuristics.demonstration import Demonstration, MODE_NONE
 from shared_autonomy_planner.problems.pushing.check import check_plan
+from shared_autonomy_planner.problems.pushing.contact import ContactChoice, Pattern
 from shared_autonomy_planner.problems.pushing.model import PushModel
-from shared_autonomy_planner.problems.pushing.nlp import NlpShape, PushNlp
+from shared_autonomy_planner.problems.pushing.nlp import NlpShape, PushNlp, SOLVERS
 from shared_autonomy_planner.problems.pushing.physics import (
-    body_twist,
     contact_force,
     face_gaps,
     PushParams,
     rotation,
-    slip_velocity,
-    to_box_frame_vector,
 )
 from shared_autonomy_planner.problems.pushing.settings import PushSettings
+from shared_autonomy_planner.trajectories import ContactMode
 
 _SLOT_STEP = 8          # wall-circle capacity of a built shape: multiples of this
-_FORCE_FLOOR = 1e-3     # model units (m/s): smaller normal forces count as no contact
-_SLIP_FLOOR = 1e-4      # m/s: smaller slip counts as sticking
-
-_NLP_CACHE = {}
+_KEPT_SHAPES = 16       # built problems a planner keeps (the oldest goes first)
 
 
 @dataclass(frozen=True)
@@ -63,60 +57,108 @@ class PushPlan:
                              in_contact=self.face >= 0, face=self.face, mode=self.mode)
 
 
-def plan_push(scenario, demonstration, condition, solver=None, settings=None):
-    """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
+class PushPlanner:
+    """Plans pushes with one set of settings, keeping the problems it built between calls.
 
-    ``demonstration`` (heuristics.Demonstration, or None for conditions that use no human
-    input) is resampled to the scenario's knots over the scenario's duration.
+    ``plan`` takes an optional per-interval ``pattern`` of (face, ``ContactMode``) that
+    replaces the z_H read from the demonstration under fixed modes, so that a repair
+    step can plan with a modified z_H; with ``free_slip`` only the pattern's faces are
+    fixed and stick or slide is left to the solver within the friction cone.
     """
-    settings = settings or PushSettings()
-    solver = _solver_name(condition, solver, settings)
-    uses_human = (condition.seed == Seed.HUMAN or condition.regularise
-                  or condition.modes == Modes.FIXED)
-    if uses_human and demonstration is None:
-        raise InputError(f'condition {condition.name} needs a demonstration (operator '
-                         'session or demonstration file)')
-    params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
-    knots = scenario.horizon.knots
-    reference = _reference(demonstration, scenario) if demonstration is not None else None
-    pattern = _mode_pattern(reference, scenario, params) if condition.modes == Modes.FIXED \
-        else None
-    # the nearest circles per knot are chosen on the seed: a human seed lies near the
-    # solution, a straight line (C1) may run through the walls, so it gets every circle
-    slots = _slots(len(scenario.obstacles))
-    if condition.seed == Seed.HUMAN:
-        slots = min(slots, settings.problem.wall_slots)
-    shape = NlpShape(knots=knots, slots=slots,
-                     modes=condition.modes.value, regularise=condition.regularise,
-                     pattern=pattern, solver=solver)
-    nlp = _nlp(shape, params, settings)
-    seed = _goal_blended(reference, scenario, settings) if condition.seed == Seed.HUMAN \
-        else _straight_seed(scenario)
-    guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
-                              _seed_forces(seed, params, pattern))
-    relaxations = (0.0,)
-    if condition.modes == Modes.FREE:
-        relaxations = settings.homotopy.warm_relaxations if condition.seed == Seed.HUMAN \
-            else settings.homotopy.cold_relaxations
-    solution = nlp.solve(scenario, guess, relaxations=relaxations,
-                         reference=reference if condition.regularise else None,
-                         warm=condition.seed == Seed.HUMAN)
-    face, mode, forces = _contact_of(solution, pattern, params, scenario)
-    times = np.linspace(0.0, scenario.horizon.duration, knots + 1)
-    velocity = np.vstack([solution.pusher_velocity, np.zeros((1, 2))])
-    plan = PushPlan(
-        condition=condition.name, success=False, failure_reason=None, stats=solution.stats,
-        times=times, pusher_xy=solution.pusher_xy, box_pose=solution.box_pose,
-        pusher_velocity=velocity, mode=np.append(mode, MODE_NONE),
-        face=np.append(face, -1), forces=np.vstack([forces, np.zeros((1, 2))]),
-        check=None, iterations_per_step=solution.iterations_per_step, knots=knots)
-    report = check_plan(scenario, params, _CheckView(plan), settings.check)
-    failure = None
-    if not solution.stats.converged:
-        failure = f'solver did not converge: {solution.stats.status}'
-    elif not report.passed:
-        failure = report.failure
-    return replace(plan, success=failure is None, failure_reason=failure, check=report)
+
+    def __init__(self, settings: PushSettings | None = None) -> None:
+        self.settings = settings or PushSettings()
+        self._built: dict = {}
+
+    @property
+    def shapes_built(self) -> int:
+        """How many problem shapes this planner holds."""
+        return len(self._built)
+
+    def plan(self, scenario, demonstration, condition, solver: str | None = None, *,
+             pattern: Pattern | None = None, free_slip: bool = False) -> 'PushPlan':
+        """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
+
+        ``demonstration`` (heuristics.Demonstration, or None for conditions that use no
+        human input) is resampled to the scenario's knots over the scenario's duration.
+        ``solver``: 'ipopt' or 'fatrop' for free and fixed modes (binary modes are
+        bonmin's). ``pattern``: per interval (face or -1, mode), in place of z_H under
+        fixed modes (it must have one entry per interval; a contact may begin only after
+        a free interval or at a face the pusher starts on). ``free_slip``: fixed modes
+        keep the faces of z_H (or ``pattern``) but not its stick / slide labels.
+        """
+        settings = self.settings
+        solver = _solver_name(condition, solver, settings)
+        if (pattern is not None or free_slip) and condition.modes != Modes.FIXED:
+            raise InputError(f'a mode pattern or free slip needs fixed modes; condition '
+                             f'{condition.name} has modes={condition.modes.value}')
+        uses_human = (condition.seed == Seed.HUMAN or condition.regularise
+                      or (condition.modes == Modes.FIXED and pattern is None))
+        if uses_human and demonstration is None:
+            raise InputError(f'condition {condition.name} needs a demonstration (operator '
+                             'session or demonstration file)')
+        params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
+        intervals = scenario.horizon.intervals
+        reference = _reference(demonstration, scenario) if demonstration is not None \
+            else None
+        if condition.modes == Modes.FIXED:
+            pattern = _checked_pattern(pattern, intervals) if pattern is not None \
+                else _mode_pattern(reference, scenario, params)
+        contacts = _contact_choice(condition.modes, pattern, free_slip)
+        # the nearest circles per knot are chosen on the seed: a human seed lies near the
+        # solution, a straight line (C1) may run through the walls, so it gets every circle
+        slots = _slots(len(scenario.obstacles))
+        if condition.seed == Seed.HUMAN:
+            slots = min(slots, settings.problem.wall_slots)
+        shape = NlpShape(intervals=intervals, slots=slots, contacts=contacts,
+                         regularise=condition.regularise, solver=solver)
+        nlp = self._nlp(shape, params)
+        seed = _goal_blended(reference, scenario, settings) \
+            if condition.seed == Seed.HUMAN else _straight_seed(scenario)
+        guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
+                                  _seed_forces(seed, params, pattern))
+        relaxations = (0.0,)
+        if nlp.treatment.uses_relaxation:
+            relaxations = settings.homotopy.warm_relaxations \
+                if condition.seed == Seed.HUMAN else settings.homotopy.cold_relaxations
+        solution = nlp.solve(scenario, guess, relaxations=relaxations,
+                             reference=reference if condition.regularise else None,
+                             warm=condition.seed == Seed.HUMAN)
+        face, mode, forces = nlp.treatment.contacts(solution.box_pose, solution.pusher_xy,
+                                                    solution.pusher_velocity,
+                                                    solution.forces, params)
+        times = np.linspace(0.0, scenario.horizon.duration, intervals + 1)
+        velocity = np.vstack([solution.pusher_velocity, np.zeros((1, 2))])
+        plan = PushPlan(
+            condition=condition.name, success=False, failure_reason=None,
+            stats=solution.stats, times=times, pusher_xy=solution.pusher_xy,
+            box_pose=solution.box_pose, pusher_velocity=velocity,
+            mode=np.append(mode, MODE_NONE), face=np.append(face, -1),
+            forces=np.vstack([forces, np.zeros((1, 2))]), check=None,
+            iterations_per_step=solution.iterations_per_step, knots=intervals)
+        report = check_plan(scenario, params, _CheckView(plan), settings.check)
+        failure = None
+        if not solution.stats.converged:
+            failure = f'solver did not converge: {solution.stats.status}'
+        elif not report.passed:
+            failure = report.failure
+        return replace(plan, success=failure is None, failure_reason=failure, check=report)
+
+    def _nlp(self, shape, params):
+        key = (shape, params)
+        if key not in self._built:
+            if len(self._built) >= _KEPT_SHAPES:
+                self._built.pop(next(iter(self._built)))
+            model = PushModel(params, self.settings.problem.superellipse_exponent)
+            self._built[key] = PushNlp(shape, model, self.settings)
+        return self._built[key]
+
+
+def plan_push(scenario, demonstration, condition, solver: str | None = None,
+              settings: PushSettings | None = None) -> 'PushPlan':
+    """``PushPlanner(settings).plan(...)`` with a planner of its own (nothing is kept
+    between calls: use a ``PushPlanner`` to solve one shape many times)."""
+    return PushPlanner(settings).plan(scenario, demonstration, condition, solver)
 
 
 @dataclass(frozen=True)
@@ -152,31 +194,52 @@ def _solver_name(condition, solver, settings):
             raise InputError(f'binary modes (C5) are solved by bonmin, not {solver}')
         return 'bonmin'
     solver = solver or settings.solver.default_solver
-    if solver != 'ipopt':
-        raise InputError(f'continuous pushing NLPs are solved by ipopt, not {solver}')
+    if solver not in SOLVERS:
+        raise InputError(f'continuous pushing NLPs are solved by {" or ".join(SOLVERS)}, '
+                         f'not {solver}')
     return solver
+
+
+def _contact_choice(modes, pattern, free_slip):
+    if modes == Modes.FIXED:
+        return ContactChoice('faces' if free_slip else 'fixed', pattern)
+    return ContactChoice(modes.value)
+
+
+def _checked_pattern(pattern, intervals):
+    """A caller's pattern as (face, ContactMode) per interval, or a one-line error."""
+    pattern = tuple(pattern)
+    if len(pattern) != intervals:
+        raise InputError(f'a mode pattern needs one (face, mode) per interval: {intervals}, '
+                         f'got {len(pattern)}')
+    checked = []
+    for k, entry in enumerate(pattern):
+        try:
+            face, mode = int(entry[0]), ContactMode(int(entry[1]))
+        except (TypeError, ValueError, IndexError):
+            raise InputError(f'mode pattern interval {k}: expected (face, mode), '
+                             f'got {entry!r}') from None
+        if face not in (-1, 0, 1, 2, 3) or (face < 0) != (mode == ContactMode.NONE):
+            raise InputError(f'mode pattern interval {k}: face {face} with mode '
+                             f'{mode.label} (a face 0..3 needs stick or slide, -1 none)')
+        previous = checked[-1][0] if checked else -1
+        if face >= 0 and previous >= 0 and face != previous:
+            raise InputError(f'mode pattern interval {k}: face {previous} to face {face} '
+                             'needs a free interval between them')
+        checked.append((face, mode))
+    return tuple(checked)
 
 
 def _slots(count):
     return max(_SLOT_STEP, int(math.ceil(count / _SLOT_STEP)) * _SLOT_STEP)
 
 
-def _nlp(shape, params, settings):
-    key = (shape, params, settings)
-    if key not in _NLP_CACHE:
-        if len(_NLP_CACHE) > 16:
-            _NLP_CACHE.clear()
-        model = PushModel(params, settings.problem.superellipse_exponent)
-        _NLP_CACHE[key] = PushNlp(shape, model, settings)
-    return _NLP_CACHE[key]
-
-
 def _reference(demonstration, scenario):
     """The demonstration at the knots, its time scaled onto the scenario's horizon."""
-    knots = scenario.horizon.knots
-    resampled = demonstration.resampled(knots + 1)
-    times = np.linspace(0.0, scenario.horizon.duration, knots + 1)
-    velocity = np.zeros((knots + 1, 2))
+    intervals = scenario.horizon.intervals
+    resampled = demonstration.resampled(intervals + 1)
+    times = np.linspace(0.0, scenario.horizon.duration, intervals + 1)
+    velocity = np.zeros((intervals + 1, 2))
     velocity[:-1] = np.diff(resampled.pusher_xy, axis=0) / np.diff(times)[:, None]
     return Demonstration(times=times, pusher_xy=resampled.pusher_xy,
                          box_pose=resampled.box_pose, pusher_velocity=velocity,
@@ -226,26 +289,26 @@ def _goal_blended(reference, scenario, settings):
 
 def _straight_seed(scenario):
     """Box on the straight line from start to goal; the pusher translates with it."""
-    knots = scenario.horizon.knots
-    fractions = np.linspace(0.0, 1.0, knots + 1)[:, None]
+    intervals = scenario.horizon.intervals
+    fractions = np.linspace(0.0, 1.0, intervals + 1)[:, None]
     start, goal = np.array(scenario.box.start), np.array(scenario.goal.pose)
     box = start + fractions * (goal - start)
     pusher = np.array(scenario.pusher.start) + box[:, :2] - start[:2]
     pusher = np.clip(pusher, scenario.workspace.lower, scenario.workspace.upper)
-    dt = scenario.horizon.duration / knots
-    velocity = np.zeros((knots + 1, 2))
+    dt = scenario.horizon.duration / intervals
+    velocity = np.zeros((intervals + 1, 2))
     velocity[:-1] = np.diff(pusher, axis=0) / dt
-    face = -np.ones(knots + 1, dtype=int)
-    return Demonstration(times=np.linspace(0.0, scenario.horizon.duration, knots + 1),
+    face = -np.ones(intervals + 1, dtype=int)
+    return Demonstration(times=np.linspace(0.0, scenario.horizon.duration, intervals + 1),
                          pusher_xy=pusher, box_pose=box, pusher_velocity=velocity,
-                         in_contact=face >= 0, face=face, mode=np.zeros(knots + 1, dtype=int))
+                         in_contact=face >= 0, face=face, mode=np.zeros(intervals + 1, dtype=int))
 
 
 def _seed_forces(seed, params, pattern):
     """Forces (K, 4, 2) of the seed: what the model gives on the seed's contact faces."""
-    knots = len(seed.times) - 1
-    forces = np.zeros((knots, 4, 2))
-    for k in range(knots):
+    intervals = len(seed.times) - 1
+    forces = np.zeros((intervals, 4, 2))
+    for k in range(intervals):
         face = int(seed.face[k]) if pattern is None else pattern[k][0]
         if face < 0:
             continue
@@ -258,41 +321,3 @@ def _seed_forces(seed, params, pattern):
         if force is not None:
             forces[k, face] = force
     return forces
-
-
-def _contact_of(solution, pattern, params, scenario):
-    """Face, mode and active force per interval of a solution."""
-    knots = len(solution.pusher_velocity)
-    face = -np.ones(knots, dtype=int)
-    mode = np.zeros(knots, dtype=int)
-    forces = np.zeros((knots, 2))
-    for k in range(knots):
-        if pattern is not None:
-            face[k], mode[k] = pattern[k]
-            if face[k] >= 0:
-                forces[k] = solution.forces[k, face[k]]
-            continue
-        normal = solution.forces[k, :, 0]
-        best = int(np.argmax(normal))
-        if normal[best] <= _FORCE_FLOOR:
-            continue
-        face[k] = best
-        forces[k] = solution.forces[k, best]
-        mode[k] = _slip_mode(solution, k, best, params)
-    return face, mode, forces
-
-
-def _slip_mode(solution, k, face, params):
-    """Stick or slide of a planned contact interval from the planned motion (evaluated at
-    the interval's midpoint, as the transcription does)."""
-    box = 0.5 * (solution.box_pose[k] + solution.box_pose[k + 1])
-    pusher = 0.5 * (solution.pusher_xy[k] + solution.pusher_xy[k + 1])
-    _, coordinates = face_gaps(box, pusher, params)
-    twist = body_twist(face, coordinates[face], solution.forces[k, face], params)
-    velocity_box = to_box_frame_vector(box[2], solution.pusher_velocity[k])
-    slip = slip_velocity(face, coordinates[face], velocity_box, twist, params)
-    if slip > _SLIP_FLOOR:
-        return MODE_SLIDE_POS
-    if slip < -_SLIP_FLOOR:
-        return MODE_SLIDE_NEG
-    return MODE_STICK

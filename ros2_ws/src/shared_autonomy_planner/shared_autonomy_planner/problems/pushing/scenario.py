@@ -66,12 +66,24 @@ class Workspace:
 
 @dataclass(frozen=True)
 class Horizon:
-    knots: int           # number of control intervals K (K + 1 state knots)
+    """The time grid: ``intervals`` control intervals K over ``duration``.
+
+    A knot is a grid point, start and end included (the meaning navigation uses too):
+    ``knots`` = K + 1 and ``dt`` = duration / K.
+    """
+
+    intervals: int       # number of control intervals K
     duration: float      # s
 
     @property
-    def dt(self):
-        return self.duration / self.knots
+    def knots(self) -> int:
+        """Grid points, start and end included: K + 1."""
+        return self.intervals + 1
+
+    @property
+    def dt(self) -> float:
+        """Time step of one interval, s."""
+        return self.duration / self.intervals
 
 
 @dataclass(frozen=True)
@@ -93,7 +105,7 @@ class PushScenario:
     operator: Operator
     source: Path | None          # the file it was read from, if any
 
-    def obstacle_arrays(self):
+    def obstacle_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres (M, 2) and radii (M,) of every wall circle."""
         if not self.obstacles:
             return np.zeros((0, 2)), np.zeros(0)
@@ -102,7 +114,7 @@ class PushScenario:
         return centers, radii
 
 
-def load_push_scenario(path_or_mapping, base_dir=None):
+def load_push_scenario(path_or_mapping, base_dir=None) -> 'PushScenario':
     """Read and validate a pushing scenario from a YAML path or an already-parsed mapping.
 
     Relative operator paths resolve against ``base_dir`` (default: the scenario file's
@@ -168,12 +180,18 @@ def _parse(document, base_dir, source):
     obstacles = _obstacles(document)
     horizon_doc = document.get('horizon', {}) or {}
     if not isinstance(horizon_doc, dict):
-        raise ScenarioError('horizon must be a mapping {knots, duration}')
-    knots = horizon_doc.get('knots', 60)
-    if isinstance(knots, bool) or not isinstance(knots, int) or knots < 2:
-        raise ScenarioError(f'horizon.knots must be an integer >= 2, got {knots!r}')
-    horizon = Horizon(knots=knots, duration=_number(horizon_doc.get('duration', 6.0),
-                                                    'horizon.duration', positive=True))
+        raise ScenarioError('horizon must be a mapping {intervals, duration}')
+    if 'knots' in horizon_doc:
+        raise ScenarioError(f'horizon.knots: pushing scenarios give horizon.intervals (control '
+                            f'intervals K; knots now mean the K + 1 grid points): write '
+                            f'intervals: {horizon_doc["knots"]!r} for the old knots: '
+                            f'{horizon_doc["knots"]!r}')
+    intervals = horizon_doc.get('intervals', 60)
+    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 2:
+        raise ScenarioError(f'horizon.intervals must be an integer >= 2, got {intervals!r}')
+    horizon = Horizon(intervals=intervals,
+                      duration=_number(horizon_doc.get('duration', 6.0), 'horizon.duration',
+                                       positive=True))
     scenario = PushScenario(
         name=str(document.get('name', source.stem if source is not None else 'pushing')),
         box=box, pusher=pusher, friction=friction, goal=goal, workspace=workspace,
@@ -276,7 +294,7 @@ def _resolve(text, base_dir, name):
     return base_dir / path   # may not exist: the loader of the session says so
 
 
-def box_circle_distance(box_pose, half_size, center):
+def box_circle_distance(box_pose, half_size, center) -> float:
     """Signed distance from a point to the box rectangle (negative inside), metres."""
     x, y, yaw = (float(value) for value in box_pose)
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
@@ -288,7 +306,7 @@ def box_circle_distance(box_pose, half_size, center):
     return math.hypot(max(outside_x, 0.0), max(outside_y, 0.0))
 
 
-def box_circle_distances(box_poses, half_size, centers):
+def box_circle_distances(box_poses, half_size, centers) -> np.ndarray:
     """``box_circle_distance`` of every point of ``centers`` (n, 2) to every box of
     ``box_poses`` (K, 3), as a (K, n) array: the same formula on arrays, for many pairs."""
     offset = centers[None, :, :] - box_poses[:, None, :2]

@@ -59,7 +59,7 @@ class CorridorSettings:
 
 
 @dataclass(frozen=True)
-class VerifySettings:
+class CheckSettings:
     """Tolerances of the independent check."""
 
     dynamics_tol: float = 1e-6         # m, |x_{k+1} - x_k - dt u_k|
@@ -93,11 +93,13 @@ class OperatorSettings:
 
 
 @dataclass(frozen=True)
-class NavigationConfig:
+class NavigationSettings:
+    """Every setting of the navigation planner and its study, by section."""
+
     problem: ProblemSettings = field(default_factory=ProblemSettings)
     solver: SolverSettings = field(default_factory=SolverSettings)
     corridor: CorridorSettings = field(default_factory=CorridorSettings)
-    verify: VerifySettings = field(default_factory=VerifySettings)
+    check: CheckSettings = field(default_factory=CheckSettings)
     world: WorldSettings = field(default_factory=WorldSettings)
     operator: OperatorSettings = field(default_factory=OperatorSettings)
 
@@ -111,9 +113,10 @@ _CHOICES = {
 }
 
 
-def config_from_mapping(mapping, base=None, where='navigation config'):
-    """``base`` (default ``NavigationConfig()``) with the sections of ``mapping`` applied."""
-    config = settings_from_mapping(mapping, base or NavigationConfig(), where, _CHOICES)
+def navigation_settings_from_mapping(mapping, base=None,
+                                     where='navigation settings') -> 'NavigationSettings':
+    """``base`` (default ``NavigationSettings()``) with the sections of ``mapping`` applied."""
+    config = settings_from_mapping(mapping, base or NavigationSettings(), where, _CHOICES)
     world = config.world
     if world.min_radius > world.max_radius or world.min_obstacles > world.max_obstacles:
         raise InputError(f'{where}: world minimums must not exceed the maximums')
@@ -122,12 +125,13 @@ def config_from_mapping(mapping, base=None, where='navigation config'):
     return config
 
 
-def load_navigation_config(path, base=None):
-    """A ``NavigationConfig`` from a YAML file of sections (problem, solver, ...)."""
-    return config_from_mapping(load_yaml_mapping(Path(path)), base, where=str(path))
+def load_navigation_settings(path, base=None) -> 'NavigationSettings':
+    """A ``NavigationSettings`` from a YAML file of sections (problem, solver, ...)."""
+    return navigation_settings_from_mapping(load_yaml_mapping(Path(path)), base, where=str(path))
 
 
-def config_to_mapping(config):
+def navigation_settings_to_mapping(config) -> dict:
+    """The settings as a mapping of sections (the YAML form)."""
     return {f.name: dict(vars(getattr(config, f.name))) for f in fields(config)}
 
 
@@ -145,6 +149,6 @@ PAPER_OVERRIDES = {
 }
 
 
-def paper_config():
-    """The configuration that reproduces the paper's choices as far as they are known."""
-    return config_from_mapping(PAPER_OVERRIDES)
+def paper_settings() -> 'NavigationSettings':
+    """The settings that reproduces the paper's choices as far as they are known."""
+    return navigation_settings_from_mapping(PAPER_OVERRIDES)

@@ -25,12 +25,12 @@ class NavCheck:
     min_segment_clearance: float       # m, the same along the segments between knots
     worst_obstacle: int | None         # index of the obstacle with the least clearance
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {key: (value if not isinstance(value, float) or np.isfinite(value) else None)
                 for key, value in vars(self).items()}
 
 
-def segment_clearance(points, centers, radii):
+def segment_clearance(points, centers, radii) -> np.ndarray:
     """(K-1, M) signed distance from each segment p_k p_{k+1} to each circle."""
     starts, ends = points[:-1, None, :], points[1:, None, :]
     direction = ends - starts
@@ -42,7 +42,7 @@ def segment_clearance(points, centers, radii):
     return np.linalg.norm(closest - centers[None], axis=2) - radii[None]
 
 
-def verify_plan(scenario, states, controls, dt, settings):
+def check_plan(scenario, states, controls, dt, settings) -> 'NavCheck':
     """``NavCheck`` of states (K, 2) and controls (K-1, 2) against ``scenario``."""
     states = np.asarray(states, dtype=float)
     controls = np.asarray(controls, dtype=float)
