@@ -45,8 +45,9 @@ def c4_ipopt(planner, fig4_short, demonstration):
 
 
 def _pattern(plan):
+    trajectory = plan.trajectory
     return tuple((int(face), ContactMode(int(mode)))
-                 for face, mode in zip(plan.face[:-1], plan.mode[:-1], strict=True))
+                 for face, mode in zip(trajectory.face[:-1], trajectory.mode[:-1], strict=True))
 
 
 def test_ipopt_and_fatrop_plan_the_same_c4_push():
@@ -61,10 +62,11 @@ def test_ipopt_and_fatrop_plan_the_same_c4_push():
     assert fatrop.success, fatrop.failure_reason
     assert (c4_ipopt.stats.solver, fatrop.stats.solver) == ('ipopt', 'fatrop')
     assert fatrop.stats.iterations > 0
-    np.testing.assert_allclose(fatrop.box_pose, c4_ipopt.box_pose, atol=1e-5)
-    np.testing.assert_allclose(fatrop.pusher_xy, c4_ipopt.pusher_xy, atol=1e-5)
+    ours, theirs = fatrop.trajectory, c4_ipopt.trajectory
+    np.testing.assert_allclose(ours.box_pose, theirs.box_pose, atol=1e-5)
+    np.testing.assert_allclose(ours.pusher_xy, theirs.pusher_xy, atol=1e-5)
     assert fatrop.stats.cost == pytest.approx(c4_ipopt.stats.cost, rel=1e-4)
-    np.testing.assert_array_equal(fatrop.face, c4_ipopt.face)
+    np.testing.assert_array_equal(ours.face, theirs.face)
 
 
 def test_the_planner_keeps_one_built_problem_per_shape(fig4_short, demonstration):
@@ -73,7 +75,7 @@ def test_the_planner_keeps_one_built_problem_per_shape(fig4_short, demonstration
     second = planner.plan(fig4_short, demonstration, condition_from_name('C4'))
     assert planner.shapes_built == 1
     assert second.stats.iterations == first.stats.iterations
-    np.testing.assert_array_equal(second.box_pose, first.box_pose)
+    np.testing.assert_array_equal(second.trajectory.box_pose, first.trajectory.box_pose)
 
 
 def test_a_pattern_override_equal_to_z_h_plans_the_same_push(planner, fig4_short,
@@ -81,7 +83,8 @@ def test_a_pattern_override_equal_to_z_h_plans_the_same_push(planner, fig4_short
     again = planner.plan(fig4_short, demonstration, condition_from_name('C4'),
                          pattern=_pattern(c4_ipopt))
     assert again.stats.iterations == c4_ipopt.stats.iterations
-    np.testing.assert_allclose(again.box_pose, c4_ipopt.box_pose, atol=1e-12)
+    np.testing.assert_allclose(again.trajectory.box_pose, c4_ipopt.trajectory.box_pose,
+                               atol=1e-12)
 
 
 def test_a_modified_pattern_is_planned_as_given(planner, fig4_short, demonstration,
@@ -94,7 +97,7 @@ def test_a_modified_pattern_is_planned_as_given(planner, fig4_short, demonstrati
                         pattern=tuple(pattern))
     assert plan.stats.converged, plan.stats.status
     assert _pattern(plan) == tuple(pattern)
-    assert plan.forces[last, 0] == 0.0
+    assert plan.trajectory.forces[last, 0] == 0.0
 
 
 def test_fixed_faces_keep_the_faces_and_leave_stick_or_slide_to_the_solver(
@@ -102,13 +105,13 @@ def test_fixed_faces_keep_the_faces_and_leave_stick_or_slide_to_the_solver(
     plan = planner.plan(fig4_short, demonstration, condition_from_name('C4'),
                         free_slip=True)
     assert plan.success, plan.failure_reason
-    np.testing.assert_array_equal(plan.face, c4_ipopt.face)
-    touching = plan.face[:-1] >= 0
-    assert np.all(plan.mode[:-1][touching] != ContactMode.NONE)
-    assert np.all(plan.mode[:-1][~touching] == ContactMode.NONE)
+    np.testing.assert_array_equal(plan.trajectory.face, c4_ipopt.trajectory.face)
+    touching = plan.trajectory.face[:-1] >= 0
+    assert np.all(plan.trajectory.mode[:-1][touching] != ContactMode.NONE)
+    assert np.all(plan.trajectory.mode[:-1][~touching] == ContactMode.NONE)
     # inside the friction cone: |f_t| <= mu f_n
     mu = fig4_short.friction.pusher_box
-    forces = plan.forces[:-1][touching]
+    forces = plan.trajectory.forces[:-1][touching]
     assert np.all(np.abs(forces[:, 1]) <= mu * forces[:, 0] + 1e-6)
 
 
