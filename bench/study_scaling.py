@@ -59,7 +59,7 @@ def main(argv=None):
     manifest = {'study': 'nav', 'seed': args.seed, 'trials': args.trials,
                 'conditions': ['C1', 'C2', 'C3'], 'solver': None, 'paper_settings': False,
                 'plot': False, 'time_limit_s': None,
-                'config': nav.config_to_mapping(nav.NavigationConfig())}
+                'settings': nav.navigation_settings_to_mapping(nav.NavigationSettings())}
     runs, first_rows, identical = [], None, True
     machine = machine_description()
     print(f'{args.trials} trials x 3 conditions, seed {args.seed}; {machine["cpu"]}, '

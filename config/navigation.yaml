@@ -1,4 +1,4 @@
-# Navigation planner and study defaults (problems/navigation/config.py; a test keeps them equal).
+# Navigation planner and study defaults (problems/navigation/settings.py; a test keeps them equal).
 # Units: metres, seconds; weights of the regulariser xi_x in 1/(m^2 s), xi_u in s/m^2.
 problem:
   cost_form: squared
@@ -26,7 +26,7 @@ solver:
 corridor:
   enabled: true
   width: 0.1
-verify:
+check:
   dynamics_tol: 1.0e-06
   endpoint_tol: 1.0e-06
   bounds_tol: 1.0e-06

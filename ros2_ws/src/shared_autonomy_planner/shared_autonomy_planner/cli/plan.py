@@ -84,8 +84,8 @@ def time_limit_of(options, task):
     if task == 'pushing':
         from shared_autonomy_planner.problems.pushing.settings import PushSettings
         return PushSettings().time_limits.for_condition(options.condition)
-    from shared_autonomy_planner.problems.navigation.config import NavigationConfig
-    return NavigationConfig().time_limits.for_condition(options.condition)
+    from shared_autonomy_planner.problems.navigation.settings import NavigationSettings
+    return NavigationSettings().time_limits.for_condition(options.condition)
 
 
 def plan_in_process(options):

@@ -15,12 +15,12 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.experiments.executors import Call, LocalExecutor
 from shared_autonomy_planner.experiments.runner import read_jsonl, sorted_rows
-from shared_autonomy_planner.problems.navigation.config import (
-    config_from_mapping,
-    config_to_mapping,
-    load_navigation_config,
-    NavigationConfig,
-    paper_config,
+from shared_autonomy_planner.problems.navigation.settings import (
+    load_navigation_settings,
+    navigation_settings_from_mapping,
+    navigation_settings_to_mapping,
+    NavigationSettings,
+    paper_settings,
     SOLVERS,
 )
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
@@ -30,16 +30,16 @@ from shared_autonomy_planner.problems.navigation.synthetic_operator import synth
 from shared_autonomy_planner.problems.navigation.worlds import make_world
 
 # options that a resumed study takes from its study.json
-RECORDED_OPTIONS = ('config', 'paper_settings', 'solver', 'conditions')
+RECORDED_OPTIONS = ('settings', 'paper_settings', 'solver', 'conditions')
 
 
 def add_arguments(parser):
-    parser.add_argument('--config', type=Path, default=None,
-                        help='navigation config YAML (sections as config/navigation.yaml)')
+    parser.add_argument('--settings', '--config', dest='settings', type=Path, default=None,
+                        help='navigation settings YAML (sections as config/navigation.yaml)')
     parser.add_argument('--paper-settings', action='store_true',
                         help='the paper-like choices (config/navigation_paper.yaml)')
     parser.add_argument('--solver', choices=SOLVERS, default=None,
-                        help='NLP solver (default: the config default)')
+                        help='NLP solver (default: the settings default)')
     parser.add_argument('--conditions', default=None,
                         help='comma-separated conditions among C1, C2, C3 (default all)')
     parser.add_argument('--no-plot', action='store_true', help='skip the figure')
@@ -47,9 +47,9 @@ def add_arguments(parser):
 
 def study_config(args):
     """The configuration an invocation asks for."""
-    base = paper_config() if args.paper_settings else NavigationConfig()
-    if args.config is not None:
-        return load_navigation_config(args.config, base)
+    base = paper_settings() if args.paper_settings else NavigationSettings()
+    if args.settings is not None:
+        return load_navigation_settings(args.settings, base)
     return base
 
 
@@ -83,7 +83,7 @@ def _world(seed, trial, config):
 
 def solve(job):
     """One solve of the study, in a solve process: its row and its trial's world record."""
-    config = job['config']
+    config = job['settings']
     scenario, record = _world(job['seed'], job['trial'], config)
     started = time.perf_counter()
     plan = _planner(config).plan(scenario, condition_from_name(job['condition']),
@@ -109,7 +109,7 @@ def _finite_or_none(value):
 
 def _row(job, obstacles):
     return {'trial': job['trial'], 'seed': job['seed'], 'condition': job['condition'],
-            'solver': job['solver'] or job['config'].solver.default_solver,
+            'solver': job['solver'] or job['settings'].solver.default_solver,
             'obstacles': obstacles, 'time_limit_s': job['time_limit_s'], 'success': False,
             'converged': False, 'verified': False, 'failure_reason': None,
             'solver_status': None, 'iterations': -1, 'solve_time_s': None,
@@ -118,8 +118,8 @@ def _row(job, obstacles):
 
 
 def manifest_config(manifest):
-    """The NavigationConfig a manifest records."""
-    return config_from_mapping(manifest['config'], where='study.json config')
+    """The NavigationSettings a manifest records."""
+    return navigation_settings_from_mapping(manifest['settings'], where='study.json settings')
 
 
 def _jobs(manifest, config):
@@ -129,7 +129,7 @@ def _jobs(manifest, config):
             if limit is None:
                 limit = config.time_limits.for_condition(condition_from_name(name))
             yield {'seed': manifest['seed'], 'trial': trial, 'condition': name,
-                   'solver': manifest['solver'], 'config': config,
+                   'solver': manifest['solver'], 'settings': config,
                    'time_limit_s': float(limit)}
 
 
@@ -171,7 +171,7 @@ def write_outputs(directory, manifest, rows):
         'study': 'nav', 'seed': manifest['seed'], 'trials': manifest['trials'],
         'solves': len(rows), 'solver': manifest['solver'] or config.solver.default_solver,
         'paper_settings': manifest['paper_settings'],
-        'conditions': summarise(rows), 'config': config_to_mapping(config),
+        'conditions': summarise(rows), 'settings': navigation_settings_to_mapping(config),
     }
     (directory / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     if rows and manifest.get('plot', True):
@@ -186,7 +186,7 @@ def new_manifest(args):
     return {'study': 'nav', 'seed': args.seed, 'trials': args.trials,
             'conditions': list(conditions), 'solver': args.solver,
             'paper_settings': bool(args.paper_settings), 'plot': not args.no_plot,
-            'time_limit_s': args.time_limit, 'config': config_to_mapping(config)}
+            'time_limit_s': args.time_limit, 'settings': navigation_settings_to_mapping(config)}
 
 
 def write_jsonl(path, items):
@@ -202,7 +202,7 @@ def run_study(config, seed, trials, conditions, solver=None, jobs=1, progress=Tr
 
     manifest = {'study': 'nav', 'seed': seed, 'trials': trials,
                 'conditions': list(conditions), 'solver': solver,
-                'time_limit_s': time_limit_s, 'config': config_to_mapping(config)}
+                'time_limit_s': time_limit_s, 'settings': navigation_settings_to_mapping(config)}
     planned = calls(manifest)
     executor = LocalExecutor(jobs)
     rows, worlds = [], {}

@@ -23,7 +23,7 @@ from shared_autonomy_planner.experiments.executors import Call
 from shared_autonomy_planner.experiments.runner import read_jsonl, row_key
 from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -87,7 +87,7 @@ def random_scene(rng, study, name):
             {'points': [[WALL_X, -0.21], [WALL_X, lower], [CHANNEL_END_X, lower]],
              'radius': WALL_RADIUS, 'spacing': WALL_SPACING},
         ],
-        'horizon': {'knots': 60, 'duration': 9.0},
+        'horizon': {'intervals': 60, 'duration': 9.0},
     }
 
 
@@ -125,10 +125,10 @@ def solve(job):
     scenario, demonstration = _scene(job['seed'], job['trial'], settings.study)
     condition, run_scenario = _run_of(job['condition'], scenario, job['c5_knots'])
     started = time.perf_counter()
-    plan = plan_push(run_scenario, demonstration, condition, settings=settings,
-                     time_limit_s=job['time_limit_s'])
+    plan = _planner(settings).plan(run_scenario, demonstration, condition,
+                                   time_limit_s=job['time_limit_s'])
     wall = time.perf_counter() - started
-    row = _row(job, scenario, run_scenario.horizon.knots)
+    row = _row(job, scenario, run_scenario.horizon.intervals)
     row.update({
         'success': plan.success, 'converged': plan.stats.converged,
         'failure_reason': plan.failure_reason, 'solver_status': plan.stats.status,
@@ -148,12 +148,19 @@ def solve(job):
     return {'row': row, 'plan': drawn}
 
 
-def _row(job, scenario, knots):
+@functools.lru_cache(maxsize=2)
+def _planner(settings):
+    """The solve process's planner for ``settings``: it keeps the problems it builds for
+    the process's next solves."""
+    return PushPlanner(settings)
+
+
+def _row(job, scenario, intervals):
     """The fields of a row that do not depend on the solve."""
     travel = float(np.linalg.norm(np.subtract(scenario.goal.pose[:2],
                                               scenario.box.start[:2])))
     return {'trial': job['trial'], 'seed': job['seed'], 'condition': job['condition'],
-            'knots': knots, 'time_limit_s': job['time_limit_s'], 'success': False,
+            'intervals': intervals, 'time_limit_s': job['time_limit_s'], 'success': False,
             'converged': False, 'failure_reason': None, 'solver_status': None,
             'iterations': -1, 'solve_time_s': None, 'wall_time_s': None, 'cost': None,
             'travel_m': travel, 'gap_m': _gap(scenario), 'faces': [], 'demo_faces': None,
@@ -259,11 +266,11 @@ def record(manifest, key, outcome):
     trial, name = key
     settings = study_settings(manifest)
     scenario = _scene_only(manifest['seed'], trial, settings.study)
-    knots = manifest['c5_knots'] if name == 'C5' or name.startswith('C4@') \
-        else scenario.horizon.knots
+    intervals = manifest['c5_knots'] if name == 'C5' or name.startswith('C4@') \
+        else scenario.horizon.intervals
     limit = next(call.time_limit_s for k, call in calls(manifest) if k == key)
     row = _row({'trial': trial, 'seed': manifest['seed'], 'condition': name,
-                'time_limit_s': limit}, scenario, knots)
+                'time_limit_s': limit}, scenario, intervals)
     row.update({'solve_time_s': outcome.elapsed_s, 'wall_time_s': outcome.elapsed_s})
     if outcome.timed_out:
         row.update({'failure_reason': 'time_limit',

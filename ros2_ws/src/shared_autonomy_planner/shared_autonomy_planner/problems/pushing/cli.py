@@ -35,7 +35,7 @@ def load_operator_demonstration(scenario, session=None):
 def plan_to_dict(scenario, plan, condition):
     """The JSON object of one push plan: the documented keys and the pushing extras."""
     stats = plan.stats
-    knots = plan.knots
+    intervals = plan.knots   # PushPlan.knots counts intervals K
     trajectory = plan.trajectory
     states = [[*box, *pusher] for box, pusher in zip(trajectory.box_pose.tolist(),
                                                       trajectory.pusher_xy.tolist(),
@@ -55,16 +55,17 @@ def plan_to_dict(scenario, plan, condition):
         'cost': stats.cost,
         'failure_reason': plan.failure_reason,
         'dt': plan.dt,
-        'knots': knots,
+        'knots': intervals + 1,
+        'intervals': intervals,
         'state_names': ['box_x', 'box_y', 'box_yaw', 'pusher_x', 'pusher_y'],
         'states': states,
-        'controls': trajectory.pusher_velocity[:knots].tolist(),
+        'controls': trajectory.pusher_velocity[:intervals].tolist(),
         'times': trajectory.times.tolist(),
         'box_pose': trajectory.box_pose.tolist(),
         'pusher_xy': trajectory.pusher_xy.tolist(),
-        'modes': [ContactMode(mode).label for mode in trajectory.mode[:knots]],
-        'faces': [int(face) for face in trajectory.face[:knots]],
-        'forces': trajectory.forces[:knots].tolist(),
+        'modes': [ContactMode(mode).label for mode in trajectory.mode[:intervals]],
+        'faces': [int(face) for face in trajectory.face[:intervals]],
+        'forces': trajectory.forces[:intervals].tolist(),
         'goal': list(scenario.goal.pose),
         'check': plan.check.to_dict(),
     }
