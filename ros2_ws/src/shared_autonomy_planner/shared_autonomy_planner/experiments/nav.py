@@ -15,6 +15,8 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.experiments.executors import Call, LocalExecutor
 from shared_autonomy_planner.experiments.runner import read_jsonl, sorted_rows
+from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
+from shared_autonomy_planner.problems.navigation.scenario import scenario_to_mapping
 from shared_autonomy_planner.problems.navigation.settings import (
     load_navigation_settings,
     navigation_settings_from_mapping,
@@ -23,8 +25,6 @@ from shared_autonomy_planner.problems.navigation.settings import (
     paper_settings,
     SOLVERS,
 )
-from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
-from shared_autonomy_planner.problems.navigation.scenario import scenario_to_mapping
 from shared_autonomy_planner.problems.navigation.study import CONDITIONS, operator_rng, summarise
 from shared_autonomy_planner.problems.navigation.synthetic_operator import synthetic_clicks
 from shared_autonomy_planner.problems.navigation.worlds import make_world
