@@ -17,9 +17,7 @@ bench/results/graph.json.
 """
 
 import argparse
-import importlib.util
 import json
-import os
 from pathlib import Path
 import statistics
 import sys
@@ -31,45 +29,46 @@ import numpy as np
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph.json'
-
-
-def load_demo_module():
-    spec = importlib.util.spec_from_file_location('demo', REPO_ROOT / 'scripts' / 'demo.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+DEFAULT_SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
 
 
 def percentile(values, q):
     return float(np.percentile(values, q)) if values else float('nan')
 
 
-def run_condition(demo, condition, scenario, session, runs, out_dir, timeout):
+def run_condition(condition, scenario, session, runs, out_dir, timeout):
     """Start the graph under ``condition``, replay ``runs`` times; per-run measurements."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from shared_autonomy_planner.nodes.graph_watcher import GraphWatcher
+    from shared_autonomy_planner.harness.graph_run import (
+        graph_commands,
+        graph_environment,
+        ProcessGroup,
+        replay_command,
+        spin_until_shutdown,
+    )
+    from shared_autonomy_planner.harness.graph_watcher import GraphWatcher
 
-    env = demo.graph_environment()
-    group = demo.ProcessGroup(out_dir)
+    env = graph_environment()
+    group = ProcessGroup(out_dir, cwd=REPO_ROOT)
     context = rclpy.context.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     watcher = GraphWatcher(context, scenario, name='graph_bench')
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(watcher)
-    spinner = threading.Thread(target=demo._spin, args=(executor, context), daemon=True)
+    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context), daemon=True)
     spinner.start()
     measurements = []
     try:
-        commands = demo.graph_commands(condition, str(scenario.source.resolve()), '',
+        commands = graph_commands(condition, str(scenario.source.resolve()), '',
                                        str(out_dir / 'demonstrations'))
         for name, command in commands.items():
             group.start(name, command, env)
         wait_for(watcher.graph_connected, timeout, 'the graph to connect', group)
         for run in range(runs):
             watcher.reset_run()
-            replay = group.start('joy_replay', demo.replay_command(str(session)), env)
+            replay = group.start('joy_replay', replay_command(str(session)), env)
             wait_for(lambda: watcher.demonstration is not None, timeout,
                      'the demonstration', group)
             wait_for(watcher.planner_finished, timeout, 'the planner', group)
@@ -167,21 +166,18 @@ def main(argv=None):
     parser.add_argument('--conditions', nargs='+', default=['C4', 'C2'])
     parser.add_argument('--timeout', type=float, default=120.0)
     arguments = parser.parse_args(argv)
-    demo = load_demo_module()
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 
-    scenario = load_push_scenario(demo.DEFAULT_SCENARIO)
+    scenario = load_push_scenario(DEFAULT_SCENARIO)
     session = scenario.operator.session.resolve()
-    os.environ.update({'ROS_AUTOMATIC_DISCOVERY_RANGE': demo.graph_environment()[
-        'ROS_AUTOMATIC_DISCOVERY_RANGE']})
     out_dir = REPO_ROOT / 'out' / 'bench_graph'
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     for name in arguments.conditions:
         condition = condition_from_name(name).name
         print(f'{condition}: {arguments.runs} replays of {session.name}', flush=True)
-        measurements, rtf = run_condition(demo, condition, scenario, session, arguments.runs,
+        measurements, rtf = run_condition(condition, scenario, session, arguments.runs,
                                           out_dir, arguments.timeout)
         rows.append(summarise(condition, measurements, rtf))
     header = (f'{"condition":<9} {"ok/runs":>7} {"end->traj p50":>13} {"p95":>7} '

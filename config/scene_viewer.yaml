@@ -1,8 +1,1 @@
-# scene_viewer: the operator's view of the virtual scene (matplotlib).
-# Use from the repository root: scene_viewer --ros-args --params-file config/scene_viewer.yaml
-scene_viewer:
-  ros__parameters:
-    scenario: config/scenarios/fig4_channel.yaml
-    snapshot_path: ''             # a PNG path runs headless and writes snapshots there
-    refresh_rate_hz: 5.0
-    executed_height_m: 0.03       # m: tool tips higher than this are not pushing (push at 0.02)
+../ros2_ws/src/shared_autonomy_planner/config/scene_viewer.yaml

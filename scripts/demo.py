@@ -1,7 +1,8 @@
 """make demo: the whole node graph on a shipped joystick session, as a user would run it.
 
 Starts nextage_sim, heuristic_model and planner as separate processes, each with its
-``config/<node>.yaml`` as ``--params-file`` (what four terminals would do), then replays
+installed ``config/<node>.yaml`` as ``--params-file`` (what four terminals would do; see
+shared_autonomy_planner.harness.graph_run), then replays
 the scenario's recorded joystick session with joy_replay. It watches the topics, waits
 until the simulated arm has finished the planned push, prints a summary, writes a PNG of
 the executed push and stops every process it started, also on failure or Ctrl-C.
@@ -16,10 +17,8 @@ import argparse
 from dataclasses import dataclass, field
 import json
 import math
-import os
 from pathlib import Path
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -29,115 +28,6 @@ INSTALL_DIR = REPO_ROOT / 'ros2_ws' / 'install'
 CONFIG_DIR = REPO_ROOT / 'config'
 DEFAULT_SCENARIO = CONFIG_DIR / 'scenarios' / 'fig4_channel.yaml'
 DEFAULT_OUT = REPO_ROOT / 'out' / 'demo'
-STOP_GRACE_S = 10.0   # s a node gets to exit on SIGINT before SIGTERM, then SIGKILL
-
-
-@dataclass(frozen=True)
-class NodeCommand:
-    """One node process: which executable, which parameter file, which overrides."""
-
-    package: str
-    executable: str
-    params_file: Path                                   # config/<node>.yaml
-    overrides: tuple = ()                               # ((name, value), ...)
-
-    def argv(self):
-        path = INSTALL_DIR / self.package / 'lib' / self.package / self.executable
-        argv = [str(path), '--ros-args', '--params-file', str(self.params_file)]
-        for name, value in self.overrides:
-            argv += ['-p', f'{name}:={value}']
-        return argv
-
-
-@dataclass
-class ProcessGroup:
-    """The processes this script started, so that every one of them is stopped."""
-
-    log_dir: Path
-    processes: dict = field(default_factory=dict)       # name -> Popen
-    logs: dict = field(default_factory=dict)            # name -> open log file
-
-    def start(self, name, command, env):
-        log = open(self.log_dir / f'{name}.log', 'w')  # noqa: SIM115 - closed in stop_all
-        self.logs[name] = log
-        # A session of its own: the terminal's Ctrl-C reaches this script only, which then
-        # stops the nodes in order instead of all of them dying at once.
-        self.processes[name] = subprocess.Popen(
-            command.argv(), cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True)
-        return self.processes[name]
-
-    def exited(self, name):
-        return self.processes[name].poll() is not None
-
-    def failed_early(self):
-        """Names of nodes (not joy_replay, which ends by design) that have exited."""
-        return [name for name, process in self.processes.items()
-                if not name.startswith('joy_replay') and process.poll() is not None]
-
-    def stop_all(self):
-        """SIGINT every live process, then SIGTERM, then SIGKILL; return exit codes."""
-        for process in self.processes.values():
-            if process.poll() is None:
-                process.send_signal(signal.SIGINT)
-        for escalate in (signal.SIGTERM, signal.SIGKILL):
-            deadline = time.monotonic() + STOP_GRACE_S
-            while time.monotonic() < deadline and any(
-                    process.poll() is None for process in self.processes.values()):
-                time.sleep(0.05)
-            for process in self.processes.values():
-                if process.poll() is None:
-                    process.send_signal(escalate)
-        codes = {name: process.wait() for name, process in self.processes.items()}
-        for log in self.logs.values():
-            log.close()
-        return codes
-
-    def log_tail(self, name, lines=15):
-        text = (self.log_dir / f'{name}.log').read_text(errors='replace').splitlines()
-        return '\n'.join(f'    {line}' for line in text[-lines:])
-
-
-def graph_commands(condition, scenario, solver, demonstration_dir):
-    """The three long-running nodes in start order, with the demo's overrides."""
-    shared = (('scenario', scenario),)
-    return {
-        'nextage_sim': NodeCommand('pusher_sim', 'nextage_sim',
-                                   CONFIG_DIR / 'nextage_sim.yaml', shared),
-        'heuristic_model': NodeCommand('shared_autonomy_planner', 'heuristic_model',
-                                       CONFIG_DIR / 'heuristic_model.yaml',
-                                       shared + (('output_dir', demonstration_dir),)),
-        'planner': NodeCommand('shared_autonomy_planner', 'planner',
-                               CONFIG_DIR / 'planner.yaml',
-                               shared + (('condition', condition),)
-                               + ((('solver', solver),) if solver else ())),
-    }
-
-
-def replay_command(session):
-    # Two subscribers on /joy before the first message: heuristic_model and our watcher.
-    # The recorded stamps carry the recording's timing to heuristic_model exactly, so the
-    # demonstration is the one the session gives offline, whatever the machine's load.
-    return NodeCommand('joystick_bridge', 'joy_replay', CONFIG_DIR / 'joy_replay.yaml',
-                       (('bag', session), ('wait_for_subscribers', 2), ('restamp', 'false')))
-
-
-def graph_environment():
-    """The caller's environment; the demo stays on this machine unless told otherwise.
-
-    Without a ROS_DOMAIN_ID of the caller's, the graph gets a domain no other demo, bench
-    or test session on this machine holds, so that concurrent runs never cross-talk.
-    """
-    from shared_autonomy_planner.nodes.domain import claim_free_domain_id
-
-    env = dict(os.environ)
-    if not env.get('ROS_DOMAIN_ID'):
-        os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID'] = str(claim_free_domain_id())
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
 
 def parse_arguments(argv):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -192,19 +82,23 @@ def run_demo(condition, scenario, session, arguments):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from shared_autonomy_planner.nodes.graph_watcher import GraphWatcher
+    from shared_autonomy_planner.harness.graph_run import (
+        graph_environment,
+        ProcessGroup,
+        spin_until_shutdown,
+    )
+    from shared_autonomy_planner.harness.graph_watcher import GraphWatcher
 
     started = time.monotonic()
     env = graph_environment()
-    os.environ.update({key: env[key] for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                 'RMW_IMPLEMENTATION')})
-    group = ProcessGroup(arguments.out / 'logs')
+    group = ProcessGroup(arguments.out / 'logs', cwd=REPO_ROOT)
     context = rclpy.context.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     watcher = GraphWatcher(context, scenario)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(watcher)
-    spinner = threading.Thread(target=_spin, args=(executor, context), daemon=True)
+    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
+                               daemon=True)
     spinner.start()
     previous_term = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     outcome = DemoOutcome(condition=condition)
@@ -249,6 +143,8 @@ class DemoOutcome:
 
 def _drive(group, watcher, condition, scenario, session, arguments, env, outcome):
     """Start the graph, replay the session, wait for the arm; fill ``outcome``."""
+    from shared_autonomy_planner.harness.graph_run import graph_commands, replay_command
+
     timeout = arguments.timeout
     commands = graph_commands(condition, str(arguments.scenario.resolve()), arguments.solver,
                               str(arguments.out / 'demonstrations'))
@@ -343,16 +239,6 @@ def _print_summary(outcome, out_dir):
     print('\ndemo summary')
     for name, value in rows:
         print(f'  {name:<{width}}  {value}')
-
-
-def _spin(executor, context):
-    while context.ok():
-        try:
-            executor.spin_once(timeout_sec=0.1)
-        except Exception:  # noqa: BLE001 - context shut down under the spinner
-            if context.ok():
-                raise
-            return
 
 
 def _raise_keyboard_interrupt(signum, frame):

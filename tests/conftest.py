@@ -2,7 +2,7 @@
 
 Before rclpy or any child process starts, the session claims a ROS_DOMAIN_ID that no
 other live test session, demo or benchmark on this machine holds
-(shared_autonomy_planner.nodes.domain) and keeps discovery on the loopback, so that
+(shared_autonomy_planner.harness.domain) and keeps discovery on the loopback, so that
 parallel runs and stray nodes never see each other's traffic.
 """
 
@@ -13,7 +13,7 @@ import pytest
 from ros_helpers import INSTALL_DIR
 
 try:
-    from shared_autonomy_planner.nodes.domain import claim_free_domain_id
+    from shared_autonomy_planner.harness.domain import claim_free_domain_id
 except ImportError:
     raise SystemExit('the colcon overlay is not sourced: run the suite with `make test` '
                      '(or `source env.sh` first)') from None

@@ -42,7 +42,7 @@ class Graph:
         from rclpy.executors import MultiThreadedExecutor
 
         from pusher_sim.nextage_sim_node import NextageSimNode
-        from shared_autonomy_planner.nodes.graph_watcher import GraphWatcher
+        from shared_autonomy_planner.harness.graph_watcher import GraphWatcher
         from shared_autonomy_planner.nodes.heuristic_model_node import HeuristicModelNode
         from shared_autonomy_planner.nodes.planner_node import PlannerNode
         from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario

@@ -167,7 +167,7 @@ def test_description_and_joint_states_flow(harness, ros_context, kinematics):
     import rclpy
     from std_msgs.msg import String
 
-    from pusher_sim.nextage_sim_node import DESCRIPTION_QOS
+    from shared_autonomy_planner.nodes.messages import LATCHED_QOS as DESCRIPTION_QOS
 
     late = rclpy.create_node('late_joiner', context=ros_context)
     harness.executor.add_node(late)

@@ -60,15 +60,18 @@ def test_colcon_meta_hook_puts_cli_directory_on_path():
     assert str(cli_dir) in path.strip().split(':')
 
 
+ROS_LAYER = ('nodes', 'harness')   # the ROS side of shared_autonomy_planner
+
+
 def test_core_imports_no_ros():
-    """The core library is ROS-free: only nodes/ may import rclpy or message packages."""
+    """The core library is ROS-free: only nodes/ and harness/ import rclpy or messages."""
     core = SRC_DIR / 'shared_autonomy_planner' / 'shared_autonomy_planner'
     ros_modules = ('rclpy', 'sensor_msgs', 'trajectory_msgs', 'geometry_msgs', 'std_msgs',
                    'diagnostic_msgs', 'visualization_msgs', 'builtin_interfaces',
                    'pusher_sim', 'joystick_bridge')
     offenders = []
     for path in core.rglob('*.py'):
-        if 'nodes' in path.relative_to(core).parts:
+        if path.relative_to(core).parts[0] in ROS_LAYER:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             names = []
@@ -78,6 +81,38 @@ def test_core_imports_no_ros():
                 names = [node.module]
             offenders += [f'{path.name}: {n}' for n in names if n.split('.')[0] in ros_modules]
     assert offenders == []
+
+
+def _imported_modules(path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield node.module
+
+
+def test_no_node_imports_the_harness():
+    """The graph harness (watcher, domain claim, processes) serves tests and demos only."""
+    node_files = [*(SRC_DIR / 'shared_autonomy_planner' / 'shared_autonomy_planner' / 'nodes')
+                  .glob('*.py'), *(SRC_DIR / 'pusher_sim' / 'pusher_sim').glob('*.py')]
+    offenders = [f'{path.name}: {name}' for path in node_files
+                 for name in _imported_modules(path)
+                 if name.startswith('shared_autonomy_planner.harness')]
+    assert offenders == []
+
+
+def test_every_node_declares_through_the_shared_helpers():
+    """One parameter declaration, one entry point and one set of converters for all nodes."""
+    modules = [*(SRC_DIR / 'shared_autonomy_planner' / 'shared_autonomy_planner' / 'nodes')
+               .glob('*_node.py'), SRC_DIR / 'pusher_sim' / 'pusher_sim' / 'nextage_sim_node.py']
+    for path in modules:
+        text = path.read_text()
+        imported = set(_imported_modules(path))
+        assert 'shared_autonomy_planner.nodes.parameters' in imported, path.name
+        assert 'shared_autonomy_planner.nodes.entry' in imported, path.name
+        for private_copy in ('QoSProfile(', 'ParameterDescriptor(', 'InvalidParameterType',
+                             'def _quaternion', 'def _trajectory_lists'):
+            assert private_copy not in text, f'{path.name} has its own {private_copy}'
 
 
 def test_ruff_lint_is_clean():

@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = 'joystick_bridge'
@@ -9,10 +11,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
-        # The nodes' parameter files live in the repository's config/ directory.
-        ('share/' + PACKAGE + '/config', [
-            '../../../config/' + name for name in (
-                'joy_bridge.yaml', 'joy_record.yaml', 'joy_replay.yaml', 'key_joy.yaml')]),
+        # The nodes' parameter files; the repository's config/ links to them.
+        ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

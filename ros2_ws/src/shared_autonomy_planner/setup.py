@@ -1,6 +1,20 @@
+from glob import glob
+import os
+
 from setuptools import find_packages, setup
 
 PACKAGE = 'shared_autonomy_planner'
+
+
+def tree(directory):
+    """data_files entries installing every file under ``directory`` (of this package)."""
+    entries = {}
+    for path in sorted(glob(os.path.join(directory, '**', '*'), recursive=True)):
+        if os.path.isfile(path):
+            entries.setdefault(os.path.join('share', PACKAGE, os.path.dirname(path)),
+                               []).append(path)
+    return list(entries.items())
+
 
 setup(
     name=PACKAGE,
@@ -11,6 +25,10 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         # Listed as a colcon hook in colcon.meta: puts sa-plan and sa-experiment on PATH.
         ('share/' + PACKAGE + '/hook', ['hook/cli_path.dsv']),
+        # Parameter files, settings, the robot file and the scenarios (the repository's
+        # config/ links to them), and the shipped joystick sessions (data/sessions/).
+        *tree('config'),
+        *tree('data'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

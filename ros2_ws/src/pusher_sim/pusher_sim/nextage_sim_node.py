@@ -10,14 +10,10 @@ import math
 from pathlib import Path
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-import pinocchio as pin
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
@@ -28,27 +24,32 @@ from pusher_sim.description import cell_description, installed_urdf_path
 from pusher_sim.simulation import NextageSimulation
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.entry import run_node
+from shared_autonomy_planner.nodes.messages import (
+    diagnostic_status,
+    joint_trajectory_lists,
+    LATCHED_QOS,
+    matrix_quaternion,
+    pose_stamped,
+    stamp_seconds,
+    yaw_quaternion,
+)
+from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
-from shared_autonomy_planner.trajectories import JointTrajectoryLists
 
-# As robot_state_publisher offers it: a node that starts later still gets the URDF.
-DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             reliability=ReliabilityPolicy.RELIABLE)
 LONGEST_STEP_S = 0.1      # a stalled timer does not turn into one huge physics step
 FACE_NAMES = ('+x', '+y', '-x', '-y')
 
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml',
-                 'pushing scenario file (box start, goal, walls); relative to the current '
-                 'directory'),
-    'robot_config': ('config/robot.yaml',
-                     'arm file (tool, IK joints, home pose per arm); relative to the current '
-                     'directory'),
+    'scenario': ('package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml',
+                 'pushing scenario file (box start, goal, walls); a relative path is '
+                 'relative to the current directory'),
+    'robot_config': ('package://shared_autonomy_planner/config/robot.yaml',
+                     'arm file (tool, IK joints, home pose per arm)'),
     'arm': ('right', 'which arm of robot_config pushes'),
-    'urdf_path': ('', "robot description; '' is the installed share/pusher_sim/urdf/"
-                  'nextage.urdf'),
+    'urdf_path': ('package://pusher_sim/urdf/nextage.urdf',
+                  "robot description (URDF); '' is the installed one too"),
     'table_xyz': ([0.0, 0.0, 0.0], 'm, table frame origin in the root frame (WAIST)'),
     'table_yaw': (0.0, 'rad, table frame about the root z axis'),
     'rate': (100.0, 'Hz: arm tracking, box physics, /joint_states and poses'),
@@ -62,16 +63,7 @@ class NextageSimNode(Node):
 
     def __init__(self, **node_options):
         super().__init__('nextage_sim', **node_options)
-        values = {}
-        for name, (default, description) in PARAMETERS.items():
-            try:
-                self.declare_parameter(name, default,
-                                       ParameterDescriptor(description=description))
-            except InvalidParameterTypeException:
-                raise InputError(f'parameter {name} must be of type '
-                                 f'{type(default).__name__} like its default {default!r}'
-                                 ) from None
-            values[name] = self.get_parameter(name).value
+        values = declare_parameters(self, PARAMETERS)
         _check_parameters(values)
         self._config = load_arm_config(Path(values['robot_config']), values['arm'],
                                        tuple(values['table_xyz']), values['table_yaw'])
@@ -94,7 +86,7 @@ class NextageSimNode(Node):
         self._rejected = 0
         self._accepted = 0
 
-        description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
+        description = self.create_publisher(String, 'robot_description', LATCHED_QOS)
         description.publish(String(data=self._description))
         self._description_publisher = description
         self._joint_states = self.create_publisher(JointState, 'joint_states', 10)
@@ -117,10 +109,10 @@ class NextageSimNode(Node):
         now = self._now()
         try:
             trajectory = validate_arm_trajectory(
-                _trajectory_lists(message),
+                joint_trajectory_lists(message),
                 accelerations=tuple(tuple(p.accelerations) for p in message.points),
                 efforts=tuple(tuple(p.effort) for p in message.points),
-                stamp_s=message.header.stamp.sec + message.header.stamp.nanosec * 1e-9,
+                stamp_s=stamp_seconds(message.header.stamp),
                 now_s=now, limits=self._limits)
         except InputError as error:
             self._rejected += 1
@@ -155,11 +147,11 @@ class NextageSimNode(Node):
         state.position = [float(value) for value in step.positions]
         state.velocity = [float(value) for value in step.velocities]
         self._joint_states.publish(state)
-        self._pusher_pose.publish(_pose_stamped(stamp, self._frame, step.tool_in_table[:3, 3],
-                                                _quaternion(step.tool_in_table[:3, :3])))
+        self._pusher_pose.publish(pose_stamped(stamp, self._frame, step.tool_in_table[:3, 3],
+                                               matrix_quaternion(step.tool_in_table[:3, :3])))
         box = step.box.box_pose
-        self._box_pose.publish(_pose_stamped(stamp, self._frame, (box[0], box[1], 0.0),
-                                             _yaw_quaternion(box[2])))
+        self._box_pose.publish(pose_stamped(stamp, self._frame, (box[0], box[1], 0.0),
+                                            yaw_quaternion(box[2])))
 
     def _on_status(self):
         if self._step is None:
@@ -189,11 +181,6 @@ class NextageSimNode(Node):
         summary = (f'{step.trajectory_state} {100.0 * step.progress:.0f} %; box '
                    f'{error.position_m:.3f} m, {error.yaw_rad:+.3f} rad from goal'
                    f'{" (reached)" if error.reached else ""}; {contact}')
-        status = DiagnosticStatus()
-        status.name = 'nextage_sim: task'
-        status.hardware_id = 'nextage_sim'
-        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        status.message = '; '.join([summary, *problems])
         values = {
             'box_x': step.box.box_pose[0], 'box_y': step.box.box_pose[1],
             'box_yaw': step.box.box_pose[2],
@@ -209,8 +196,9 @@ class NextageSimNode(Node):
             'accepted_trajectories': self._accepted,
             'rejected_trajectories': self._rejected,
         }
-        status.values = [KeyValue(key=key, value=_text(value)) for key, value in values.items()]
-        return status
+        return diagnostic_status('nextage_sim: task', True, '; '.join([summary, *problems]),
+                                 values, hardware_id='nextage_sim',
+                                 level=DiagnosticStatus.WARN if problems else None)
 
     def _marker_array(self, stamp):
         scenario, step = self._scenario, self._step
@@ -234,11 +222,11 @@ class NextageSimNode(Node):
         marker('table', Marker.CUBE, (middle[0], middle[1], -0.01), (0, 0, 0, 1),
                (size[0], size[1], 0.02), (0.76, 0.60, 0.42, 1.0))
         box = step.box.box_pose
-        marker('box', Marker.CUBE, (box[0], box[1], box_height / 2.0), _yaw_quaternion(box[2]),
+        marker('box', Marker.CUBE, (box[0], box[1], box_height / 2.0), yaw_quaternion(box[2]),
                (*scenario.box.size, box_height), (0.20, 0.45, 0.85, 1.0))
         goal = scenario.goal.pose
         marker('goal', Marker.CUBE, (goal[0], goal[1], box_height / 2.0),
-               _yaw_quaternion(goal[2]), (*scenario.box.size, box_height),
+               yaw_quaternion(goal[2]), (*scenario.box.size, box_height),
                (0.20, 0.80, 0.30, 0.35))
         for index, circle in enumerate(scenario.obstacles):
             marker('walls', Marker.CYLINDER, (*circle.center, box_height / 2.0), (0, 0, 0, 1),
@@ -265,47 +253,6 @@ def _check_parameters(values):
     for name in ('scenario', 'robot_config', 'arm'):
         if not values[name]:
             raise InputError(f'parameter {name} must not be empty')
-
-
-def _trajectory_lists(message):
-    """The message's content as plain values; velocities kept if any point has some."""
-    points = message.points
-    with_velocities = any(len(point.velocities) for point in points)
-    return JointTrajectoryLists(
-        joint_names=tuple(message.joint_names),
-        times=tuple(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in points),
-        positions=tuple(tuple(point.positions) for point in points),
-        velocities=tuple(tuple(point.velocities) for point in points) if with_velocities
-        else ())
-
-
-def _pose_stamped(stamp, frame, xyz, quaternion):
-    message = PoseStamped()
-    message.header.stamp = stamp
-    message.header.frame_id = frame
-    position, orientation = message.pose.position, message.pose.orientation
-    position.x, position.y, position.z = (float(value) for value in xyz)
-    orientation.x, orientation.y, orientation.z, orientation.w = (float(v) for v in quaternion)
-    return message
-
-
-def _quaternion(rotation):
-    """(x, y, z, w) of a rotation matrix."""
-    quaternion = pin.Quaternion(np.asarray(rotation))
-    quaternion.normalize()
-    return quaternion.x, quaternion.y, quaternion.z, quaternion.w
-
-
-def _yaw_quaternion(yaw):
-    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-
-
-def _text(value):
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return f'{value:.6g}'
-    return str(value)
 
 
 def main(args=None):

@@ -28,18 +28,19 @@ from shared_autonomy_planner.heuristics.joystick import (
 )
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
     EVENT_QOS,
     joint_trajectory_message,
     JOY_QUEUE_DEPTH,
     require,
     yaw_quaternion,
 )
+from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'axis_x': (1, 'Joy axis that moves the pusher +x (forward)'),
     'axis_y': (0, 'Joy axis that moves the pusher +y (left)'),
     'axis_rotation': (2, 'Joy axis reserved for rotation'),

@@ -1,10 +1,11 @@
-"""Message conversions and parameter declaration shared by the graph's nodes."""
+"""Message conversions and QoS profiles shared by the graph's nodes (nextage_sim too)."""
 
 import math
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
+from geometry_msgs.msg import PoseStamped
+import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -24,30 +25,29 @@ EVENT_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                        reliability=ReliabilityPolicy.RELIABLE)
 
 
-def declare_parameters(node, defaults):
-    """Declare ``{name: (default, description)}`` with typed defaults; return the values."""
-    values = {}
-    for name, (default, description) in defaults.items():
-        node.declare_parameter(name, default, ParameterDescriptor(description=description))
-        values[name] = node.get_parameter(name).value
-    return values
-
-
-def duration_from_seconds(seconds):
+def duration_from_seconds(seconds: float) -> Duration:
+    """A builtin_interfaces/Duration of ``seconds`` (rounded to the nanosecond)."""
     nanoseconds = int(round(float(seconds) * 1e9))
     return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def stamp_text(stamp):
+def stamp_text(stamp) -> str:
     """A header stamp as 'sec.nanosec' (exact; what /planner/status names a demonstration by)."""
     return f'{stamp.sec}.{stamp.nanosec:09d}'
 
 
-def duration_seconds(duration):
+def duration_seconds(duration) -> float:
+    """Seconds of a builtin_interfaces/Duration."""
     return duration.sec + duration.nanosec * 1e-9
 
 
-def joint_trajectory_message(lists, stamp=None, frame_id=''):
+def stamp_seconds(stamp) -> float:
+    """Seconds of a builtin_interfaces/Time (a header stamp)."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def joint_trajectory_message(lists: JointTrajectoryLists, stamp=None,
+                             frame_id: str = '') -> JointTrajectory:
     """A JointTrajectory from ``JointTrajectoryLists``; a zero stamp means start now."""
     message = JointTrajectory()
     if stamp is not None:
@@ -64,14 +64,15 @@ def joint_trajectory_message(lists, stamp=None, frame_id=''):
     return message
 
 
-def joint_trajectory_lists(message):
+def joint_trajectory_lists(message: JointTrajectory) -> JointTrajectoryLists:
     """The ``JointTrajectoryLists`` of a JointTrajectory (unvalidated: the core checks it).
 
-    Velocities are kept only when every point has them; a point with velocities of the
-    wrong size is left for the core to reject.
+    Velocities are kept when any point has them, so that a point without them (or with
+    the wrong number) reaches the core's check and is rejected there, as ros2_control's
+    joint_trajectory_controller rejects it; none at all gives ``velocities=()``.
     """
     points = message.points
-    with_velocities = bool(points) and all(len(point.velocities) for point in points)
+    with_velocities = any(len(point.velocities) for point in points)
     return JointTrajectoryLists(
         joint_names=tuple(message.joint_names),
         times=tuple(duration_seconds(point.time_from_start) for point in points),
@@ -80,35 +81,87 @@ def joint_trajectory_lists(message):
         else ())
 
 
-def diagnostic_values(status):
+def diagnostic_values(status) -> dict:
     """``{key: value}`` of a DiagnosticStatus."""
     return {pair.key: pair.value for pair in status.values}
 
 
-def diagnostic_status(name, ok, message, values, hardware_id=''):
-    """A DiagnosticStatus with ``values`` (a mapping) as string key-values."""
+def diagnostic_status(name: str, ok: bool, message: str, values: dict,
+                      hardware_id: str = '', level: bytes | None = None) -> DiagnosticStatus:
+    """A DiagnosticStatus with ``values`` (a mapping) as string key-values.
+
+    Its level is OK or ERROR as ``ok`` says, unless ``level`` gives another (WARN).
+    """
     status = DiagnosticStatus()
     status.name = name
     status.hardware_id = hardware_id
-    status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR
+    status.level = level if level is not None else (
+        DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR)
     status.message = message
     status.values = [KeyValue(key=str(key), value=_text(value)) for key, value in values.items()]
     return status
 
 
-def pose_xy_yaw(pose):
+def pose_xy_yaw(pose) -> tuple[float, float, float]:
     """(x, y, yaw) of a geometry_msgs/Pose in its plane; yaw from the quaternion."""
     q = pose.orientation
     yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
     return pose.position.x, pose.position.y, yaw
 
 
-def yaw_quaternion(yaw):
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation by ``yaw`` about z."""
     return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
 
 
-def require(condition, message):
+def matrix_quaternion(rotation) -> tuple[float, float, float, float]:
+    """(x, y, z, w), unit and with w >= 0, of a 3x3 rotation matrix.
+
+    Shepperd's method: the largest of the four squared components is taken from the
+    trace, the others from the off-diagonal sums, so no division is by a small number.
+    """
+    m = np.asarray(rotation, dtype=float)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    squares = (1.0 + trace, 1.0 + m[0, 0] - m[1, 1] - m[2, 2],
+               1.0 - m[0, 0] + m[1, 1] - m[2, 2], 1.0 - m[0, 0] - m[1, 1] + m[2, 2])
+    largest = int(np.argmax(squares))
+    s = 2.0 * math.sqrt(max(squares[largest], 0.0))
+    if largest == 0:
+        q = (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4
+    elif largest == 1:
+        q = s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s
+    elif largest == 2:
+        q = (m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s
+    else:
+        q = (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s
+    norm = math.sqrt(sum(value * value for value in q))
+    sign = -1.0 if q[3] < 0.0 else 1.0
+    return tuple(float(sign * value / norm) for value in q)
+
+
+def pose_stamped(stamp, frame_id: str, xyz, quaternion) -> PoseStamped:
+    """A PoseStamped at ``xyz`` with orientation ``quaternion`` (x, y, z, w)."""
+    message = PoseStamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    position, orientation = message.pose.position, message.pose.orientation
+    position.x, position.y, position.z = (float(value) for value in xyz)
+    orientation.x, orientation.y, orientation.z, orientation.w = (
+        float(value) for value in quaternion)
+    return message
+
+
+def contact_face(task_values: dict) -> int:
+    """The face nextage_sim's /task/status values say the tool pushes (0..3), or -1."""
+    if task_values.get('in_contact', 'false').lower() != 'true':
+        return -1
+    try:
+        return int(task_values.get('contact_face', -1))
+    except ValueError:
+        return -1
+
+
+def require(condition: bool, message: str) -> None:
     """Raise ``InputError(message)`` unless ``condition``: parameter checks read as rules."""
     if not condition:
         raise InputError(message)

@@ -24,7 +24,6 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
     diagnostic_status,
     EVENT_QOS,
     joint_trajectory_lists,
@@ -33,6 +32,7 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     stamp_text,
 )
+from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
@@ -55,8 +55,9 @@ from shared_autonomy_planner.trajectories import (
     virtual_joint_trajectory,
 )
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
@@ -67,7 +68,8 @@ PARAMETERS = {
     'state_weight': (ProblemSettings.state_weight, 'xi_x of the regulariser (1/(m^2 s))'),
     'reference_control_weight': (ProblemSettings.reference_control_weight,
                                  'xi_u of the regulariser (s/m^2)'),
-    'robot_config': ('config/robot.yaml', 'robot file: tool, IK joints and home per arm'),
+    'robot_config': ('package://shared_autonomy_planner/config/robot.yaml',
+                     'robot file: tool, IK joints and home per arm'),
     'arm': ('right', 'arm that pushes (a key of arms in robot_config)'),
     'table_xyz': ([0.0, 0.0, 0.0], 'table frame origin in WAIST (m)'),
     'table_yaw': (0.0, 'table frame yaw in WAIST (rad)'),

@@ -20,14 +20,14 @@ from visualization_msgs.msg import MarkerArray
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.entry import run_node
-from shared_autonomy_planner.nodes.graph_watcher import contact_face
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
+    contact_face,
     diagnostic_values,
     joint_trajectory_lists,
     pose_xy_yaw,
     require,
 )
+from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.plots.scene_view import (
     draw_scene,
     render_scene_png,
@@ -37,8 +37,9 @@ from shared_autonomy_planner.plots.scene_view import (
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.trajectories import push_motion_from_joint_trajectory
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'snapshot_path': ('', 'PNG file to write headless; empty opens a matplotlib window'),
     'refresh_rate_hz': (5.0, 'how often the drawing is refreshed (Hz)'),
     'executed_height_m': (0.03, 'tool tip heights above this are not part of the push (m)'),

@@ -20,6 +20,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.messages import (
+    contact_face,
     diagnostic_values,
     duration_seconds,
     joint_trajectory_lists,
@@ -229,13 +230,3 @@ class GraphWatcher(Node):
         with self._lock:
             self.pusher_samples.append(
                 (time.monotonic(), position.x, position.y, position.z, face))
-
-
-def contact_face(task_values):
-    """The face the sim's /task/status says the tool pushes (0..3), or -1."""
-    if task_values.get('in_contact', 'false').lower() != 'true':
-        return -1
-    try:
-        return int(task_values.get('contact_face', -1))
-    except ValueError:
-        return -1
