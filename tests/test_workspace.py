@@ -129,3 +129,21 @@ def test_requirements_are_exact_pins():
             line = line.split('#')[0].strip()
             if line:
                 assert '==' in line, f'{name}: {line!r} is not pinned to an exact version'
+
+
+def test_repository_config_and_sessions_are_links_into_the_packages():
+    """One copy of each file: config/ and data/sessions/ only point into the packages."""
+    for top in ('config', 'data/sessions'):
+        for path in (REPO_ROOT / top).rglob('*'):
+            if path.is_dir() and not path.is_symlink():
+                continue
+            assert path.is_symlink(), f'{path} is a file of its own: move it into its package'
+            target = path.resolve()
+            assert target.is_relative_to(SRC_DIR), f'{path} -> {target}'
+            assert not Path(os.readlink(path)).is_absolute(), f'{path}: use a relative link'
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_data_files_come_from_inside_the_package(package):
+    text = (SRC_DIR / package / 'setup.py').read_text()
+    assert '../' not in text, f'{package}/setup.py installs a file from outside the package'

@@ -8,19 +8,23 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>trajectory_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>casadi</exec_depend>
-  <exec_depend>pinocchio</exec_depend>
-  <exec_depend>ompl</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-casadi-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
+  <exec_depend>python3-ompl-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
+  <exec_depend>python3-rosbags-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -25,6 +25,8 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         # Listed as a colcon hook in colcon.meta: puts sa-plan and sa-experiment on PATH.
         ('share/' + PACKAGE + '/hook', ['hook/cli_path.dsv']),
+        # The CLIs in <prefix>/bin too: colcon puts that on PATH in any workspace.
+        ('bin', sorted(glob('bin/*'))),
         # Parameter files, settings, the robot file and the scenarios (the repository's
         # config/ links to them), and the shipped joystick sessions (data/sessions/).
         *tree('config'),

@@ -17,7 +17,7 @@ from joystick_bridge.errors import ParameterError
 from joystick_bridge.joy_state import JoyMappingSettings
 from joystick_bridge.nodes.joy_messages import stamped_joy
 from joystick_bridge.nodes.lifecycle import run
-from joystick_bridge.nodes.parameters import declare, declare_array, INTEGER_ARRAY
+from joystick_bridge.nodes.parameters import declare_all, INTEGER_ARRAY, overridden
 from joystick_bridge.publish_timing import PublishTimingSettings
 from joystick_bridge.reader import JoystickReader
 
@@ -25,28 +25,35 @@ _POLL_WAIT = 0.1  # s, longest the reader thread blocks before checking for shut
 _ACK_TIMEOUT = 2.0  # s to wait for subscribers to acknowledge the last message
 
 
+PARAMETERS = {
+    'dev': ('/dev/input/js0', 'joystick device (js API) or a FIFO'),
+    'deadzone': (0.05, 'fraction of full scale around centre mapped to 0, in [0, 1)'),
+    'sticky_buttons': (False, 'a press toggles a button, releases are ignored'),
+    'invert_axes': ((), 'indices of axes to negate after the joy convention', INTEGER_ARRAY),
+    'coalesce_interval_ms': (1, 'ms window that batches events into one message (the SDL '
+                                "joy node's name)"),
+    'coalesce_interval': (0.001, "s window that batches events into one message (joy_linux's "
+                                 'name; set one of the two)'),
+    'autorepeat_rate': (20.0, 'Hz, republish an unchanged state; 0 disables'),
+    'frame_id': ('joy', 'header.frame_id of /joy'),
+    'reconnect_interval_s': (1.0, 's between attempts to open an absent device'),
+}
+
+
 class JoyBridge(Node):
     def __init__(self, **kwargs):
         super().__init__('joy_bridge', **kwargs)
-        dev = declare(self, 'dev', '/dev/input/js0', 'joystick device (js API) or a FIFO')
-        mapping = JoyMappingSettings(
-            deadzone=declare(self, 'deadzone', 0.05,
-                             'fraction of full scale around centre mapped to 0, in [0, 1)'),
-            sticky_buttons=declare(self, 'sticky_buttons', False,
-                                   'a press toggles a button, releases are ignored'),
-            invert_axes=declare_array(self, 'invert_axes', INTEGER_ARRAY,
-                                      'indices of axes to negate after the joy convention'))
-        coalesce_ms = declare(self, 'coalesce_interval_ms', 1,
-                              'ms window that batches events into one message')
-        timing = PublishTimingSettings(
-            coalesce_interval=coalesce_ms * 1e-3,
-            autorepeat_rate=declare(self, 'autorepeat_rate', 20.0,
-                                    'Hz, republish an unchanged state; 0 disables'))
-        self._frame_id = declare(self, 'frame_id', 'joy', 'header.frame_id of /joy')
+        values = declare_all(self, PARAMETERS)
+        dev = values['dev']
+        mapping = JoyMappingSettings(deadzone=values['deadzone'],
+                                     sticky_buttons=values['sticky_buttons'],
+                                     invert_axes=values['invert_axes'])
+        timing = PublishTimingSettings(coalesce_interval=_coalesce_interval(self, values),
+                                       autorepeat_rate=values['autorepeat_rate'])
+        self._frame_id = values['frame_id']
         if not self._frame_id:
             raise ParameterError('frame_id must not be empty')
-        reconnect = declare(self, 'reconnect_interval_s', 1.0,
-                            's between attempts to open an absent device')
+        reconnect = values['reconnect_interval_s']
         check_joystick_path(dev)
         self._reader = JoystickReader(dev, mapping, timing, reconnect_interval=reconnect)
         self._publisher = self.create_publisher(Joy, 'joy', 10)
@@ -81,6 +88,17 @@ class JoyBridge(Node):
 
     def _publish(self, axes, buttons):
         self._publisher.publish(stamped_joy(self, axes, buttons, self._frame_id))
+
+
+def _coalesce_interval(node, values):
+    """The batching window in s, from whichever of the two names was given (not both)."""
+    given = overridden(node) & {'coalesce_interval', 'coalesce_interval_ms'}
+    if len(given) == 2:
+        raise ParameterError('give coalesce_interval (s, joy_linux) or coalesce_interval_ms '
+                             '(ms, joy), not both')
+    if 'coalesce_interval' in given:
+        return values['coalesce_interval']
+    return values['coalesce_interval_ms'] * 1e-3
 
 
 def main(args=None):

@@ -17,7 +17,7 @@ from rclpy.qos import QoSProfile
 from joystick_bridge.bag_io import BagWriter, JOY_TYPE
 from joystick_bridge.errors import BagError, ParameterError
 from joystick_bridge.nodes.lifecycle import run
-from joystick_bridge.nodes.parameters import declare, declare_array, STRING_ARRAY
+from joystick_bridge.nodes.parameters import declare_all, STRING_ARRAY
 
 _QUEUE_DEPTH = 1000  # messages buffered per topic, so that 1 kHz bursts are not dropped
 _DISCOVERY_PERIOD = 0.5  # s between looks at the graph for the types of extra topics
@@ -28,12 +28,18 @@ def default_output_name(now=None):
     return (now or datetime.now()).strftime('joy_%Y_%m_%d-%H_%M_%S')
 
 
+PARAMETERS = {
+    'output': ('', 'rosbag2 directory to create; empty: joy_YYYY_MM_DD-HH_MM_SS here'),
+    'storage': ('mcap', 'storage plugin: mcap or sqlite3'),
+    'topics': ((), 'topics recorded besides /joy', STRING_ARRAY),
+}
+
+
 class JoyRecord(Node):
     def __init__(self, **kwargs):
         super().__init__('joy_record', **kwargs)
-        output = declare(self, 'output', '', 'rosbag2 directory to create; empty: timestamped')
-        storage = declare(self, 'storage', 'mcap', 'storage plugin: mcap or sqlite3')
-        extra = declare_array(self, 'topics', STRING_ARRAY, 'topics recorded besides /joy')
+        values = declare_all(self, PARAMETERS)
+        output, storage, extra = values['output'], values['storage'], values['topics']
         joy_topic = self.resolve_topic_name('joy')
         self._pending_topics = [name for name in dict.fromkeys(
             self._resolve(topic) for topic in extra) if name != joy_topic]

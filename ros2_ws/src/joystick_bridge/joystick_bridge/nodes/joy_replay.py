@@ -19,7 +19,7 @@ from sensor_msgs.msg import Joy
 from joystick_bridge.bag_io import read_joy_session
 from joystick_bridge.errors import ParameterError
 from joystick_bridge.nodes.lifecycle import run
-from joystick_bridge.nodes.parameters import declare
+from joystick_bridge.nodes.parameters import declare_all
 from joystick_bridge.replay_timing import playback_schedule, ReplaySettings
 
 _QUEUE_DEPTH = 1000  # messages kept for late acknowledgement by reliable subscribers
@@ -27,21 +27,28 @@ _ACK_TIMEOUT = 5.0  # s to wait for subscribers to acknowledge the last messages
 _SUBSCRIBER_POLL = 0.02  # s between looks at the subscriber count
 
 
+PARAMETERS = {
+    'bag': ('', 'rosbag2 directory (or .mcap/.db3 file) to play'),
+    'topic': ('', 'Joy topic in the bag; empty: its only Joy topic'),
+    'rate': (1.0, 'playback speed factor'),
+    'start_offset': (0.0, 's of the recording skipped'),
+    'loop': (False, 'play again from the start when done'),
+    'restamp': (True, 'header.stamp = now (true) or as recorded (false)'),
+    'wait_for_subscribers': (1, 'subscribers on /joy to wait for before playing'),
+    'subscriber_timeout': (10.0, 's to wait for them, then play anyway'),
+}
+
+
 class JoyReplay(Node):
     def __init__(self, **kwargs):
         super().__init__('joy_replay', **kwargs)
-        bag = declare(self, 'bag', '', 'rosbag2 directory (or .mcap/.db3 file) to play')
-        topic = declare(self, 'topic', '', 'Joy topic in the bag; empty: its only Joy topic')
-        settings = ReplaySettings(
-            rate=declare(self, 'rate', 1.0, 'playback speed factor'),
-            start_offset=declare(self, 'start_offset', 0.0, 's of the recording skipped'))
-        self._loop = declare(self, 'loop', False, 'play again from the start when done')
-        self._restamp = declare(self, 'restamp', True,
-                                'header.stamp = now (true) or as recorded (false)')
-        self._wanted_subscribers = declare(self, 'wait_for_subscribers', 1,
-                                           'subscribers on /joy to wait for before playing')
-        self._subscriber_timeout = declare(self, 'subscriber_timeout', 10.0,
-                                           's to wait for them, then play anyway')
+        values = declare_all(self, PARAMETERS)
+        bag, topic = values['bag'], values['topic']
+        settings = ReplaySettings(rate=values['rate'], start_offset=values['start_offset'])
+        self._loop = values['loop']
+        self._restamp = values['restamp']
+        self._wanted_subscribers = values['wait_for_subscribers']
+        self._subscriber_timeout = values['subscriber_timeout']
         if self._wanted_subscribers < 0:
             raise ParameterError(
                 f'wait_for_subscribers must be >= 0, got {self._wanted_subscribers}')

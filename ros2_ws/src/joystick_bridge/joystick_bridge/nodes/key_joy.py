@@ -28,24 +28,32 @@ from joystick_bridge.keyboard import (
 )
 from joystick_bridge.nodes.joy_messages import stamped_joy
 from joystick_bridge.nodes.lifecycle import run
-from joystick_bridge.nodes.parameters import declare
+from joystick_bridge.nodes.parameters import declare_all
 
 _QUIT_KEYS = ('\x03', '\x04')  # Ctrl-C, Ctrl-D
 _ACK_TIMEOUT = 2.0  # s to wait for subscribers to acknowledge the last message
 
 
+PARAMETERS = {
+    'publish_rate': (50.0, 'Hz at which /joy is published'),
+    'axis_value': (1.0, 'axis magnitude while a key is held'),
+    'key_timeout': (0.6, 's a key counts as held after its last repeat'),
+    'end_hold': (0.5, 's the end button stays pressed'),
+    'frame_id': ('joy', 'header.frame_id of /joy'),
+}
+
+
 class KeyJoy(Node):
     def __init__(self, terminal_fd=0, **kwargs):
         super().__init__('key_joy', **kwargs)
-        rate = declare(self, 'publish_rate', 50.0, 'Hz at which /joy is published')
+        values = declare_all(self, PARAMETERS)
+        rate = values['publish_rate']
         if not 1.0 <= rate <= 1000.0:
             raise ParameterError(f'publish_rate must be in [1, 1000] Hz, got {rate}')
-        self._settings = KeyJoySettings(
-            axis_value=declare(self, 'axis_value', 1.0, 'axis magnitude while a key is held'),
-            key_timeout=declare(self, 'key_timeout', 0.6,
-                                's a key counts as held after its last repeat'),
-            end_hold=declare(self, 'end_hold', 0.5, 's the end button stays pressed'))
-        self._frame_id = declare(self, 'frame_id', 'joy', 'header.frame_id of /joy')
+        self._settings = KeyJoySettings(axis_value=values['axis_value'],
+                                        key_timeout=values['key_timeout'],
+                                        end_hold=values['end_hold'])
+        self._frame_id = values['frame_id']
         require_terminal(terminal_fd)
         self._state = KeyJoyState(self._settings)
         self._fd = terminal_fd

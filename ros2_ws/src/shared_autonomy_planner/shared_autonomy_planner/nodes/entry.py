@@ -11,6 +11,7 @@ So the signals only set a flag here, the spin loop looks at it at least every
 ``_WAKE_PERIOD_S``, and the node is destroyed while its context is still valid.
 """
 
+import os
 from pathlib import Path
 import signal
 import sys
@@ -27,6 +28,9 @@ from shared_autonomy_planner.nodes.parameters import help_text
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 HELP_FLAGS = ('-h', '--help')
+# The project's nodes discover only peers on this machine unless told otherwise
+# (docs/network.md): export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET to reach a robot network.
+DEFAULT_DISCOVERY_RANGE = 'LOCALHOST'
 _WAKE_PERIOD_S = 0.1   # longest the spin loop waits before it looks for a signal
 
 
@@ -46,6 +50,13 @@ def params_file_problem(argv: list[str]) -> str:
             if not path.is_file():
                 return f'params file {path}: not a file'
     return ''
+
+
+def apply_network_defaults(environ=os.environ) -> str:
+    """Set ROS_AUTOMATIC_DISCOVERY_RANGE to LOCALHOST unless it is set; return its value."""
+    if not environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DEFAULT_DISCOVERY_RANGE
+    return environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
 def node_summary(node_class: type, program: str) -> str:
@@ -69,6 +80,7 @@ def run_node(program: str, node_class: type, args: list[str] | None = None) -> i
     if problem:
         sys.stderr.write(f'{program}: {problem}\n')
         return EXIT_BAD_INPUT
+    apply_network_defaults()
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except _rclpy.RCLError as error:

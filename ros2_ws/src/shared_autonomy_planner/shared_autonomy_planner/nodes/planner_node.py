@@ -33,7 +33,7 @@ from shared_autonomy_planner.nodes.messages import (
     stamp_text,
 )
 from shared_autonomy_planner.nodes.parameters import declare_parameters
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import plan_push, solver_name
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -93,6 +93,7 @@ class PlannerNode(Node):
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
         self._settings = _push_settings(parameters)
+        solver_name(self._condition, self._solver or None, self._settings)  # refuse it now
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
                                            tuple(parameters['table_xyz']),

@@ -70,7 +70,7 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
     input) is resampled to the scenario's knots over the scenario's duration.
     """
     settings = settings or PushSettings()
-    solver = _solver_name(condition, solver, settings)
+    solver = solver_name(condition, solver, settings)
     uses_human = (condition.seed == Seed.HUMAN or condition.regularise
                   or condition.modes == Modes.FIXED)
     if uses_human and demonstration is None:
@@ -146,7 +146,8 @@ class _CheckView:
         return self.plan.forces[:-1]
 
 
-def _solver_name(condition, solver, settings):
+def solver_name(condition, solver, settings) -> str:
+    """The CasADi plugin that solves ``condition``; ``InputError`` if ``solver`` cannot."""
     if condition.modes == Modes.BINARY:
         if solver not in (None, 'bonmin'):
             raise InputError(f'binary modes (C5) are solved by bonmin, not {solver}')
