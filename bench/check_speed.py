@@ -85,7 +85,7 @@ def worker(arguments):
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.problems.pushing.check import check_plan
     from shared_autonomy_planner.problems.pushing.physics import push_step, PushParams
@@ -121,7 +121,7 @@ def worker(arguments):
     contact_rate, contact_share = steps_per_second(touching)
     free_rate, free_share = steps_per_second(touching + [0.0, 0.5])
 
-    demonstration = demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
+    demonstration = demonstration_from_joy_samples(read_joy_samples(SESSION), scenario)
     condition = condition_from_name('C4')
     plan_push(scenario, demonstration, condition)   # builds the problem
     plan_times, ipopt_times = [], []

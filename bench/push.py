@@ -25,7 +25,7 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.experiments import push as study
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
 from shared_autonomy_planner.problems.pushing.planner import plan_push
@@ -59,7 +59,7 @@ def fig4_block():
     rows = []
     for session in SESSIONS:
         demonstration = demonstration_from_joy_samples(
-            read_joy_session(REPO / 'data' / 'sessions' / session), scenario)
+            read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
         for name in FIG4_CONDITIONS:
             started = time.perf_counter()
             plan = plan_push(scenario, demonstration, condition(name))

@@ -30,7 +30,7 @@ import numpy as np
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing import check
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
@@ -208,7 +208,7 @@ def plan_arrays(box_pose, pusher_xy, pusher_velocity, face, forces):
 def check_plan_cases():
     """The fig4 C4 plan and three variants the check must reject, with their reports."""
     scenario = load_push_scenario(FIG4)
-    demonstration = demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
+    demonstration = demonstration_from_joy_samples(read_joy_samples(SESSION), scenario)
     plan = plan_push(scenario, demonstration, condition_from_name('C4'))
     planned = plan_arrays(plan.box_pose, plan.pusher_xy, plan.pusher_velocity[:-1],
                           plan.face[:-1], plan.forces[:-1])

@@ -131,7 +131,7 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
 
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.trajectories import VIRTUAL_JOINT_NAMES
 
@@ -166,7 +166,7 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
     assert {face for _, _, face in watcher.demonstration.contact_phases()} == {1, 2}
     # Live, from the recorded stamps, the heuristic model gives exactly what it gives
     # offline from the same bag, however late the executor ran its updates.
-    offline = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
+    offline = demonstration_from_joy_samples(read_joy_samples(SESSION), graph.scenario)
     live = watcher.demonstration
     assert len(live.times) == len(offline.times)
     np.testing.assert_array_equal(live.face, offline.face)
@@ -204,7 +204,7 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
 
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.nodes.messages import (
         duration_from_seconds,
@@ -272,7 +272,7 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         # A good demonstration of a goal the planner cannot reach: status says why, no
         # trajectory follows, the sim keeps publishing.
         graph.watcher.reset_run()
-        good = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
+        good = demonstration_from_joy_samples(read_joy_samples(SESSION), graph.scenario)
         demonstration.publish(joint_trajectory_message(virtual_joint_trajectory(
             push_motion_of(good))))
         assert graph.spin_until(graph.watcher.planner_finished, 120)

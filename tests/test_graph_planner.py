@@ -36,12 +36,12 @@ def parameters(**values):
 def session_demonstration():
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 
     scenario = load_push_scenario(SCENARIO)
-    return demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
+    return demonstration_from_joy_samples(read_joy_samples(SESSION), scenario)
 
 
 class PlannerHarness:

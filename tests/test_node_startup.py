@@ -202,3 +202,16 @@ def test_the_installed_params_files_work_from_any_directory(tmp_path, child_env)
     code, rest = stop(process)
     assert ready and code == 0, output + rest
     assert 'ignoring parameter' not in output + rest
+
+
+@pytest.mark.parametrize(('executable', 'parameter', 'expected'), [
+    ('joy_record', 'storage:=3', 'parameter storage must be of type str'),
+    ('joy_replay', 'loop:=2', 'parameter loop must be of type bool'),
+    ('joy_bridge', 'coalesce_interval:=1', 'parameter coalesce_interval must be of type float'),
+])
+def test_joystick_nodes_refuse_wrong_types_in_one_line_too(executable, parameter, expected,
+                                                           tmp_path, child_env):
+    result = run(executable, '--ros-args', '-p', parameter, cwd=tmp_path, env=child_env)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert expected in one_error_line(result, executable)
+    assert list(tmp_path.iterdir()) == []

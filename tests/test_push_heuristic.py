@@ -12,7 +12,7 @@ from shared_autonomy_planner.heuristics.joystick import (
     JoyMapping,
     JoystickHeuristic,
     load_demonstration,
-    read_joy_session,
+    read_joy_samples,
     save_demonstration,
     write_joy_session,
 )
@@ -95,7 +95,7 @@ def test_messages_with_too_few_axes_are_refused(fig4):
 
 def test_shipped_sessions_read_back_and_give_two_contact_phases_on_two_faces(fig4):
     for name in ('fig4_a', 'fig4_b'):
-        samples = read_joy_session(SESSIONS / name)
+        samples = read_joy_samples(SESSIONS / name)
         assert samples[0][0] == 0.0 and len(samples) > 100
         demonstration = demonstration_from_joy_samples(samples, fig4)
         faces = [face for _, _, face in demonstration.contact_phases()]
@@ -106,7 +106,7 @@ def test_shipped_sessions_read_back_and_give_two_contact_phases_on_two_faces(fig
 
 
 def test_the_script_regenerates_the_shipped_sessions(fig4):
-    recorded = read_joy_session(SESSIONS / 'fig4_a')
+    recorded = read_joy_samples(SESSIONS / 'fig4_a')
     samples, _ = ScriptedOperator(fig4, seed=1).record()
     assert len(samples) == len(recorded)
     np.testing.assert_allclose([s[1] for s in samples], [r[1] for r in recorded], atol=1e-6)
@@ -125,18 +125,18 @@ def test_replaying_operator_samples_reproduces_the_live_demonstration(fig4):
 def test_sessions_round_trip_through_rosbag2(tmp_path, storage):
     samples = [(0.0, (0.0, 0.5, 0.0), (1, 0)), (0.05, (0.25, -0.5, 0.0), (0, 1))]
     write_joy_session(tmp_path / 'bag', samples, storage=storage)
-    read = read_joy_session(tmp_path / 'bag')
+    read = read_joy_samples(tmp_path / 'bag')
     assert [s[0] for s in read] == pytest.approx([0.0, 0.05])
     assert read[1][1] == pytest.approx((0.25, -0.5, 0.0)) and read[1][2] == (0, 1)
 
 
 def test_a_directory_that_is_not_a_bag_is_refused(tmp_path):
     with pytest.raises(SessionError, match='not a rosbag2 directory'):
-        read_joy_session(tmp_path)
+        read_joy_samples(tmp_path)
 
 
 def test_resampling_keeps_dynamics_consistent_and_modes_at_interval_middles(fig4):
-    demonstration = demonstration_from_joy_samples(read_joy_session(SESSIONS / 'fig4_a'),
+    demonstration = demonstration_from_joy_samples(read_joy_samples(SESSIONS / 'fig4_a'),
                                                    fig4)
     knots = demonstration.resampled(31)
     assert len(knots.times) == 31 and knots.times[-1] == pytest.approx(demonstration.duration)
@@ -167,7 +167,7 @@ def test_contact_phases_are_runs_of_one_face():
 
 
 def test_demonstration_files_round_trip_and_bad_ones_are_refused(tmp_path, fig4):
-    demo = demonstration_from_joy_samples(read_joy_session(SESSIONS / 'fig4_b'), fig4)
+    demo = demonstration_from_joy_samples(read_joy_samples(SESSIONS / 'fig4_b'), fig4)
     path = tmp_path / 'demo.json'
     save_demonstration(demo, path)
     loaded = load_demonstration(path)

@@ -14,7 +14,7 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
     write_joy_session,
 )
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
@@ -64,7 +64,7 @@ def fig4_short():
 
 @pytest.fixture(scope='module')
 def demonstration(fig4_short):
-    return demonstration_from_joy_samples(read_joy_session(SESSION), fig4_short)
+    return demonstration_from_joy_samples(read_joy_samples(SESSION), fig4_short)
 
 
 @pytest.fixture(scope='module')

@@ -9,8 +9,10 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
 
   <test_depend>python3-pytest</test_depend>

@@ -4,15 +4,21 @@ A joystick session is a rosbag2 (a directory with ``metadata.yaml`` and one ``.m
 ``.db3`` file, or such a storage file alone) holding one ``sensor_msgs/msg/Joy`` topic,
 CDR-serialised, with the time of receipt as each message's bag timestamp. Reading
 accepts every metadata version that ``ros2 bag`` of Humble to Jazzy writes (rosbags parses
-versions up to 9); writing produces version 9, as Jazzy does.
+versions up to 9); writing produces version 9, as Jazzy does, and ``write_jazzy_metadata``
+then makes ``metadata.yaml`` what ``ros2 bag record`` on Jazzy writes: ``ros_distro:
+jazzy``, ``custom_data: {}`` and each topic's ``offered_qos_profiles`` (the publishers'
+QoS, as rosbag2's version-9 YAML spells them: policy names in lower case, durations as
+``{sec, nsec}``).
 """
 
 from dataclasses import dataclass
+import os
 from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_typestore, Stores
+import yaml
 
 from joystick_bridge.errors import BagError, ParameterError
 
@@ -21,6 +27,7 @@ STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 _STORAGE_SUFFIXES = ('.mcap', '.db3')
 _WRITER_VERSION = 9  # rosbag2 metadata version of Jazzy
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+ROS_DISTRO = 'jazzy'
 
 
 @dataclass(frozen=True)
@@ -130,6 +137,49 @@ class BagWriter:
         if self._writer is not None:
             writer, self._writer = self._writer, None
             writer.close()
+
+
+def qos_profile_entry(history: str, depth: int, reliability: str, durability: str,
+                      deadline_ns: int, lifespan_ns: int, liveliness: str,
+                      liveliness_lease_duration_ns: int,
+                      avoid_ros_namespace_conventions: bool = False) -> dict:
+    """One ``offered_qos_profiles`` entry as rosbag2 (metadata version 9) writes it.
+
+    Policies are rmw's names (``keep_last``, ``reliable``, ``transient_local``,
+    ``automatic``, ...); durations in ns become ``{sec, nsec}`` (rmw's infinity,
+    2^63 - 1 ns, is ``{sec: 9223372036, nsec: 854775807}``).
+    """
+    def seconds(nanoseconds):
+        sec, nsec = divmod(int(nanoseconds), 1_000_000_000)
+        return {'sec': sec, 'nsec': nsec}
+
+    return {'history': history, 'depth': int(depth), 'reliability': reliability,
+            'durability': durability, 'deadline': seconds(deadline_ns),
+            'lifespan': seconds(lifespan_ns), 'liveliness': liveliness,
+            'liveliness_lease_duration': seconds(liveliness_lease_duration_ns),
+            'avoid_ros_namespace_conventions': bool(avoid_ros_namespace_conventions)}
+
+
+def write_jazzy_metadata(bag_path, offered_qos_profiles: dict) -> None:
+    """Rewrite a closed bag's metadata.yaml as rosbag2 on Jazzy writes it.
+
+    ``offered_qos_profiles`` maps a topic to its publishers' entries
+    (``qos_profile_entry``); topics it does not name keep what they have. The file is
+    replaced atomically, so a reader sees the old or the new one, never half of one.
+    """
+    path = Path(bag_path) / 'metadata.yaml'
+    document = yaml.safe_load(path.read_text())
+    info = document['rosbag2_bagfile_information']
+    info['ros_distro'] = ROS_DISTRO
+    if not info.get('custom_data'):
+        info['custom_data'] = {}
+    for topic in info.get('topics_with_message_count', []):
+        metadata = topic['topic_metadata']
+        metadata['offered_qos_profiles'] = list(offered_qos_profiles.get(
+            metadata['name'], metadata.get('offered_qos_profiles') or []))
+    temporary = path.with_name('metadata.yaml.tmp')
+    temporary.write_text(yaml.safe_dump(document, default_flow_style=False, sort_keys=False))
+    os.replace(temporary, path)
 
 
 def _existing_bag_path(path):

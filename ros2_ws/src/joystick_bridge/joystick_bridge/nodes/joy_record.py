@@ -12,9 +12,15 @@ import sys
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
-from joystick_bridge.bag_io import BagWriter, JOY_TYPE
+from joystick_bridge.bag_io import BagWriter, JOY_TYPE, qos_profile_entry, write_jazzy_metadata
 from joystick_bridge.errors import BagError, ParameterError
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare_all, STRING_ARRAY
@@ -45,6 +51,7 @@ class JoyRecord(Node):
             self._resolve(topic) for topic in extra) if name != joy_topic]
         self._writer = BagWriter(output or default_output_name(), storage)
         self._subscriptions_by_topic = {}
+        self._offered_qos = {}   # topic -> its publishers' QoS, seen at its first message
         self._warned_topics = set()
         self._subscribe(joy_topic, JOY_TYPE)
         if self._pending_topics:
@@ -91,7 +98,14 @@ class JoyRecord(Node):
             self._discovery_timer.cancel()
 
     def _write(self, topic, data):
+        if topic not in self._offered_qos:
+            self._offered_qos[topic] = self._publisher_qos(topic)
         self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+
+    def _publisher_qos(self, topic):
+        """The QoS each publisher of ``topic`` offers, as rosbag2 records it."""
+        return [offered_qos_entry(info.qos_profile)
+                for info in self.get_publishers_info_by_topic(topic)]
 
     def _warn_once(self, topic, text):
         if topic not in self._warned_topics:
@@ -101,10 +115,30 @@ class JoyRecord(Node):
     def _close_bag(self):
         counts = dict(self._writer.message_counts)
         self._writer.close()
+        for topic in counts:
+            if topic not in self._offered_qos and self.context.ok():
+                self._offered_qos[topic] = self._publisher_qos(topic)
+        write_jazzy_metadata(self._writer.path, self._offered_qos)
         listed = ', '.join(f'{topic}: {count}' for topic, count in counts.items())
         # stderr as well: the ROS logger may already be shut down after a signal.
         sys.stderr.write(f'joy_record: recorded {sum(counts.values())} messages '
                          f'({listed}) to {self._writer.path}\n')
+
+
+def offered_qos_entry(profile) -> dict:
+    """A publisher's QoS, as the graph reports it, as an ``offered_qos_profiles`` entry.
+
+    Discovery does not carry history and depth, so the graph reports them as unknown and
+    0, and rosbag2 records them so.
+    """
+    return qos_profile_entry(
+        history=HistoryPolicy(profile.history).name.lower(), depth=profile.depth,
+        reliability=ReliabilityPolicy(profile.reliability).name.lower(),
+        durability=DurabilityPolicy(profile.durability).name.lower(),
+        deadline_ns=profile.deadline.nanoseconds, lifespan_ns=profile.lifespan.nanoseconds,
+        liveliness=LivelinessPolicy(profile.liveliness).name.lower(),
+        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
 
 
 def _message_class(msgtype):

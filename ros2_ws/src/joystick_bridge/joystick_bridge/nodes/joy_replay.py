@@ -4,6 +4,11 @@ Like ``ros2 bag play`` for one topic. The bag is read and checked completely bef
 anything is published; a playback thread sleeps until each message is due (the
 executor's timers are too coarse for 1 kHz recordings). After the last message it waits
 for the subscribers to acknowledge, logs the count and ends the process with code 0.
+
+With ``clock: true`` it also publishes /clock from the recorded time, like ``ros2 bag play
+--clock``: the bag timestamp of the playback position, ``clock_rate`` times a second and
+just before each message (which then carries that time when restamped), so that nodes with
+``use_sim_time: true`` run on the recording's time at any ``rate``.
 """
 
 import sys
@@ -14,6 +19,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
 
 from joystick_bridge.bag_io import read_joy_session
@@ -36,6 +42,8 @@ PARAMETERS = {
     'restamp': (True, 'header.stamp = now (true) or as recorded (false)'),
     'wait_for_subscribers': (1, 'subscribers on /joy to wait for before playing'),
     'subscriber_timeout': (10.0, 's to wait for them, then play anyway'),
+    'clock': (False, 'publish /clock from the recorded time (ros2 bag play --clock)'),
+    'clock_rate': (40.0, 'Hz of /clock between messages when clock is true'),
 }
 
 
@@ -49,6 +57,9 @@ class JoyReplay(Node):
         self._restamp = values['restamp']
         self._wanted_subscribers = values['wait_for_subscribers']
         self._subscriber_timeout = values['subscriber_timeout']
+        self._clock_rate = values['clock_rate'] if values['clock'] else 0.0
+        if values['clock'] and not 0.0 < self._clock_rate <= 1000.0:
+            raise ParameterError(f'clock_rate must be in (0, 1000] Hz, got {self._clock_rate}')
         if self._wanted_subscribers < 0:
             raise ParameterError(
                 f'wait_for_subscribers must be >= 0, got {self._wanted_subscribers}')
@@ -61,6 +72,10 @@ class JoyReplay(Node):
         self._schedule = playback_schedule(
             [sample.timestamp_ns for sample in self._session.samples], settings)
         self._publisher = self.create_publisher(Joy, 'joy', QoSProfile(depth=_QUEUE_DEPTH))
+        self._clock_publisher = (self.create_publisher(Clock, 'clock', QoSProfile(depth=10))
+                                 if self._clock_rate else None)
+        self._rate = settings.rate
+        self._sim_ns = None   # recorded time last published on /clock
         self.sent = 0
         self.done = Future()
         self._stop = threading.Event()
@@ -107,18 +122,44 @@ class JoyReplay(Node):
 
     def _play_once(self):
         start = time.monotonic()
+        self._sim_ns = None
+        first_ns = self._session.samples[self._schedule[0][0]].timestamp_ns
         for index, offset in self._schedule:
-            remaining = start + offset - time.monotonic()
-            if remaining > 0.0 and self._stop.wait(remaining):
+            if self._wait_until(start + offset, start, first_ns):
                 return
-            if self._stop.is_set():
-                return
-            self._publisher.publish(self._message(self._session.samples[index]))
+            sample = self._session.samples[index]
+            if self._clock_publisher is not None:
+                self._publish_clock(sample.timestamp_ns)
+            self._publisher.publish(self._message(sample))
             self.sent += 1
+
+    def _wait_until(self, due, start, first_ns):
+        """Sleep until ``due`` (monotonic s), ticking /clock meanwhile; True when stopped."""
+        while True:
+            remaining = due - time.monotonic()
+            if remaining <= 0.0:
+                return self._stop.is_set()
+            if self._clock_publisher is not None:
+                remaining = min(remaining, 1.0 / self._clock_rate)
+            if self._stop.wait(remaining):
+                return True
+            if self._clock_publisher is not None and time.monotonic() < due:
+                elapsed_ns = round((time.monotonic() - start) * self._rate * 1e9)
+                self._publish_clock(first_ns + elapsed_ns)
+
+    def _publish_clock(self, nanoseconds):
+        nanoseconds = max(nanoseconds, self._sim_ns or 0)   # never backwards within a pass
+        self._sim_ns = nanoseconds
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(nanoseconds, 1_000_000_000)
+        self._clock_publisher.publish(message)
 
     def _message(self, sample):
         message = Joy()
-        if self._restamp:
+        if self._restamp and self._clock_publisher is not None:
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(
+                self._sim_ns, 1_000_000_000)   # the /clock time just published
+        elif self._restamp:
             message.header.stamp = self.get_clock().now().to_msg()
         else:
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(

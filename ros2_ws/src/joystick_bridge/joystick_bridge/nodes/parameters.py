@@ -100,8 +100,12 @@ def _type_message(row):
     if row.type in _BY_TYPE:
         items = 'integers' if row.type == INTEGER_ARRAY else 'strings'
         return f'parameter {row.name} must be a list of {items}'
-    example = {'bool': 'true', 'double': f'{float(row.default):.1f}',
-               'string': repr(row.default)}.get(row.type, str(row.default))
+    if row.type == 'double':
+        example = f'{float(row.default):.1f}'
+    elif row.type == 'string':
+        example = repr(row.default)
+    else:
+        example = 'true' if row.type == 'bool' else str(row.default)
     return f'parameter {row.name} must be of type {type(row.default).__name__} ' \
         f'(for example {row.name}:={example})'
 

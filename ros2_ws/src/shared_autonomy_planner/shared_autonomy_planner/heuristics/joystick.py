@@ -256,8 +256,11 @@ def demonstration_from_joy_samples(samples, scenario, mapping=None):
     return heuristic.demonstration()
 
 
-def read_joy_session(bag_path, topic=None):
+def read_joy_samples(bag_path, topic=None) -> list[tuple[float, tuple, tuple]]:
     """``(t_seconds, axes, buttons)`` of every Joy message in a rosbag2 (mcap or sqlite3).
+
+    The core's reader of sessions (joystick_bridge, which stands alone, has its own
+    ``read_joy_session`` returning a ``JoySession`` with stamps).
 
     ``t_seconds`` is the bag's receive time relative to the first message. ``topic``
     defaults to the bag's only ``sensor_msgs/msg/Joy`` topic.

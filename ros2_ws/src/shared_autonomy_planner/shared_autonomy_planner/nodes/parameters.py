@@ -144,8 +144,11 @@ def _example(row):
     if row.type.endswith('_array'):
         element = {'bool': 'true', 'integer': '1', 'double': '1.0', 'string': 'a'}
         return f'[{element[row.type[:-len("_array")]]}]'
-    return {'bool': 'true', 'integer': str(row.default), 'double': f'{float(row.default):.1f}',
-            'string': repr(row.default)}[row.type]
+    if row.type == 'bool':
+        return 'true'
+    if row.type == 'double':
+        return f'{float(row.default):.1f}'
+    return repr(row.default) if row.type == 'string' else str(row.default)
 
 
 def _shown(default):

@@ -6,7 +6,7 @@ from shared_autonomy_planner.errors import InputError, ScenarioError, SessionErr
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
     load_demonstration,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing.physics import MODES as MODE_NAMES
 from shared_autonomy_planner.problems.pushing.planner import plan_push
@@ -29,7 +29,7 @@ def load_operator_demonstration(scenario, session=None):
     if not path.exists():
         raise SessionError(f'{path}: no such session (rosbag2 directory or demonstration '
                            'file)')
-    return demonstration_from_joy_samples(read_joy_session(path), scenario)
+    return demonstration_from_joy_samples(read_joy_samples(path), scenario)
 
 
 def plan_to_dict(scenario, plan, condition):
