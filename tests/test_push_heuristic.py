@@ -102,7 +102,7 @@ def test_shipped_sessions_read_back_and_give_two_contact_phases_on_two_faces(fig
         assert faces == [1, 2]   # push -y from the +y face, then +x from the -x face
         error = np.linalg.norm(demonstration.box_pose[-1, :2] - np.array(fig4.goal.pose[:2]))
         assert error < 0.02
-        assert fig4.operator.session == SESSIONS / 'fig4_a'
+        assert fig4.operator.session.resolve() == (SESSIONS / 'fig4_a').resolve()
 
 
 def test_the_script_regenerates_the_shipped_sessions(fig4):

@@ -15,6 +15,7 @@ setup(
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml'))),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='Shared autonomy TO maintainers',
     maintainer_email='maintainers@shared-autonomy-to.invalid',

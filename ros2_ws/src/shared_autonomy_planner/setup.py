@@ -33,6 +33,7 @@ setup(
         *tree('data'),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='Shared autonomy TO maintainers',
     maintainer_email='maintainers@shared-autonomy-to.invalid',
