@@ -215,3 +215,22 @@ def test_joystick_nodes_refuse_wrong_types_in_one_line_too(executable, parameter
     assert result.returncode == 2, result.stdout + result.stderr
     assert expected in one_error_line(result, executable)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_joy_bridge_dev_name_without_such_a_joystick_falls_back_to_dev(tmp_path, child_env):
+    process = start('joy_bridge', '--ros-args', '-p', 'dev_name:=No Such Pad',
+                    '-p', f'dev:={tmp_path / "js7"}', cwd=tmp_path, env=child_env)
+    ready, output = wait_for_line(process, f'reading {tmp_path / "js7"}')
+    code, rest = stop(process)
+    assert ready and code == 0, output + rest
+    assert "no joystick named 'No Such Pad' in /dev/input" in output
+
+
+def test_find_joystick_by_name_passes_over_what_is_not_a_joystick(tmp_path):
+    import os
+
+    from joystick_bridge.device import find_joystick_by_name
+
+    os.mkfifo(tmp_path / 'js0')
+    (tmp_path / 'js1').write_bytes(b'\0' * 8)
+    assert find_joystick_by_name('Any', str(tmp_path)) is None

@@ -39,6 +39,13 @@ def tree(root):
     return {str(path.relative_to(root)) for path in root.rglob('*')}
 
 
+def outside(outer, ws):
+    """Paths under ``outer`` that are not ``ws`` or inside it."""
+    inside = ws.relative_to(outer).as_posix()
+    return {path for path in tree(outer)
+            if path != inside and not path.startswith(inside + '/')}
+
+
 def user_env():
     """The venv's tools, none of this checkout's overlay."""
     env = {key: value for key, value in os.environ.items()
@@ -55,14 +62,14 @@ def test_a_clean_build_in_a_standard_workspace_stays_inside_it(symlink_install, 
     repo = ws / 'src' / 'shared_autonomy_to'
     copy_tracked_files(repo)
     (outer / 'beside_ws').mkdir()
-    outside_before, sources_before = tree(outer) - tree(ws), tree(repo)
+    outside_before, sources_before = outside(outer, ws), tree(repo)
     command = ['colcon', 'build', '--event-handlers', 'console_direct-']
     if symlink_install:
         command.append('--symlink-install')
     build = subprocess.run(command, cwd=ws, env=user_env(), capture_output=True, text=True,
                            timeout=1500)
     assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
-    assert tree(outer) - tree(ws) == outside_before, 'the build wrote outside the workspace'
+    assert outside(outer, ws) == outside_before, 'the build wrote outside the workspace'
     assert tree(repo) == sources_before, 'the build wrote into the sources'
     for path in (ws / 'install').rglob('*'):
         if path.is_symlink():

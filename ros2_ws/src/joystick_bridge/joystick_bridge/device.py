@@ -8,6 +8,7 @@ joystick on the machines this runs on in CI). Anything else is not a joystick.
 import errno
 import fcntl
 import os
+from pathlib import Path
 import stat
 import struct
 
@@ -111,6 +112,27 @@ class JoystickDevice:
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None
+
+
+def find_joystick_by_name(name: str, directory: str = '/dev/input') -> str | None:
+    """The first ``js*`` device in ``directory`` whose driver name is ``name``, or None.
+
+    As joy_linux's ``dev_name``: each device that opens is asked its name (JSIOCGNAME);
+    devices that cannot be opened or do not answer are passed over.
+    """
+    for path in sorted(Path(directory).glob('js*')):
+        try:
+            fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        except OSError:
+            continue
+        try:
+            if stat.S_ISCHR(os.fstat(fd).st_mode) and _query_driver(fd)[0] == name:
+                return str(path)
+        except OSError:
+            continue
+        finally:
+            os.close(fd)
+    return None
 
 
 def _query_driver(fd):

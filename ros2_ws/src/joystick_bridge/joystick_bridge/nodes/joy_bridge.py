@@ -12,7 +12,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from joystick_bridge.device import check_joystick_path
+from joystick_bridge.device import check_joystick_path, find_joystick_by_name
 from joystick_bridge.errors import ParameterError
 from joystick_bridge.joy_state import JoyMappingSettings
 from joystick_bridge.nodes.joy_messages import stamped_joy
@@ -23,10 +23,13 @@ from joystick_bridge.reader import JoystickReader
 
 _POLL_WAIT = 0.1  # s, longest the reader thread blocks before checking for shutdown
 _ACK_TIMEOUT = 2.0  # s to wait for subscribers to acknowledge the last message
+_DEVICE_DIRECTORY = '/dev/input'  # where dev_name is looked for
 
 
 PARAMETERS = {
     'dev': ('/dev/input/js0', 'joystick device (js API) or a FIFO'),
+    'dev_name': ('', "open the joystick of this driver name instead of dev, as joy_linux "
+                     "does (dev when none has it); '' uses dev"),
     'deadzone': (0.05, 'fraction of full scale around centre mapped to 0, in [0, 1)'),
     'sticky_buttons': (False, 'a press toggles a button, releases are ignored'),
     'invert_axes': ((), 'indices of axes to negate after the joy convention', INTEGER_ARRAY),
@@ -45,6 +48,13 @@ class JoyBridge(Node):
         super().__init__('joy_bridge', **kwargs)
         values = declare_all(self, PARAMETERS)
         dev = values['dev']
+        if values['dev_name']:
+            found = find_joystick_by_name(values['dev_name'], _DEVICE_DIRECTORY)
+            if found is None:
+                self.get_logger().warning(f'no joystick named {values["dev_name"]!r} in '
+                                          f'{_DEVICE_DIRECTORY}: using {dev}')
+            else:
+                dev = found
         mapping = JoyMappingSettings(deadzone=values['deadzone'],
                                      sticky_buttons=values['sticky_buttons'],
                                      invert_axes=values['invert_axes'])

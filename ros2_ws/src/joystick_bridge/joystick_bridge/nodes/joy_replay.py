@@ -8,7 +8,9 @@ for the subscribers to acknowledge, logs the count and ends the process with cod
 With ``clock: true`` it also publishes /clock from the recorded time, like ``ros2 bag play
 --clock``: the bag timestamp of the playback position, ``clock_rate`` times a second and
 just before each message (which then carries that time when restamped), so that nodes with
-``use_sim_time: true`` run on the recording's time at any ``rate``.
+``use_sim_time: true`` run on the recording's time at any ``rate``. Unlike ``ros2 bag
+play``, the clock runs on for ``clock_tail`` s of recorded time after the last message:
+a node that acts on its input on a sim-time timer needs time to pass after it.
 """
 
 import sys
@@ -44,6 +46,8 @@ PARAMETERS = {
     'subscriber_timeout': (10.0, 's to wait for them, then play anyway'),
     'clock': (False, 'publish /clock from the recorded time (ros2 bag play --clock)'),
     'clock_rate': (40.0, 'Hz of /clock between messages when clock is true'),
+    'clock_tail': (1.0, 's of recorded time /clock runs on after the last message, so '
+                        'that timers on simulated time see the end of the input'),
 }
 
 
@@ -58,6 +62,9 @@ class JoyReplay(Node):
         self._wanted_subscribers = values['wait_for_subscribers']
         self._subscriber_timeout = values['subscriber_timeout']
         self._clock_rate = values['clock_rate'] if values['clock'] else 0.0
+        self._clock_tail = values['clock_tail']
+        if not 0.0 <= self._clock_tail <= 3600.0:
+            raise ParameterError(f'clock_tail must be in [0, 3600] s, got {self._clock_tail}')
         if values['clock'] and not 0.0 < self._clock_rate <= 1000.0:
             raise ParameterError(f'clock_rate must be in (0, 1000] Hz, got {self._clock_rate}')
         if self._wanted_subscribers < 0:
@@ -102,6 +109,12 @@ class JoyReplay(Node):
         if self._stop.is_set():
             return
         self._publisher.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT))
+        if self._clock_publisher is not None and self._clock_tail > 0.0:
+            # Timers on simulated time still have to fire after the last message.
+            start, first_ns = time.monotonic(), self._sim_ns
+            if self._wait_until(start + self._clock_tail / self._rate, start, first_ns):
+                return
+            self._publish_clock(first_ns + round(self._clock_tail * 1e9))
         self.get_logger().info(f'replay finished: sent {self.sent} messages on '
                                f'{self._publisher.topic_name}')
         self.done.set_result(self.sent)
