@@ -31,7 +31,7 @@ from shared_autonomy_planner.experiments.executors import LocalExecutor
 from shared_autonomy_planner.experiments.runner import run_study
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
 from shared_autonomy_planner.problems.pushing.planner import plan_push, PushPlanner
@@ -67,7 +67,7 @@ def fig4_block():
     planner = PushPlanner()
     for session in SESSIONS:
         demonstration = demonstration_from_joy_samples(
-            read_joy_session(REPO / 'data' / 'sessions' / session), scenario)
+            read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
         for name in FIG4_CONDITIONS:
             started = time.perf_counter()
             plan = planner.plan(scenario, demonstration, condition(name))
@@ -93,7 +93,7 @@ def solver_block():
     of C4_REPEATS solves of each built problem, their ratio, and how far the plans differ."""
     scenario = load_push_scenario(FIG4)
     demonstration = demonstration_from_joy_samples(
-        read_joy_session(REPO / 'data' / 'sessions' / SESSIONS[0]), scenario)
+        read_joy_samples(REPO / 'data' / 'sessions' / SESSIONS[0]), scenario)
     planner = PushPlanner()
     result = {'session': SESSIONS[0], 'condition': 'C4'}
     plans = {}

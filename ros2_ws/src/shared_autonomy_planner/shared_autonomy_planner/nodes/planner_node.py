@@ -24,7 +24,6 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
     diagnostic_status,
     EVENT_QOS,
     joint_trajectory_lists,
@@ -33,7 +32,8 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     stamp_text,
 )
-from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -49,8 +49,9 @@ from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import KinematicsError
 from shared_autonomy_planner.trajectories import arm_joint_trajectory, PushTrajectory
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
@@ -61,7 +62,8 @@ PARAMETERS = {
     'state_weight': (ProblemSettings.state_weight, 'xi_x of the regulariser (1/(m^2 s))'),
     'reference_control_weight': (ProblemSettings.reference_control_weight,
                                  'xi_u of the regulariser (s/m^2)'),
-    'robot_config': ('config/robot.yaml', 'robot file: tool, IK joints and home per arm'),
+    'robot_config': ('package://shared_autonomy_planner/config/robot.yaml',
+                     'robot file: tool, IK joints and home per arm'),
     'arm': ('right', 'arm that pushes (a key of arms in robot_config)'),
     'table_xyz': ([0.0, 0.0, 0.0], 'table frame origin in WAIST (m)'),
     'table_yaw': (0.0, 'table frame yaw in WAIST (rad)'),
@@ -85,6 +87,7 @@ class PlannerNode(Node):
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
         self._settings = _push_settings(parameters)
+        solver_name(self._condition, self._solver or None, self._settings)  # refuse it now
         self._planner = PushPlanner(self._settings)   # keeps its built problems
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],

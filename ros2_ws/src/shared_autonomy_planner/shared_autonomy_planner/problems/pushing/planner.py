@@ -91,7 +91,7 @@ class PushPlanner:
         settings = self.settings
         if time_limit_s is None:
             time_limit_s = settings.time_limits.for_condition(condition)
-        solver = _solver_name(condition, solver, settings)
+        solver = solver_name(condition, solver, settings)
         if (pattern is not None or free_slip) and condition.modes != Modes.FIXED:
             raise InputError(f'a mode pattern or free slip needs fixed modes; condition '
                              f'{condition.name} has modes={condition.modes.value}')
@@ -171,7 +171,8 @@ def plan_push(scenario, demonstration, condition, solver: str | None = None,
                                       time_limit_s=time_limit_s)
 
 
-def _solver_name(condition, solver, settings):
+def solver_name(condition, solver, settings) -> str:
+    """The CasADi plugin that solves ``condition``; ``InputError`` if ``solver`` cannot."""
     if condition.modes == Modes.BINARY:
         if solver not in (None, 'bonmin'):
             raise InputError(f'binary modes (C5) are solved by bonmin, not {solver}')
