@@ -11,7 +11,7 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
@@ -31,7 +31,7 @@ def fig4_short():
 
 @pytest.fixture(scope='module')
 def demonstration(fig4_short):
-    return demonstration_from_joy_samples(read_joy_session(SESSION), fig4_short)
+    return demonstration_from_joy_samples(read_joy_samples(SESSION), fig4_short)
 
 
 @pytest.fixture(scope='module')
@@ -54,7 +54,7 @@ def test_ipopt_and_fatrop_plan_the_same_c4_push():
     """fig4 with its 60 intervals and session fig4_a (at 45 intervals the two solvers end
     at different local optima that both pass the check)."""
     scenario = load_push_scenario(FIG4)
-    demonstration = demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
+    demonstration = demonstration_from_joy_samples(read_joy_samples(SESSION), scenario)
     planner = PushPlanner()
     c4_ipopt = planner.plan(scenario, demonstration, condition_from_name('C4'), 'ipopt')
     fatrop = planner.plan(scenario, demonstration, condition_from_name('C4'), 'fatrop')
