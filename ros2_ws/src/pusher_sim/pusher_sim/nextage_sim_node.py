@@ -13,7 +13,6 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-import pinocchio as pin
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
@@ -31,6 +30,7 @@ from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
+from shared_autonomy_planner.robot.rotations import quaternion_from_matrix
 from shared_autonomy_planner.trajectories import JointTrajectoryLists
 
 # As robot_state_publisher offers it: a node that starts later still gets the URDF.
@@ -290,10 +290,8 @@ def _pose_stamped(stamp, frame, xyz, quaternion):
 
 
 def _quaternion(rotation):
-    """(x, y, z, w) of a rotation matrix."""
-    quaternion = pin.Quaternion(np.asarray(rotation))
-    quaternion.normalize()
-    return quaternion.x, quaternion.y, quaternion.z, quaternion.w
+    """(x, y, z, w) of a rotation matrix (not pin.Quaternion: it leaks on every call)."""
+    return quaternion_from_matrix(rotation)
 
 
 def _yaw_quaternion(yaw):
