@@ -6,7 +6,9 @@ names present, unique and known; at least one point; every point with positions 
 right size, velocities and accelerations empty or of that size, no effort; times strictly
 increasing; the last point at rest; a trajectory stamped in the past that has also ended
 is refused; stamp zero means "start now". On top of that it refuses NaN and infinite
-values and positions outside the joint limits. Each refusal is one ``InputError`` line.
+values, positions outside the joint limits and point velocities above the joint's
+velocity limit (huge velocities would overflow the spline below). Each refusal is one
+``InputError`` line.
 
 Between points the reference is a cubic Hermite spline when the points carry velocities
 and linear otherwise, like the controller's interpolation; before the first point it runs
@@ -24,6 +26,7 @@ from shared_autonomy_planner.trajectories import joint_trajectory_arrays
 # The controller's test for "at rest" at the end: |v| above a float's epsilon is motion.
 _REST_VELOCITY = float(np.finfo(np.float32).eps)
 _LIMIT_SLACK_RAD = 1e-9
+_VELOCITY_SLACK = 1e-6        # relative, for limits rounded on the way through a message
 
 
 @dataclass(frozen=True)
@@ -41,12 +44,14 @@ class ArmTrajectory:
         return self.start_time + float(self.times[-1])
 
 
-def validate_arm_trajectory(lists, accelerations, efforts, stamp_s, now_s, limits):
+def validate_arm_trajectory(lists, accelerations, efforts, stamp_s, now_s, limits,
+                            velocity_limits=None) -> ArmTrajectory:
     """The ``ArmTrajectory`` of a message's content, or ``InputError`` saying why not.
 
     ``lists`` is a ``JointTrajectoryLists``; ``accelerations`` and ``efforts`` hold one
     tuple per point (empty when the point has none); ``stamp_s`` is the header stamp in
-    seconds (0: start now); ``limits`` maps every known joint to (lower, upper) rad.
+    seconds (0: start now); ``limits`` maps every known joint to (lower, upper) rad;
+    ``velocity_limits`` (optional) maps joints to their speed limit in rad/s.
     """
     times, positions, velocities = joint_trajectory_arrays(
         lists, known_names=tuple(limits), min_points=1)
@@ -66,6 +71,8 @@ def validate_arm_trajectory(lists, accelerations, efforts, stamp_s, now_s, limit
             joint = lists.joint_names[int(np.argmax(moving))]
             raise InputError(f'the last point is not at rest: joint {joint} has velocity '
                              f'{velocities[-1][int(np.argmax(moving))]:g} rad/s')
+    if velocities is not None and velocity_limits is not None:
+        _check_velocity_limits(lists.joint_names, velocities, velocity_limits)
     for column, joint in enumerate(lists.joint_names):
         lower, upper = limits[joint]
         column_values = positions[:, column]
@@ -83,6 +90,20 @@ def validate_arm_trajectory(lists, accelerations, efforts, stamp_s, now_s, limit
                          f'{start_time + times[-1]:.3f} s, before now ({now_s:.3f} s)')
     return ArmTrajectory(joint_names=tuple(lists.joint_names), start_time=start_time,
                          times=times, positions=positions, velocities=velocities)
+
+
+def _check_velocity_limits(joint_names, velocities, velocity_limits):
+    for column, joint in enumerate(joint_names):
+        limit = velocity_limits.get(joint)
+        if limit is None:
+            continue
+        speeds = np.abs(velocities[:, column])
+        over = speeds > limit * (1.0 + _VELOCITY_SLACK)
+        if np.any(over):
+            index = int(np.argmax(over))
+            raise InputError(f'point {index}: joint {joint} velocity '
+                             f'{velocities[index, column]:g} rad/s is above its limit '
+                             f'{limit:g} rad/s')
 
 
 class TrajectoryReference:

@@ -87,6 +87,7 @@ class NextageSimNode(Node):
         self._joint_names = list(kinematics.joint_names)
         self._limits = {name: (kinematics.lower_limits[name], kinematics.upper_limits[name])
                         for name in self._joint_names}
+        self._velocity_limits = dict(kinematics.velocity_limits)
         self._frame = self._config.table_frame
         self._last_step = None
         self._step = None
@@ -121,7 +122,7 @@ class NextageSimNode(Node):
                 accelerations=tuple(tuple(p.accelerations) for p in message.points),
                 efforts=tuple(tuple(p.effort) for p in message.points),
                 stamp_s=message.header.stamp.sec + message.header.stamp.nanosec * 1e-9,
-                now_s=now, limits=self._limits)
+                now_s=now, limits=self._limits, velocity_limits=self._velocity_limits)
         except InputError as error:
             self._rejected += 1
             self.get_logger().warning(f'rejected trajectory: {error}')
@@ -142,6 +143,10 @@ class NextageSimNode(Node):
                                                        LONGEST_STEP_S)
         self._last_step = now
         step = self._sim.step(now, dt)
+        if step.trajectory_state == 'aborted' and (self._step is None or
+                                                    self._step.trajectory_state != 'aborted'):
+            self._rejected += 1
+            self.get_logger().warning(f'abandoned the trajectory: {self._sim.aborted}')
         self._step = step
         if step.clamped_joints and not self._clamp_reported:
             self._clamp_reported = True

@@ -13,7 +13,7 @@ import numpy as np
 from pusher_sim.arm_trajectory import TrajectoryReference
 from pusher_sim.box_world import BoxWorld
 
-IDLE, WAITING, TRACKING, DONE = 'idle', 'waiting', 'tracking', 'done'
+IDLE, WAITING, TRACKING, DONE, ABORTED = 'idle', 'waiting', 'tracking', 'done', 'aborted'
 _SETTLED_RAD = 1e-6
 
 
@@ -25,7 +25,7 @@ class SimulationStep:
     velocities: np.ndarray          # (n,) rad/s during the step
     tool_in_table: np.ndarray       # (4, 4) tool tip pose in the table frame
     box: object                     # box_world.BoxStep
-    trajectory_state: str           # idle | waiting | tracking | done
+    trajectory_state: str           # idle | waiting | tracking | done | aborted
     progress: float                 # share of the trajectory's time elapsed, 0..1
     clamped_joints: tuple           # joints held to their velocity limit in this step
 
@@ -45,6 +45,7 @@ class NextageSimulation:
         self._reference = None
         self._columns = None
         self._done = False
+        self.aborted = None         # why the last trajectory was abandoned, or None
         self._tool = kinematics.tool_in_table_from_vector(self._q)
         self.box.step(self._tool[:3, 3], 0.0)
 
@@ -67,6 +68,7 @@ class NextageSimulation:
         self._reference = TrajectoryReference(trajectory, self._q[columns])
         self._columns = columns
         self._done = False
+        self.aborted = None
 
     def step(self, now_s, dt):
         """Advance the cell by ``dt`` s, ending at clock time ``now_s``."""
@@ -74,7 +76,14 @@ class NextageSimulation:
         clamped = ()
         state, progress = IDLE, 0.0
         if self._reference is not None and dt > 0.0:
-            wanted = self._reference.sample(now_s)
+            with np.errstate(over='ignore', invalid='ignore'):
+                wanted = self._reference.sample(now_s)
+            if not np.all(np.isfinite(wanted)):
+                # Nothing non-finite may reach the state: hold where the arm is.
+                self.aborted = (f'its reference at t = {now_s:.3f} s is not finite; '
+                                'holding position')
+                self._reference = None
+                wanted = self._q[self._columns]
             limit = self._velocity_limits[self._columns] * dt
             move = wanted - self._q[self._columns]
             over = np.abs(move) > limit * (1.0 + 1e-9)
@@ -84,6 +93,8 @@ class NextageSimulation:
             self._q[self._columns] += np.clip(move, -limit, limit)
         if self._reference is not None:
             state, progress = self._state(now_s)
+        elif self.aborted is not None:
+            state = ABORTED
         self._tool = self.kinematics.tool_in_table_from_vector(self._q)
         box = self.box.step(self._tool[:3, 3], dt)
         velocities = (self._q - previous)[self._by_name] / dt if dt > 0.0 else \
