@@ -9,6 +9,7 @@ on a worker thread, so the node keeps answering while IPOPT works.
 """
 
 from dataclasses import replace
+import math
 import queue
 import sys
 import threading
@@ -75,7 +76,8 @@ PARAMETERS = {
     'approach_time_s': (1.0, 'time to descend onto the table, and to rise after the push'),
     'travel_speed_fraction': (0.3, 'fraction of joint velocity limits for free moves'),
     'velocity_limit_fraction': (0.9, 'joint speeds stay below this fraction of the limits'),
-    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description'),
+    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description '
+                                           '(s; inf: without limit)'),
     'status_period_s': (1.0, 'period at which the last status is repeated'),
 }
 STATUS_NAME = 'planner'
@@ -176,7 +178,10 @@ class PlannerNode(Node):
             except queue.Empty:
                 continue
             self._demonstration_stamp = stamp
-            self._plan_and_publish(motion, received)
+            try:
+                self._plan_and_publish(motion, received)
+            except Exception as error:  # noqa: BLE001 - the worker must outlive any solve
+                self._fail(f'planning raised {type(error).__name__}: {error}', None)
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
@@ -230,8 +235,9 @@ class PlannerNode(Node):
 
     def _wait_for_kinematics(self):
         with self._kinematics_ready:
+            timeout = self._description_timeout
             self._kinematics_ready.wait_for(lambda: self._kinematics is not None,
-                                            timeout=self._description_timeout)
+                                            timeout=timeout if math.isfinite(timeout) else None)
             return self._kinematics
 
     def _fail(self, reason, stats):
