@@ -21,6 +21,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.joy_timeline import JoyTimeline
 from shared_autonomy_planner.heuristics.joystick import (
     JoyMapping,
     JoystickHeuristic,
@@ -36,6 +37,7 @@ from shared_autonomy_planner.nodes.messages import (
     yaw_quaternion,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.throttle import WarningThrottle
 from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
 PARAMETERS = {
@@ -55,6 +57,7 @@ PARAMETERS = {
     'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
 }
+WARNING_PERIOD_S = 5.0    # a warning about /joy repeats at most this often
 
 
 class HeuristicModelNode(Node):
@@ -80,12 +83,14 @@ class HeuristicModelNode(Node):
         self._frame_id = parameters['frame_id']
         self.demonstrations_published = 0
         self._waiting_for_release = False   # after an end press, until it is released
+        self._throttle = WarningThrottle(WARNING_PERIOD_S)
         self._reset()
 
         self._demonstration_publisher = self.create_publisher(
             JointTrajectory, 'heuristic/demonstration', EVENT_QOS)
         self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
-        self.create_subscription(Joy, 'joy', self._on_joy, JOY_QUEUE_DEPTH)
+        self._joy_subscription = self.create_subscription(Joy, 'joy', self._on_joy,
+                                                          JOY_QUEUE_DEPTH)
         self.create_timer(1.0 / self._mapping.rate_hz, self._step)
         self.create_timer(1.0 / parameters['preview_rate_hz'], self._publish_preview)
         self.get_logger().info(
@@ -97,22 +102,36 @@ class HeuristicModelNode(Node):
         self._heuristic = JoystickHeuristic(self._scenario, self._mapping)
         self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
         self._start = None             # monotonic s of the first /joy of this demonstration
-        self._first_stamp = None       # header stamp (s) of that /joy, None if unstamped
+        self._timeline = JoyTimeline()  # message times from header stamps, checked
         self._last_joy = None          # monotonic s of the last valid /joy
         self._next_tick = 0.0          # s since start of the next fixed-rate update
         self._ahead = None             # [fork of the model, its next update] while quiet
         self._path = []                # pusher positions for the preview
         self._shown = (self._heuristic, self._path)   # what the preview draws
 
-    def _on_joy(self, message):
+    def _on_joy(self, message, info):
+        """Take this /joy and every other one already waiting, oldest first.
+
+        Draining the queue here, instead of one message per executor round, keeps up with
+        floods far above the update rate: no message is dropped from a full queue, so each
+        update holds the latest message due rather than an older one.
+        """
+        while message is not None:
+            self._take_joy(message, _arrival_s(info))
+            with self._joy_subscription.handle:
+                taken = self._joy_subscription.handle.take_message(Joy, False)
+            message, info = taken if taken is not None else (None, None)
+
+    def _take_joy(self, message, arrival):
         axes, buttons = tuple(message.axes), tuple(message.buttons)
         if len(axes) < self._mapping.min_axes or len(buttons) < self._mapping.min_buttons:
-            self.get_logger().warning(
-                f'dropped /joy with {len(axes)} axes and {len(buttons)} buttons: the mapping '
-                f'needs {self._mapping.min_axes} axes and {self._mapping.min_buttons} buttons')
+            self._warn(('size', len(axes), len(buttons)),
+                       f'dropped /joy with {len(axes)} axes and {len(buttons)} buttons: the '
+                       f'mapping needs {self._mapping.min_axes} axes and '
+                       f'{self._mapping.min_buttons} buttons')
             return
         if not np.all(np.isfinite(axes)):
-            self.get_logger().warning('dropped /joy with NaN or infinite axes')
+            self._warn('nan', 'dropped /joy with NaN or infinite axes')
             return
         if self._waiting_for_release:
             if buttons[self._mapping.end_button]:
@@ -122,20 +141,27 @@ class HeuristicModelNode(Node):
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
         if self._start is None:
             self._start = now
-            self._first_stamp = stamp if stamp > 0.0 else None
             self._shown = (self._heuristic, self._path)
             self.get_logger().info('demonstration started')
         # The publisher's stamps keep the sender's timing (joy_replay: the recording's);
-        # unstamped /joy falls back to the arrival time.
-        if self._first_stamp is not None and stamp > 0.0:
-            at = stamp - self._first_stamp
-        else:
-            at = now - self._start
+        # unstamped /joy, and stamps that jump, fall back to the arrival time.
+        rejected = self._timeline.rejected
+        at = self._timeline.time_of(stamp, arrival)
+        if self._timeline.rejected > rejected:
+            self._warn('stamp', f'/joy stamp {stamp:.3f} s {self._timeline.last_rejection}: '
+                       'timed by its arrival instead')
         if self._inputs:
             at = max(at, self._inputs[-1][0])
         self._inputs.append((at, axes, buttons))
         self._last_joy = now
         self._ahead = None
+
+    def _warn(self, kind, text):
+        held = self._throttle.due(kind)
+        if held is not None:
+            self.get_logger().warning(
+                text + (f' ({held} more like it in the last {WARNING_PERIOD_S:g} s)'
+                        if held else ''))
 
     def _step(self):
         """Run every update on the fixed grid whose input is known; end the demonstration.
@@ -275,6 +301,12 @@ class HeuristicModelNode(Node):
         marker.type = kind
         marker.action = Marker.ADD
         return marker
+
+
+def _arrival_s(info):
+    """When the middleware received a message (s, system clock), else the time now."""
+    received = info.get('received_timestamp', 0) if info else 0
+    return received * 1e-9 if received > 0 else time.time()
 
 
 def _set_orientation(marker, yaw):
