@@ -198,3 +198,44 @@ def test_a_10_khz_flood_gives_the_offline_demonstration_and_few_warnings(
         assert 1 <= len(nan_warnings) <= 3, nan_warnings
     else:
         assert nan_warnings == []
+
+
+def test_save_demonstration_leaves_the_whole_file_or_none(tmp_path):
+    from shared_autonomy_planner.heuristics.demonstration import (
+        load_demonstration,
+        save_demonstration,
+    )
+    from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+    samples = [(k / 50.0, *push_script(k / 50.0)) for k in range(60)]
+    demonstration = demonstration_from_joy_samples(samples, load_push_scenario(SCENARIO))
+    path = tmp_path / 'demo.json'
+    save_demonstration(demonstration, path)
+    np.testing.assert_allclose(load_demonstration(path).times, demonstration.times)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['demo.json']
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('')
+    with pytest.raises(OSError):
+        save_demonstration(demonstration, blocker / 'demo.json')
+
+
+def test_an_unwritable_output_dir_costs_the_file_not_the_demonstration(
+        ros_context, ros_executor, tmp_path):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('')
+    model = ModelUnderTest(ros_context, ros_executor, output_dir=str(blocker / 'out'))
+    try:
+        assert model.connected()
+        model.play(lambda k, t: 0.0, duration_s=1.2)
+        assert spin_until(ros_executor, lambda: model.demonstrations, 30)
+        assert spin_until(ros_executor, lambda: any('not written' in w
+                                                    for w in model.warnings()), 10)
+        # Still running: a second demonstration is published too.
+        spin_until(ros_executor, lambda: False, 0.3)
+        model.play(lambda k, t: 0.0, duration_s=1.2)
+        assert spin_until(ros_executor, lambda: len(model.demonstrations) == 2, 30)
+    finally:
+        model.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['a_file']
+    assert blocker.read_text() == ''

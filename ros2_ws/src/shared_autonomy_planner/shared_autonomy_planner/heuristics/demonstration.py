@@ -11,7 +11,9 @@ closes the trajectory (zero velocity, no contact).
 
 from dataclasses import dataclass
 import json
+import os
 from pathlib import Path
+import tempfile
 
 import numpy as np
 
@@ -105,12 +107,28 @@ class Demonstration:
 
 
 def save_demonstration(demonstration, path):
-    """Write ``demonstration`` to ``path`` in the JSON format of this module."""
+    """Write ``demonstration`` to ``path`` in the JSON format of this module.
+
+    The text goes to a temporary file beside ``path``, is flushed to the disk and then
+    renamed onto ``path``: a full disk or a crash leaves either the whole file or none,
+    never a half-written one. ``OSError`` when it cannot be written.
+    """
     document = {'format': FORMAT_NAME, 'version': FORMAT_VERSION}
     for name in ('times', 'pusher_xy', 'box_pose', 'pusher_velocity', 'in_contact', 'face',
                  'mode'):
         document[name] = np.asarray(getattr(demonstration, name)).tolist()
-    Path(path).write_text(json.dumps(document))
+    path = Path(path)
+    descriptor, temporary = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.tmp',
+                                             dir=path.parent)
+    try:
+        with os.fdopen(descriptor, 'w') as stream:
+            stream.write(json.dumps(document))
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
 
 
 def load_demonstration(path):

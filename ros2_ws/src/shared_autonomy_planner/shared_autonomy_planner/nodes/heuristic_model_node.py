@@ -253,10 +253,15 @@ class HeuristicModelNode(Node):
     def _save(self, demonstration):
         if self._output_dir is None:
             return None
-        self._output_dir.mkdir(parents=True, exist_ok=True)
         path = self._output_dir / f'demonstration_{time.strftime("%Y%m%d_%H%M%S")}_' \
             f'{self.demonstrations_published}.json'
-        save_demonstration(demonstration, path)
+        try:
+            self._output_dir.mkdir(parents=True, exist_ok=True)
+            save_demonstration(demonstration, path)
+        except OSError as error:   # published already: a lost file must not stop the node
+            self.get_logger().warning(f'demonstration not written to {path}: '
+                                      f'{error.strerror or error}')
+            return None
         return path
 
     def _publish_preview(self):
