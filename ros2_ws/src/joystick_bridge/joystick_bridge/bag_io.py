@@ -8,12 +8,14 @@ versions up to 9); writing produces version 9, as Jazzy does.
 """
 
 from dataclasses import dataclass
+import os
 from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_typestore, Stores
 
+from joystick_bridge.bag_recovery import recover_messages, RecoveryError
 from joystick_bridge.errors import BagError, ParameterError
 
 JOY_TYPE = 'sensor_msgs/msg/Joy'
@@ -41,6 +43,7 @@ class JoySession:
     path: str
     topic: str
     samples: tuple[JoySample, ...]
+    recovered: str = ''  # one line when the bag was damaged and its remains were read
 
     @property
     def duration_s(self):
@@ -55,6 +58,9 @@ def read_joy_session(path, topic=''):
     topic that is absent or of another type, and a topic without messages.
     """
     bag_path = _existing_bag_path(path)
+    storage_file = _unfinished_storage_file(bag_path)
+    if storage_file is not None:
+        return _recovered_session(path, storage_file, topic, 'it has no metadata.yaml')
     try:
         with Reader(bag_path) as reader:
             topics = {name: info.msgtype for name, info in reader.topics.items()}
@@ -66,7 +72,15 @@ def read_joy_session(path, topic=''):
     except BagError:
         raise
     except (ReaderError, OSError, ValueError, KeyError, TypeError, AssertionError) as error:
-        raise BagError(f'bag {path} is truncated or corrupt: {_one_line(error)}') from None
+        reason = f'bag {path} is truncated or corrupt: {_one_line(error)}'
+        storage_files = _storage_files(bag_path)
+        if len(storage_files) == 1:
+            try:
+                return _recovered_session(path, storage_files[0], topic,
+                                          f'it cannot be read as it is ({_one_line(error)})')
+            except BagError:
+                pass
+        raise BagError(reason) from None
     except Exception as error:  # noqa: BLE001 - storage libraries raise their own types
         raise BagError(f'bag {path} cannot be read: {type(error).__name__}: '
                        f'{_one_line(error)}') from None
@@ -91,7 +105,14 @@ def serialize_joy(sample):
 
 
 class BagWriter:
-    """A rosbag2 being recorded; ``close()`` finalises it (index and metadata.yaml)."""
+    """A rosbag2 being recorded; ``close()`` finalises it (index and metadata.yaml).
+
+    ``flush()`` makes everything written so far survive a crash of the process or of the
+    machine, as rosbag2's ``resilient`` storage preset does: sqlite3 runs in WAL mode and
+    commits at each flush; mcap closes its pending chunk and syncs the file. A bag whose
+    writer died between flushes has no footer, index or metadata.yaml, and
+    ``read_joy_session`` recovers its complete chunks or rows.
+    """
 
     def __init__(self, path, storage='mcap'):
         if storage not in STORAGES:
@@ -106,6 +127,10 @@ class BagWriter:
             self._writer.open()
         except (WriterError, OSError) as error:
             raise BagError(f'cannot create bag {self.path}: {_one_line(error)}') from None
+        if storage == 'sqlite3':
+            connection = self._writer.storage.conn
+            connection.execute('PRAGMA journal_mode=WAL')
+            connection.execute('PRAGMA synchronous=NORMAL')
         self._connections = {}
         self.message_counts = {}  # topic -> messages written
 
@@ -123,13 +148,82 @@ class BagWriter:
 
     def write(self, topic, timestamp_ns, data):
         """Append one CDR-serialised message received at ``timestamp_ns``."""
-        self._writer.write(self._connections[topic], timestamp_ns, data)
+        try:
+            self._writer.write(self._connections[topic], timestamp_ns, data)
+        except Exception as error:  # noqa: BLE001 - OSError, sqlite3 errors alike
+            raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
         self.message_counts[topic] += 1
+
+    def flush(self):
+        """Put every message written so far on the disk; BagError (one line) if it fails."""
+        if self._writer is None:
+            return
+        storage = self._writer.storage
+        try:
+            if self.storage == 'sqlite3':
+                storage.conn.commit()
+            else:
+                if storage.chunk.msgs:
+                    storage.close_chunk()
+                storage.bio.flush()
+                os.fsync(storage.bio.fileno())
+        except (OSError, WriterError) as error:
+            raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
+        except Exception as error:  # noqa: BLE001 - sqlite3 raises its own error types
+            raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
 
     def close(self):
         if self._writer is not None:
             writer, self._writer = self._writer, None
             writer.close()
+
+    def abandon(self):
+        """Stop writing without finalising (after a write error): what was flushed stays."""
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            try:
+                if self.storage == 'sqlite3':
+                    writer.storage.conn.close()
+                else:
+                    writer.storage.bio.close()
+            except Exception:  # noqa: BLE001, S110 - the disk already refused us
+                pass
+
+
+def _storage_error(error):
+    if getattr(error, 'errno', None) == 28 or 'full' in str(error).lower():
+        return 'the disk is full'
+    return _one_line(error)
+
+
+def _storage_files(bag_path):
+    if bag_path.is_dir():
+        return sorted(p for p in bag_path.iterdir() if p.suffix in _STORAGE_SUFFIXES)
+    return [bag_path] if bag_path.suffix in _STORAGE_SUFFIXES else []
+
+
+def _unfinished_storage_file(bag_path):
+    """The one storage file of a bag directory without metadata.yaml, else None."""
+    if not bag_path.is_dir() or (bag_path / 'metadata.yaml').is_file():
+        return None
+    files = _storage_files(bag_path)
+    return files[0] if len(files) == 1 else None
+
+
+def _recovered_session(path, storage_file, topic, why):
+    """The Joy session of a bag whose writer died, read as ``ros2 bag reindex`` would."""
+    try:
+        remains = recover_messages(storage_file)
+    except (RecoveryError, OSError) as error:
+        raise BagError(f'bag {path} is truncated or corrupt: {_one_line(error)}') from None
+    chosen = _choose_joy_topic(path, remains.topics, topic)
+    samples = [_decode_sample(path, chosen, index, stamp, data) for index, (_, stamp, data)
+               in enumerate(m for m in remains.messages if m[0] == chosen)]
+    if not samples:
+        raise BagError(f'topic {chosen} in bag {path} has no complete messages')
+    note = (f'bag {path} was not closed ({why}): recovered {len(samples)} complete '
+            f'messages of {chosen} from {Path(storage_file).name}, as ros2 bag reindex would')
+    return JoySession(str(path), chosen, tuple(samples), recovered=note)
 
 
 def _existing_bag_path(path):
@@ -137,7 +231,7 @@ def _existing_bag_path(path):
     if not bag_path.exists():
         raise BagError(f'bag {path} does not exist')
     if bag_path.is_dir():
-        if not (bag_path / 'metadata.yaml').is_file():
+        if not (bag_path / 'metadata.yaml').is_file() and not _storage_files(bag_path):
             raise BagError(f'{path} is not a rosbag2 directory (it has no metadata.yaml)')
         return bag_path
     if bag_path.suffix not in _STORAGE_SUFFIXES:

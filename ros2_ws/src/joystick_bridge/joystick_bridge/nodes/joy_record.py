@@ -2,7 +2,11 @@
 
 Like ``ros2 bag record -o <output>``: messages are written as received (CDR, bag
 timestamp = time of receipt). SIGINT or SIGTERM ends the spin and the bag is closed
-(index and metadata.yaml written) before the process exits.
+(index and metadata.yaml written) before the process exits. Every ``_FLUSH_PERIOD`` the
+bag is put on the disk (sqlite3 in WAL mode commits, mcap closes its chunk), so a
+SIGKILL or a power loss costs at most the last period's messages; joy_replay and
+``sa-plan --session`` recover the rest. When the disk refuses a write (full disk) the
+recorder says so at once, stops writing, leaves what it flushed readable and exits 1.
 """
 
 from datetime import datetime
@@ -13,6 +17,7 @@ from rclpy.exceptions import InvalidTopicNameException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.task import Future
 
 from joystick_bridge.bag_io import BagWriter, JOY_TYPE
 from joystick_bridge.errors import BagError, ParameterError
@@ -21,6 +26,8 @@ from joystick_bridge.nodes.parameters import declare, declare_array, STRING_ARRA
 
 _QUEUE_DEPTH = 1000  # messages buffered per topic, so that 1 kHz bursts are not dropped
 _DISCOVERY_PERIOD = 0.5  # s between looks at the graph for the types of extra topics
+_FLUSH_PERIOD = 0.5  # s between flushes: a crash loses at most this much plus one flush
+EXIT_WRITE_FAILED = 1
 
 
 def default_output_name(now=None):
@@ -40,7 +47,10 @@ class JoyRecord(Node):
         self._writer = BagWriter(output or default_output_name(), storage)
         self._subscriptions_by_topic = {}
         self._warned_topics = set()
+        self.exit_code = 0
+        self.done = Future()
         self._subscribe(joy_topic, JOY_TYPE)
+        self.create_timer(_FLUSH_PERIOD, self._flush)
         if self._pending_topics:
             self._discovery_timer = self.create_timer(_DISCOVERY_PERIOD, self._discover_types)
         self.get_logger().info(
@@ -85,7 +95,28 @@ class JoyRecord(Node):
             self._discovery_timer.cancel()
 
     def _write(self, topic, data):
-        self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+        if self.done.done():
+            return
+        try:
+            self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+        except BagError as error:
+            self._stop_writing(error)
+
+    def _flush(self):
+        if self.done.done():
+            return
+        try:
+            self._writer.flush()
+        except BagError as error:
+            self._stop_writing(error)
+
+    def _stop_writing(self, error):
+        """The disk refused a write: say so once, keep what was flushed, end the run."""
+        self.exit_code = EXIT_WRITE_FAILED
+        self._writer.abandon()
+        sys.stderr.write(f'joy_record: error: {error}; stopped recording, the messages '
+                         f'flushed before stay readable in {self._writer.path}\n')
+        self.done.set_result(EXIT_WRITE_FAILED)
 
     def _warn_once(self, topic, text):
         if topic not in self._warned_topics:
@@ -94,6 +125,8 @@ class JoyRecord(Node):
 
     def _close_bag(self):
         counts = dict(self._writer.message_counts)
+        if self.done.done():
+            return
         self._writer.close()
         listed = ', '.join(f'{topic}: {count}' for topic, count in counts.items())
         # stderr as well: the ROS logger may already be shut down after a signal.

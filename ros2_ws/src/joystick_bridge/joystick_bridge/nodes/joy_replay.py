@@ -51,6 +51,8 @@ class JoyReplay(Node):
         if not bag:
             raise ParameterError('parameter bag is required (-p bag:=<rosbag2 directory>)')
         self._session = read_joy_session(bag, topic)
+        if self._session.recovered:
+            self.get_logger().warning(self._session.recovered)
         self._schedule = playback_schedule(
             [sample.timestamp_ns for sample in self._session.samples], settings)
         self._publisher = self.create_publisher(Joy, 'joy', QoSProfile(depth=_QUEUE_DEPTH))

@@ -37,7 +37,8 @@ def run(program, factory, args=None):
 
     A node may end its own run (joy_replay when the bag is done, key_joy on Ctrl-C) by
     completing the future in its ``done`` attribute; otherwise it spins until SIGINT or
-    SIGTERM. Returns the exit code: 2 when the node refused its input, else 0.
+    SIGTERM. Returns the exit code: 2 when the node refused its input, else the node's
+    ``exit_code`` if it has one (joy_record: 1 when the disk refused a write), else 0.
     """
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -61,4 +62,4 @@ def run(program, factory, args=None):
         rclpy.try_shutdown()
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-    return EXIT_OK
+    return getattr(node, 'exit_code', EXIT_OK)
