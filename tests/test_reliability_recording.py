@@ -107,3 +107,27 @@ def test_a_full_disk_is_reported_at_once_and_what_was_flushed_stays_readable(
     indices = [round(sample.axes[2]) for sample in session.samples]
     # In order and readable (a loaded recorder may have missed some at 1 kHz).
     assert len(indices) > 100 and indices == sorted(set(indices))
+
+
+def test_a_remote_type_name_is_checked_against_the_type_store_before_any_import(
+        tmp_path, ros_context, monkeypatch):
+    from joystick_bridge.errors import BagError
+    from joystick_bridge.nodes.joy_record import JoyRecord
+
+    # A module that a type name announced by a stranger could make the recorder import.
+    package = tmp_path / 'site' / 'planted_pkg' / 'msg'
+    package.mkdir(parents=True)
+    (package.parent / '__init__.py').write_text('')
+    marker = tmp_path / 'imported'
+    (package / '__init__.py').write_text(f'open({str(marker)!r}, "w").close()\nThing = 1\n')
+    monkeypatch.syspath_prepend(str(tmp_path / 'site'))
+    from rclpy.parameter import Parameter
+
+    recorder = JoyRecord(context=ros_context, parameter_overrides=[
+        Parameter('output', value=str(tmp_path / 'bag'))])
+    try:
+        with pytest.raises(BagError, match='planted_pkg/msg/Thing is not in the Jazzy'):
+            recorder._subscribe('/planted', 'planted_pkg/msg/Thing')
+    finally:
+        recorder.destroy_node()
+    assert not marker.exists(), 'the recorder imported a module named by a remote type'

@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
 
-from joystick_bridge.bag_io import BagWriter, JOY_TYPE
+from joystick_bridge.bag_io import BagWriter, JOY_TYPE, TYPESTORE
 from joystick_bridge.errors import BagError, ParameterError
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare, declare_array, STRING_ARRAY
@@ -68,6 +68,11 @@ class JoyRecord(Node):
             raise ParameterError(f'topics: {topic!r} is not a valid topic name') from None
 
     def _subscribe(self, topic, msgtype):
+        # A type name comes from any participant on the network: only a type the type
+        # store knows may name a module to import.
+        if msgtype not in TYPESTORE.types:
+            raise BagError(f'cannot record {topic}: type {msgtype} is not in the Jazzy '
+                           'type store of rosbags')
         message_class = _message_class(msgtype)
         self._writer.add_topic(topic, msgtype)
         self._subscriptions_by_topic[topic] = self.create_subscription(
