@@ -16,6 +16,8 @@ from shared_autonomy_planner.scenario_io import load_yaml_mapping
 DEFAULT_KNOTS = 50          # states along the path, start and goal included
 DEFAULT_DURATION_S = 1.0    # time from start to goal, seconds
 
+MAX_KNOTS = 1000    # horizon.knots; the paper's studies use 50
+MAX_OBSTACLES = 2000    # circles; the paper's studies use at most 35
 _TOP_KEYS = {'task', 'start', 'goal', 'bounds', 'obstacles', 'horizon', 'operator'}
 _REQUIRED_KEYS = ('task', 'start', 'goal', 'bounds', 'obstacles')
 
@@ -93,6 +95,9 @@ def _obstacles(value):
         value = []
     if not isinstance(value, list):
         raise ScenarioError(f'obstacles: expected a list, got {value!r}')
+    if len(value) > MAX_OBSTACLES:
+        raise ScenarioError(f'obstacles: {len(value)} circles, above the limit of '
+                            f'{MAX_OBSTACLES}')
     centers, radii = [], []
     for index, item in enumerate(value):
         where = f'obstacles[{index}]'
@@ -111,6 +116,8 @@ def _horizon(value):
         raise ScenarioError(f'horizon.knots: expected an integer, got {knots!r}')
     if knots < 2:
         raise ScenarioError(f'horizon.knots: need at least 2 knots (start and goal), got {knots}')
+    if knots > MAX_KNOTS:
+        raise ScenarioError(f'horizon.knots: {knots} is above the limit of {MAX_KNOTS}')
     duration = _positive_number(value.get('duration', DEFAULT_DURATION_S), 'horizon.duration')
     return knots, duration
 

@@ -14,6 +14,9 @@ import numpy as np
 from shared_autonomy_planner.errors import ScenarioError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
 
+MAX_KNOTS = 1000      # horizon.knots: far above the 25 Hz x 10 s of a push, far below memory
+MAX_CIRCLES = 2000    # obstacles plus wall circles: each is a constraint at every knot
+
 
 @dataclass(frozen=True)
 class Box:
@@ -172,6 +175,8 @@ def _parse(document, base_dir, source):
     knots = horizon_doc.get('knots', 60)
     if isinstance(knots, bool) or not isinstance(knots, int) or knots < 2:
         raise ScenarioError(f'horizon.knots must be an integer >= 2, got {knots!r}')
+    if knots > MAX_KNOTS:
+        raise ScenarioError(f'horizon.knots {knots} is above the limit of {MAX_KNOTS}')
     horizon = Horizon(knots=knots, duration=_number(horizon_doc.get('duration', 6.0),
                                                     'horizon.duration', positive=True))
     scenario = PushScenario(
@@ -218,12 +223,18 @@ def _obstacles(document):
         circles.append(Circle(
             center=_vector(item, 'center', 2, f'obstacles[{index}].center'),
             radius=_number(item.get('radius'), f'obstacles[{index}].radius', positive=True)))
+        _check_circle_count(len(circles))
     for index, wall in enumerate(document.get('walls', []) or []):
-        circles.extend(_wall_circles(wall, f'walls[{index}]'))
+        circles.extend(_wall_circles(wall, f'walls[{index}]', MAX_CIRCLES - len(circles)))
     return tuple(circles)
 
 
-def _wall_circles(wall, name):
+def _check_circle_count(count, name='obstacles'):
+    if count > MAX_CIRCLES:
+        raise ScenarioError(f'{name} make {count} circles, above the limit of {MAX_CIRCLES}')
+
+
+def _wall_circles(wall, name, room=None):
     """A polyline wall drawn as a chain of equal circles spaced along it (Fig. 4)."""
     if not isinstance(wall, dict):
         raise ScenarioError(f'{name} must be a mapping {{points, radius, spacing}}')
@@ -236,6 +247,11 @@ def _wall_circles(wall, name):
     if spacing > 2.0 * radius:
         raise ScenarioError(f'{name}.spacing {spacing} leaves gaps between circles of '
                             f'radius {radius}')
+    total = 1 + sum(max(1, math.ceil(math.dist(a, b) / spacing))
+                    for a, b in zip(vertices[:-1], vertices[1:], strict=True))
+    if room is not None and total > room:
+        raise ScenarioError(f'{name} makes {total} circles (spacing {spacing:g} m), more than '
+                            f'the {room} left under the limit of {MAX_CIRCLES} circles')
     circles = [Circle(center=vertices[0], radius=radius)]
     for start, end in zip(vertices[:-1], vertices[1:], strict=True):
         length = math.dist(start, end)
@@ -300,9 +316,23 @@ def box_circle_distances(box_poses, half_size, centers):
                     np.linalg.norm(np.maximum(outside, 0.0), axis=-1))
 
 
+def _box_corners(pose, half):
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [(x + c * dx - s * dy, y + s * dx + c * dy)
+            for dx in (-half[0], half[0]) for dy in (-half[1], half[1])]
+
+
 def _check_geometry(scenario):
     half = scenario.box.half_size
     radius = scenario.pusher.radius
+    for label, pose in (('box.start', scenario.box.start), ('goal.pose', scenario.goal.pose)):
+        corners = _box_corners(pose, half)
+        if not all(scenario.workspace.contains(corner) for corner in corners):
+            raise ScenarioError(
+                f'{label} {list(pose)} with box.size {list(scenario.box.size)} does not fit '
+                f'the workspace {list(scenario.workspace.lower)}..'
+                f'{list(scenario.workspace.upper)}')
     for label, pose in (('box.start', scenario.box.start), ('goal.pose', scenario.goal.pose)):
         for index, circle in enumerate(scenario.obstacles):
             if box_circle_distance(pose, half, circle.center) < circle.radius:
