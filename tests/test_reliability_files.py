@@ -102,3 +102,46 @@ def test_nextage_sim_gives_one_line_and_exit_2_for_a_malformed_scenario(tmp_path
     assert done.returncode == 2, done.stderr[-2000:]
     lines = [line for line in done.stderr.strip().splitlines() if line]
     assert len(lines) == 1 and str(path) in lines[0], done.stderr[-2000:]
+
+
+SESSION = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
+
+
+def damaged_session(tmp_path, kind):
+    import shutil
+
+    bag = tmp_path / kind
+    shutil.copytree(SESSION, bag)
+    metadata = bag / 'metadata.yaml'
+    if kind == 'garbage':
+        metadata.write_bytes(b'\x00\xff\xfe garbage: [')
+    else:
+        metadata.write_text('rosbag2_bagfile_information: ' + '[' * 100_000
+                            + ']' * 100_000 + '\n')
+    return bag
+
+
+@pytest.mark.parametrize(('kind', 'reason'), [
+    ('garbage', 'unusable metadata.yaml: not a text file'),
+    ('nested', 'unusable metadata.yaml: nested deeper than 50 levels'),
+])
+def test_sa_plan_session_with_a_damaged_metadata_yaml_is_one_line_and_exit_2(tmp_path, kind,
+                                                                             reason):
+    bag = damaged_session(tmp_path, kind)
+    done = subprocess.run([sys.executable, '-m', 'shared_autonomy_planner.cli.plan', str(FIG4),
+                           '--condition', 'C4', '--session', str(bag)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr[-2000:]
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and reason in lines[0], done.stderr[-2000:]
+
+
+@pytest.mark.parametrize('kind', ['garbage', 'nested'])
+def test_joy_replay_reads_past_a_damaged_metadata_yaml_like_reindex(tmp_path, kind):
+    from joystick_bridge.bag_io import read_joy_session
+
+    intact = read_joy_session(SESSION)
+    session = read_joy_session(damaged_session(tmp_path, kind))
+    assert len(session.samples) == len(intact.samples)
+    assert 'cannot be read as it is' in session.recovered
+    assert '\n' not in session.recovered

@@ -71,7 +71,8 @@ def read_joy_session(path, topic=''):
                        in enumerate(reader.messages(connections=connections))]
     except BagError:
         raise
-    except (ReaderError, OSError, ValueError, KeyError, TypeError, AssertionError) as error:
+    except (ReaderError, OSError, ValueError, KeyError, TypeError, AssertionError,
+            RecursionError) as error:
         reason = f'bag {path} is truncated or corrupt: {_one_line(error)}'
         storage_files = _storage_files(bag_path)
         if len(storage_files) == 1:

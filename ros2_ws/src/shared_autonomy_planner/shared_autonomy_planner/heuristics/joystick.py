@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shared_autonomy_planner.errors import SessionError
+from shared_autonomy_planner.errors import ScenarioError, SessionError
 from shared_autonomy_planner.heuristics.demonstration import (  # noqa: F401 - re-exported
     Demonstration,
     load_demonstration,
@@ -36,6 +36,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     rotation,
     touching_face,
 )
+from shared_autonomy_planner.scenario_io import load_yaml_mapping
 
 JOY_TOPIC = '/joy'
 JOY_TYPE = 'sensor_msgs/msg/Joy'
@@ -271,6 +272,11 @@ def read_joy_session(bag_path, topic=None):
     if not (path / 'metadata.yaml').is_file():
         raise SessionError(f'{bag_path}: not a rosbag2 directory (no metadata.yaml)')
     try:
+        load_yaml_mapping(path / 'metadata.yaml')   # one line for garbage or deep nesting
+    except ScenarioError as error:
+        why = str(error).removeprefix(f'{path / "metadata.yaml"}: ')
+        raise SessionError(f'{bag_path}: unusable metadata.yaml: {why}') from None
+    try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             joy = [c for c in reader.connections if c.msgtype == JOY_TYPE
                    and (topic is None or c.topic == topic)]
@@ -285,8 +291,11 @@ def read_joy_session(bag_path, topic=None):
                 message = reader.deserialize(data, connection.msgtype)
                 samples.append((timestamp, tuple(float(a) for a in message.axes),
                                 tuple(int(b) for b in message.buttons)))
-    except AnyReaderError as error:
-        raise SessionError(f'{bag_path}: unreadable bag ({error})') from None
+    except SessionError:
+        raise
+    except (AnyReaderError, KeyError, TypeError, ValueError, RecursionError) as error:
+        text = ' '.join(str(error).split()) or type(error).__name__
+        raise SessionError(f'{bag_path}: unreadable bag ({text})') from None
     if not samples:
         raise SessionError(f'{bag_path}: the Joy topic holds no messages')
     first = samples[0][0]
