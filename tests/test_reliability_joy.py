@@ -239,3 +239,46 @@ def test_an_unwritable_output_dir_costs_the_file_not_the_demonstration(
         model.close()
     assert sorted(p.name for p in tmp_path.iterdir()) == ['a_file']
     assert blocker.read_text() == ''
+
+
+SESSION = SCENARIO.parents[2] / 'data' / 'sessions' / 'fig4_a'
+
+
+def test_a_restamped_replay_under_load_gives_the_offline_demonstration(
+        ros_context, ros_executor, child_env):
+    """Default restamp: true, with two CPU burners beside it: the replay's stamps keep the
+    recording's timing, so heuristic_model builds exactly the session's offline
+    demonstration (as the README says)."""
+    from joy_test_helpers import start_node
+
+    from shared_autonomy_planner.heuristics.joystick import (
+        demonstration_from_joy_samples,
+        read_joy_session,
+    )
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+    offline = demonstration_from_joy_samples(read_joy_session(SESSION),
+                                             load_push_scenario(SCENARIO))
+    burners = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+               for _ in range(2)]
+    model = ModelUnderTest(ros_context, ros_executor, idle_timeout_s=5.0)
+    replay = None
+    try:
+        assert model.connected()
+        replay = start_node('joy_replay', {'bag': str(SESSION), 'wait_for_subscribers': 1},
+                            child_env)
+        assert spin_until(ros_executor, lambda: model.demonstrations, 120)
+    finally:
+        for burner in burners:
+            burner.kill()
+            burner.wait()
+        if replay is not None:
+            replay.communicate(timeout=60)
+        model.close()
+    message = model.demonstrations[0]
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in message.points]
+    positions = np.array([p.positions for p in message.points])
+    np.testing.assert_allclose(times, offline.times, atol=1e-6)
+    np.testing.assert_allclose(positions[:, 0:2], offline.pusher_xy, atol=1e-9)
+    np.testing.assert_allclose(positions[:, 2:5], offline.box_pose, atol=1e-9)
+    np.testing.assert_array_equal(positions[:, 6].astype(int), offline.face)

@@ -37,7 +37,8 @@ class JoyReplay(Node):
             start_offset=declare(self, 'start_offset', 0.0, 's of the recording skipped'))
         self._loop = declare(self, 'loop', False, 'play again from the start when done')
         self._restamp = declare(self, 'restamp', True,
-                                'header.stamp = now (true) or as recorded (false)')
+                                'header.stamp = when due: play start + recorded offset '
+                                '(true), or as recorded (false)')
         self._wanted_subscribers = declare(self, 'wait_for_subscribers', 1,
                                            'subscribers on /joy to wait for before playing')
         self._subscriber_timeout = declare(self, 'subscriber_timeout', 10.0,
@@ -102,19 +103,25 @@ class JoyReplay(Node):
 
     def _play_once(self):
         start = time.monotonic()
+        # restamp: each message is stamped with the time it is due (the start of this play
+        # plus its offset in the schedule), not the instant the thread got to publish it:
+        # the stamps keep the recording's timing exactly, however loaded the machine.
+        start_ns = self.get_clock().now().nanoseconds
         for index, offset in self._schedule:
             remaining = start + offset - time.monotonic()
             if remaining > 0.0 and self._stop.wait(remaining):
                 return
             if self._stop.is_set():
                 return
-            self._publisher.publish(self._message(self._session.samples[index]))
+            due_ns = start_ns + round(offset * 1e9)
+            self._publisher.publish(self._message(self._session.samples[index], due_ns))
             self.sent += 1
 
-    def _message(self, sample):
+    def _message(self, sample, due_ns):
         message = Joy()
         if self._restamp:
-            message.header.stamp = self.get_clock().now().to_msg()
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(
+                due_ns, 1_000_000_000)
         else:
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(
                 sample.stamp_ns, 1_000_000_000)
