@@ -26,7 +26,8 @@ RECORDER = REPO_ROOT / 'ros2_ws' / 'install' / 'joystick_bridge' / 'lib' / 'joys
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'crash_recording.json'
 
 
-def run_once(context, executor, node, storage, rate_hz, seconds, kill_after, work):
+def run_once(context, executor, node, storage, rate_hz, seconds, kill_after, work,
+             stop=signal.SIGKILL):
     from sensor_msgs.msg import Joy
 
     from joystick_bridge.bag_io import read_joy_session
@@ -58,7 +59,7 @@ def run_once(context, executor, node, storage, rate_hz, seconds, kill_after, wor
         message.buttons = [0, 0]
         publisher.publish(message)
     time.sleep(kill_after)
-    recorder.send_signal(signal.SIGKILL)
+    recorder.send_signal(stop)
     recorder.wait(timeout=30)
     node.destroy_publisher(publisher)
     try:
@@ -76,6 +77,10 @@ def main(argv=None):
     parser.add_argument('--seconds', type=float, default=3.0)
     parser.add_argument('--kill-after', type=float, default=0.0)
     parser.add_argument('--repeats', type=int, default=2)
+    parser.add_argument('--stop', choices=('kill', 'int'), default='kill',
+                        help='kill: SIGKILL (the crash); int: SIGINT, a clean stop, the '
+                             'baseline of what the recorder received at all')
+    parser.add_argument('--rates', type=float, nargs='+', default=[100.0, 1000.0])
     parser.add_argument('--out', type=Path, default=RESULTS)
     arguments = parser.parse_args(argv)
 
@@ -92,14 +97,15 @@ def main(argv=None):
     node = rclpy.create_node('crash_recording_bench', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
+    stop = signal.SIGKILL if arguments.stop == 'kill' else signal.SIGINT
     rows = []
     with tempfile.TemporaryDirectory(prefix='sa_crash_') as work:
         for storage in ('mcap', 'sqlite3'):
-            for rate in (100.0, 1000.0):
+            for rate in arguments.rates:
                 for _ in range(arguments.repeats):
                     rows.append(run_once(context, executor, node, storage, rate,
                                          arguments.seconds, arguments.kill_after,
-                                         Path(work)))
+                                         Path(work), stop))
                     row = rows[-1]
                     print(f'  {storage:<8} {rate:>6.0f} Hz: {row["recovered"]:>5} of '
                           f'{row["published"]:>5} recovered {row["error"]}', flush=True)
@@ -112,7 +118,7 @@ def main(argv=None):
               f'{row["recovered"]:>9} {row["lost"]:>5} {row["lost_s"]:>8.3f}')
     result = {'date_utc': time.strftime('%Y-%m-%d %H:%M', time.gmtime()),
               'machine': machine_description(), 'seconds': arguments.seconds,
-              'kill_after_s': arguments.kill_after, 'runs': rows}
+              'kill_after_s': arguments.kill_after, 'stop': arguments.stop, 'runs': rows}
     arguments.out.parent.mkdir(parents=True, exist_ok=True)
     arguments.out.write_text(json.dumps(result, indent=1) + '\n')
     print(f'wrote {arguments.out}')
