@@ -59,7 +59,8 @@ class IdleJoystick:
         self._publisher = self.node.create_publisher(Joy, 'joy', 10)
         self.paused = threading.Event()
         self.published = 0
-        self.node.create_timer(1.0 / rate_hz, self._publish)
+        if rate_hz > 0.0:
+            self.node.create_timer(1.0 / rate_hz, self._publish)
 
     def _publish(self):
         if self.paused.is_set():
@@ -90,7 +91,8 @@ def main(argv=None):
                         help='s before the growth fit starts (imports, first solve)')
     parser.add_argument('--replay-every', type=float, default=300.0,
                         help='s between replays of the session (0: never)')
-    parser.add_argument('--joy-rate', type=float, default=50.0)
+    parser.add_argument('--joy-rate', type=float, default=50.0,
+                        help='Hz of the idle /joy between replays (0: none)')
     parser.add_argument('--condition', default='C4')
     parser.add_argument('--out', type=Path, default=RESULTS)
     arguments = parser.parse_args(argv)
