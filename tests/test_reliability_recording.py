@@ -73,7 +73,7 @@ def test_sigkill_loses_at_most_the_last_second_and_replay_recovers_the_rest(
 def small_disk(tmp_path):
     mount_point = tmp_path / 'small_disk'
     mount_point.mkdir()
-    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=96k', 'tmpfs',
+    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs',
                            str(mount_point)], capture_output=True, check=False)
     if done.returncode != 0:
         pytest.skip('a full disk needs a small tmpfs, and mounting one needs root')

@@ -89,8 +89,10 @@ class HeuristicModelNode(Node):
         self._demonstration_publisher = self.create_publisher(
             JointTrajectory, 'heuristic/demonstration', EVENT_QOS)
         self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
+        # Ten times the usual depth: a second of a 10 kHz flood waits while the executor is
+        # starved, and the drain in _on_joy then takes it all.
         self._joy_subscription = self.create_subscription(Joy, 'joy', self._on_joy,
-                                                          JOY_QUEUE_DEPTH)
+                                                          10 * JOY_QUEUE_DEPTH)
         self.create_timer(1.0 / self._mapping.rate_hz, self._step)
         self.create_timer(1.0 / parameters['preview_rate_hz'], self._publish_preview)
         self.get_logger().info(
