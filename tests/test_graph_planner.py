@@ -231,7 +231,9 @@ def test_planner_drops_malformed_demonstrations_and_descriptions(ros_context,
 def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
         ros_context, session_demonstration, tmp_path):
     document = yaml.safe_load(SCENARIO.read_text())
-    document['goal']['pose'] = [0.75, -0.07, 0.0]    # beyond the pusher's workspace
+    # Inside the workspace (a goal outside it is refused at load), but a quarter turn away
+    # in the far corner: the demonstration's contact modes cannot get the box there.
+    document['goal']['pose'] = [0.54, 0.12, 1.5]
     document['operator'] = None
     scenario = tmp_path / 'unreachable_goal.yaml'
     scenario.write_text(yaml.safe_dump(document))
