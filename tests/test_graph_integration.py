@@ -212,9 +212,10 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
     )
     from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
-    # The planner is told of a goal beyond the pusher's workspace: it must fail, and say so.
+    # The planner is told of a goal it cannot reach with the human's contact modes (inside
+    # the workspace: a goal outside it is refused at load): it must fail, and say so.
     document = yaml.safe_load(SCENARIO.read_text())
-    document['goal']['pose'] = [0.75, -0.07, 0.0]
+    document['goal']['pose'] = [0.54, 0.12, 1.5]
     document['operator'] = None
     unreachable = tmp_path / 'unreachable_goal.yaml'
     unreachable.write_text(yaml.safe_dump(document))
