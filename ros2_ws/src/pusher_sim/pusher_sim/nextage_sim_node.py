@@ -34,7 +34,6 @@ from shared_autonomy_planner.nodes.messages import (
     diagnostic_status,
     joint_trajectory_lists,
     LATCHED_QOS,
-    matrix_quaternion,
     pose_stamped,
     stamp_seconds,
     yaw_quaternion,
@@ -43,6 +42,7 @@ from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
+from shared_autonomy_planner.robot.rotations import quaternion_from_matrix
 
 LONGEST_STEP_S = 0.1      # a stalled timer does not turn into one huge physics step
 FACE_NAMES = ('+x', '+y', '-x', '-y')
@@ -92,6 +92,7 @@ class NextageSimNode(Node):
         self._joint_names = list(kinematics.joint_names)
         self._limits = {name: (kinematics.lower_limits[name], kinematics.upper_limits[name])
                         for name in self._joint_names}
+        self._velocity_limits = dict(kinematics.velocity_limits)
         self._frame = self._config.table_frame
         self._last_step = None
         self._step = None
@@ -128,7 +129,7 @@ class NextageSimNode(Node):
                 accelerations=tuple(tuple(p.accelerations) for p in message.points),
                 efforts=tuple(tuple(p.effort) for p in message.points),
                 stamp_s=stamp_seconds(message.header.stamp),
-                now_s=now, limits=self._limits)
+                now_s=now, limits=self._limits, velocity_limits=self._velocity_limits)
         except InputError as error:
             self._rejected += 1
             self.get_logger().warning(f'rejected trajectory: {error}')
@@ -149,6 +150,10 @@ class NextageSimNode(Node):
                                                        LONGEST_STEP_S)
         self._last_step = now
         step = self._sim.step(now, dt)
+        if step.trajectory_state == 'aborted' and (self._step is None or
+                                                    self._step.trajectory_state != 'aborted'):
+            self._rejected += 1
+            self.get_logger().warning(f'abandoned the trajectory: {self._sim.aborted}')
         self._step = step
         for kick in step.disturbances:
             self.get_logger().info(f'world disturbance at {kick.t:g} s: box moved by '
@@ -172,7 +177,7 @@ class NextageSimNode(Node):
         state.velocity = [float(value) for value in step.velocities]
         self._joint_states.publish(state)
         self._pusher_pose.publish(pose_stamped(stamp, self._frame, step.tool_in_table[:3, 3],
-                                               matrix_quaternion(step.tool_in_table[:3, :3])))
+                                               quaternion_from_matrix(step.tool_in_table[:3, :3])))
         box = step.box_measured
         self._box_pose.publish(pose_stamped(stamp, self._frame, (box[0], box[1], 0.0),
                                             yaw_quaternion(box[2])))

@@ -19,7 +19,7 @@ from pusher_sim.mujoco_world import MujocoBoxWorld
 from pusher_sim.world import PoseSensor, World
 from shared_autonomy_planner.errors import InputError
 
-IDLE, WAITING, TRACKING, DONE = 'idle', 'waiting', 'tracking', 'done'
+IDLE, WAITING, TRACKING, DONE, ABORTED = 'idle', 'waiting', 'tracking', 'done', 'aborted'
 PHYSICS = ('model', 'mujoco')
 _SETTLED_RAD = 1e-6
 
@@ -32,7 +32,7 @@ class SimulationStep:
     velocities: np.ndarray          # (n,) rad/s during the step
     tool_in_table: np.ndarray       # (4, 4) tool tip pose in the table frame
     box: object                     # box_world.BoxStep
-    trajectory_state: str           # idle | waiting | tracking | done
+    trajectory_state: str           # idle | waiting | tracking | done | aborted
     progress: float                 # share of the trajectory's time elapsed, 0..1
     clamped_joints: tuple           # joints held to their velocity limit in this step
     box_measured: np.ndarray = None  # (3,) the box as perception reports it (noise, delay)
@@ -65,6 +65,7 @@ class NextageSimulation:
         self._reference = None
         self._columns = None
         self._done = False
+        self.aborted = None         # why the last trajectory was abandoned, or None
         self._tool = kinematics.tool_in_table_from_vector(self._q)
         self.box.step(self._tool[:3, 3], 0.0)
 
@@ -93,6 +94,7 @@ class NextageSimulation:
         self._reference = TrajectoryReference(trajectory, self._q[columns])
         self._columns = columns
         self._done = False
+        self.aborted = None
 
     def reset(self):
         """Box to its start, arm to its start positions, no trajectory, disturbance clock
@@ -119,7 +121,14 @@ class NextageSimulation:
         clamped = ()
         state, progress = IDLE, 0.0
         if self._reference is not None and dt > 0.0:
-            wanted = self._reference.sample(now_s)
+            with np.errstate(over='ignore', invalid='ignore'):
+                wanted = self._reference.sample(now_s)
+            if not np.all(np.isfinite(wanted)):
+                # Nothing non-finite may reach the state: hold where the arm is.
+                self.aborted = (f'its reference at t = {now_s:.3f} s is not finite; '
+                                'holding position')
+                self._reference = None
+                wanted = self._q[self._columns]
             limit = self._velocity_limits[self._columns] * dt
             move = wanted - self._q[self._columns]
             over = np.abs(move) > limit * (1.0 + 1e-9)
@@ -129,6 +138,8 @@ class NextageSimulation:
             self._q[self._columns] += np.clip(move, -limit, limit)
         if self._reference is not None:
             state, progress = self._state(now_s)
+        elif self.aborted is not None:
+            state = ABORTED
         self._tool = self.kinematics.tool_in_table_from_vector(self._q)
         box = self.box.step(self._tool[:3, 3], dt)
         self._sensor.record(now_s, box.box_pose)

@@ -2,7 +2,11 @@
 
 Like ``ros2 bag record -o <output>``: messages are written as received (CDR, bag
 timestamp = time of receipt). SIGINT or SIGTERM ends the spin and the bag is closed
-(index and metadata.yaml written) before the process exits.
+(index and metadata.yaml written) before the process exits. Every ``_FLUSH_PERIOD`` the
+bag is put on the disk (sqlite3 in WAL mode commits, mcap closes its chunk), so a
+SIGKILL or a power loss costs at most the last period's messages; joy_replay and
+``sa-plan --session`` recover the rest. When the disk refuses a write (full disk) the
+recorder says so at once, stops writing, leaves what it flushed readable and exits 1.
 """
 
 from datetime import datetime
@@ -19,14 +23,23 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.task import Future
 
-from joystick_bridge.bag_io import BagWriter, JOY_TYPE, qos_profile_entry, write_jazzy_metadata
+from joystick_bridge.bag_io import (
+    BagWriter,
+    JOY_TYPE,
+    qos_profile_entry,
+    TYPESTORE,
+    write_jazzy_metadata,
+)
 from joystick_bridge.errors import BagError, ParameterError
 from joystick_bridge.nodes.lifecycle import run
 from joystick_bridge.nodes.parameters import declare_all, STRING_ARRAY
 
 _QUEUE_DEPTH = 1000  # messages buffered per topic, so that 1 kHz bursts are not dropped
 _DISCOVERY_PERIOD = 0.5  # s between looks at the graph for the types of extra topics
+_FLUSH_PERIOD = 0.5  # s between flushes: a crash loses at most this much plus one flush
+EXIT_WRITE_FAILED = 1
 
 
 def default_output_name(now=None):
@@ -53,7 +66,10 @@ class JoyRecord(Node):
         self._subscriptions_by_topic = {}
         self._offered_qos = {}   # topic -> its publishers' QoS, seen at its first message
         self._warned_topics = set()
+        self.exit_code = 0
+        self.done = Future()
         self._subscribe(joy_topic, JOY_TYPE)
+        self.create_timer(_FLUSH_PERIOD, self._flush)
         if self._pending_topics:
             self._discovery_timer = self.create_timer(_DISCOVERY_PERIOD, self._discover_types)
         self.get_logger().info(
@@ -71,6 +87,11 @@ class JoyRecord(Node):
             raise ParameterError(f'topics: {topic!r} is not a valid topic name') from None
 
     def _subscribe(self, topic, msgtype):
+        # A type name comes from any participant on the network: only a type the type
+        # store knows may name a module to import.
+        if msgtype not in TYPESTORE.types:
+            raise BagError(f'cannot record {topic}: type {msgtype} is not in the Jazzy '
+                           'type store of rosbags')
         message_class = _message_class(msgtype)
         self._writer.add_topic(topic, msgtype)
         self._subscriptions_by_topic[topic] = self.create_subscription(
@@ -98,9 +119,30 @@ class JoyRecord(Node):
             self._discovery_timer.cancel()
 
     def _write(self, topic, data):
+        if self.done.done():
+            return
         if topic not in self._offered_qos:
             self._offered_qos[topic] = self._publisher_qos(topic)
-        self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+        try:
+            self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+        except BagError as error:
+            self._stop_writing(error)
+
+    def _flush(self):
+        if self.done.done():
+            return
+        try:
+            self._writer.flush()
+        except BagError as error:
+            self._stop_writing(error)
+
+    def _stop_writing(self, error):
+        """The disk refused a write: say so once, keep what was flushed, end the run."""
+        self.exit_code = EXIT_WRITE_FAILED
+        self._writer.abandon()
+        sys.stderr.write(f'joy_record: error: {error}; stopped recording, the messages '
+                         f'flushed before stay readable in {self._writer.path}\n')
+        self.done.set_result(EXIT_WRITE_FAILED)
 
     def _publisher_qos(self, topic):
         """The QoS each publisher of ``topic`` offers, as rosbag2 records it."""
@@ -114,6 +156,8 @@ class JoyRecord(Node):
 
     def _close_bag(self):
         counts = dict(self._writer.message_counts)
+        if self.done.done():
+            return
         self._writer.close()
         for topic in counts:
             if topic not in self._offered_qos and self.context.ok():

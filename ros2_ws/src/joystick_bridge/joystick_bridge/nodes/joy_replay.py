@@ -41,7 +41,8 @@ PARAMETERS = {
     'rate': (1.0, 'playback speed factor'),
     'start_offset': (0.0, 's of the recording skipped'),
     'loop': (False, 'play again from the start when done'),
-    'restamp': (True, 'header.stamp = now (true) or as recorded (false)'),
+    'restamp': (True, 'header.stamp = when due: play start + recorded offset (true), or '
+                'as recorded (false)'),
     'wait_for_subscribers': (1, 'subscribers on /joy to wait for before playing'),
     'subscriber_timeout': (10.0, 's to wait for them, then play anyway'),
     'clock': (False, 'publish /clock from the recorded time (ros2 bag play --clock)'),
@@ -76,6 +77,8 @@ class JoyReplay(Node):
         if not bag:
             raise ParameterError('parameter bag is required (-p bag:=<rosbag2 directory>)')
         self._session = read_joy_session(bag, topic)
+        if self._session.recovered:
+            self.get_logger().warning(self._session.recovered)
         self._schedule = playback_schedule(
             [sample.timestamp_ns for sample in self._session.samples], settings)
         self._publisher = self.create_publisher(Joy, 'joy', QoSProfile(depth=_QUEUE_DEPTH))
@@ -137,13 +140,14 @@ class JoyReplay(Node):
         start = time.monotonic()
         self._sim_ns = None
         first_ns = self._session.samples[self._schedule[0][0]].timestamp_ns
+        start_ns = self.get_clock().now().nanoseconds
         for index, offset in self._schedule:
             if self._wait_until(start + offset, start, first_ns):
                 return
             sample = self._session.samples[index]
             if self._clock_publisher is not None:
                 self._publish_clock(sample.timestamp_ns)
-            self._publisher.publish(self._message(sample))
+            self._publisher.publish(self._message(sample, start_ns + round(offset * 1e9)))
             self.sent += 1
 
     def _wait_until(self, due, start, first_ns):
@@ -167,13 +171,17 @@ class JoyReplay(Node):
         message.clock.sec, message.clock.nanosec = divmod(nanoseconds, 1_000_000_000)
         self._clock_publisher.publish(message)
 
-    def _message(self, sample):
+    def _message(self, sample, due_ns):
+        """The Joy of ``sample``; restamped with ``due_ns`` (the play start plus the
+        sample's offset, not the instant this thread got to publish it, so the stamps keep
+        the recording's timing however loaded the machine), or with the /clock time."""
         message = Joy()
         if self._restamp and self._clock_publisher is not None:
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(
                 self._sim_ns, 1_000_000_000)   # the /clock time just published
         elif self._restamp:
-            message.header.stamp = self.get_clock().now().to_msg()
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(
+                due_ns, 1_000_000_000)
         else:
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(
                 sample.stamp_ns, 1_000_000_000)

@@ -67,7 +67,8 @@ def run(program: str, factory, args: list[str] | None = None) -> int:
 
     A node may end its own run (joy_replay when the bag is done, key_joy on Ctrl-C) by
     completing the future in its ``done`` attribute; otherwise it spins until SIGINT or
-    SIGTERM. Returns the exit code: 2 when the node refused its input, else 0.
+    SIGTERM. Returns the exit code: 2 when the node refused its input, else the node's
+    ``exit_code`` if it has one (joy_record: 1 when the disk refused a write), else 0.
     """
     argv = list(sys.argv if args is None else args)
     if asks_for_help(argv):
@@ -106,4 +107,4 @@ def run(program: str, factory, args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-    return EXIT_OK
+    return getattr(node, 'exit_code', EXIT_OK)

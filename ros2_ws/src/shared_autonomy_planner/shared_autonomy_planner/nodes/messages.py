@@ -5,7 +5,6 @@ import math
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -112,31 +111,6 @@ def pose_xy_yaw(pose) -> tuple[float, float, float]:
 def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation by ``yaw`` about z."""
     return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-
-
-def matrix_quaternion(rotation) -> tuple[float, float, float, float]:
-    """(x, y, z, w), unit and with w >= 0, of a 3x3 rotation matrix.
-
-    Shepperd's method: the largest of the four squared components is taken from the
-    trace, the others from the off-diagonal sums, so no division is by a small number.
-    """
-    m = np.asarray(rotation, dtype=float)
-    trace = m[0, 0] + m[1, 1] + m[2, 2]
-    squares = (1.0 + trace, 1.0 + m[0, 0] - m[1, 1] - m[2, 2],
-               1.0 - m[0, 0] + m[1, 1] - m[2, 2], 1.0 - m[0, 0] - m[1, 1] + m[2, 2])
-    largest = int(np.argmax(squares))
-    s = 2.0 * math.sqrt(max(squares[largest], 0.0))
-    if largest == 0:
-        q = (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4
-    elif largest == 1:
-        q = s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s
-    elif largest == 2:
-        q = (m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s
-    else:
-        q = (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s
-    norm = math.sqrt(sum(value * value for value in q))
-    sign = -1.0 if q[3] < 0.0 else 1.0
-    return tuple(float(sign * value / norm) for value in q)
 
 
 def pose_stamped(stamp, frame_id: str, xyz, quaternion) -> PoseStamped:
