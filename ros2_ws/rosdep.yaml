@@ -17,3 +17,11 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-mujoco-pip:
+  ubuntu:
+    pip:
+      packages: [mujoco]
+python3-dask-pip:
+  ubuntu:
+    pip:
+      packages: [dask, distributed]

@@ -22,6 +22,9 @@ ROSDEP_KEYS = {
     'casadi': 'python3-casadi-pip',
     'ompl': 'python3-ompl-pip',
     'rosbags': 'python3-rosbags-pip',
+    'mujoco': 'python3-mujoco-pip',
+    'dask': 'python3-dask-pip',
+    'distributed': 'python3-dask-pip',
 }
 
 

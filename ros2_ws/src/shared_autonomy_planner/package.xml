@@ -24,7 +24,8 @@
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-casadi-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
   <exec_depend>python3-ompl-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
-  <exec_depend>python3-rosbags-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-dask-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
 
   <test_depend>python3-pytest</test_depend>
 
