@@ -2,7 +2,7 @@
 
 Writes the results table of README.md (between its ``results`` markers),
 docs/benchmarks.md (every figure of bench/results/*.json with its machine and date) and
-docs/nodes/<node>.md (each node's parameter table, from the node's own declaration).
+docs/nodes/<node>.md (each node's parameter table, from the node's own ``PARAMETERS``).
 ``tests/test_docs.py`` fails when a committed file differs from what this script writes.
 Usage, from the repository root with env.sh sourced:
 
@@ -12,6 +12,7 @@ Usage, from the repository root with env.sh sourced:
 import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
+import importlib
 import json
 import math
 from pathlib import Path
@@ -138,6 +139,37 @@ def _ik_median(results: dict) -> str:
     return f"{results['ik_per_waypoint']['median_ms']:.2f} ms"
 
 
+def _fatrop_ratio(results: dict) -> str:
+    block = results['solvers']
+    return (f"{block['fatrop_over_ipopt_time']:.2f} ({block['fatrop']['median_solve_time_s']:.2f}"
+            f" s / {block['ipopt']['median_solve_time_s']:.2f} s), plans within "
+            f"{block['max_box_pose_difference']:.0e} m")
+
+
+def _open_loop_worlds(results: dict) -> str:
+    reached = {physics: sum(counts.values()) for physics, counts in results['success'].items()}
+    runs = {physics: sum(1 for run in results['runs'] if run.get('physics') == physics)
+            for physics in reached}
+    return ', '.join(f'{physics} {reached[physics]} / {runs[physics]}' for physics in reached)
+
+
+def _mujoco_rate(results: dict) -> str:
+    return f"{results['mujoco_simulator_step']['real_time_factor_at_100_hz']:.1f}x real time"
+
+
+def _soak(results: dict) -> str:
+    return ', '.join(f"{name} {node['growth_mb_per_h']:.2f} MB/h"
+                     for name, node in results['nodes'].items())
+
+
+def _crash_loss(results: dict) -> str:
+    worst = {}
+    for run in results['runs']:
+        if run.get('rate_hz') == 100.0 and not run.get('error'):
+            worst[run['storage']] = max(worst.get(run['storage'], 0.0), run['lost_s'])
+    return ', '.join(f'{storage} {lost:.2f} s' for storage, lost in sorted(worst.items()))
+
+
 RESULT_ROWS = (
     ResultRow('navigation, 130 worlds, success C1 / C2 / C3 (seed 0)', 'nav.json',
               _nav_rates, '56.15 / 98.46 / 98.46 %'),
@@ -153,6 +185,12 @@ RESULT_ROWS = (
     ResultRow('pushing, random scenes, checked C4 plans', 'push.json', _random_c4, '>= 95 %'),
     ResultRow('pushing, C5 (bonmin) / C4 wall time, one-face push', 'push.json', _c5_ratios,
               '"intractable"'),
+    ResultRow('pushing fig4_a C4, fatrop / IPOPT solve time (same declaration, same run)',
+              'push_solvers.json', _fatrop_ratio, 'fatrop faster'),
+    ResultRow('open loop in worlds that differ from the model, reached (model / MuJoCo)',
+              'world.json', _open_loop_worlds, 'baseline for the closed loop'),
+    ResultRow('MuJoCo physics in nextage_sim, 100 Hz ticks of 2 ms substeps', 'sim_world.json',
+              _mujoco_rate, '> 1x real time'),
     ResultRow('graph, end of demonstration -> arm trajectory p50, C4 / C2', 'graph.json',
               _graph_latency, 'C4 <= 0.5 s'),
     ResultRow('joy_bridge, device write -> `/joy` receipt p99', 'joy.json', _bridge_p99,
@@ -161,6 +199,9 @@ RESULT_ROWS = (
     ResultRow('simulator, tool FK + push step (one core)', 'sim.json', _sim_steps,
               '>= 1,000 steps/s'),
     ResultRow('IK per waypoint, median', 'sim.json', _ik_median, '<= 1 ms'),
+    ResultRow('node memory growth over a 35 min soak', 'soak.json', _soak, 'flat'),
+    ResultRow('joy_record killed (SIGKILL) at 100 Hz: recording lost, worst run',
+              'crash_recording.json', _crash_loss, '<= 1 s'),
 )
 
 
@@ -267,13 +308,69 @@ def benchmarks_markdown(results: dict[str, dict]) -> str:
     return '\n'.join(lines).rstrip() + '\n'
 
 
+# (package, executable, module holding PARAMETERS, module of parameter_rows, topic page)
+NODES = (
+    ('joystick_bridge', 'joy_bridge', 'joystick_bridge.nodes.joy_bridge',
+     'joystick_bridge.nodes.parameters', 'joystick.md'),
+    ('joystick_bridge', 'key_joy', 'joystick_bridge.nodes.key_joy',
+     'joystick_bridge.nodes.parameters', 'joystick.md'),
+    ('joystick_bridge', 'joy_record', 'joystick_bridge.nodes.joy_record',
+     'joystick_bridge.nodes.parameters', 'joystick.md'),
+    ('joystick_bridge', 'joy_replay', 'joystick_bridge.nodes.joy_replay',
+     'joystick_bridge.nodes.parameters', 'joystick.md'),
+    ('shared_autonomy_planner', 'heuristic_model',
+     'shared_autonomy_planner.nodes.heuristic_model_node',
+     'shared_autonomy_planner.nodes.parameters', 'graph.md'),
+    ('shared_autonomy_planner', 'planner', 'shared_autonomy_planner.nodes.planner_node',
+     'shared_autonomy_planner.nodes.parameters', 'graph.md'),
+    ('shared_autonomy_planner', 'scene_viewer', 'shared_autonomy_planner.nodes.scene_viewer_node',
+     'shared_autonomy_planner.nodes.parameters', 'graph.md'),
+    ('pusher_sim', 'nextage_sim', 'pusher_sim.nextage_sim_node',
+     'shared_autonomy_planner.nodes.parameters', 'simulator.md'),
+)
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, str):
+        return f'`{value}`' if value else "`''`"
+    if isinstance(value, bool):
+        return '`true`' if value else '`false`'
+    if isinstance(value, (list, tuple)):
+        return '`[' + ', '.join(str(item) for item in value) + ']`'
+    return f'`{value}`'
+
+
+def node_page(package: str, executable: str, module_name: str, rows_module: str,
+              topic_page: str) -> str:
+    """The Markdown page of one node: what it is and its parameter table, from its code."""
+    module = importlib.import_module(module_name)
+    rows = importlib.import_module(rows_module).parameter_rows(module.PARAMETERS)
+    summary = (module.__doc__ or '').strip().split('\n\n')[0].replace('\n', ' ')
+    lines = [f'# `{executable}` ({package})', '',
+             "Generated by `python scripts/generate_docs.py` from the node's `PARAMETERS`",
+             f'table in `{module_name}`; `{executable} --help` prints the same.', '',
+             summary, '',
+             '```bash',
+             f'ros2_ws/install/{package}/lib/{package}/{executable} --ros-args '
+             '[-p name:=value ...] [--params-file FILE]',
+             f'# with a full ROS 2 install: ros2 run {package} {executable} --ros-args ...',
+             '```', '',
+             '| parameter | type | default | meaning |', '|---|---|---|---|']
+    for row in rows:
+        description = ' '.join(str(row.description).split()).replace('|', '\\|')
+        lines.append(f'| `{row.name}` | {row.type} | {_cell(row.default)} | {description} |')
+    lines += ['', f'Topics, behaviour and tests: [{topic_page}](../{topic_page}).']
+    return '\n'.join(lines) + '\n'
+
+
 def node_pages() -> dict[str, str]:
-    """docs/nodes/<node>.md for each node that describes its parameters in code."""
-    try:
-        from shared_autonomy_planner.docs_tables import node_parameter_tables
-    except ImportError:
-        return {}
-    return {f'{name}.md': text for name, text in node_parameter_tables().items()}
+    """docs/nodes/<executable>.md for every node, and docs/nodes/README.md listing them."""
+    pages = {f'{node[1]}.md': node_page(*node) for node in NODES}
+    index = ['# Node pages', '', 'One page per node, generated from its code.', '',
+             '| node | package |', '|---|---|']
+    index += [f'| [`{exe}`]({exe}.md) | {package} |' for package, exe, *_ in NODES]
+    pages['README.md'] = '\n'.join(index) + '\n'
+    return pages
 
 
 def generated_files() -> dict[Path, str]:
