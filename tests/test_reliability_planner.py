@@ -3,13 +3,11 @@
 
 from test_graph_planner import PlannerHarness, session_demonstration  # noqa: F401
 
-from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
-
 
 def test_an_infinite_description_timeout_waits_and_later_demonstrations_are_answered(
         ros_context, session_demonstration):
     harness = PlannerHarness(ros_context, robot_description_timeout_s=float('inf'))
-    demonstration = virtual_joint_trajectory(push_motion_of(session_demonstration))
+    demonstration = session_demonstration.to_joint_trajectory()
     try:
         assert harness.connected()
         harness.publish_demonstration(demonstration, stamp_s=1.0)

@@ -104,7 +104,6 @@ def test_a_session_at_rate_4_on_sim_time_gives_the_demonstration_of_rate_1(tmp_p
         read_joy_samples,
     )
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-    from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
     at_rate_1, stamp_1 = demonstration_on_sim_time(1.0, child_env, tmp_path)
     at_rate_4, stamp_4 = demonstration_on_sim_time(4.0, child_env, tmp_path)
@@ -116,6 +115,6 @@ def test_a_session_at_rate_4_on_sim_time_gives_the_demonstration_of_rate_1(tmp_p
     for stamp in (stamp_1, stamp_4):
         nanoseconds = stamp.sec * 1_000_000_000 + stamp.nanosec
         assert samples[0].timestamp_ns <= nanoseconds <= samples[-1].timestamp_ns + 10**9
-    offline = virtual_joint_trajectory(push_motion_of(demonstration_from_joy_samples(
-        read_joy_samples(SESSION), load_push_scenario(SCENARIO))))
+    offline = demonstration_from_joy_samples(
+        read_joy_samples(SESSION), load_push_scenario(SCENARIO)).to_joint_trajectory()
     np.testing.assert_allclose(at_rate_1.positions, offline.positions, atol=1e-12)
