@@ -11,10 +11,10 @@ import argparse
 from dataclasses import dataclass
 import importlib
 import json
-import math
 from pathlib import Path
 import sys
 
+from shared_autonomy_planner.cli.experiment import seconds
 from shared_autonomy_planner.conditions import condition_from_name, Modes, Seed
 from shared_autonomy_planner.errors import InputError, ScenarioError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
@@ -60,21 +60,12 @@ def build_parser():
     parser.add_argument('--session', type=Path, default=None,
                         help='pushing: operator session (rosbag2 or demonstration file)')
     parser.add_argument('--plot', type=Path, default=None, help='write a PNG of the plan')
-    parser.add_argument('--time-limit', type=_seconds, default=None, metavar='S',
+    parser.add_argument('--time-limit', type=seconds, default=None, metavar='S',
                         help='wall-clock limit of the solve, s (0: none; default: the '
                         "task settings' time_limits for the condition)")
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     return parser
 
-
-def _seconds(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected seconds, got {text}') from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f'expected non-negative seconds, got {text}')
-    return value
 
 
 def time_limit_of(options, task):

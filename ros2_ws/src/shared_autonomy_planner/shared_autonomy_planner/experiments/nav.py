@@ -14,7 +14,7 @@ import time
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.experiments.executors import Call, LocalExecutor
-from shared_autonomy_planner.experiments.runner import read_jsonl, sorted_rows
+from shared_autonomy_planner.experiments.runner import read_jsonl, record_unfinished, sorted_rows
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import scenario_to_mapping
 from shared_autonomy_planner.problems.navigation.settings import (
@@ -150,12 +150,7 @@ def record(manifest, key, outcome):
                if (job['trial'], job['condition']) == key)
     scenario, world = _world(job['seed'], job['trial'], config)
     row = _row(job, scenario.obstacle_count)
-    row.update({'solve_time_s': outcome.elapsed_s, 'wall_time_s': outcome.elapsed_s})
-    if outcome.timed_out:
-        row.update({'failure_reason': 'time_limit',
-                    'solver_status': 'stopped by the study at its time limit'})
-    else:
-        row.update({'failure_reason': f'error: {outcome.error}', 'solver_status': 'error'})
+    record_unfinished(row, outcome)
     return row, {'worlds.jsonl': world}
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.experiments.executors import Call
-from shared_autonomy_planner.experiments.runner import read_jsonl, row_key
+from shared_autonomy_planner.experiments.runner import read_jsonl, record_unfinished, row_key
 from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
 from shared_autonomy_planner.heuristics.scripted_operator import ScriptedOperator
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
@@ -271,12 +271,7 @@ def record(manifest, key, outcome):
     limit = next(call.time_limit_s for k, call in calls(manifest) if k == key)
     row = _row({'trial': trial, 'seed': manifest['seed'], 'condition': name,
                 'time_limit_s': limit}, scenario, intervals)
-    row.update({'solve_time_s': outcome.elapsed_s, 'wall_time_s': outcome.elapsed_s})
-    if outcome.timed_out:
-        row.update({'failure_reason': 'time_limit',
-                    'solver_status': 'stopped by the study at its time limit'})
-    else:
-        row.update({'failure_reason': f'error: {outcome.error}', 'solver_status': 'error'})
+    record_unfinished(row, outcome)
     return row, {}
 
 

@@ -63,6 +63,18 @@ def append_line(stream, item: dict) -> None:
     os.fsync(stream.fileno())
 
 
+def record_unfinished(row: dict, outcome) -> dict:
+    """row (a solve's fields that need no result) completed for a solve that the study
+    stopped at its time limit or that raised: elapsed time, failure reason and status."""
+    row.update({'solve_time_s': outcome.elapsed_s, 'wall_time_s': outcome.elapsed_s})
+    if outcome.timed_out:
+        row.update({'failure_reason': 'time_limit',
+                    'solver_status': 'stopped by the study at its time limit'})
+    else:
+        row.update({'failure_reason': f'error: {outcome.error}', 'solver_status': 'error'})
+    return row
+
+
 def read_manifest(directory: Path) -> dict:
     """``study.json`` of a study directory."""
     path = Path(directory) / MANIFEST
