@@ -61,6 +61,28 @@ class PushModel:
         self.box_clearance = ca.Function(
             'box_clearance', [q, point, radius], [clearance - 1.0], ['q', 'point', 'radius'],
             ['clearance'])
+        self._face_as_input(q, p, u, force, twist, local, limit)
+
+    def _face_as_input(self, q, p, u, force, twist, local, limit):
+        """The per-face Functions with the face as an input (its outward normal ``n`` and
+        depth ``d``; tangent ``n`` turned by +90 degrees), so that one transcription
+        serves every contact schedule: ``contact`` gives gap and coordinate, ``twist_on``
+        the body twist, ``slip_on`` the slip, with the formulas of the fixed-face ones."""
+        normal, depth = ca.SX.sym('n', 2), ca.SX.sym('d')
+        tangent = ca.vertcat(-normal[1], normal[0])
+        gap = ca.dot(local, normal) - depth - self.params.pusher_radius
+        coordinate = ca.dot(local, tangent)
+        self.contact_on = ca.Function('contact_on', [q, p, normal, depth], [gap, coordinate],
+                                      ['q', 'p', 'n', 'd'], ['gap', 's'])
+        contact = depth * normal + coordinate * tangent
+        jacobian = ca.vertcat(ca.horzcat(1, 0, -contact[1]), ca.horzcat(0, 1, contact[0]))
+        direction = -force[0] * normal + force[1] * tangent
+        self.twist_on = ca.Function('twist_on', [q, p, force, normal, depth],
+                                    [limit @ jacobian.T @ direction],
+                                    ['q', 'p', 'f', 'n', 'd'], ['V'])
+        slip = ca.dot(tangent, self._rotation(q[2]).T @ u - jacobian @ twist)
+        self.slip_on = ca.Function('slip_on', [q, p, u, twist, normal, depth], [slip],
+                                   ['q', 'p', 'u', 'V', 'n', 'd'], ['slip'])
 
     @staticmethod
     def _rotation(yaw):
