@@ -253,6 +253,7 @@ class _Layout:
     row_upper: np.ndarray
     objective: ca.SX
     structure: dict                # extra plugin options (fatrop's structure)
+    row_blocks: list = field(default_factory=list)   # (name, stage, count) in row order
 
 
 def _objective(costs) -> ca.SX:
@@ -267,7 +268,8 @@ def _declaration_layout(builder) -> _Layout:
     lower = np.concatenate([block.lower for block in builder._rows]) if rows else np.zeros(0)
     upper = np.concatenate([block.upper for block in builder._rows]) if rows else np.zeros(0)
     return _Layout(list(builder._variables), rows, lower, upper,
-                   _objective(builder._costs), {})
+                   _objective(builder._costs), {},
+                   [(b.name, b.stage, b.expression.numel()) for b in builder._rows])
 
 
 def _is_explicit_gap(rows, next_state) -> bool:
@@ -304,7 +306,7 @@ def _stagewise_layout(builder) -> _Layout:
                 for k in range(last + 1)}
     variable_names = {element.name() for v in builder._variables
                       for element in ca.symvar(v.symbol)}
-    blocks, rows, lower, upper = [], [], [], []
+    blocks, rows, lower, upper, row_blocks = [], [], [], [], []
     nx, nu, ng, equality = [], [], [], []
     costs_of = {k: [c for c in builder._costs if c.stage == k] for k in range(last + 1)}
     objective_terms = []
@@ -345,6 +347,7 @@ def _stagewise_layout(builder) -> _Layout:
         blocks += states[k] + stage_controls
         for row in gap + path:
             rows.append(row.expression)
+            row_blocks.append((row.name, k, row.expression.numel()))
             lower.append(row.lower)
             upper.append(row.upper)
             equality += list(np.logical_and(row.lower == row.upper, np.isfinite(row.lower)))
@@ -356,7 +359,8 @@ def _stagewise_layout(builder) -> _Layout:
     structure = {'structure_detection': 'manual', 'N': last, 'nx': nx, 'nu': nu,
                  'ng': ng, 'equality': [bool(e) for e in equality]}
     return _Layout(blocks, rows, np.concatenate(lower) if lower else np.zeros(0),
-                   np.concatenate(upper) if upper else np.zeros(0), objective, structure)
+                   np.concatenate(upper) if upper else np.zeros(0), objective, structure,
+                   row_blocks)
 
 
 def _merged(base: Mapping, extra: Mapping) -> dict:
@@ -413,6 +417,12 @@ class BuiltProblem:
         self._nlp = {'x': self._x, 'p': self._p, 'f': layout.objective,
                      'g': ca.vertcat(*layout.rows) if layout.rows else ca.SX(0, 1)}
         self._solvers: dict[str, ca.Function] = {}
+        self._row_groups: dict[str, list[tuple[int, slice]]] = {}
+        offset = 0
+        for name, stage, count in layout.row_blocks:
+            self._row_groups.setdefault(name, []).append(
+                (-1 if stage is None else stage, slice(offset, offset + count)))
+            offset += count
         self.build_time_s = time.perf_counter() - started
 
     @property
@@ -513,6 +523,14 @@ class BuiltProblem:
         where = self._offsets[(name, None)]
         return np.arange(where.start, where.stop)
 
+    def constraint_indices(self, name: str) -> np.ndarray:
+        """Positions of the rows of constraint group ``name`` in the row vector, by stage
+        (the order ``solve(constraint_bounds=...)`` takes them in)."""
+        if name not in self._row_groups:
+            raise ProblemError(f'{self.name}: unknown constraint {name!r}')
+        blocks = sorted(self._row_groups[name], key=lambda block: block[0])
+        return np.concatenate([np.arange(where.start, where.stop) for _, where in blocks])
+
     def default_bounds(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The declared lower and upper bounds by name."""
         return self.unflat(self._lower), self.unflat(self._upper)
@@ -527,7 +545,7 @@ class BuiltProblem:
 
     def solve(self, parameters: Mapping, seed: Mapping, *, warm_start: str = 'cold',
               multipliers: Multipliers | None = None, bounds: Mapping | None = None,
-              clip_seed: bool = False) -> Solution:
+              clip_seed: bool = False, constraint_bounds: Mapping | None = None) -> Solution:
         """Solve once from ``seed`` with ``parameters``.
 
         ``parameters``: every declared parameter by name. ``seed``: variables by name
@@ -536,6 +554,9 @@ class BuiltProblem:
         those of an earlier solution of this problem, to start the duals from.
         ``bounds``: ``{name: (lower, upper)}`` replacing declared bounds (broadcast to
         the variable's shape). ``clip_seed``: move the seed inside the bounds first.
+        ``constraint_bounds``: ``{name: (lower, upper)}`` replacing a constraint group's
+        declared bounds (over its rows in stage order, ``constraint_indices``); a row
+        declared as an inequality stays one for a stage-wise solver, whatever its bounds.
         """
         p = self.parameter_vector(parameters)
         lower, upper = self._lower.copy(), self._upper.copy()
@@ -547,8 +568,15 @@ class BuiltProblem:
         x0 = self.flat(seed)
         if clip_seed:
             x0 = np.clip(x0, lower, upper)
+        row_lower, row_upper = self._layout.row_lower, self._layout.row_upper
+        if constraint_bounds:
+            row_lower, row_upper = row_lower.copy(), row_upper.copy()
+            for name, (low, high) in constraint_bounds.items():
+                indices = self.constraint_indices(name)
+                row_lower[indices] = np.broadcast_to(np.asarray(low, float), indices.shape)
+                row_upper[indices] = np.broadcast_to(np.asarray(high, float), indices.shape)
         arguments = {'x0': x0, 'p': p, 'lbx': lower, 'ubx': upper,
-                     'lbg': self._layout.row_lower, 'ubg': self._layout.row_upper}
+                     'lbg': row_lower, 'ubg': row_upper}
         if multipliers is not None:
             if multipliers.layout_id != id(self):
                 raise ProblemError(f'{self.name}: multipliers of another problem')

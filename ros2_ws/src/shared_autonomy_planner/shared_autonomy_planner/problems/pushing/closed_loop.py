@@ -111,6 +111,7 @@ class RunResult:
     solve_times_s: list = field(default_factory=list)
     late_cycles: int = 0
     failed_cycles: int = 0
+    fallback_cycles: int = 0
     events: list = field(default_factory=list)
     max_tracking_error_m: float = 0.0
 
@@ -184,5 +185,6 @@ def run_closed_loop(world, tracker, plan, rate_hz=25.0, step_s=0.01, time_limit_
     return RunResult(execution='mpc', reached=reached, position_error_m=position,
                      yaw_error_rad=yaw, duration_s=world.time_s, failure=failure,
                      solve_times_s=list(record.solve_times_s), late_cycles=late,
-                     failed_cycles=record.failed_cycles, events=list(record.events),
+                     failed_cycles=record.failed_cycles,
+                     fallback_cycles=record.fallback_cycles, events=list(record.events),
                      max_tracking_error_m=record.max_tracking_error_m)

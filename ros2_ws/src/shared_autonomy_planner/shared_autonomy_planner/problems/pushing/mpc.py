@@ -25,19 +25,19 @@ horizon). Variables and rows are in stage order (x_0, u_0, x_1, ..., x_N; per st
 dynamics rows first): fatrop's manual structure; IPOPT solves the same problem.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import time
 
 import casadi as ca
 import numpy as np
 
-from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.heuristics.demonstration import MODE_SLIDE_NEG, MODE_SLIDE_POS
 from shared_autonomy_planner.problems.pushing.model import PushModel
 from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
-from shared_autonomy_planner.solvers.stats import stats_from_casadi
+from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
 
 MPC_SOLVERS = ('fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
@@ -64,6 +64,7 @@ class MpcSettings:
     face_margin: float = 0.005        # m kept between the contact point and a face's end
     max_normal_force: float = 0.5     # bound on f_n, model units
     clearance_margin: float = 0.001   # m added to every wall radius
+    fallback_solver: str = 'ipopt'    # solves a cycle the first solver failed; '' none
     tol: float = 1e-5                 # solver tolerance
     max_iter: int = 60                # solver iterations; more: the cycle failed
 
@@ -75,6 +76,9 @@ class MpcSettings:
         if self.solver not in MPC_SOLVERS:
             raise InputError(f'mpc solver must be one of {", ".join(MPC_SOLVERS)}, '
                              f'got {self.solver!r}')
+        if self.fallback_solver not in ('', *MPC_SOLVERS):
+            raise InputError(f'mpc fallback_solver must be empty or one of '
+                             f'{", ".join(MPC_SOLVERS)}, got {self.fallback_solver!r}')
         if self.wall_slots < 0 or self.max_iter < 1:
             raise InputError('mpc wall_slots must be >= 0 and max_iter >= 1')
 
@@ -142,122 +146,108 @@ class PushMpc:
         settings, params = self.settings, self.params
         model = PushModel(params)
         n, slots = settings.intervals, settings.wall_slots
-        dt = ca.SX.sym('dt')
-        v_max = ca.SX.sym('v_max')
-        measured = ca.SX.sym('x_now', _NX)
-        goal = ca.SX.sym('goal', 3)
-        goal_share = ca.SX.sym('goal_share')
-        ref_x = ca.SX.sym('x_ref', _NX, n + 1)
-        ref_v = ca.SX.sym('v_ref', 2, n)
-        normals = ca.SX.sym('normal', 2, n)
-        depths = ca.SX.sym('depth', n)
-        contact = ca.SX.sym('contact', n)
-        slide = ca.SX.sym('slide', n)
-        centers = ca.SX.sym('centers', 2, slots)
-        radii = ca.SX.sym('radii', slots)
-        parameters = [dt, v_max, measured, goal, goal_share, ca.vec(ref_x), ca.vec(ref_v),
-                      ca.vec(normals), depths, contact, slide, ca.vec(centers), radii]
+        builder = ProblemBuilder(f'push_mpc_{settings.solver}')
+        dt = builder.parameter('dt')
+        v_max = builder.parameter('v_max')
+        measured = builder.parameter('x_now', _NX)
+        goal = builder.parameter('goal', 3)
+        goal_share = builder.parameter('goal_share')
+        ref_x = builder.parameter('x_ref', (_NX, n + 1))
+        ref_v = builder.parameter('v_ref', (2, n))
+        normals = builder.parameter('normal', (2, n))
+        depths = builder.parameter('depth', n)
+        contact = builder.parameter('contact', n)
+        slide = builder.parameter('slide', n)
+        centers = builder.parameter('centers', (2, slots))
+        radii = builder.parameter('radii', slots)
         mu = params.mu_p
-        states = [ca.SX.sym(f'x{j}', _NX) for j in range(n + 1)]
-        controls = [ca.SX.sym(f'u{j}', _NU) for j in range(n)]
-        variables, rows, equality, stage_rows = [], [], [], []
-        # switching rows: name -> list of row indices (filled in build order)
-        self._rows = {name: [] for name in ('cone', 'slip', 'gap', 'coordinate', 'outside',
-                                            'at_most_0', 'at_least_0')}
-        self._row_meta = {name: [] for name in self._rows}
-        cost = 0
+        scenario = self.scenario
+        speed, limit = scenario.pusher.max_speed, settings.max_normal_force
+        states = []
+        for j in range(n + 1):
+            lower = [-np.inf] * _NX if j == 0 else [-np.inf] * 3 + list(scenario.workspace.lower)
+            upper = [np.inf] * _NX if j == 0 else [np.inf] * 3 + list(scenario.workspace.upper)
+            states.append(builder.variable('x', _NX, stage=j, role='state', lower=lower,
+                                           upper=upper))
+        controls = [builder.variable('u', _NU, stage=j, lower=[-speed, -speed, 0.0, -limit],
+                                     upper=[speed, speed, limit, limit]) for j in range(n)]
 
-        def add(expression, is_equality, kind=None, meta=None):
-            expression = ca.vec(expression)
-            start = sum(int(r.numel()) for r in rows)
-            rows.append(expression)
-            equality.extend([is_equality] * expression.numel())
-            if kind is not None:
-                self._rows[kind].extend(range(start, start + expression.numel()))
-                self._row_meta[kind].extend([meta] * expression.numel())
-            return expression.numel()
+        def twist_at(x, force, interval):
+            return contact[interval] * model.twist_on(x[:3], x[3:], force,
+                                                      normals[:, interval], depths[interval])
 
-        def face_rows(x, interval, end):
+        def face_rows(x, interval, stage, which):
             gap, coordinate = model.contact_on(x[:3], x[3:], normals[:, interval],
                                                depths[interval])
-            count = add(gap, False, 'gap', (interval, end))
-            return count + add(coordinate ** 2, False, 'coordinate', (interval, end))
-
-        def derivative(x, force, interval):
-            twist = contact[interval] * model.twist_on(x[:3], x[3:], force,
-                                                       normals[:, interval], depths[interval])
-            return twist
+            builder.constraint(f'gap_{which}', gap, stage=stage)
+            builder.constraint(f'coordinate_{which}', coordinate ** 2, stage=stage)
 
         for j in range(n + 1):
             x = states[j]
-            variables.append(x)
-            path = 0
             if j < n:
                 u = controls[j]
-                variables.append(u)
                 velocity, f_n, free_t = u[:2], u[2], u[3]
-                stick = 1 - ca.fabs(slide[j])
-                f_t = slide[j] * mu * f_n + stick * free_t
+                f_t = slide[j] * mu * f_n + (1 - ca.fabs(slide[j])) * free_t
                 force = ca.vertcat(f_n, f_t)
-                twist = derivative(x, force, j)
-                rate = ca.vertcat(model.world_twist(x[:3], twist), velocity)
+                rate = ca.vertcat(model.world_twist(x[:3], twist_at(x, force, j)), velocity)
                 middle = x + 0.5 * dt * rate
-                middle_twist = derivative(middle, force, j)
+                middle_twist = twist_at(middle, force, j)
                 middle_rate = ca.vertcat(model.world_twist(middle[:3], middle_twist), velocity)
-                add(states[j + 1] - x - dt * middle_rate, True)
-                cost += settings.velocity_weight * ca.sumsqr(velocity - ref_v[:, j])
-                cost += settings.force_weight * (f_n ** 2 + free_t ** 2)
+                builder.equality('dynamics', states[j + 1] - x - dt * middle_rate, stage=j)
                 if j == 0:
-                    path += add(x - measured, True)
-                path += add(ca.sumsqr(velocity) - v_max ** 2, False, 'at_most_0')
-                path += add(ca.vertcat(mu * f_n - f_t, mu * f_n + f_t), False, 'cone', j)
-                slip = model.slip_on(middle[:3], middle[3:], velocity, middle_twist,
-                                     normals[:, j], depths[j])
-                path += add(slip, False, 'slip', j)
+                    builder.equality('start', x - measured, stage=0)
+                builder.constraint('speed', ca.sumsqr(velocity) - v_max ** 2, -np.inf, 0.0,
+                                   stage=j)
+                builder.constraint('cone', ca.vertcat(mu * f_n - f_t, mu * f_n + f_t),
+                                   stage=j)
+                builder.constraint('slip', model.slip_on(middle[:3], middle[3:], velocity,
+                                                         middle_twist, normals[:, j],
+                                                         depths[j]), stage=j)
+                builder.cost('velocity', settings.velocity_weight
+                             * ca.sumsqr(velocity - ref_v[:, j]), stage=j)
+                builder.cost('force', settings.force_weight * (f_n ** 2 + free_t ** 2),
+                             stage=j)
             if j > 0:
-                cost += settings.box_weight * ca.sumsqr(x[:2] - ref_x[:2, j])
-                cost += settings.yaw_weight * (x[2] - ref_x[2, j]) ** 2
-                cost += settings.pusher_weight * ca.sumsqr(x[3:] - ref_x[3:, j])
-                path += face_rows(x, j - 1, True)
+                builder.cost('tracking', settings.box_weight * ca.sumsqr(x[:2] - ref_x[:2, j])
+                             + settings.yaw_weight * (x[2] - ref_x[2, j]) ** 2
+                             + settings.pusher_weight * ca.sumsqr(x[3:] - ref_x[3:, j]),
+                             stage=j)
+                face_rows(x, j - 1, j, 'end')
                 if j < n:
-                    path += face_rows(x, j, False)
-                path += add(model.box_clearance(x[:3], x[3:], params.pusher_radius), False,
-                            'outside', j)
-                for slot in range(slots):
-                    grown = radii[slot] + settings.clearance_margin
-                    path += add(ca.sumsqr(x[3:] - centers[:, slot])
-                                - (grown + params.pusher_radius) ** 2, False, 'at_least_0')
-                    path += add(model.box_clearance(x[:3], centers[:, slot], grown), False,
-                                'at_least_0')
+                    face_rows(x, j, j, 'start')
+                builder.constraint('outside',
+                                   model.box_clearance(x[:3], x[3:], params.pusher_radius),
+                                   stage=j)
+                if slots:
+                    grown = radii + settings.clearance_margin
+                    pusher_rows = ca.vertcat(*[
+                        ca.sumsqr(x[3:] - centers[:, slot])
+                        - (grown[slot] + params.pusher_radius) ** 2 for slot in range(slots)])
+                    box_rows = ca.vertcat(*[model.box_clearance(x[:3], centers[:, slot],
+                                                                grown[slot])
+                                            for slot in range(slots)])
+                    builder.constraint('walls', ca.vertcat(pusher_rows, box_rows), 0.0,
+                                       np.inf, stage=j)
             if j == n:
                 # towards the reference's knot, and towards the goal as the horizon
                 # reaches past the reference's end
                 target = (1 - goal_share) * ref_x[:3, j] + goal_share * goal
-                cost += settings.terminal_weight * ca.sumsqr(x[:2] - target[:2])
-                cost += settings.terminal_yaw_weight * (x[2] - target[2]) ** 2
-            stage_rows.append(path)
-        self._equality = np.array(equality)
-        self._count = len(equality)
-        nlp = {'x': ca.vertcat(*variables), 'p': ca.vertcat(*parameters), 'f': cost,
-               'g': ca.vertcat(*rows)}
-        self._solver = ca.nlpsol(f'push_mpc_{settings.solver}', settings.solver, nlp,
-                                 self._options(stage_rows, equality))
+                builder.cost('terminal', settings.terminal_weight
+                             * ca.sumsqr(x[:2] - target[:2])
+                             + settings.terminal_yaw_weight * (x[2] - target[2]) ** 2,
+                             stage=j)
+        self._problem = builder.build(self._choice(settings.solver))
+        self._fallback = None
+        if settings.fallback_solver and settings.fallback_solver != settings.solver:
+            self._fallback = builder.build(self._choice(settings.fallback_solver))
 
-    def _options(self, stage_rows, equality):
+    def _choice(self, plugin):
         settings = self.settings
-        if settings.solver == 'ipopt':
-            return {'print_time': False,
-                    'ipopt': {'print_level': 0, 'sb': 'yes', 'tol': settings.tol,
-                              'max_iter': settings.max_iter, 'mu_init': 1e-3,
-                              'warm_start_init_point': 'no', 'bound_push': 1e-6,
-                              'bound_frac': 1e-6}}
-        n = settings.intervals
-        return {'print_time': False, 'structure_detection': 'manual', 'N': n,
-                'nx': [_NX] * (n + 1), 'nu': [_NU] * n + [0], 'ng': stage_rows,
-                'equality': [bool(value) for value in equality],
-                'fatrop': {'print_level': 0, 'tol': settings.tol,
-                           'max_iter': settings.max_iter, 'mu_init': 1e-3,
-                           'bound_push': 1e-6, 'bound_frac': 1e-6}}
+        options = {'print_level': 0, 'tol': settings.tol, 'max_iter': settings.max_iter,
+                   'mu_init': 1e-3, 'bound_push': 1e-6, 'bound_frac': 1e-6}
+        if plugin == 'ipopt':
+            options['sb'] = 'yes'
+        return SolverChoice(plugin, {'print_time': False, plugin: options})
 
     # --- solving ----------------------------------------------------------------------
 
@@ -276,19 +266,31 @@ class PushMpc:
         if not np.all(np.isfinite(measured)):
             raise InputError('mpc: measured box pose or pusher position is not finite')
         schedule = reference.schedule
-        lbg, ubg = self._row_bounds(schedule)
-        lbx, ubx = self._variable_bounds()
-        seed = warm if warm is not None else None
-        guess = self._guess(measured, reference, seed)
         parameters = self._parameters(measured, reference)
-        started = time.perf_counter()
-        result = self._solver(x0=np.clip(guess, lbx, ubx), p=parameters, lbx=lbx, ubx=ubx,
-                              lbg=lbg, ubg=ubg)
-        elapsed = time.perf_counter() - started
-        stats = stats_from_casadi(self.settings.solver, _readable(self._solver.stats()),
-                                  float(result['f']), elapsed)
-        values = np.array(result['x']).ravel()
-        return self._unpack(values, stats, reference.dt, schedule)
+        bounds = self._row_bounds(schedule)
+        # a failed warm solve is tried again from the reference, then by the fallback
+        attempts = [(self._problem, warm)]
+        if warm is not None:
+            attempts.append((self._problem, None))
+        if self._fallback is not None:
+            attempts.append((self._fallback, None))
+        elapsed, solution, status = 0.0, None, ''
+        for problem, seed in attempts:
+            started = time.perf_counter()
+            try:
+                solution = problem.solve(parameters, self._guess(measured, reference, seed),
+                                         clip_seed=True, constraint_bounds=bounds)
+            except RuntimeError as error:   # CasADi: an evaluation failed (NaN, inf)
+                elapsed += time.perf_counter() - started
+                status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
+                continue
+            elapsed += solution.stats.solve_time_s
+            if solution.stats.converged:
+                break
+        if solution is None:
+            raise SolveError(f'mpc: {status}')
+        stats = replace(solution.stats, solve_time_s=elapsed)
+        return self._unpack(solution, stats, reference.dt, schedule)
 
     def _parameters(self, measured, reference):
         schedule = reference.schedule
@@ -300,13 +302,13 @@ class PushMpc:
         slide = np.where(np.asarray(schedule.mode) == MODE_SLIDE_POS, 1.0,
                          np.where(np.asarray(schedule.mode) == MODE_SLIDE_NEG, -1.0, 0.0))
         slide = slide * contact
-        ref_x = np.hstack([reference.box_pose, reference.pusher_xy])
         centers, radii = self._walls(reference)
-        return np.concatenate([
-            [reference.dt, self.scenario.pusher.max_speed], measured, reference.goal,
-            [reference.goal_share],
-            ref_x.ravel(), np.asarray(reference.pusher_velocity).ravel(), normals.ravel(),
-            depths, contact, slide, centers.T.ravel(order='F'), radii])
+        return {'dt': reference.dt, 'v_max': self.scenario.pusher.max_speed,
+                'x_now': measured, 'goal': reference.goal, 'goal_share': reference.goal_share,
+                'x_ref': np.hstack([reference.box_pose, reference.pusher_xy]).T,
+                'v_ref': np.asarray(reference.pusher_velocity).T, 'normal': normals.T,
+                'depth': depths, 'contact': contact, 'slide': slide, 'centers': centers.T,
+                'radii': radii}
 
     def _walls(self, reference):
         """The ``slots`` wall circles nearest to the reference's boxes and pushers."""
@@ -327,58 +329,38 @@ class PushMpc:
         return centers, radii
 
     def _row_bounds(self, schedule):
-        """Bounds of every row for this schedule (the switching rows from the schedule)."""
-        settings = self.settings
-        lower = np.zeros(self._count)
-        upper = np.where(self._equality, 0.0, np.inf)
-        lower[~self._equality] = -np.inf
+        """Bounds of the switching rows for this schedule (free rows: infinite)."""
+        settings, n = self.settings, self.settings.intervals
         faces, modes = np.asarray(schedule.face), np.asarray(schedule.mode)
         contact = faces >= 0
-        for row, interval in zip(self._rows['cone'], self._row_meta['cone'], strict=True):
-            if contact[interval] and modes[interval] not in (MODE_SLIDE_POS, MODE_SLIDE_NEG):
-                lower[row], upper[row] = 0.0, np.inf
-        for row, interval in zip(self._rows['slip'], self._row_meta['slip'], strict=True):
-            if not contact[interval]:
-                continue
-            if modes[interval] == MODE_SLIDE_POS:
-                lower[row], upper[row] = 0.0, np.inf
-            elif modes[interval] == MODE_SLIDE_NEG:
-                lower[row], upper[row] = -np.inf, 0.0
+        sliding = np.isin(modes, (MODE_SLIDE_POS, MODE_SLIDE_NEG))
+        free = (np.full(n, -np.inf), np.full(n, np.inf))
+        cone_lower = np.where(contact & ~sliding, 0.0, -np.inf)
+        slip_lower, slip_upper = free[0].copy(), free[1].copy()
+        for j in np.flatnonzero(contact):
+            if modes[j] == MODE_SLIDE_POS:
+                slip_lower[j] = 0.0
+            elif modes[j] == MODE_SLIDE_NEG:
+                slip_upper[j] = 0.0
             else:
-                lower[row], upper[row] = -settings.stick_slip, settings.stick_slip
-        for row, (interval, _) in zip(self._rows['gap'], self._row_meta['gap'], strict=True):
-            if contact[interval]:
-                lower[row] = settings.contact_gap_min
-                upper[row] = settings.contact_gap_max
-        for row, (interval, _) in zip(self._rows['coordinate'], self._row_meta['coordinate'],
-                                      strict=True):
-            if contact[interval]:
-                face = faces[interval]
-                width = self.params.face_half_width(face) - settings.face_margin
-                lower[row], upper[row] = -np.inf, width ** 2
-        n = settings.intervals
-        for row, knot in zip(self._rows['outside'], self._row_meta['outside'], strict=True):
-            touching = contact[knot - 1] or (knot < n and contact[knot])
-            lower[row] = -np.inf if touching else 0.0
-        lower[self._rows['at_least_0']], upper[self._rows['at_least_0']] = 0.0, np.inf
-        lower[self._rows['at_most_0']], upper[self._rows['at_most_0']] = -np.inf, 0.0
-        return lower, upper
-
-    def _variable_bounds(self):
-        n, scenario = self.settings.intervals, self.scenario
-        speed, force = scenario.pusher.max_speed, self.settings.max_normal_force
-        lower, upper = [], []
-        for j in range(n + 1):
-            if j == 0:
-                lower += [-np.inf] * _NX
-                upper += [np.inf] * _NX
-            else:
-                lower += [-np.inf] * 3 + list(scenario.workspace.lower)
-                upper += [np.inf] * 3 + list(scenario.workspace.upper)
-            if j < n:
-                lower += [-speed, -speed, 0.0, -force]
-                upper += [speed, speed, force, force]
-        return np.array(lower), np.array(upper)
+                slip_lower[j], slip_upper[j] = -settings.stick_slip, settings.stick_slip
+        widths = np.array([self.params.face_half_width(face) - settings.face_margin
+                           if face >= 0 else np.inf for face in faces]) ** 2
+        gap_lower = np.where(contact, settings.contact_gap_min, -np.inf)
+        gap_upper = np.where(contact, settings.contact_gap_max, np.inf)
+        # knot j ends interval j - 1 (j = 1..n) and starts interval j (j = 1..n-1)
+        touching = contact | np.append(contact[1:], False)
+        bounds = {
+            'cone': (np.repeat(cone_lower, 2), np.inf),
+            'slip': (slip_lower, slip_upper),
+            'gap_end': (gap_lower, gap_upper),
+            'coordinate_end': (-np.inf, widths),
+            'outside': (np.where(touching, -np.inf, 0.0), np.inf),
+        }
+        if n > 1:
+            bounds.update({'gap_start': (gap_lower[1:], gap_upper[1:]),
+                           'coordinate_start': (-np.inf, widths[1:])})
+        return bounds
 
     def _guess(self, measured, reference, warm):
         n = self.settings.intervals
@@ -389,18 +371,11 @@ class PushMpc:
             box, pusher = reference.box_pose.copy(), reference.pusher_xy.copy()
             velocity, forces = reference.pusher_velocity, np.zeros((n, 2))
         box[0], pusher[0] = measured[:3], measured[3:]
-        values = []
-        for j in range(n + 1):
-            values += [*box[j], *pusher[j]]
-            if j < n:
-                values += [*velocity[j], forces[j, 0], forces[j, 1]]
-        return np.array(values)
+        return {'x': np.hstack([box, pusher]),
+                'u': np.column_stack([velocity, forces[:, 0], forces[:, 1]])}
 
-    def _unpack(self, values, stats, dt, schedule):
-        n = self.settings.intervals
-        width = _NX + _NU
-        states = np.array([values[width * j:width * j + _NX] for j in range(n + 1)])
-        controls = np.array([values[width * j + _NX:width * (j + 1)] for j in range(n)])
+    def _unpack(self, solution, stats, dt, schedule):
+        states, controls = solution['x'], solution['u']
         mu = self.params.mu_p
         modes = np.asarray(schedule.mode)
         slide = np.where(modes == MODE_SLIDE_POS, 1.0, np.where(modes == MODE_SLIDE_NEG,
@@ -409,18 +384,8 @@ class PushMpc:
         forces = np.column_stack([controls[:, 2], f_t])
         forces[np.asarray(schedule.face) < 0] = 0.0
         return MpcSolution(box_pose=states[:, :3], pusher_xy=states[:, 3:],
-                           pusher_velocity=controls[:, :2], forces=forces, stats=stats,
-                           dt=float(dt))
-
-
-def _readable(casadi_stats):
-    """fatrop reports an integer code; name it with CasADi's unified status."""
-    casadi_stats = dict(casadi_stats)
-    code = casadi_stats.get('return_status')
-    if not isinstance(code, str):
-        unified = casadi_stats.get('unified_return_status', 'unknown')
-        casadi_stats['return_status'] = f'{unified} (code {code})'
-    return casadi_stats
+                           pusher_velocity=controls[:, :2], forces=forces,
+                           stats=stats, dt=float(dt))
 
 
 def wrapped(angle):

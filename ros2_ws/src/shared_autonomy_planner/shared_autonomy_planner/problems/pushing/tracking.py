@@ -93,6 +93,7 @@ class TrackerRecord:
 
     solve_times_s: list = field(default_factory=list)
     failed_cycles: int = 0
+    fallback_cycles: int = 0           # cycles solved by the fallback solver
     events: list = field(default_factory=list)
     max_tracking_error_m: float = 0.0
 
@@ -172,8 +173,17 @@ class PushTracker:
         if self._previous is not None:
             solution, solved_at = self._previous
             warm = solution.shifted((now_s - solved_at) / solution.dt)
-        solution = self.mpc.solve(box_pose, pusher_xy, horizon, warm=warm)
+        try:
+            solution = self.mpc.solve(box_pose, pusher_xy, horizon, warm=warm)
+        except SolveError as error:
+            self.record.failed_cycles += 1
+            self._previous = None
+            return CycleResult(ok=False, at_goal=False, progress=self._progress,
+                               solution=None, tracking_error_m=error_m, event=event,
+                               reason=str(error))
         self.record.solve_times_s.append(solution.stats.solve_time_s)
+        if solution.stats.solver != self.mpc.settings.solver:
+            self.record.fallback_cycles += 1
         if not solution.stats.converged:
             self.record.failed_cycles += 1
             self._previous = None
@@ -289,8 +299,8 @@ class PushTracker:
                 try:
                     plan = plan_push(scenario, remaining, condition_from_name(name),
                                      settings=self.settings)
-                except (InputError, SolveError):
-                    continue
+                except (InputError, SolveError, RuntimeError):
+                    continue   # CasADi raises RuntimeError when an evaluation fails
                 if plan.success:
                     self.start(plan)
                     outcome = name

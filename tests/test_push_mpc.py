@@ -1,0 +1,199 @@
+"""Closed-loop pushing: the receding-horizon problem, the tracker and the ROS-free loop."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.demonstration import MODE_NONE, MODE_STICK
+from shared_autonomy_planner.problems.pushing.closed_loop import (
+    Kick,
+    PushWorld,
+    run_closed_loop,
+    run_open_loop,
+    WorldSpec,
+)
+from shared_autonomy_planner.problems.pushing.model import PushModel
+from shared_autonomy_planner.problems.pushing.mpc import MpcSettings, PushMpc
+from shared_autonomy_planner.problems.pushing.physics import (
+    face_gaps,
+    FACE_NORMALS,
+    push_step,
+    PushParams,
+)
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.problems.pushing.tracking import PushTracker
+
+# a straight push of the -x face: approach over two intervals, then push 7 cm
+STRAIGHT = {
+    'task': 'pushing', 'name': 'straight',
+    'box': {'size': [0.09, 0.09], 'start': [0.40, 0.0, 0.0]},
+    'pusher': {'radius': 0.008, 'start': [0.34, 0.0], 'max_speed': 0.1},
+    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
+    'goal': {'pose': [0.47, 0.0, 0.0], 'tolerance': {'position': 0.01, 'yaw': 0.1}},
+    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
+    'obstacles': [{'center': [0.45, 0.12], 'radius': 0.02}],
+    'horizon': {'knots': 16, 'duration': 3.2},
+}
+
+
+@dataclass(frozen=True)
+class _Reference:
+    """The arrays of a plan that the tracker reads."""
+
+    times: np.ndarray
+    box_pose: np.ndarray
+    pusher_xy: np.ndarray
+    pusher_velocity: np.ndarray
+    face: np.ndarray
+    mode: np.ndarray
+    knots: int
+
+    @property
+    def dt(self):
+        return float(self.times[1] - self.times[0])
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    return load_push_scenario(STRAIGHT)
+
+
+@pytest.fixture(scope='module')
+def reference(scenario):
+    """The model's own straight push, integrated with push_step (a consistent plan)."""
+    params = PushParams.from_scenario(scenario)
+    knots, dt = scenario.horizon.knots, scenario.horizon.dt
+    box = np.array(scenario.box.start)
+    pusher = np.array(scenario.pusher.start)
+    contact_x = box[0] - params.half_size[0] - params.pusher_radius - 0.0009
+    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
+    for k in range(knots):
+        if k < 2:
+            velocity = np.array([(contact_x - scenario.pusher.start[0]) / (2 * dt), 0.0])
+            face, mode = -1, MODE_NONE
+        else:
+            velocity = np.array([0.07 / ((knots - 2) * dt), 0.0])
+            face, mode = 2, MODE_STICK
+        for _ in range(20):
+            step = push_step(box, pusher, velocity, dt / 20, params)
+            box, pusher = step.box_pose, step.pusher_xy
+        boxes.append(box)
+        pushers.append(pusher)
+        velocities.append(velocity)
+        faces.append(face)
+        modes.append(mode)
+    return _Reference(times=dt * np.arange(knots + 1), box_pose=np.array(boxes),
+                      pusher_xy=np.array(pushers),
+                      pusher_velocity=np.vstack([velocities, np.zeros((1, 2))]),
+                      face=np.array(faces + [-1]), mode=np.array(modes + [MODE_NONE]),
+                      knots=knots)
+
+
+def test_face_as_input_functions_equal_the_fixed_face_ones():
+    params = PushParams(half_size=(0.045, 0.06), limit_radius=0.04, mu_p=0.3,
+                        pusher_radius=0.008)
+    model = PushModel(params)
+    rng = np.random.default_rng(5)
+    for face in range(4):
+        box = rng.normal(0.0, [0.1, 0.1, 1.0])
+        pusher = box[:2] + rng.normal(0.0, 0.08, 2)
+        force, velocity = np.abs(rng.normal(0.0, 0.05, 2)), rng.normal(0.0, 0.05, 2)
+        twist = rng.normal(0.0, 0.05, 3)
+        normal, depth = FACE_NORMALS[face], params.face_depth(face)
+        np.testing.assert_allclose(np.array(model.twist_on(box, pusher, force, normal, depth)),
+                                   np.array(model.body_twist[face](box, pusher, force)),
+                                   atol=1e-14)
+        assert float(model.slip_on(box, pusher, velocity, twist, normal, depth)) == \
+            pytest.approx(float(model.slip_velocity[face](box, pusher, velocity, twist)),
+                          abs=1e-14)
+        gaps, _ = face_gaps(box, pusher, params)
+        assert float(model.contact_on(box, pusher, normal, depth)[0]) == \
+            pytest.approx(gaps[face], abs=1e-14)
+
+
+def test_fatrop_and_ipopt_solve_the_same_horizon_to_the_same_point(scenario, reference):
+    solutions = {}
+    for solver in ('fatrop', 'ipopt'):
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver=solver, intervals=8))
+        tracker.start(reference)
+        cycle = tracker.cycle(0.0, reference.box_pose[1], reference.pusher_xy[1])
+        assert cycle.ok, cycle.reason
+        assert cycle.solution.stats.solver == solver
+        solutions[solver] = cycle.solution
+    fatrop, ipopt = solutions['fatrop'], solutions['ipopt']
+    np.testing.assert_allclose(fatrop.pusher_xy, ipopt.pusher_xy, atol=2e-4)
+    np.testing.assert_allclose(fatrop.box_pose, ipopt.box_pose, atol=2e-4)
+    # the horizon pushes the -x face: the box moves +x as the reference does
+    assert fatrop.box_pose[-1, 0] - fatrop.box_pose[0, 0] > 0.01
+
+
+def test_the_horizon_predicts_what_the_model_world_does(scenario, reference):
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    cycle = tracker.cycle(0.0, reference.box_pose[3], reference.pusher_xy[3])
+    solution = cycle.solution
+    world = PushWorld(scenario)
+    world.box_pose, world.pusher_xy = solution.box_pose[0].copy(), solution.pusher_xy[0].copy()
+    for j in range(1, 5):
+        for step in range(1, 21):
+            share = step / 20
+            world.step_to((1 - share) * solution.pusher_xy[j - 1] + share
+                          * solution.pusher_xy[j], solution.dt / 20)
+        np.testing.assert_allclose(world.box_pose[:2], solution.box_pose[j, :2], atol=5e-4)
+        assert world.box_pose[2] == pytest.approx(solution.box_pose[j, 2], abs=5e-3)
+
+
+def test_a_lagging_box_holds_the_progress_and_the_schedule(scenario, reference):
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=6))
+    tracker.start(reference)
+    # the box has not moved although the pusher went on: progress stays at the contact's
+    # start instead of running with the clock
+    for now in (0.0, 0.5, 1.0):
+        tracker.cycle(now, reference.box_pose[2], reference.pusher_xy[2], replan=False)
+    assert tracker.progress <= 3.0
+    horizon = tracker.horizon_reference(reference.box_pose[2], reference.pusher_xy[2])
+    assert list(horizon.schedule.face) == [2] * 6
+
+
+def test_closed_loop_reaches_the_goal_where_open_loop_misses(scenario, reference):
+    spec = WorldSpec(mu_p=0.15, box_offset=(0.0, 0.01, 0.0))
+    open_loop = run_open_loop(PushWorld(scenario, spec), reference)
+    assert not open_loop.reached
+    tracker = PushTracker(scenario)
+    closed = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert closed.reached, (closed.failure, closed.position_error_m, closed.events)
+    assert closed.position_error_m < open_loop.position_error_m
+
+
+def test_a_kick_is_an_event_and_the_push_recovers(scenario, reference):
+    spec = WorldSpec(kicks=(Kick(time_s=1.5, dy=0.015, dyaw=0.1),))
+    tracker = PushTracker(scenario)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.events and result.events[0].kind in ('tracking_error', 'lost_contact')
+    assert result.events[0].replan in ('C4', 'C2')
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+
+
+def test_bad_horizon_settings_are_one_line_errors(scenario):
+    with pytest.raises(InputError, match='intervals'):
+        MpcSettings(intervals=1)
+    with pytest.raises(InputError, match='solver'):
+        MpcSettings(solver='bonmin')
+    params = PushParams.from_scenario(scenario)
+    mpc = PushMpc(params, scenario, MpcSettings(intervals=4, wall_slots=2))
+    with pytest.raises(InputError, match='intervals'):
+        mpc.solve(scenario.box.start, scenario.pusher.start,
+                  replace_intervals(scenario, mpc))
+
+
+def replace_intervals(scenario, mpc):
+    """A horizon reference with one interval more than ``mpc`` has."""
+    from shared_autonomy_planner.problems.pushing.mpc import HorizonReference, Schedule
+
+    n = mpc.settings.intervals + 1
+    return HorizonReference(dt=0.1, box_pose=np.zeros((n + 1, 3)),
+                            pusher_xy=np.zeros((n + 1, 2)), pusher_velocity=np.zeros((n, 2)),
+                            schedule=Schedule(-np.ones(n, dtype=int), np.zeros(n, dtype=int)),
+                            goal=np.array(scenario.goal.pose))
