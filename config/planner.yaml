@@ -20,3 +20,8 @@ planner:
     velocity_limit_fraction: 0.9  # joint speeds stay below this share of their limits
     robot_description_timeout_s: 30.0
     status_period_s: 1.0
+    execution: open_loop          # open_loop: publish the whole plan; mpc: track it from /box/pose
+    mpc_rate: 25.0                # Hz of the closed loop (execution mpc)
+    mpc_intervals: 10             # intervals of the receding horizon (the plan's dt each)
+    mpc_solver: fatrop            # fatrop (stage-wise) or ipopt
+    mpc_max_failed: 5             # late or failed cycles in a row that stop the arm

@@ -135,3 +135,20 @@ def _with(start, solution, row):
     positions = dict(start)
     positions.update(zip(solution.joint_names, solution.positions[row], strict=True))
     return positions
+
+
+def arm_motion_for_horizon(kinematics, times, pusher_xy, current_positions):
+    """``ArmMotion`` of one receding horizon: the IK of its pusher path from where the arm
+    is now (no approach or retreat: the tool is already on the table).
+
+    ``times`` (N,) s from now, ``pusher_xy`` (N, 2) m; raises ``UnreachableWaypoint`` or
+    ``JointVelocityLimitExceeded`` (the horizon is not stretched: the loop keeps time).
+    """
+    start = dict(kinematics.home_positions)
+    start.update({name: value for name, value in current_positions.items()
+                  if name in start})
+    path = kinematics.solve_tool_path(np.asarray(pusher_xy, float), np.asarray(times, float),
+                                      start)
+    return ArmMotion(joint_names=path.joint_names, times=np.asarray(path.times, float),
+                     positions=path.positions, velocities=path.velocities, push_start_s=0.0,
+                     time_scale=1.0, max_position_error_m=path.max_position_error_m)

@@ -9,12 +9,15 @@ on a worker thread, so the node keeps answering while IPOPT works.
 """
 
 from dataclasses import replace
+import math
 import queue
 import sys
 import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -33,6 +36,7 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     stamp_text,
 )
+from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
@@ -40,7 +44,9 @@ from shared_autonomy_planner.problems.pushing.settings import (
     ProblemSettings,
     PushSettings,
 )
+from shared_autonomy_planner.problems.pushing.tracking import percentile, PushTracker
 from shared_autonomy_planner.push_execution import (
+    arm_motion_for_horizon,
     arm_motion_for_push,
     ArmMotionSettings,
     demonstration_from_push_motion,
@@ -77,7 +83,15 @@ PARAMETERS = {
     'velocity_limit_fraction': (0.9, 'joint speeds stay below this fraction of the limits'),
     'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description'),
     'status_period_s': (1.0, 'period at which the last status is repeated'),
+    'execution': ('open_loop', 'open_loop: publish the whole plan; mpc: track it in a '
+                               'receding-horizon loop from /box/pose'),
+    'mpc_rate': (25.0, 'Hz of the closed loop (execution mpc)'),
+    'mpc_intervals': (MpcSettings.intervals, 'intervals of the receding horizon (of the '
+                                             "plan's dt each)"),
+    'mpc_solver': (MpcSettings.solver, 'fatrop (stage-wise) or ipopt'),
+    'mpc_max_failed': (5, 'late or failed cycles in a row that stop the arm'),
 }
+EXECUTIONS = ('open_loop', 'mpc')
 STATUS_NAME = 'planner'
 
 
@@ -104,6 +118,23 @@ class PlannerNode(Node):
             travel_speed_fraction=parameters['travel_speed_fraction'],
             velocity_limit_fraction=parameters['velocity_limit_fraction'])
         self._description_timeout = parameters['robot_description_timeout_s']
+        self._execution = str(parameters['execution'])
+        require(self._execution in EXECUTIONS,
+                f'execution must be open_loop or mpc, got {self._execution!r}')
+        rate = float(parameters['mpc_rate'])
+        require(math.isfinite(rate) and 0.0 < rate <= 200.0,
+                f'mpc_rate must be in (0, 200] Hz, got {rate}')
+        require(parameters['mpc_max_failed'] >= 1, 'mpc_max_failed must be >= 1')
+        self._mpc_rate = rate
+        self._mpc_max_failed = int(parameters['mpc_max_failed'])
+        mpc_settings = MpcSettings(intervals=int(parameters['mpc_intervals']),
+                                   solver=str(parameters['mpc_solver']))
+        # the receding-horizon shapes are built now, not at the first demonstration
+        self._tracker = PushTracker(self._scenario, self._settings, mpc_settings) \
+            if self._execution == 'mpc' else None
+        self._box_pose = None
+        self._loop = None
+        self._loop_stop = threading.Event()
 
         self._kinematics = None
         self._kinematics_ready = threading.Condition()
@@ -122,6 +153,7 @@ class PlannerNode(Node):
         self.create_subscription(String, 'robot_description', self._on_robot_description,
                                  LATCHED_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
+        self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
         self.create_timer(parameters['status_period_s'], self._repeat_status)
         self._worker = threading.Thread(target=self._work, name='planner-solve', daemon=True)
         self._worker.start()
@@ -163,6 +195,24 @@ class PlannerNode(Node):
             return
         self._joint_positions = dict(zip(message.name, message.position, strict=True))
 
+    def _on_box_pose(self, message):
+        position, turn = message.pose.position, message.pose.orientation
+        yaw = math.atan2(2.0 * (turn.w * turn.z + turn.x * turn.y),
+                         1.0 - 2.0 * (turn.y ** 2 + turn.z ** 2))
+        pose = (position.x, position.y, yaw)
+        if not all(math.isfinite(value) for value in pose):
+            self.get_logger().warning('dropped /box/pose: not finite',
+                                      throttle_duration_sec=5.0)
+            return
+        self._box_pose = pose
+
+    def _scenario_now(self):
+        """The scenario with the box where /box/pose last saw it (the file's otherwise)."""
+        if self._box_pose is None:
+            return self._scenario
+        return replace(self._scenario,
+                        box=replace(self._scenario.box, start=tuple(self._box_pose)))
+
     def _repeat_status(self):
         if self._last_status is not None:
             self._status_publisher.publish(self._last_status)
@@ -181,9 +231,10 @@ class PlannerNode(Node):
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
+        self._stop_loop()
         try:
             demonstration = demonstration_from_push_motion(motion)
-            plan = plan_push(self._scenario, demonstration, self._condition,
+            plan = plan_push(self._scenario_now(), demonstration, self._condition,
                              solver=self._solver or None, settings=self._settings)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
@@ -211,10 +262,20 @@ class PlannerNode(Node):
         except InputError as error:
             self._fail(f'arm motion rejected: {error}', plan.stats)
             return
+        if self._execution == 'mpc':
+            # the approach from above, then the loop tracks the plan from the table
+            arrive = int(np.searchsorted(arm_motion.times, arm_motion.push_start_s)) + 1
+            arm_motion = replace(arm_motion, times=arm_motion.times[:arrive],
+                                  positions=arm_motion.positions[:arrive],
+                                  velocities=np.vstack([arm_motion.velocities[:arrive - 1],
+                                                        np.zeros((1, len(
+                                                            arm_motion.joint_names)))]))
         self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
             arm_motion.joint_names, arm_motion.times, arm_motion.positions,
             arm_motion.velocities)))
         latency = time.monotonic() - received
+        if self._execution == 'mpc':
+            self._start_loop(plan, kinematics, time.monotonic() + arm_motion.push_start_s)
         self._publish_status(True, 'trajectory published', plan.stats, stage='done',
                              arm_duration_s=float(arm_motion.times[-1]),
                              push_start_s=arm_motion.push_start_s,
@@ -227,6 +288,97 @@ class PlannerNode(Node):
             f'{self._condition.name}: {plan.stats.iterations} iterations, '
             f'{plan.stats.solve_time_s:.3f} s; arm trajectory of {len(arm_motion.times)} '
             f'points ({arm_motion.times[-1]:.1f} s) published')
+
+    # Closed loop: its own thread at mpc_rate.
+
+    def _start_loop(self, plan, kinematics, start_at):
+        self._loop_stop.clear()
+        self._tracker.start(plan)
+        self._loop = threading.Thread(target=self._run_loop, args=(kinematics, start_at),
+                                      name='planner-mpc', daemon=True)
+        self._loop.start()
+
+    def _stop_loop(self):
+        if self._loop is not None:
+            self._loop_stop.set()
+            self._loop.join(timeout=2.0)
+            self._loop = None
+
+    def _run_loop(self, kinematics, start_at):
+        """Measure, solve a horizon, publish its arm trajectory; until the goal or a stop."""
+        period = 1.0 / self._mpc_rate
+        if self._loop_stop.wait(max(0.0, start_at - time.monotonic())):
+            return
+        tracker = self._tracker
+        in_row, late, cycles, reason = 0, 0, 0, ''
+        started = time.monotonic()
+        next_cycle = started
+        while not self._loop_stop.is_set():
+            now = time.monotonic()
+            tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
+            box = self._box_pose or self._scenario.box.start
+            try:
+                cycle = tracker.cycle(now - started, box, tool)
+            except (InputError, SolveError) as error:
+                cycle, reason = None, f'mpc cycle failed: {error}'
+            cycles += 1
+            elapsed = time.monotonic() - now
+            if cycle is not None and cycle.at_goal:
+                self._hold(kinematics)
+                self._loop_status(True, 'goal reached', 'done', cycles, started, late, '')
+                return
+            published = False
+            if cycle is not None and cycle.ok and elapsed <= period:
+                solution = cycle.solution
+                try:
+                    motion = arm_motion_for_horizon(
+                        kinematics, solution.dt * np.arange(len(solution.pusher_xy)),
+                        solution.pusher_xy, self._joint_positions)
+                    self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
+                        motion.joint_names, motion.times, motion.positions,
+                        motion.velocities)))
+                    published = True
+                except (KinematicsError, InputError) as error:
+                    reason = f'arm cannot reach the horizon: {error}'
+            elif cycle is not None and cycle.ok:
+                late += 1
+                reason = f'solve took {elapsed:.3f} s, over the {period:.3f} s period'
+            elif cycle is not None:
+                reason = cycle.reason
+            in_row = 0 if published else in_row + 1
+            if in_row >= self._mpc_max_failed:
+                self._hold(kinematics)
+                self._loop_status(False, 'failed', 'failed', cycles, started, late,
+                                  f'{in_row} cycles in a row without a trajectory: {reason}')
+                return
+            if cycles % max(1, int(self._mpc_rate)) == 0:
+                self._loop_status(True, 'tracking', 'tracking', cycles, started, late, '',
+                                  cycle)
+            next_cycle += period
+            self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
+
+    def _hold(self, kinematics):
+        """Stop the arm where it is: a one-point trajectory at the current positions."""
+        names = kinematics.config.ik_joints
+        current = np.array([self._joint_positions.get(name, kinematics.home_positions[name])
+                            for name in names])
+        self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
+            names, np.array([0.1]), current[None, :], np.zeros((1, len(names))))))
+
+    def _loop_status(self, ok, message, stage, cycles, started, late, reason, cycle=None):
+        record = self._tracker.record
+        times = record.solve_times_s
+        self._publish_status(
+            ok, message, stage=stage, execution=self._execution,
+            loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
+            solve_p50_s=percentile(times, 50), solve_p95_s=percentile(times, 95),
+            late_cycles=late, failed_cycles=record.failed_cycles,
+            replan_events=len(record.events),
+            events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}): {e.replan}'
+                             for e in record.events),
+            tracking_error_m=cycle.tracking_error_m if cycle is not None else
+            record.max_tracking_error_m,
+            failure_reason=reason)
 
     def _wait_for_kinematics(self):
         with self._kinematics_ready:
@@ -260,6 +412,7 @@ class PlannerNode(Node):
 
     def destroy_node(self):
         self._stopping = True
+        self._stop_loop()
         self._worker.join(timeout=2.0)
         return super().destroy_node()
 
