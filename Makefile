@@ -47,7 +47,7 @@ test: $(BUILD_STAMP)
 demo: $(BUILD_STAMP)
 	@test -f scripts/demo.py || { echo 'make demo: scripts/demo.py (the node-graph demo of issue 7) does not exist yet; nothing to run' >&2; exit 1; }
 	$(ENV) && python scripts/demo.py --condition $(CONDITION) --physics $(PHYSICS) \
-		$(if $(WORLD),--world $(WORLD))
+		$(if $(WORLD),--world $(WORLD)) $(if $(EXECUTION),--execution $(EXECUTION))
 
 # bench/machine.py is the scripts' shared module, not a benchmark.
 BENCH_SCRIPTS := joy nav push sim check_speed graph world

@@ -11,9 +11,12 @@ graph ran but the push did not get there (or a stage failed or timed out), 2 for
 
     python scripts/demo.py --condition C4 [--scenario FILE] [--session BAG] [--out DIR]
                            [--world FILE] [--physics model|mujoco]
+                           [--execution open_loop|mpc]
 
 ``--world`` and ``--physics`` go to nextage_sim (docs/world.md): the cell then differs from
 the planner's scenario; the verdict is on the true box (/task/status), never on /box/pose.
+``--execution mpc`` makes the planner track its plan in its receding-horizon loop
+(docs/closed-loop.md); the summary then adds the loop's figures.
 """
 
 import argparse
@@ -102,7 +105,8 @@ class ProcessGroup:
         return '\n'.join(f'    {line}' for line in text[-lines:])
 
 
-def graph_commands(condition, scenario, solver, demonstration_dir, sim_overrides=()):
+def graph_commands(condition, scenario, solver, demonstration_dir, sim_overrides=(),
+                   planner_overrides=()):
     """The three long-running nodes in start order, with the demo's overrides."""
     shared = (('scenario', scenario),)
     return {
@@ -115,7 +119,8 @@ def graph_commands(condition, scenario, solver, demonstration_dir, sim_overrides
         'planner': NodeCommand('shared_autonomy_planner', 'planner',
                                CONFIG_DIR / 'planner.yaml',
                                shared + (('condition', condition),)
-                               + ((('solver', solver),) if solver else ())),
+                               + ((('solver', solver),) if solver else ())
+                               + tuple(planner_overrides)),
     }
 
 
@@ -161,6 +166,8 @@ def parse_arguments(argv):
                              "scenario's world)")
     parser.add_argument('--physics', default='model', choices=('model', 'mujoco'),
                         help="nextage_sim's box physics (default model)")
+    parser.add_argument('--execution', default='open_loop', choices=('open_loop', 'mpc'),
+                        help="the planner's execution (default open_loop)")
     return parser.parse_args(argv)
 
 
@@ -270,7 +277,8 @@ def _drive(group, watcher, condition, scenario, session, arguments, env, outcome
     sim_overrides = (('physics', arguments.physics),) + (
         (('world', str(arguments.world.resolve())),) if arguments.world else ())
     commands = graph_commands(condition, str(arguments.scenario.resolve()), arguments.solver,
-                              str(arguments.out / 'demonstrations'), sim_overrides)
+                              str(arguments.out / 'demonstrations'), sim_overrides,
+                              (('execution', arguments.execution),))
     for name, command in commands.items():
         group.start(name, command, env)
     print(f'demo: started {", ".join(commands)}; waiting for the graph to connect')
@@ -369,6 +377,15 @@ def _print_summary(outcome, out_dir):
         ('total time (s)', f'{outcome.total_time_s:.1f}'),
         ('executed push (PNG)', out_dir / 'executed_push.png'),
     ]
+    status = outcome.planner_status or {}
+    if status.get('execution') == 'mpc':
+        rows[1:1] = [('execution', 'mpc'),
+                     ('loop rate (Hz)', status.get('loop_rate_hz', '')),
+                     ('mpc solve p50 / p95 (s)',
+                      f"{status.get('solve_p50_s', '')} / {status.get('solve_p95_s', '')}"),
+                     ('late / failed cycles',
+                      f"{status.get('late_cycles', '')} / {status.get('failed_cycles', '')}"),
+                     ('re-plan events', status.get('events', '') or 'none')]
     if outcome.failure:
         rows.append(('failure', outcome.failure))
     width = max(len(name) for name, _ in rows)

@@ -276,7 +276,10 @@ class PlannerNode(Node):
         latency = time.monotonic() - received
         if self._execution == 'mpc':
             self._start_loop(plan, kinematics, time.monotonic() + arm_motion.push_start_s)
-        self._publish_status(True, 'trajectory published', plan.stats, stage='done',
+        # in mpc the push is done when the loop says so; this is its approach
+        self._publish_status(True, 'trajectory published', plan.stats,
+                             stage='tracking' if self._execution == 'mpc' else 'done',
+                             execution=self._execution,
                              arm_duration_s=float(arm_motion.times[-1]),
                              push_start_s=arm_motion.push_start_s,
                              ik_max_error_m=arm_motion.max_position_error_m,

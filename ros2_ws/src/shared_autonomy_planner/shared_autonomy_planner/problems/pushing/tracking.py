@@ -126,12 +126,14 @@ class PushTracker:
     def progress(self):
         return self._progress
 
-    def start(self, plan):
-        """Track ``plan`` (a successful ``PushPlan``) from its first knot."""
+    def start(self, plan, progress=0.0):
+        """Track ``plan`` (a successful ``PushPlan``) from knot ``progress`` (fractional)."""
         if plan.knots < 1 or len(plan.box_pose) != plan.knots + 1:
             raise InputError('tracking needs a plan with knots')
+        if not 0.0 <= progress <= plan.knots:
+            raise InputError(f'progress must be in [0, {plan.knots}] knots, got {progress}')
         self._reference = plan
-        self._progress = 0.0
+        self._progress = float(progress)
         self._previous = None
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
