@@ -42,6 +42,7 @@ from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
 MPC_SOLVERS = ('fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _NX, _NU = 5, 4
+_INACTIVE = 100.0                    # bound of an inactive row (m, m^2, m/s, model force)
 
 
 @dataclass(frozen=True)
@@ -360,7 +361,10 @@ class PushMpc:
         if n > 1:
             bounds.update({'gap_start': (gap_lower[1:], gap_upper[1:]),
                            'coordinate_start': (-np.inf, widths[1:])})
-        return bounds
+        # an inactive row gets a finite bound far outside its range instead of an infinite
+        # one: fatrop converged far more often and faster so (bench/closed_loop.py)
+        return {name: (np.maximum(low, -_INACTIVE), np.minimum(high, _INACTIVE))
+                for name, (low, high) in bounds.items()}
 
     def _guess(self, measured, reference, warm):
         n = self.settings.intervals
