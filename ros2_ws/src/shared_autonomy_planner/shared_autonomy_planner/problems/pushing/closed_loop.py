@@ -16,6 +16,7 @@ import numpy as np
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.physics import push_step, PushParams
+from shared_autonomy_planner.problems.pushing.tracking import TrackerRecord
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,7 @@ def run_closed_loop(world, tracker, plan, rate_hz=25.0, step_s=0.01, time_limit_
     period = 1.0 / rate_hz
     limit = time_limit_s if time_limit_s is not None else 2.0 * float(plan.times[-1]) + 5.0
     tracker.start(plan)
+    tracker.record = TrackerRecord()   # the figures of this run only
     path_times, path_xy = None, None
     failed_in_row, late = 0, 0
     failure = ''
