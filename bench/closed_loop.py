@@ -34,7 +34,7 @@ from pusher_sim.world_grid import robustness_worlds  # noqa: E402
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.heuristics.joystick import (  # noqa: E402
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing.closed_loop import (  # noqa: E402
     Kick,
@@ -108,7 +108,7 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     for session in options.sessions:
         demonstration = demonstration_from_joy_samples(
-            read_joy_session(REPO / 'data' / 'sessions' / session), scenario)
+            read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
         for name in options.conditions:
             plan = plan_push(scenario, demonstration, condition_from_name(name))
             print(f'plan {session} {name}: ok={plan.success}', flush=True)
@@ -117,9 +117,9 @@ def main(argv=None):
             tracker = PushTracker(scenario)
             for grid_world in grid:
                 spec, left_out = world_spec(grid_world.world, scenario)
-                opened = run_open_loop(PushWorld(scenario, spec), plan)
+                opened = run_open_loop(PushWorld(scenario, spec), plan.trajectory)
                 tick = time.perf_counter()
-                closed = run_closed_loop(PushWorld(scenario, spec), tracker, plan,
+                closed = run_closed_loop(PushWorld(scenario, spec), tracker, plan.trajectory,
                                          rate_hz=options.rate)
                 wall = time.perf_counter() - tick
                 row = {'session': session, 'condition': name, 'world': grid_world.name,
@@ -148,8 +148,9 @@ def main(argv=None):
             for _ in range(options.solve_samples):
                 index = int(rng.integers(0, plan.knots - 2))
                 offset = rng.normal(0.0, [0.003, 0.003, 0.02])
-                samples.append((plan, float(index), plan.box_pose[index] + offset,
-                                plan.pusher_xy[index]))
+                trajectory = plan.trajectory
+                samples.append((trajectory, float(index), trajectory.box_pose[index] + offset,
+                                trajectory.pusher_xy[index]))
     solves = solve_times(scenario, samples[:options.solve_samples])
     opened = sum(row['open_reached'] for row in rows)
     closed = sum(row['mpc_reached'] for row in rows)

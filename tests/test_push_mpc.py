@@ -1,12 +1,9 @@
 """Closed-loop pushing: the receding-horizon problem, the tracker and the ROS-free loop."""
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.heuristics.demonstration import MODE_NONE, MODE_STICK
 from shared_autonomy_planner.problems.pushing.closed_loop import (
     Kick,
     PushWorld,
@@ -24,6 +21,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import PushTracker
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 # a straight push of the -x face: approach over two intervals, then push 7 cm
 STRAIGHT = {
@@ -34,25 +32,8 @@ STRAIGHT = {
     'goal': {'pose': [0.47, 0.0, 0.0], 'tolerance': {'position': 0.01, 'yaw': 0.1}},
     'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
     'obstacles': [{'center': [0.45, 0.12], 'radius': 0.02}],
-    'horizon': {'knots': 16, 'duration': 3.2},
+    'horizon': {'intervals': 16, 'duration': 3.2},
 }
-
-
-@dataclass(frozen=True)
-class _Reference:
-    """The arrays of a plan that the tracker reads."""
-
-    times: np.ndarray
-    box_pose: np.ndarray
-    pusher_xy: np.ndarray
-    pusher_velocity: np.ndarray
-    face: np.ndarray
-    mode: np.ndarray
-    knots: int
-
-    @property
-    def dt(self):
-        return float(self.times[1] - self.times[0])
 
 
 @pytest.fixture(scope='module')
@@ -64,18 +45,18 @@ def scenario():
 def reference(scenario):
     """The model's own straight push, integrated with push_step (a consistent plan)."""
     params = PushParams.from_scenario(scenario)
-    knots, dt = scenario.horizon.knots, scenario.horizon.dt
+    intervals, dt = scenario.horizon.intervals, scenario.horizon.dt
     box = np.array(scenario.box.start)
     pusher = np.array(scenario.pusher.start)
     contact_x = box[0] - params.half_size[0] - params.pusher_radius - 0.0009
     boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
-    for k in range(knots):
+    for k in range(intervals):
         if k < 2:
             velocity = np.array([(contact_x - scenario.pusher.start[0]) / (2 * dt), 0.0])
-            face, mode = -1, MODE_NONE
+            face, mode = NO_FACE, ContactMode.NONE
         else:
-            velocity = np.array([0.07 / ((knots - 2) * dt), 0.0])
-            face, mode = 2, MODE_STICK
+            velocity = np.array([0.07 / ((intervals - 2) * dt), 0.0])
+            face, mode = 2, ContactMode.STICK
         for _ in range(20):
             step = push_step(box, pusher, velocity, dt / 20, params)
             box, pusher = step.box_pose, step.pusher_xy
@@ -84,11 +65,9 @@ def reference(scenario):
         velocities.append(velocity)
         faces.append(face)
         modes.append(mode)
-    return _Reference(times=dt * np.arange(knots + 1), box_pose=np.array(boxes),
-                      pusher_xy=np.array(pushers),
-                      pusher_velocity=np.vstack([velocities, np.zeros((1, 2))]),
-                      face=np.array(faces + [-1]), mode=np.array(modes + [MODE_NONE]),
-                      knots=knots)
+    return PushTrajectory.from_intervals(dt * np.arange(intervals + 1), np.array(pushers),
+                                         np.array(boxes), np.array(velocities),
+                                         np.array(faces), np.array(modes, dtype=int))
 
 
 def test_face_as_input_functions_equal_the_fixed_face_ones():

@@ -12,8 +12,11 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/urdf', glob('urdf/*.urdf')),
+        # The node's parameter file; the repository's config/ links to it.
+        ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml'))),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='Shared autonomy TO maintainers',
     maintainer_email='maintainers@shared-autonomy-to.invalid',

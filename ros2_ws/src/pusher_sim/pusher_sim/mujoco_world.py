@@ -32,6 +32,7 @@ import numpy as np
 
 from pusher_sim.box_world import BoxStep, BoxWorld
 from shared_autonomy_planner.problems.pushing.physics import face_gaps
+from shared_autonomy_planner.trajectories import ContactMode
 
 FOOT_GRID = 4                   # feet per side of the box base
 FOOT_RADIUS_M = 0.002
@@ -182,7 +183,7 @@ class MujocoBoxWorld(BoxWorld):
         self.box_pose = self._planar_pose()
         twist = np.array([self.data.qvel[0], self.data.qvel[1], self._yaw_rate()])
         face, mode = (self._contact_face_and_mode(tool_xyz, velocity, twist) if touched
-                      else (None, 'none'))
+                      else (None, ContactMode.NONE))
         overlap = self.tool_overlap(tool_xyz) if tool_xyz[2] <= self.scenario.box.height \
             else 0.0
         return BoxStep(box_pose=self.box_pose.copy(), box_twist=twist,
@@ -251,5 +252,5 @@ class MujocoBoxWorld(BoxWorld):
         slip = float(np.dot(relative, tangents[face]))
         speed = float(np.linalg.norm(velocity))
         if abs(slip) <= STICK_SLIP_SHARE * speed or speed == 0.0:
-            return face, 'stick'
-        return face, 'slide_pos' if slip > 0.0 else 'slide_neg'
+            return face, ContactMode.STICK
+        return face, ContactMode.SLIDE_POS if slip > 0.0 else ContactMode.SLIDE_NEG

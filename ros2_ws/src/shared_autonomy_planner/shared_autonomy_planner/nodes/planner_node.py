@@ -27,7 +27,6 @@ from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
     diagnostic_status,
     EVENT_QOS,
     joint_trajectory_lists,
@@ -36,8 +35,9 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     stamp_text,
 )
+from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -49,20 +49,15 @@ from shared_autonomy_planner.push_execution import (
     arm_motion_for_horizon,
     arm_motion_for_push,
     ArmMotionSettings,
-    demonstration_from_push_motion,
     kinematics_for_arm,
 )
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import KinematicsError
-from shared_autonomy_planner.trajectories import (
-    arm_joint_trajectory,
-    push_motion_from_joint_trajectory,
-    push_motion_of,
-    virtual_joint_trajectory,
-)
+from shared_autonomy_planner.trajectories import arm_joint_trajectory, PushTrajectory
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
@@ -73,7 +68,8 @@ PARAMETERS = {
     'state_weight': (ProblemSettings.state_weight, 'xi_x of the regulariser (1/(m^2 s))'),
     'reference_control_weight': (ProblemSettings.reference_control_weight,
                                  'xi_u of the regulariser (s/m^2)'),
-    'robot_config': ('config/robot.yaml', 'robot file: tool, IK joints and home per arm'),
+    'robot_config': ('package://shared_autonomy_planner/config/robot.yaml',
+                     'robot file: tool, IK joints and home per arm'),
     'arm': ('right', 'arm that pushes (a key of arms in robot_config)'),
     'table_xyz': ([0.0, 0.0, 0.0], 'table frame origin in WAIST (m)'),
     'table_yaw': (0.0, 'table frame yaw in WAIST (rad)'),
@@ -81,7 +77,8 @@ PARAMETERS = {
     'approach_time_s': (1.0, 'time to descend onto the table, and to rise after the push'),
     'travel_speed_fraction': (0.3, 'fraction of joint velocity limits for free moves'),
     'velocity_limit_fraction': (0.9, 'joint speeds stay below this fraction of the limits'),
-    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description'),
+    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description '
+                                           '(s; inf: without limit)'),
     'status_period_s': (1.0, 'period at which the last status is repeated'),
     'execution': ('open_loop', 'open_loop: publish the whole plan; mpc: track it in a '
                                'receding-horizon loop from /box/pose'),
@@ -105,6 +102,8 @@ class PlannerNode(Node):
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
         self._settings = _push_settings(parameters)
+        solver_name(self._condition, self._solver or None, self._settings)  # refuse it now
+        self._planner = PushPlanner(self._settings)   # keeps its built problems
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
                                            tuple(parameters['table_xyz']),
@@ -166,7 +165,7 @@ class PlannerNode(Node):
     def _on_demonstration(self, message):
         received = time.monotonic()
         try:
-            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'dropped demonstration: {error}')
             return
@@ -226,16 +225,18 @@ class PlannerNode(Node):
             except queue.Empty:
                 continue
             self._demonstration_stamp = stamp
-            self._plan_and_publish(motion, received)
+            try:
+                self._plan_and_publish(motion, received)
+            except Exception as error:  # noqa: BLE001 - the worker must outlive any solve
+                self._fail(f'planning raised {type(error).__name__}: {error}', None)
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
         self._stop_loop()
         try:
-            demonstration = demonstration_from_push_motion(motion)
-            plan = plan_push(self._scenario_now(), demonstration, self._condition,
-                             solver=self._solver or None, settings=self._settings)
+            plan = self._planner.plan(self._scenario_now(), motion.starting_at_zero(),
+                                      self._condition, solver=self._solver or None)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
@@ -244,9 +245,8 @@ class PlannerNode(Node):
         if not plan.success:
             self._fail(plan.failure_reason or 'plan did not pass the check', plan.stats)
             return
-        plan_motion = push_motion_of(plan)
         self._plan_publisher.publish(joint_trajectory_message(
-            virtual_joint_trajectory(plan_motion), frame_id='table'))
+            plan.trajectory.to_joint_trajectory(), frame_id='table'))
         kinematics = self._wait_for_kinematics()
         if kinematics is None:
             self._fail('no /robot_description received: cannot map the plan to the arm',
@@ -254,7 +254,7 @@ class PlannerNode(Node):
             return
         arm_started = time.monotonic()
         try:
-            arm_motion = arm_motion_for_push(kinematics, plan_motion, self._joint_positions,
+            arm_motion = arm_motion_for_push(kinematics, plan.trajectory, self._joint_positions,
                                              self._motion_settings)
         except KinematicsError as error:
             self._fail(f'arm cannot reach the plan: {error}', plan.stats)
@@ -296,7 +296,7 @@ class PlannerNode(Node):
 
     def _start_loop(self, plan, kinematics, start_at):
         self._loop_stop.clear()
-        self._tracker.start(plan)
+        self._tracker.start(plan.trajectory)
         self._loop = threading.Thread(target=self._run_loop, args=(kinematics, start_at),
                                       name='planner-mpc', daemon=True)
         self._loop.start()
@@ -385,8 +385,9 @@ class PlannerNode(Node):
 
     def _wait_for_kinematics(self):
         with self._kinematics_ready:
+            timeout = self._description_timeout
             self._kinematics_ready.wait_for(lambda: self._kinematics is not None,
-                                            timeout=self._description_timeout)
+                                            timeout=timeout if math.isfinite(timeout) else None)
             return self._kinematics
 
     def _fail(self, reason, stats):

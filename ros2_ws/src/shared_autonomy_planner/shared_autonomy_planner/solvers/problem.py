@@ -54,13 +54,15 @@ class SolverChoice:
     ``warm_start`` argument of ``solve``) to options merged over them; the profile
     ``'cold'`` needs no entry. ``ordering`` is ``'declaration'`` or ``'stagewise'``
     (fatrop needs ``'stagewise'``; ``None`` picks it for fatrop and declaration order for
-    the rest).
+    the rest). ``objective_scale`` multiplies the objective the plugin sees (for plugins
+    without a scaling option of their own, e.g. fatrop); costs are reported unscaled.
     """
 
     plugin: str = 'ipopt'
     options: Mapping = field(default_factory=dict)
     starts: Mapping = field(default_factory=dict)
     ordering: str | None = None
+    objective_scale: float = 1.0
 
     def resolved_ordering(self) -> str:
         """The ordering this choice builds with."""
@@ -363,6 +365,17 @@ def _stagewise_layout(builder) -> _Layout:
                    row_blocks)
 
 
+# plugin -> its own wall-clock limit option (others are limited by the caller's process)
+_WALL_TIME_OPTIONS = {'ipopt': 'max_wall_time', 'bonmin': 'time_limit'}
+
+
+def _wall_time_options(plugin: str, time_limit_s: float) -> dict:
+    """Plugin options that make the solver stop itself after ``time_limit_s`` (0: none)."""
+    if not time_limit_s or plugin not in _WALL_TIME_OPTIONS:
+        return {}
+    return {plugin: {_WALL_TIME_OPTIONS[plugin]: float(time_limit_s)}}
+
+
 def _merged(base: Mapping, extra: Mapping) -> dict:
     """Nested dict merge: ``extra`` over ``base``."""
     merged = {key: dict(value) if isinstance(value, Mapping) else value
@@ -414,9 +427,11 @@ class BuiltProblem:
         self._x = ca.vertcat(*[b.symbol for b in layout.blocks])
         self._p = ca.vertcat(*[ca.vec(symbol) for symbol in self._parameters.values()]) \
             if self._parameters else ca.SX(0, 1)
-        self._nlp = {'x': self._x, 'p': self._p, 'f': layout.objective,
+        objective = layout.objective if choice.objective_scale == 1.0 \
+            else choice.objective_scale * layout.objective
+        self._nlp = {'x': self._x, 'p': self._p, 'f': objective,
                      'g': ca.vertcat(*layout.rows) if layout.rows else ca.SX(0, 1)}
-        self._solvers: dict[str, ca.Function] = {}
+        self._solvers: dict[tuple[str, float], ca.Function] = {}
         self._row_groups: dict[str, list[tuple[int, slice]]] = {}
         offset = 0
         for name, stage, count in layout.row_blocks:
@@ -445,18 +460,20 @@ class BuiltProblem:
             raise ProblemError(f'{self.name}: unknown variable {name!r}; known: '
                                f'{", ".join(self._sizes)}')
 
-    def _solver(self, start: str) -> ca.Function:
-        if start not in self._solvers:
+    def _solver(self, start: str, time_limit_s: float = 0.0) -> ca.Function:
+        key = (start, time_limit_s)
+        if key not in self._solvers:
             if start != 'cold' and start not in self.choice.starts:
                 raise ProblemError(f'{self.name}: unknown start profile {start!r}; known: '
                                    f'{", ".join(["cold", *self.choice.starts])}')
             options = _merged(self.choice.options, self.choice.starts.get(start, {}))
             options = _merged(options, self._layout.structure)
+            options = _merged(options, _wall_time_options(self.choice.plugin, time_limit_s))
             if any(self._discrete):
                 options['discrete'] = self._discrete
-            self._solvers[start] = ca.nlpsol(f'{self.name}_{start}', self.choice.plugin,
-                                             self._nlp, options)
-        return self._solvers[start]
+            self._solvers[key] = ca.nlpsol(f'{self.name}_{start}', self.choice.plugin,
+                                           self._nlp, options)
+        return self._solvers[key]
 
     # --- values in and out ------------------------------------------------------------
 
@@ -535,6 +552,20 @@ class BuiltProblem:
         """The declared lower and upper bounds by name."""
         return self.unflat(self._lower), self.unflat(self._upper)
 
+    def bound_vectors(self, bounds: Mapping | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Flat lower and upper bounds: the declared ones with ``bounds`` (``{name:
+        (lower, upper)}``, broadcast to the variable's shape) in their place."""
+        lower, upper = self._lower.copy(), self._upper.copy()
+        for name, (low, high) in (bounds or {}).items():
+            indices = self.indices(name)
+            lower[indices] = np.broadcast_to(np.asarray(low, float), indices.shape)
+            upper[indices] = np.broadcast_to(np.asarray(high, float), indices.shape)
+        return lower, upper
+
+    def clipped(self, values: Mapping, bounds: Mapping | None = None) -> dict[str, np.ndarray]:
+        """Every variable by name, ``values`` (left-out ones 0) moved inside the bounds."""
+        return self.unflat(np.clip(self.flat(values), *self.bound_vectors(bounds)))
+
     def evaluator(self, expression) -> Callable[[Mapping], np.ndarray]:
         """A function of variables by name (as ``flat`` takes them) returning
         ``expression`` (which may read variables only) as a flat array."""
@@ -545,7 +576,8 @@ class BuiltProblem:
 
     def solve(self, parameters: Mapping, seed: Mapping, *, warm_start: str = 'cold',
               multipliers: Multipliers | None = None, bounds: Mapping | None = None,
-              clip_seed: bool = False, constraint_bounds: Mapping | None = None) -> Solution:
+              clip_seed: bool = False, constraint_bounds: Mapping | None = None,
+              time_limit_s: float = 0.0) -> Solution:
         """Solve once from ``seed`` with ``parameters``.
 
         ``parameters``: every declared parameter by name. ``seed``: variables by name
@@ -557,14 +589,12 @@ class BuiltProblem:
         ``constraint_bounds``: ``{name: (lower, upper)}`` replacing a constraint group's
         declared bounds (over its rows in stage order, ``constraint_indices``); a row
         declared as an inequality stays one for a stage-wise solver, whatever its bounds.
+        ``time_limit_s`` (0: none): the solver's own wall-clock limit, where the plugin
+        has one (IPOPT ``max_wall_time``, bonmin ``time_limit``); one solver is built per
+        start profile and limit.
         """
         p = self.parameter_vector(parameters)
-        lower, upper = self._lower.copy(), self._upper.copy()
-        for name, (low, high) in (bounds or {}).items():
-            self._check_variable(name)
-            indices = self.indices(name)
-            lower[indices] = np.broadcast_to(np.asarray(low, float), indices.shape)
-            upper[indices] = np.broadcast_to(np.asarray(high, float), indices.shape)
+        lower, upper = self.bound_vectors(bounds)
         x0 = self.flat(seed)
         if clip_seed:
             x0 = np.clip(x0, lower, upper)
@@ -581,12 +611,12 @@ class BuiltProblem:
             if multipliers.layout_id != id(self):
                 raise ProblemError(f'{self.name}: multipliers of another problem')
             arguments.update(lam_x0=multipliers.variables, lam_g0=multipliers.constraints)
-        solver = self._solver(warm_start)
+        solver = self._solver(warm_start, float(time_limit_s))
         started = time.perf_counter()
         result = solver(**arguments)
         elapsed = time.perf_counter() - started
         stats = stats_from_casadi(self.choice.plugin, readable_status(solver.stats()),
-                                  float(result['f']), elapsed)
+                                  float(result['f']) / self.choice.objective_scale, elapsed)
         flat = np.array(result['x']).ravel()
         return Solution(values=self.unflat(flat),
                         stages={name: tuple(s) for name, s in self._stages.items()},

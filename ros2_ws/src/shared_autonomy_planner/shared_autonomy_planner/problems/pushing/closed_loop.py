@@ -118,7 +118,8 @@ class RunResult:
 
 
 def run_open_loop(world, plan, step_s=0.01, settle_s=0.5):
-    """The plan's pusher path on the plan's clock, then ``settle_s`` at its end."""
+    """The pusher path of ``plan`` (a ``PushTrajectory``) on its clock, then ``settle_s``
+    at its end."""
     times, path = plan.times, plan.pusher_xy
     end = float(times[-1]) + settle_s
     while world.time_s < end - 1e-9:
@@ -132,7 +133,8 @@ def run_open_loop(world, plan, step_s=0.01, settle_s=0.5):
 
 def run_closed_loop(world, tracker, plan, rate_hz=25.0, step_s=0.01, time_limit_s=None,
                     max_failed_in_row=5, count_solve_time=False):
-    """Track ``plan`` with ``tracker`` (a ``PushTracker``) at ``rate_hz`` in ``world``.
+    """Track ``plan`` (a ``PushTrajectory``) with ``tracker`` (a ``PushTracker``) at
+    ``rate_hz`` in ``world``.
 
     Between cycles the pusher follows the last horizon's path from the time it was
     measured; a failed cycle keeps the previous path (it covers the horizon ahead);

@@ -33,11 +33,11 @@ import casadi as ca
 import numpy as np
 
 from shared_autonomy_planner.errors import InputError, SolveError
-from shared_autonomy_planner.heuristics.demonstration import MODE_SLIDE_NEG, MODE_SLIDE_POS
 from shared_autonomy_planner.problems.pushing.model import PushModel
 from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
 from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
+from shared_autonomy_planner.trajectories import ContactMode
 
 MPC_SOLVERS = ('fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
@@ -300,8 +300,9 @@ class PushMpc:
         depths = np.array([self.params.face_depth(face) if face >= 0 else 0.0
                            for face in faces])
         contact = (faces >= 0).astype(float)
-        slide = np.where(np.asarray(schedule.mode) == MODE_SLIDE_POS, 1.0,
-                         np.where(np.asarray(schedule.mode) == MODE_SLIDE_NEG, -1.0, 0.0))
+        modes = np.asarray(schedule.mode)
+        slide = np.where(modes == ContactMode.SLIDE_POS, 1.0,
+                         np.where(modes == ContactMode.SLIDE_NEG, -1.0, 0.0))
         slide = slide * contact
         centers, radii = self._walls(reference)
         return {'dt': reference.dt, 'v_max': self.scenario.pusher.max_speed,
@@ -334,14 +335,14 @@ class PushMpc:
         settings, n = self.settings, self.settings.intervals
         faces, modes = np.asarray(schedule.face), np.asarray(schedule.mode)
         contact = faces >= 0
-        sliding = np.isin(modes, (MODE_SLIDE_POS, MODE_SLIDE_NEG))
+        sliding = np.isin(modes, (ContactMode.SLIDE_POS, ContactMode.SLIDE_NEG))
         free = (np.full(n, -np.inf), np.full(n, np.inf))
         cone_lower = np.where(contact & ~sliding, 0.0, -np.inf)
         slip_lower, slip_upper = free[0].copy(), free[1].copy()
         for j in np.flatnonzero(contact):
-            if modes[j] == MODE_SLIDE_POS:
+            if modes[j] == ContactMode.SLIDE_POS:
                 slip_lower[j] = 0.0
-            elif modes[j] == MODE_SLIDE_NEG:
+            elif modes[j] == ContactMode.SLIDE_NEG:
                 slip_upper[j] = 0.0
             else:
                 slip_lower[j], slip_upper[j] = -settings.stick_slip, settings.stick_slip
@@ -382,8 +383,8 @@ class PushMpc:
         states, controls = solution['x'], solution['u']
         mu = self.params.mu_p
         modes = np.asarray(schedule.mode)
-        slide = np.where(modes == MODE_SLIDE_POS, 1.0, np.where(modes == MODE_SLIDE_NEG,
-                                                                -1.0, 0.0))
+        slide = np.where(modes == ContactMode.SLIDE_POS, 1.0,
+                         np.where(modes == ContactMode.SLIDE_NEG, -1.0, 0.0))
         f_t = slide * mu * controls[:, 2] + (1.0 - np.abs(slide)) * controls[:, 3]
         forces = np.column_stack([controls[:, 2], f_t])
         forces[np.asarray(schedule.face) < 0] = 0.0

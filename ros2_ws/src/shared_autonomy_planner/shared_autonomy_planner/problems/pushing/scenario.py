@@ -14,6 +14,9 @@ import numpy as np
 from shared_autonomy_planner.errors import ScenarioError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
 
+MAX_INTERVALS = 1000  # horizon.intervals: far above the 25 Hz x 10 s of a push, far below memory
+MAX_CIRCLES = 2000    # obstacles plus wall circles: each is a constraint at every knot
+
 
 @dataclass(frozen=True)
 class Box:
@@ -66,12 +69,24 @@ class Workspace:
 
 @dataclass(frozen=True)
 class Horizon:
-    knots: int           # number of control intervals K (K + 1 state knots)
+    """The time grid: ``intervals`` control intervals K over ``duration``.
+
+    A knot is a grid point, start and end included (the meaning navigation uses too):
+    ``knots`` = K + 1 and ``dt`` = duration / K.
+    """
+
+    intervals: int       # number of control intervals K
     duration: float      # s
 
     @property
-    def dt(self):
-        return self.duration / self.knots
+    def knots(self) -> int:
+        """Grid points, start and end included: K + 1."""
+        return self.intervals + 1
+
+    @property
+    def dt(self) -> float:
+        """Time step of one interval, s."""
+        return self.duration / self.intervals
 
 
 @dataclass(frozen=True)
@@ -93,7 +108,7 @@ class PushScenario:
     operator: Operator
     source: Path | None          # the file it was read from, if any
 
-    def obstacle_arrays(self):
+    def obstacle_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres (M, 2) and radii (M,) of every wall circle."""
         if not self.obstacles:
             return np.zeros((0, 2)), np.zeros(0)
@@ -102,7 +117,7 @@ class PushScenario:
         return centers, radii
 
 
-def load_push_scenario(path_or_mapping, base_dir=None):
+def load_push_scenario(path_or_mapping, base_dir=None) -> 'PushScenario':
     """Read and validate a pushing scenario from a YAML path or an already-parsed mapping.
 
     Relative operator paths resolve against ``base_dir`` (default: the scenario file's
@@ -168,12 +183,21 @@ def _parse(document, base_dir, source):
     obstacles = _obstacles(document)
     horizon_doc = document.get('horizon', {}) or {}
     if not isinstance(horizon_doc, dict):
-        raise ScenarioError('horizon must be a mapping {knots, duration}')
-    knots = horizon_doc.get('knots', 60)
-    if isinstance(knots, bool) or not isinstance(knots, int) or knots < 2:
-        raise ScenarioError(f'horizon.knots must be an integer >= 2, got {knots!r}')
-    horizon = Horizon(knots=knots, duration=_number(horizon_doc.get('duration', 6.0),
-                                                    'horizon.duration', positive=True))
+        raise ScenarioError('horizon must be a mapping {intervals, duration}')
+    if 'knots' in horizon_doc:
+        raise ScenarioError(f'horizon.knots: pushing scenarios give horizon.intervals (control '
+                            f'intervals K; knots now mean the K + 1 grid points): write '
+                            f'intervals: {horizon_doc["knots"]!r} for the old knots: '
+                            f'{horizon_doc["knots"]!r}')
+    intervals = horizon_doc.get('intervals', 60)
+    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 2:
+        raise ScenarioError(f'horizon.intervals must be an integer >= 2, got {intervals!r}')
+    if intervals > MAX_INTERVALS:
+        raise ScenarioError(f'horizon.intervals {intervals} is above the limit of '
+                            f'{MAX_INTERVALS}')
+    horizon = Horizon(intervals=intervals,
+                      duration=_number(horizon_doc.get('duration', 6.0), 'horizon.duration',
+                                       positive=True))
     scenario = PushScenario(
         name=str(document.get('name', source.stem if source is not None else 'pushing')),
         box=box, pusher=pusher, friction=friction, goal=goal, workspace=workspace,
@@ -218,12 +242,18 @@ def _obstacles(document):
         circles.append(Circle(
             center=_vector(item, 'center', 2, f'obstacles[{index}].center'),
             radius=_number(item.get('radius'), f'obstacles[{index}].radius', positive=True)))
+        _check_circle_count(len(circles))
     for index, wall in enumerate(document.get('walls', []) or []):
-        circles.extend(_wall_circles(wall, f'walls[{index}]'))
+        circles.extend(_wall_circles(wall, f'walls[{index}]', MAX_CIRCLES - len(circles)))
     return tuple(circles)
 
 
-def _wall_circles(wall, name):
+def _check_circle_count(count, name='obstacles'):
+    if count > MAX_CIRCLES:
+        raise ScenarioError(f'{name} make {count} circles, above the limit of {MAX_CIRCLES}')
+
+
+def _wall_circles(wall, name, room=None):
     """A polyline wall drawn as a chain of equal circles spaced along it (Fig. 4)."""
     if not isinstance(wall, dict):
         raise ScenarioError(f'{name} must be a mapping {{points, radius, spacing}}')
@@ -236,6 +266,11 @@ def _wall_circles(wall, name):
     if spacing > 2.0 * radius:
         raise ScenarioError(f'{name}.spacing {spacing} leaves gaps between circles of '
                             f'radius {radius}')
+    total = 1 + sum(max(1, math.ceil(math.dist(a, b) / spacing))
+                    for a, b in zip(vertices[:-1], vertices[1:], strict=True))
+    if room is not None and total > room:
+        raise ScenarioError(f'{name} makes {total} circles (spacing {spacing:g} m), more than '
+                            f'the {room} left under the limit of {MAX_CIRCLES} circles')
     circles = [Circle(center=vertices[0], radius=radius)]
     for start, end in zip(vertices[:-1], vertices[1:], strict=True):
         length = math.dist(start, end)
@@ -276,7 +311,7 @@ def _resolve(text, base_dir, name):
     return base_dir / path   # may not exist: the loader of the session says so
 
 
-def box_circle_distance(box_pose, half_size, center):
+def box_circle_distance(box_pose, half_size, center) -> float:
     """Signed distance from a point to the box rectangle (negative inside), metres."""
     x, y, yaw = (float(value) for value in box_pose)
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
@@ -288,7 +323,7 @@ def box_circle_distance(box_pose, half_size, center):
     return math.hypot(max(outside_x, 0.0), max(outside_y, 0.0))
 
 
-def box_circle_distances(box_poses, half_size, centers):
+def box_circle_distances(box_poses, half_size, centers) -> np.ndarray:
     """``box_circle_distance`` of every point of ``centers`` (n, 2) to every box of
     ``box_poses`` (K, 3), as a (K, n) array: the same formula on arrays, for many pairs."""
     offset = centers[None, :, :] - box_poses[:, None, :2]
@@ -300,9 +335,23 @@ def box_circle_distances(box_poses, half_size, centers):
                     np.linalg.norm(np.maximum(outside, 0.0), axis=-1))
 
 
+def _box_corners(pose, half):
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [(x + c * dx - s * dy, y + s * dx + c * dy)
+            for dx in (-half[0], half[0]) for dy in (-half[1], half[1])]
+
+
 def _check_geometry(scenario):
     half = scenario.box.half_size
     radius = scenario.pusher.radius
+    for label, pose in (('box.start', scenario.box.start), ('goal.pose', scenario.goal.pose)):
+        corners = _box_corners(pose, half)
+        if not all(scenario.workspace.contains(corner) for corner in corners):
+            raise ScenarioError(
+                f'{label} {list(pose)} with box.size {list(scenario.box.size)} does not fit '
+                f'the workspace {list(scenario.workspace.lower)}..'
+                f'{list(scenario.workspace.upper)}')
     for label, pose in (('box.start', scenario.box.start), ('goal.pose', scenario.goal.pose)):
         for index, circle in enumerate(scenario.obstacles):
             if box_circle_distance(pose, half, circle.center) < circle.radius:

@@ -1,6 +1,6 @@
 """Closed-loop tracking of a planned push: progress, the horizon's schedule, events, re-plans.
 
-``PushTracker`` holds a reference plan (a ``PushPlan``: knots, per-interval face and mode)
+``PushTracker`` holds a reference (a ``PushTrajectory``, e.g. a ``PushPlan.trajectory``)
 and, at every control cycle, from the measured box pose and pusher position:
 
 1. finds the *progress* ``s`` along the reference (a fractional knot index): the
@@ -26,7 +26,6 @@ import numpy as np
 
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError, SolveError
-from shared_autonomy_planner.heuristics.demonstration import Demonstration, MODE_NONE
 from shared_autonomy_planner.problems.pushing.mpc import (
     HorizonReference,
     MpcSettings,
@@ -36,6 +35,7 @@ from shared_autonomy_planner.problems.pushing.mpc import (
 from shared_autonomy_planner.problems.pushing.physics import face_gaps, PushParams
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 
 @dataclass(frozen=True)
@@ -117,6 +117,7 @@ class PushTracker:
         self._progress = 0.0
         self._previous = None          # (solution, time it was solved at)
         self._end = 0
+        self._intervals, self._dt = 0, 0.0
 
     @property
     def reference(self):
@@ -127,18 +128,22 @@ class PushTracker:
         return self._progress
 
     def start(self, plan, progress=0.0):
-        """Track ``plan`` (a successful ``PushPlan``) from knot ``progress`` (fractional)."""
-        if plan.knots < 1 or len(plan.box_pose) != plan.knots + 1:
-            raise InputError('tracking needs a plan with knots')
-        if not 0.0 <= progress <= plan.knots:
-            raise InputError(f'progress must be in [0, {plan.knots}] knots, got {progress}')
+        """Track ``plan`` (a ``PushTrajectory`` on a uniform grid, e.g. a successful
+        ``PushPlan.trajectory``) from knot ``progress`` (fractional)."""
+        if not isinstance(plan, PushTrajectory):
+            raise InputError(f'tracking needs a PushTrajectory, got {type(plan).__name__}')
+        intervals = len(plan.times) - 1
+        if not 0.0 <= progress <= intervals:
+            raise InputError(f'progress must be in [0, {intervals}] knots, got {progress}')
         self._reference = plan
+        self._intervals = intervals
+        self._dt = float(plan.times[1] - plan.times[0])
         self._progress = float(progress)
         self._previous = None
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
-        contacts = np.flatnonzero(np.asarray(plan.face[:plan.knots]) >= 0)
-        self._end = int(contacts[-1]) + 1 if len(contacts) else plan.knots
+        contacts = np.flatnonzero(np.asarray(plan.face[:intervals]) >= 0)
+        self._end = int(contacts[-1]) + 1 if len(contacts) else intervals
 
     def at_goal(self, box_pose):
         """Within ``stop_fraction`` of the goal tolerance, or within the tolerance once the
@@ -216,7 +221,7 @@ class PushTracker:
     def _at(self, positions):
         """Reference boxes and pushers at fractional knot positions (held past the end)."""
         plan = self._reference
-        index = np.arange(plan.knots + 1)
+        index = np.arange(self._intervals + 1)
         at = np.clip(np.asarray(positions, float), 0.0, float(self._end))
         boxes = np.column_stack([np.interp(at, index, plan.box_pose[:, i]) for i in range(3)])
         pushers = np.column_stack([np.interp(at, index, plan.pusher_xy[:, i])
@@ -244,11 +249,12 @@ class PushTracker:
         if face[0] >= 0 and (abs(gaps[face[0]]) > self.tracking.touch_m
                              or abs(coordinates[face[0]])
                              > self.params.face_half_width(face[0])):
-            face[0], mode[0] = -1, MODE_NONE   # not on the face yet: the first interval moves
+            # not on the face yet: the first interval moves
+            face[0], mode[0] = NO_FACE, ContactMode.NONE
         for j in range(1, n):
             if face[j] >= 0 and face[j - 1] >= 0 and face[j] != face[j - 1]:
-                face[j], mode[j] = -1, MODE_NONE
-        return HorizonReference(dt=plan.dt, box_pose=boxes, pusher_xy=pushers,
+                face[j], mode[j] = NO_FACE, ContactMode.NONE
+        return HorizonReference(dt=self._dt, box_pose=boxes, pusher_xy=pushers,
                                 pusher_velocity=velocity, schedule=Schedule(face, mode),
                                 goal=np.array(self.scenario.goal.pose),
                                 goal_share=float(np.clip(positions[-1] - self._end + 1.0,
@@ -293,7 +299,7 @@ class PushTracker:
             self.scenario,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
-            horizon=Horizon(knots=len(remaining.times) - 1,
+            horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
         outcome = 'failed'
         if len(self.record.events) < self.tracking.max_replans:
@@ -304,7 +310,7 @@ class PushTracker:
                 except (InputError, SolveError, RuntimeError):
                     continue   # CasADi raises RuntimeError when an evaluation fails
                 if plan.success:
-                    self.start(plan)
+                    self.start(plan.trajectory)
                     outcome = name
                     break
         event = TrackingEvent(time_s=float(now_s), kind=kind, detail=detail, replan=outcome,
@@ -339,15 +345,14 @@ class PushTracker:
         approach_box = np.tile(box[0], (count, 1))
         boxes = np.vstack([approach_box, box])
         pushers = np.vstack([approach_pusher, pusher])
-        faces = np.concatenate([np.full(count, -1), face])
-        modes = np.concatenate([np.full(count, MODE_NONE), mode])
-        dt = plan.dt
+        faces = np.concatenate([np.full(count, NO_FACE), face])
+        modes = np.concatenate([np.full(count, int(ContactMode.NONE)), mode])
+        dt = self._dt
         times = dt * np.arange(len(boxes))
         velocity = np.zeros_like(pushers)
         velocity[:-1] = np.diff(pushers, axis=0) / dt
-        return Demonstration(times=times, pusher_xy=pushers, box_pose=boxes,
-                             pusher_velocity=velocity, in_contact=faces >= 0, face=faces,
-                             mode=modes)
+        return PushTrajectory(times=times, pusher_xy=pushers, box_pose=boxes,
+                              pusher_velocity=velocity, face=faces, mode=modes)
 
 
 def percentile(values, q):
