@@ -41,7 +41,7 @@ from pusher_sim.world_grid import PHYSICS_BACKENDS, robustness_worlds
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
-    read_joy_session,
+    read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -81,7 +81,7 @@ def make_plans(scenario, kinematics, sessions, conditions):
     plans = {}
     for session in sessions:
         demonstration = demonstration_from_joy_samples(
-            read_joy_session(REPO / 'data' / 'sessions' / session), scenario)
+            read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
         for name in conditions:
             plan = plan_push(scenario, demonstration, condition_from_name(name))
             key = f'{session} {name}'

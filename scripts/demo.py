@@ -12,9 +12,12 @@ graph ran but the push did not get there (or a stage failed or timed out), 2 for
 
     python scripts/demo.py --condition C4 [--scenario FILE] [--session BAG] [--out DIR]
                            [--world FILE] [--physics model|mujoco]
+                           [--execution open_loop|mpc]
 
 ``--world`` and ``--physics`` go to nextage_sim (docs/world.md): the cell then differs from
 the planner's scenario; the verdict is on the true box (/task/status), never on /box/pose.
+``--execution mpc`` makes the planner track its plan in its receding-horizon loop
+(docs/closed-loop.md); the summary then adds the loop's figures.
 """
 
 import argparse
@@ -33,6 +36,7 @@ CONFIG_DIR = REPO_ROOT / 'config'
 DEFAULT_SCENARIO = CONFIG_DIR / 'scenarios' / 'fig4_channel.yaml'
 DEFAULT_OUT = REPO_ROOT / 'out' / 'demo'
 
+
 def parse_arguments(argv):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--condition', default='C4', help='C1..C5 (default C4)')
@@ -50,6 +54,8 @@ def parse_arguments(argv):
                              "scenario's world)")
     parser.add_argument('--physics', default='model', choices=('model', 'mujoco'),
                         help="nextage_sim's box physics (default model)")
+    parser.add_argument('--execution', default='open_loop', choices=('open_loop', 'mpc'),
+                        help="the planner's execution (default open_loop)")
     return parser.parse_args(argv)
 
 
@@ -166,7 +172,8 @@ def _drive(group, watcher, condition, scenario, session, arguments, env, outcome
         (('world', str(arguments.world.resolve())),) if arguments.world else ())
     commands = graph_commands(condition, str(arguments.scenario.resolve()), arguments.solver,
                               str(arguments.out / 'demonstrations'),
-                              {'nextage_sim': sim_overrides})
+                              {'nextage_sim': sim_overrides,
+                               'planner': (('execution', arguments.execution),)})
     for name, command in commands.items():
         group.start(name, command, env)
     print(f'demo: started {", ".join(commands)}; waiting for the graph to connect')
@@ -265,6 +272,15 @@ def _print_summary(outcome, out_dir):
         ('total time (s)', f'{outcome.total_time_s:.1f}'),
         ('executed push (PNG)', out_dir / 'executed_push.png'),
     ]
+    status = outcome.planner_status or {}
+    if status.get('execution') == 'mpc':
+        rows[1:1] = [('execution', 'mpc'),
+                     ('loop rate (Hz)', status.get('loop_rate_hz', '')),
+                     ('mpc solve p50 / p95 (s)',
+                      f"{status.get('solve_p50_s', '')} / {status.get('solve_p95_s', '')}"),
+                     ('late / failed cycles',
+                      f"{status.get('late_cycles', '')} / {status.get('failed_cycles', '')}"),
+                     ('re-plan events', status.get('events', '') or 'none')]
     if outcome.failure:
         rows.append(('failure', outcome.failure))
     width = max(len(name) for name, _ in rows)
