@@ -253,11 +253,11 @@ def test_a_restamped_replay_under_load_gives_the_offline_demonstration(
 
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 
-    offline = demonstration_from_joy_samples(read_joy_session(SESSION),
+    offline = demonstration_from_joy_samples(read_joy_samples(SESSION),
                                              load_push_scenario(SCENARIO))
     burners = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                for _ in range(2)]

@@ -36,8 +36,9 @@ def test_quaternion_refuses_non_finite_matrices():
 
 
 def test_pose_conversion_of_the_sim_node_does_not_leak():
-    from pusher_sim.nextage_sim_node import _quaternion
+    from pusher_sim import nextage_sim_node
 
+    _quaternion = nextage_sim_node.quaternion_from_matrix   # what the node publishes with
     rotation = _random_rotations(1)[0]
     for _ in range(2000):
         _quaternion(rotation)

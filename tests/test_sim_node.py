@@ -384,7 +384,7 @@ def test_executable_with_the_params_file_runs_and_stops_cleanly(ros_context, ros
     (['-p', 'scenario:=config/scenarios/missing.yaml'], 'missing.yaml: no such file'),
     (['-p', 'arm:=middle'], "no arm 'middle'"),
     (['-p', 'rate:=0.0'], 'rate must be a positive number'),
-    (['-p', 'rate:=100'], 'rate must be of type float like its default 100.0'),
+    (['-p', 'rate:=100'], 'parameter rate must be of type double'),
 ])
 def test_bad_parameters_exit_2_with_one_line(child_env, arguments, message):
     child = run_executable(['--ros-args', '--params-file', 'config/nextage_sim.yaml',
@@ -395,8 +395,9 @@ def test_bad_parameters_exit_2_with_one_line(child_env, arguments, message):
     assert len(errors.strip().splitlines()) == 1, errors
 
 
-def test_default_scenario_is_resolved_from_the_current_directory(child_env, tmp_path):
-    child = run_executable(['--ros-args', '-p', f'robot_config:={ROBOT_CONFIG}'], child_env,
+def test_a_relative_scenario_is_resolved_from_the_current_directory(child_env, tmp_path):
+    child = run_executable(['--ros-args', '-p', f'robot_config:={ROBOT_CONFIG}', '-p',
+                            'scenario:=config/scenarios/fig4_channel.yaml'], child_env,
                            cwd=tmp_path)
     _, errors = child.communicate(timeout=WAIT_S)
     assert child.returncode == 2

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
@@ -141,13 +142,18 @@ class BagWriter:
         self._connections = {}
         self.message_counts = {}  # topic -> messages written
 
-    def add_topic(self, topic, msgtype):
-        """Register a topic of a type the Jazzy type store knows; BagError otherwise."""
+    def add_topic(self, topic, msgtype, offered_qos_profiles=()):
+        """Register a topic of a type the Jazzy type store knows; BagError otherwise.
+
+        ``offered_qos_profiles``: its publishers' entries (``qos_profile_entry``), stored
+        with the topic in the storage file, where readers match them against metadata.yaml.
+        """
         if msgtype not in TYPESTORE.types:
             raise BagError(f'cannot record {topic}: type {msgtype} is not in the Jazzy '
                            'type store of rosbags')
-        self._connections[topic] = self._writer.add_connection(topic, msgtype,
-                                                               typestore=TYPESTORE)
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=TYPESTORE,
+            offered_qos_profiles=parse_qos(list(offered_qos_profiles)))
         self.message_counts[topic] = 0
 
     def has_topic(self, topic):

@@ -65,6 +65,7 @@ class JoyRecord(Node):
         self._writer = BagWriter(output or default_output_name(), storage)
         self._subscriptions_by_topic = {}
         self._offered_qos = {}   # topic -> its publishers' QoS, seen at its first message
+        self._types = {}         # topic -> its message type, subscribed to
         self._warned_topics = set()
         self.exit_code = 0
         self.done = Future()
@@ -93,7 +94,7 @@ class JoyRecord(Node):
             raise BagError(f'cannot record {topic}: type {msgtype} is not in the Jazzy '
                            'type store of rosbags')
         message_class = _message_class(msgtype)
-        self._writer.add_topic(topic, msgtype)
+        self._types[topic] = msgtype
         self._subscriptions_by_topic[topic] = self.create_subscription(
             message_class, topic, lambda data, name=topic: self._write(name, data),
             QoSProfile(depth=_QUEUE_DEPTH), raw=True)
@@ -121,9 +122,12 @@ class JoyRecord(Node):
     def _write(self, topic, data):
         if self.done.done():
             return
-        if topic not in self._offered_qos:
-            self._offered_qos[topic] = self._publisher_qos(topic)
         try:
+            if not self._writer.has_topic(topic):
+                # added at its first message, when its publishers' QoS is known: the
+                # storage file and metadata.yaml must carry the same profiles
+                self._offered_qos[topic] = self._publisher_qos(topic)
+                self._writer.add_topic(topic, self._types[topic], self._offered_qos[topic])
             self._writer.write(topic, self.get_clock().now().nanoseconds, data)
         except BagError as error:
             self._stop_writing(error)
@@ -155,13 +159,15 @@ class JoyRecord(Node):
             self.get_logger().warning(text)
 
     def _close_bag(self):
-        counts = dict(self._writer.message_counts)
         if self.done.done():
             return
+        for topic, msgtype in self._types.items():
+            if not self._writer.has_topic(topic):   # subscribed, no message: listed with 0
+                self._offered_qos[topic] = self._publisher_qos(topic) \
+                    if self.context.ok() else []
+                self._writer.add_topic(topic, msgtype, self._offered_qos[topic])
+        counts = dict(self._writer.message_counts)
         self._writer.close()
-        for topic in counts:
-            if topic not in self._offered_qos and self.context.ok():
-                self._offered_qos[topic] = self._publisher_qos(topic)
         write_jazzy_metadata(self._writer.path, self._offered_qos)
         listed = ', '.join(f'{topic}: {count}' for topic, count in counts.items())
         # stderr as well: the ROS logger may already be shut down after a signal.

@@ -154,4 +154,6 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    # Run as ``python -m``: take main from the imported module, so that what the solve
+    # process unpickles (PlanOptions) names that module, not __main__.
+    sys.exit(importlib.import_module('shared_autonomy_planner.cli.plan').main())
