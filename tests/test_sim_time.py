@@ -64,6 +64,7 @@ def test_joy_replay_publishes_the_recorded_time_on_clock_and_stamps_with_it(
 def demonstration_on_sim_time(rate, env, tmp_path):
     """The demonstration heuristic_model (use_sim_time) publishes for the session at rate."""
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from trajectory_msgs.msg import JointTrajectory
 
     from shared_autonomy_planner.nodes.messages import EVENT_QOS, joint_trajectory_lists
@@ -74,7 +75,7 @@ def demonstration_on_sim_time(rate, env, tmp_path):
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor = SingleThreadedExecutor(context=context)
     node = rclpy.create_node('demonstration_probe', context=context)
     executor.add_node(node)
     received = []
