@@ -137,7 +137,9 @@ def test_heuristic_model_publishes_demonstration_file_and_preview(
 
         assert spin_until(ros_executor, lambda: previews, 30)
         namespaces = {marker.ns for marker in previews[-1].markers}
-        assert namespaces == {'box', 'pusher', 'contact', 'path'}
+        assert namespaces == {'box', 'pusher', 'contact', 'path', 'cycle'}
+        cycle = next(m for m in previews[-1].markers if m.ns == 'cycle')
+        assert (cycle.id, cycle.text) == (1, 'waiting for input')   # one demonstration done
         box_marker = next(m for m in previews[-1].markers if m.ns == 'box')
         assert box_marker.pose.position.y == pytest.approx(box_y[-1], abs=1e-6)
 
@@ -324,12 +326,29 @@ def pose_stamped(x, y, z=0.0, yaw=0.0):
     return message
 
 
+def preview_markers(box_xy, pusher_xy, contact, cycle, stage):
+    """A /heuristic/preview MarkerArray as heuristic_model publishes it."""
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    preview = MarkerArray()
+    for namespace, kind, (x, y), text, marker_id in (
+            ('box', Marker.CUBE, box_xy, '', 0),
+            ('pusher', Marker.CYLINDER, pusher_xy, '', 0),
+            ('contact', Marker.TEXT_VIEW_FACING, pusher_xy, contact, 0),
+            ('cycle', Marker.TEXT_VIEW_FACING, box_xy, stage, cycle)):
+        marker = Marker(ns=namespace, type=kind, text=text, id=marker_id)
+        marker.pose.position.x, marker.pose.position.y = x, y
+        marker.pose.orientation.w = 1.0
+        preview.markers.append(marker)
+    return preview
+
+
 def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_executor, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from rcl_interfaces.msg import Log
     from trajectory_msgs.msg import JointTrajectory
-    from visualization_msgs.msg import Marker, MarkerArray
+    from visualization_msgs.msg import MarkerArray
 
     from shared_autonomy_planner.nodes.messages import (
         diagnostic_status,
@@ -356,38 +375,39 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
         assert spin_until(ros_executor, lambda: snapshot.exists(), 30)
         assert spin_until(ros_executor, lambda: all(
             p.get_subscription_count() > 0 for p in publish.values()), 30)
-        preview = MarkerArray()
-        for namespace, kind, (x, y), text in (('box', Marker.CUBE, (0.38, 0.06), ''),
-                                               ('pusher', Marker.CYLINDER, (0.38, 0.113), ''),
-                                               ('contact', Marker.TEXT_VIEW_FACING,
-                                                (0.38, 0.113), 'in contact')):
-            marker = Marker(ns=namespace, type=kind, text=text)
-            marker.pose.position.x, marker.pose.position.y = x, y
-            marker.pose.orientation.w = 1.0
-            preview.markers.append(marker)
-        publish['/heuristic/preview'].publish(preview)
+        assert node._state.stage == 'waiting for input'
+        publish['/heuristic/preview'].publish(preview_markers((0.38, 0.06), (0.38, 0.113),
+                                                              'in contact', 1, 'demonstrating'))
         assert spin_until(ros_executor, lambda: node._state.in_contact, 30)
+        assert node._state.box_pose == pytest.approx((0.38, 0.06, 0.0))
+        assert node._state.stage == 'demonstrating'
+        # The executed world is its own layer: it never moves the virtual scene.
+        publish['/box/pose'].publish(pose_stamped(0.30, 0.0))
+        assert spin_until(ros_executor, lambda: node._state.world_box_pose is not None, 30)
         assert node._state.box_pose == pytest.approx((0.38, 0.06, 0.0))
 
         motion = scripted_motion()
         trajectory = joint_trajectory_message(virtual_joint_trajectory(motion))
         publish['/heuristic/demonstration'].publish(trajectory)
         assert spin_until(ros_executor, lambda: node._state.demonstration is not None, 30)
+        assert spin_until(ros_executor, lambda: node._state.stage == 'planning', 30)
         publish['/planner/plan'].publish(trajectory)
         assert spin_until(ros_executor, lambda: node._state.plan is not None, 30)
         status = DiagnosticArray(status=[diagnostic_status(
             'planner', True, 'trajectory published',
-            {'condition': 'C4', 'iterations': 12, 'solve_time_s': 0.25})])
+            {'condition': 'C4', 'iterations': 12, 'solve_time_s': 0.25, 'stage': 'done',
+             'repair': ''})])
         publish['/planner/status'].publish(status)
         assert spin_until(ros_executor, lambda: node._state.title.startswith('C4'), 30)
+        assert node._state.title == 'C4: trajectory published (12 iterations, 0.25 s)'
+        assert node._state.stage == 'executing'
 
         # The executed push: the tool on the table (z = 0.02 is above executed_height_m
         # and is left out), contact from the sim's /task/status.
         contact = DiagnosticArray(status=[diagnostic_status(
             'task', True, 'pushing', {'in_contact': True, 'contact_face': 1})])
         publish['/task/status'].publish(contact)
-        publish['/box/pose'].publish(pose_stamped(0.38, 0.08))
-        spin_until(ros_executor, lambda: node._box_pose is not None, 30)
+        assert spin_until(ros_executor, lambda: node._face == 1, 30)
         for x, y, box_y in ((0.38, 0.133, 0.08), (0.38, 0.10, 0.047), (0.38, 0.07, 0.017)):
             publish['/box/pose'].publish(pose_stamped(0.38, box_y, yaw=0.05))
             publish['/pusher/pose'].publish(pose_stamped(x, y, z=0.0))
@@ -395,8 +415,9 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
             ros_executor.spin_once(timeout_sec=0.05)
         assert spin_until(ros_executor, lambda: len(node._state.executed_pusher) == 3, 30)
         assert np.all(node._state.executed_face == 1)
-        assert spin_until(ros_executor, lambda: node._state.pusher_xy == pytest.approx(
+        assert spin_until(ros_executor, lambda: node._state.world_pusher_xy == pytest.approx(
             (0.43, 0.07)), 30)   # the raised tool is drawn but not part of the push
+        assert node._state.pusher_xy == pytest.approx((0.38, 0.113))   # virtual one stays
 
         # A malformed plan is dropped with a warning; the drawing keeps the last good one.
         broken = joint_trajectory_message(virtual_joint_trajectory(motion))
@@ -412,6 +433,28 @@ def test_scene_viewer_draws_every_topic_to_png_snapshots(ros_context, ros_execut
         assert spin_until(ros_executor, lambda: node.snapshots_written > written, 30)
         assert snapshot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
         assert not list(tmp_path.glob('*.partial.png'))
+
+        # The arm tracks and finishes short of the goal: the banner says failed, and what next.
+        for state in ('tracking', 'done'):
+            publish['/task/status'].publish(DiagnosticArray(status=[diagnostic_status(
+                'task', True, state, {'trajectory_state': state, 'goal_reached': False,
+                                      'goal_position_error_m': 0.0421})]))
+            ros_executor.spin_once(timeout_sec=0.05)
+        assert spin_until(ros_executor, lambda: node._state.stage == 'failed', 30)
+        assert '0.0421 m from the goal (not reached)' in node._state.detail
+        assert 'press r in key_joy' in node._state.detail
+
+        # A planner failure names its reason; a reset (a new cycle number) starts afresh.
+        publish['/planner/status'].publish(DiagnosticArray(status=[diagnostic_status(
+            'planner', False, 'failed', {'condition': 'C4', 'stage': 'failed',
+                                         'iterations': '', 'solve_time_s': '',
+                                         'failure_reason': 'solver did not converge'})]))
+        assert spin_until(ros_executor, lambda: node._state.title == 'C4: failed', 30)
+        publish['/heuristic/preview'].publish(preview_markers((0.38, 0.06), (0.30, 0.0),
+                                                              'free', 2, 'waiting for input'))
+        assert spin_until(ros_executor, lambda: node._state.plan is None, 30)
+        assert node._state.stage == 'waiting for input'
+        assert node._state.demonstration is None and len(node._state.executed_pusher) == 0
     finally:
         probe.node.destroy_node()
         node.destroy_node()

@@ -80,6 +80,7 @@ class HeuristicModelNode(Node):
         self._frame_id = parameters['frame_id']
         self.demonstrations_published = 0
         self._waiting_for_release = False   # after an end press, until it is released
+        self._cycle = 0                     # counts demonstrations started and resets
         self._reset()
 
         self._demonstration_publisher = self.create_publisher(
@@ -124,6 +125,7 @@ class HeuristicModelNode(Node):
             self._start = now
             self._first_stamp = stamp if stamp > 0.0 else None
             self._shown = (self._heuristic, self._path)
+            self._cycle += 1
             self.get_logger().info('demonstration started')
         # The publisher's stamps keep the sender's timing (joy_replay: the recording's);
         # unstamped /joy falls back to the arrival time.
@@ -264,7 +266,16 @@ class HeuristicModelNode(Node):
         path.points = [Point(x=float(x), y=float(y), z=0.001) for x, y in pusher_path[::5]]
         path.scale.x = 0.002
         path.color.b, path.color.a = 1.0, 0.8
-        self._preview_publisher.publish(MarkerArray(markers=[box, pusher, contact, path]))
+        cycle = self._marker('cycle', Marker.TEXT_VIEW_FACING, stamp)
+        cycle.id = self._cycle
+        cycle.text = 'demonstrating' if self._start is not None else 'waiting for input'
+        cycle.pose.position.x, cycle.pose.position.y = map(float, self._scenario.goal.pose[:2])
+        cycle.pose.position.z = self._scenario.box.height + 0.06
+        cycle.pose.orientation.w = 1.0
+        cycle.scale.z = 0.02
+        cycle.color.r = cycle.color.g = cycle.color.b = cycle.color.a = 1.0
+        self._preview_publisher.publish(
+            MarkerArray(markers=[box, pusher, contact, path, cycle]))
 
     def _marker(self, namespace, kind, stamp):
         marker = Marker()

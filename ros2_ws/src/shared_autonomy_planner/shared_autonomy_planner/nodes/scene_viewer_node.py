@@ -1,10 +1,14 @@
 """scene_viewer: the operator's window onto the virtual pushing scene.
 
-Draws the walls, goal, box, pusher and contact state with matplotlib from the topics: the
-virtual scene of the demonstration while the human drives it (/heuristic/preview), the
-demonstration and the plan once they exist, and the motion the simulated arm executes
-(/box/pose, /pusher/pose, /task/status). With ``snapshot_path`` set it runs headless and
-writes the drawing to that PNG file instead of opening a window.
+Draws the walls, goal, box, pusher and contact state with matplotlib from the topics. The
+main picture is the virtual scene the operator drives (/heuristic/preview: filled box,
+pusher coloured by contact); the executed world (/box/pose, /pusher/pose of the sim or
+robot) is a separate layer of cyan outlines, never mixed into the virtual scene. The
+demonstration and the plan are drawn once they exist, the executed tool path as the arm
+pushes (/task/status gives its contact face). A banner says where the cycle is (waiting
+for input, demonstrating, planning, executing, done, failed) and, when it failed, why and
+what to do next. With ``snapshot_path`` set it runs headless and writes the drawing to
+that PNG file instead of opening a window.
 """
 
 from pathlib import Path
@@ -45,6 +49,10 @@ PARAMETERS = {
 }
 # Name of the preview markers the heuristic_model node publishes, and of the sim's status.
 PREVIEW_BOX, PREVIEW_PUSHER, PREVIEW_CONTACT = 'box', 'pusher', 'contact'
+PREVIEW_CYCLE = 'cycle'   # text: heuristic_model's stage; id: its cycle number
+NEXT_STEP = 'press r in key_joy to reset, then demonstrate again'
+WAITING_HINT = ('drive the pusher (w/a/s/d), space: contact on/off, Enter: end; '
+                'r: reset')
 
 
 class SceneViewerNode(Node):
@@ -57,10 +65,13 @@ class SceneViewerNode(Node):
         self._snapshot_path = parameters['snapshot_path']
         self._executed_height = parameters['executed_height_m']
         self._lock = threading.Lock()
-        self._state = SceneState(title='waiting for a demonstration')
+        self._state = SceneState(title='waiting for a demonstration',
+                                 stage='waiting for input', detail=WAITING_HINT)
         self._executed = ([], [], [])  # pusher xy, box pose, contact flag per pusher sample
         self._face = -1                # contact face the sim reports, -1 free
         self._box_pose = None
+        self._cycle = None             # heuristic_model's cycle number last seen
+        self._arm_moving = False       # the sim has tracked the trajectory of this cycle
         self._window = None if self._snapshot_path else _open_window()
         self._dirty = True
         self.snapshots_written = 0
@@ -92,6 +103,24 @@ class SceneViewerNode(Node):
             changes['pusher_xy'] = (position.x, position.y)
         if PREVIEW_CONTACT in by_name:
             changes['in_contact'] = by_name[PREVIEW_CONTACT].text == 'in contact'
+        cycle = by_name.get(PREVIEW_CYCLE)
+        if cycle is not None and cycle.id != self._cycle:
+            # A new cycle (a reset, or a demonstration that started): its stage takes over
+            # and what belonged to the last cycle goes.
+            first = self._cycle is None
+            self._cycle = cycle.id
+            if cycle.text == 'demonstrating':
+                changes.update(stage='demonstrating', detail='space: contact on/off, '
+                               'Enter: end of demonstration')
+            elif not first:
+                changes.update(stage='waiting for input', detail=WAITING_HINT)
+            if not first:
+                with self._lock:
+                    self._executed = ([], [], [])
+                changes.update(demonstration=None, plan=None,
+                               executed_pusher=np.zeros((0, 2)),
+                               executed_box=np.zeros((0, 3)),
+                               executed_face=np.zeros(0, int))
         if changes:
             self._update(**changes)
 
@@ -101,7 +130,8 @@ class SceneViewerNode(Node):
         except InputError as error:
             self.get_logger().warning(f'dropped demonstration: {error}')
             return
-        self._update(demonstration=motion, plan=None, title='demonstration received: planning')
+        self._update(demonstration=motion, plan=None, title='demonstration received: planning',
+                     stage='planning', detail='the optimiser is solving')
 
     def _on_plan(self, message):
         try:
@@ -117,13 +147,25 @@ class SceneViewerNode(Node):
     def _on_planner_status(self, message):
         for status in message.status:
             values = diagnostic_values(status)
-            self._update(title=f'{values.get("condition", "?")}: {status.message} '
-                               f'({values.get("iterations", "?")} iterations, '
-                               f'{values.get("solve_time_s", "?")} s)')
+            changes = {'title': planner_title(status.message, values)}
+            stage = values.get('stage', '')
+            current = self._state.stage
+            if stage == 'solving':
+                changes.update(stage='planning', detail='the optimiser is solving')
+            elif stage == 'failed' and current != 'failed':
+                reason = values.get('failure_reason') or status.message
+                changes.update(stage='failed', detail=f'{reason}\nnext: {NEXT_STEP}')
+            elif stage == 'done' and current in ('planning', 'demonstrating',
+                                                 'waiting for input'):
+                self._arm_moving = False
+                repair = values.get('repair', '')
+                changes.update(stage='executing', detail='the arm pushes the box'
+                               + (f' (plan from repair: {repair})' if repair else ''))
+            self._update(**changes)
 
     def _on_box_pose(self, message):
         self._box_pose = pose_xy_yaw(message.pose)
-        self._update(box_pose=self._box_pose)
+        self._update(world_box_pose=self._box_pose)
 
     def _on_pusher_pose(self, message):
         x, y, z = message.pose.position.x, message.pose.position.y, message.pose.position.z
@@ -135,11 +177,24 @@ class SceneViewerNode(Node):
             self._update(executed_pusher=np.array(self._executed[0]),
                          executed_box=np.array(self._executed[1]),
                          executed_face=np.array(self._executed[2], dtype=int))
-        self._update(pusher_xy=(x, y), in_contact=self._face >= 0)
+        self._update(world_pusher_xy=(x, y))
 
     def _on_task_status(self, message):
         for status in message.status:
-            self._face = contact_face(diagnostic_values(status))
+            values = diagnostic_values(status)
+            self._face = contact_face(values)
+            if self._state.stage != 'executing':
+                continue
+            state = values.get('trajectory_state', '')
+            if state in ('waiting', 'tracking'):
+                self._arm_moving = True
+            elif state == 'done' and self._arm_moving:
+                reached = values.get('goal_reached', '').lower() == 'true'
+                error = values.get('goal_position_error_m', '?')
+                self._update(stage='done' if reached else 'failed', detail=(
+                    f'box {_short(error)} m from the goal'
+                    + (' (reached); press r in key_joy for another cycle' if reached else
+                       f' (not reached)\nnext: {NEXT_STEP}')))
 
     def _refresh(self):
         with self._lock:
@@ -157,6 +212,27 @@ class SceneViewerNode(Node):
             draw_scene(axes, self._geometry, state)
             figure.canvas.draw_idle()
             figure.canvas.flush_events()
+
+
+def planner_title(message, values):
+    """The window title from a /planner/status entry, with no empty fields."""
+    numbers = []
+    if values.get('iterations', ''):
+        numbers.append(f'{values["iterations"]} iterations')
+    if values.get('solve_time_s', ''):
+        numbers.append(f'{_short(values["solve_time_s"])} s')
+    if values.get('repair', ''):
+        numbers.append(f'repair: {values["repair"]}')
+    title = f'{values.get("condition") or "planner"}: {message}'
+    return title + (f' ({", ".join(numbers)})' if numbers else '')
+
+
+def _short(text):
+    """A number's text with three significant digits; other text unchanged."""
+    try:
+        return f'{float(text):.3g}'
+    except ValueError:
+        return text
 
 
 _FILE_BACKENDS = ('agg', 'pdf', 'pgf', 'ps', 'svg', 'cairo', 'template')

@@ -17,6 +17,12 @@ FACE_COLOURS = ('tab:red', 'tab:green', 'tab:purple', 'tab:orange')  # faces +x,
 FACE_LABELS = ('+x face', '+y face', '-x face', '-y face')
 FREE_COLOUR = 'tab:gray'
 CONTACT_COLOUR = 'tab:red'
+WORLD_COLOUR = 'tab:cyan'   # the executed world (simulator or robot), drawn as outlines
+# The operator's cycle, in order, with the banner colour of each stage.
+STAGE_COLOURS = {
+    'waiting for input': '0.85', 'demonstrating': '#cfe8ff', 'planning': '#fff2b3',
+    'executing': '#ffe0b3', 'done': '#c8f0c8', 'failed': '#ffc8c8',
+}
 
 
 @dataclass(frozen=True)
@@ -45,6 +51,10 @@ class SceneState:
     executed_box: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))     # m, rad
     executed_face: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # -1 free
     title: str = ''
+    world_box_pose: tuple | None = None     # (x, y, yaw) of the executed world's box now
+    world_pusher_xy: tuple | None = None    # (x, y) of the executed world's tool now
+    stage: str = ''                         # a key of STAGE_COLOURS, '' draws no banner
+    detail: str = ''                        # banner's second line: reason and what to do
 
 
 def scene_geometry(scenario):
@@ -86,17 +96,21 @@ def draw_scene(axes, geometry, state):
     if state.box_pose is not None:
         axes.add_patch(Polygon(box_corners(state.box_pose, geometry.box_size), closed=True,
                                facecolor='tab:brown', edgecolor='black', alpha=0.8,
-                               label='box'))
+                               label='box' if state.world_box_pose is None
+                               else 'virtual box (you drive)'))
     if state.pusher_xy is not None:
         colour = CONTACT_COLOUR if state.in_contact else FREE_COLOUR
         axes.add_patch(Circle(state.pusher_xy, geometry.pusher_radius, facecolor=colour,
                               edgecolor='black', zorder=5,
                               label='pusher (in contact)' if state.in_contact
                               else 'pusher (free)'))
+    _draw_world(axes, geometry, state)
     _set_limits(axes, geometry, state)
     axes.legend(loc='upper left', bbox_to_anchor=(1.02, 1.0), fontsize=8, framealpha=0.9)
     if state.title:
         axes.set_title(state.title, fontsize=9)
+    if state.stage:
+        _draw_banner(axes, state)
 
 
 def render_scene_png(path, geometry, state, size_inches=(9.5, 6.5), dpi=110):
@@ -146,6 +160,27 @@ def _draw_executed(axes, geometry, state):
     axes.add_line(Line2D([], [], color=FREE_COLOUR, lw=2.5, label='tool free'))
 
 
+def _draw_world(axes, geometry, state):
+    """The executed world as a layer of its own: cyan outlines, never filled."""
+    if state.world_box_pose is not None:
+        axes.add_patch(Polygon(box_corners(state.world_box_pose, geometry.box_size),
+                               closed=True, fill=False, edgecolor=WORLD_COLOUR, lw=2.0,
+                               hatch='//', zorder=6, label='executed world: box'))
+    if state.world_pusher_xy is not None:
+        axes.add_patch(Circle(state.world_pusher_xy, geometry.pusher_radius, fill=False,
+                              edgecolor=WORLD_COLOUR, lw=2.0, zorder=6,
+                              label='executed world: tool'))
+
+
+def _draw_banner(axes, state):
+    """The cycle's stage in a coloured band above the scene, the detail under it."""
+    text = state.stage.upper() + (f'\n{state.detail}' if state.detail else '')
+    axes.text(0.0, 1.0 + (0.13 if state.detail else 0.08), text, transform=axes.transAxes,
+              fontsize=10, va='bottom', ha='left', wrap=True,
+              bbox={'boxstyle': 'round', 'facecolor': STAGE_COLOURS.get(state.stage, 'white'),
+                    'edgecolor': '0.4'})
+
+
 def _draw_contact_coloured(axes, points, faces, lw, alpha, what, style='-'):
     """A polyline whose segments take the colour of the contact face (grey when free)."""
     seen = set()
@@ -165,8 +200,9 @@ def _set_limits(axes, geometry, state):
               np.asarray(geometry.goal_pose[:2])]
     points += [np.array([x, y]) + sign * r for x, y, r in geometry.obstacles
                for sign in (-1.0, 1.0)]
-    if state.box_pose is not None:
-        points.append(np.asarray(state.box_pose[:2]))
+    for pose in (state.box_pose, state.world_box_pose, state.world_pusher_xy):
+        if pose is not None:
+            points.append(np.asarray(pose[:2]))
     stacked = np.vstack(points)
     margin = 0.02 + max(geometry.box_size) / 2.0
     axes.set_xlim(stacked[:, 0].min() - margin, stacked[:, 0].max() + margin)
