@@ -38,7 +38,8 @@ def parameters(**values):
 class Graph:
     """The graph's nodes in this process, on one MultiThreadedExecutor."""
 
-    def __init__(self, context, tmp_path, condition='C4', planner_scenario=SCENARIO):
+    def __init__(self, context, tmp_path, condition='C4', planner_scenario=SCENARIO,
+                 **heuristic_overrides):
         from rclpy.executors import MultiThreadedExecutor
 
         from pusher_sim.nextage_sim_node import NextageSimNode
@@ -55,7 +56,8 @@ class Graph:
             NextageSimNode(context=context, parameter_overrides=parameters(
                 robot_config=str(ROBOT_CONFIG), **shared)),
             HeuristicModelNode(context=context, parameter_overrides=parameters(
-                output_dir=str(tmp_path / 'demonstrations'), **shared)),
+                output_dir=str(tmp_path / 'demonstrations'), **shared,
+                **heuristic_overrides)),
             PlannerNode(context=context, parameter_overrides=parameters(
                 robot_config=str(ROBOT_CONFIG), condition=condition,
                 scenario=str(planner_scenario))),

@@ -202,6 +202,23 @@ def test_keyboard_layout_matches_the_pushing_interface():
     assert state.press('z', 1.1) is False
 
 
+def test_a_repeating_key_stops_within_repeat_timeout_of_its_last_repeat():
+    settings = KeyJoySettings(key_timeout=0.6, repeat_timeout=0.1)
+    state = KeyJoyState(settings)
+    state.press('w', 0.0)                     # the press; the terminal's repeat delay follows
+    assert state.snapshot(0.55)[0] == (0.0, 1.0, 0.0)
+    for repeat in (0.5, 0.54, 0.58, 0.62):    # repeats at 25 Hz
+        state.press('w', repeat)
+    assert state.snapshot(0.7)[0] == (0.0, 1.0, 0.0)
+    assert state.snapshot(0.73)[0] == (0.0, 0.0, 0.0)   # let go after 0.62: 0.1 s later
+    state.press('s', 1.0)                     # the other direction is a first press again
+    assert state.snapshot(1.5)[0] == (0.0, -1.0, 0.0)
+    state.press('x', 1.52)
+    assert state.snapshot(1.53)[0] == (0.0, 0.0, 0.0)
+    with pytest.raises(ParameterError, match='repeat_timeout'):
+        KeyJoySettings(key_timeout=0.3, repeat_timeout=0.5)
+
+
 def make_fifo(tmp_path):
     path = tmp_path / 'js0'
     os.mkfifo(path)

@@ -122,7 +122,8 @@ def test_keys_drive_the_pushing_layout_and_ctrl_c_restores_the_terminal(
             process.kill()
             process.communicate()
     assert termios.tcgetattr(terminal.slave) == terminal.original
-    assert b'space: trigger' in bytes(terminal.output)
+    assert b'trigger on/off' in bytes(terminal.output)   # the layout, printed on start
+    assert b'reset: a new demonstration' in bytes(terminal.output)
 
 
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])

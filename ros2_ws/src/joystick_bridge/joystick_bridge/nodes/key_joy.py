@@ -2,8 +2,11 @@
 
 Keys are read on a timer from the terminal on standard input (cbreak, no echo, no
 signal keys, so that Ctrl-C arrives as a key); the node publishes the state at a fixed
-rate. Every way out (Ctrl-C or Ctrl-D as keys, SIGINT, SIGTERM) publishes released
-sticks and buttons first and restores the terminal's settings.
+rate. The reset key (r) releases everything and calls each service of
+``reset_services`` (std_srvs/srv/Trigger; by default /heuristic_model/reset and
+/nextage_sim/reset); one that is not there is reported in one line and skipped. Every
+way out (Ctrl-C or Ctrl-D as keys, SIGINT, SIGTERM) publishes released sticks and
+buttons first and restores the terminal's settings.
 """
 
 import sys
@@ -12,6 +15,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import Joy
+from std_srvs.srv import Trigger
 
 from joystick_bridge.errors import ParameterError
 from joystick_bridge.keyboard import (
@@ -24,14 +28,16 @@ from joystick_bridge.keyboard import (
     KeyJoyState,
     read_available,
     require_terminal,
+    RESET_KEY,
     restore_terminal,
 )
 from joystick_bridge.nodes.joy_messages import stamped_joy
 from joystick_bridge.nodes.lifecycle import run
-from joystick_bridge.nodes.parameters import declare
+from joystick_bridge.nodes.parameters import declare, declare_array, STRING_ARRAY
 
 _QUIT_KEYS = ('\x03', '\x04')  # Ctrl-C, Ctrl-D
 _ACK_TIMEOUT = 2.0  # s to wait for subscribers to acknowledge the last message
+DEFAULT_RESET_SERVICES = ('/heuristic_model/reset', '/nextage_sim/reset')
 
 
 class KeyJoy(Node):
@@ -42,10 +48,17 @@ class KeyJoy(Node):
             raise ParameterError(f'publish_rate must be in [1, 1000] Hz, got {rate}')
         self._settings = KeyJoySettings(
             axis_value=declare(self, 'axis_value', 1.0, 'axis magnitude while a key is held'),
-            key_timeout=declare(self, 'key_timeout', 0.6,
-                                's a key counts as held after its last repeat'),
+            key_timeout=declare(self, 'key_timeout', KeyJoySettings.key_timeout,
+                                's a key counts as held after its first press'),
+            repeat_timeout=declare(self, 'repeat_timeout', KeyJoySettings.repeat_timeout,
+                                   's a repeating key counts as held after each repeat'),
             end_hold=declare(self, 'end_hold', 0.5, 's the end button stays pressed'))
         self._frame_id = declare(self, 'frame_id', 'joy', 'header.frame_id of /joy')
+        services = declare_array(self, 'reset_services', STRING_ARRAY,
+                                 'Trigger services the reset key calls; empty: the defaults')
+        self._reset_clients = [self.create_client(Trigger, name)
+                               for name in (services or DEFAULT_RESET_SERVICES)]
+        self.resets_requested = 0
         require_terminal(terminal_fd)
         self._state = KeyJoyState(self._settings)
         self._fd = terminal_fd
@@ -54,7 +67,7 @@ class KeyJoy(Node):
         self._publisher = self.create_publisher(Joy, 'joy', 10)
         self._timer = self.create_timer(1.0 / rate, self._tick)
         self._saved_terminal = enter_cbreak(terminal_fd, signal_keys=False)
-        sys.stdout.write(HELP_TEXT + '\n')
+        sys.stdout.write(HELP_TEXT + '\r\n')
         sys.stdout.flush()
 
     def destroy_node(self):
@@ -68,9 +81,29 @@ class KeyJoy(Node):
                 self._finish()
                 return
             self._state.press(key, now)
+            if key == RESET_KEY:
+                self._request_reset()
         axes, buttons = self._state.snapshot(now)
         self._publish(axes, buttons)
         self._show_status(axes, buttons)
+
+    def _request_reset(self):
+        """Call every reset service that is there; say in one line which is not."""
+        self.resets_requested += 1
+        for client in self._reset_clients:
+            if not client.service_is_ready():
+                self._say(f'reset: no {client.srv_name} service, skipped')
+                continue
+            future = client.call_async(Trigger.Request())
+            future.add_done_callback(
+                lambda done, name=client.srv_name: self._say(_reset_answer(name, done)))
+
+    def _say(self, text):
+        """A line of its own under the status line."""
+        self._last_status = None
+        sys.stdout.write('\r\x1b[K' + text + '\n')
+        sys.stdout.flush()
+        self.get_logger().info(text)
 
     def _finish(self):
         if self.done.done():
@@ -103,6 +136,15 @@ class KeyJoy(Node):
 
     def _clock_seconds(self):
         return self.get_clock().now().nanoseconds * 1e-9
+
+
+def _reset_answer(name, future):
+    """One line for the answer of the Trigger service ``name``."""
+    error = future.exception()
+    if error is not None:
+        return f'reset: {name} failed: {error}'
+    response = future.result()
+    return f'reset: {name}: {"ok" if response.success else "refused"}: {response.message}'
 
 
 def main(args=None):

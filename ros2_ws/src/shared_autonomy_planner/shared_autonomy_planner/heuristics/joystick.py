@@ -224,12 +224,21 @@ class JoystickHeuristic:
             mode=np.array([row[5] for row in rows], dtype=int))
 
 
+def is_idle_input(axes, buttons, mapping):
+    """Whether a /joy sample is a joystick at rest: the stick inside ``idle_threshold`` and
+    neither the trigger nor the end button pressed. Such samples start no demonstration."""
+    stick = math.hypot(float(axes[mapping.axis_x]), float(axes[mapping.axis_y]))
+    return (stick < mapping.idle_threshold and not buttons[mapping.trigger_button]
+            and not buttons[mapping.end_button])
+
+
 def demonstration_from_joy_samples(samples, scenario, mapping=None):
     """Replay ``(t_seconds, axes, buttons)`` samples through the heuristic model.
 
     The model updates at ``mapping.rate_hz`` with the latest sample (zero-order hold, as
-    the ``heuristic_model`` node does with /joy), from the first sample until the end
-    button or the last sample.
+    the ``heuristic_model`` node does with /joy), from the last idle sample before the
+    first one that is not (``is_idle_input``; the model's recording starts at the update
+    before the first input) until the end button or the last sample.
     """
     if not samples:
         raise SessionError('the session holds no /joy messages')
@@ -237,6 +246,16 @@ def demonstration_from_joy_samples(samples, scenario, mapping=None):
     if any(later < earlier for earlier, later in zip(times[:-1], times[1:], strict=True)):
         raise SessionError("the session's /joy times are not in order")
     heuristic = JoystickHeuristic(scenario, mapping)
+    valid = [heuristic.mapping.min_axes <= len(axes) and heuristic.mapping.min_buttons
+             <= len(buttons) for _, axes, buttons in samples]
+    # a malformed sample is not idle: the model refuses it where it stands
+    first = next((index for index, (_, axes, buttons) in enumerate(samples) if not valid[index]
+                  or not is_idle_input(axes, buttons, heuristic.mapping)), None)
+    if first is None:
+        raise SessionError('the session holds only idle /joy (stick centred, no button): '
+                           'nothing was demonstrated')
+    first = max(first - 1, 0)
+    samples, times = samples[first:], times[first:]
     period = 1.0 / heuristic.mapping.rate_hz
     start, end = times[0], times[-1]
     index = 0

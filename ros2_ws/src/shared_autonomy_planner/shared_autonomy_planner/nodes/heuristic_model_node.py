@@ -1,27 +1,35 @@
 """heuristic_model: the human's joystick drives a virtual pusher and box (the model H).
 
 Subscribes /joy and steps the core JoystickHeuristic at a fixed rate with the latest
-values. A demonstration starts at the first /joy message and ends when the end button is
-pressed or when no /joy message has arrived for ``idle_timeout_s``. Each finished
+values. A demonstration starts at the first /joy that is not idle (an axis past
+``idle_threshold`` or a button pressed; a joystick's idle zeros start nothing) and ends
+when the end button is pressed or when no /joy message has arrived for
+``idle_timeout_s``. The ``~/reset`` service (std_srvs/srv/Trigger) drops the demonstration
+under way and puts the virtual scene back: the box at the last measured /box/pose when
+one has arrived, the scenario's start otherwise; so the cycle demonstrate, plan, execute,
+reset runs any number of times without a restart. Each finished
 demonstration is published once on /heuristic/demonstration (virtual joints) and written
 to a demonstration file in ``output_dir``. /heuristic/preview (MarkerArray) shows the
 virtual box, pusher, its path and the contact state while the human drives.
 """
 
 from collections import deque
+from dataclasses import replace
 from pathlib import Path
 import sys
 import time
 
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, PoseStamped
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.joystick import (
+    is_idle_input,
     JoyMapping,
     JoystickHeuristic,
     save_demonstration,
@@ -32,9 +40,11 @@ from shared_autonomy_planner.nodes.messages import (
     EVENT_QOS,
     joint_trajectory_message,
     JOY_QUEUE_DEPTH,
+    pose_xy_yaw,
     require,
     yaw_quaternion,
 )
+from shared_autonomy_planner.problems.pushing.physics import project_out_of_box, PushParams
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
@@ -66,6 +76,8 @@ class HeuristicModelNode(Node):
         require(parameters['preview_rate_hz'] > 0.0, 'preview_rate_hz must be positive')
         require(parameters['speed'] >= 0.0, 'speed must not be negative')
         self._scenario = load_push_scenario(parameters['scenario'])
+        self._start_scenario = self._scenario    # the scenario the virtual scene starts from
+        self._measured_box = None                # last /box/pose (x, y, yaw), or None
         self._mapping = JoyMapping(
             axis_y=parameters['axis_y'], axis_x=parameters['axis_x'],
             axis_rotation=parameters['axis_rotation'],
@@ -87,6 +99,8 @@ class HeuristicModelNode(Node):
             JointTrajectory, 'heuristic/demonstration', EVENT_QOS)
         self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
         self.create_subscription(Joy, 'joy', self._on_joy, JOY_QUEUE_DEPTH)
+        self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
+        self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_timer(1.0 / self._mapping.rate_hz, self._step)
         self.create_timer(1.0 / parameters['preview_rate_hz'], self._publish_preview)
         self.get_logger().info(
@@ -95,7 +109,7 @@ class HeuristicModelNode(Node):
             f'timeout {self._idle_timeout:g} s')
 
     def _reset(self):
-        self._heuristic = JoystickHeuristic(self._scenario, self._mapping)
+        self._heuristic = JoystickHeuristic(self._start_scenario, self._mapping)
         self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
         self._start = None             # monotonic s of the first /joy of this demonstration
         self._first_stamp = None       # header stamp (s) of that /joy, None if unstamped
@@ -103,6 +117,7 @@ class HeuristicModelNode(Node):
         self._next_tick = 0.0          # s since start of the next fixed-rate update
         self._ahead = None             # [fork of the model, its next update] while quiet
         self._path = []                # pusher positions for the preview
+        self._idle_before = None       # (monotonic s, stamp, axes, buttons) of the last idle
         self._shown = (self._heuristic, self._path)   # what the preview draws
 
     def _on_joy(self, message):
@@ -121,9 +136,18 @@ class HeuristicModelNode(Node):
             self._waiting_for_release = False
         now = time.monotonic()
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        if self._start is None and is_idle_input(axes, buttons, self._mapping):
+            # A joystick at rest starts nothing; the last such message is kept as the
+            # demonstration's first input (its time is where the model starts recording).
+            self._idle_before = (now, stamp, axes, buttons)
+            return
         if self._start is None:
-            self._start = now
-            self._first_stamp = stamp if stamp > 0.0 else None
+            self._start, self._first_stamp = now, stamp if stamp > 0.0 else None
+            if self._idle_before is not None and now - self._idle_before[0] <= 1.0:
+                idle_now, idle_stamp, idle_axes, idle_buttons = self._idle_before
+                self._start = idle_now
+                self._first_stamp = idle_stamp if idle_stamp > 0.0 < stamp else None
+                self._inputs.append((0.0, idle_axes, idle_buttons))
             self._shown = (self._heuristic, self._path)
             self._cycle += 1
             self.get_logger().info('demonstration started')
@@ -138,6 +162,43 @@ class HeuristicModelNode(Node):
         self._inputs.append((at, axes, buttons))
         self._last_joy = now
         self._ahead = None
+
+    def _on_box_pose(self, message):
+        pose = pose_xy_yaw(message.pose)
+        if np.all(np.isfinite(pose)):
+            self._measured_box = pose
+        else:
+            self.get_logger().warning('dropped /box/pose with NaN or infinite values',
+                                      throttle_duration_sec=5.0)
+
+    def _on_reset(self, request, response):
+        """~/reset: drop the demonstration under way; the virtual scene starts again."""
+        dropped = self._start is not None
+        self._start_scenario = self._scenario_at(self._measured_box)
+        self._waiting_for_release = False
+        self._reset()
+        self._shown = (self._heuristic, self._path)
+        self._cycle += 1
+        box = self._start_scenario.box.start
+        where = ('the measured /box/pose' if self._measured_box is not None
+                 else "the scenario's start")
+        response.success = True
+        response.message = (f'virtual scene reset: box at ({box[0]:.3f}, {box[1]:.3f}, '
+                            f'{box[2]:+.3f}) from {where}'
+                            + ('; the demonstration under way was dropped' if dropped else ''))
+        self.get_logger().info(response.message)
+        return response
+
+    def _scenario_at(self, box_pose):
+        """The scenario with its box starting at ``box_pose`` (None: the scenario's own);
+        a pusher start the moved box would overlap is moved out of the box."""
+        if box_pose is None:
+            return self._scenario
+        params = PushParams.from_scenario(self._scenario)
+        pusher = project_out_of_box(np.array(box_pose), np.array(self._scenario.pusher.start),
+                                    params)
+        return replace(self._scenario, box=replace(self._scenario.box, start=tuple(box_pose)),
+                       pusher=replace(self._scenario.pusher, start=tuple(map(float, pusher))))
 
     def _step(self):
         """Run every update on the fixed grid whose input is known; end the demonstration.

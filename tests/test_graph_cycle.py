@@ -1,0 +1,157 @@
+"""The operator's repeatable cycle through real DDS: demonstrate, plan, execute, reset.
+
+heuristic_model's ~/reset (std_srvs/srv/Trigger) drops the demonstration under way and
+puts the virtual box where /box/pose last measured it; idle /joy starts nothing. Three
+cycles run in one graph (nextage_sim, heuristic_model, planner) without restarting a node.
+"""
+
+import math
+
+import pytest
+from ros_helpers import spin_until
+from test_graph_integration import Graph, SCENARIO, SESSION, udp_transport_only  # noqa: F401
+from test_graph_nodes import joy, parameters, Probe, push_left_face_script
+
+
+def call_reset(executor, client):
+    from std_srvs.srv import Trigger
+
+    future = client.call_async(Trigger.Request())
+    assert spin_until(executor, future.done, 30)
+    return future.result()
+
+
+def preview_box(previews):
+    marker = next(m for m in previews[-1].markers if m.ns == 'box')
+    return marker.pose.position.x, marker.pose.position.y
+
+
+def test_idle_joy_starts_nothing_and_reset_moves_the_virtual_box(ros_context, ros_executor):
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import Joy
+    from std_srvs.srv import Trigger
+    from visualization_msgs.msg import MarkerArray
+
+    from shared_autonomy_planner.nodes.heuristic_model_node import HeuristicModelNode
+
+    node = HeuristicModelNode(context=ros_context, parameter_overrides=parameters(
+        scenario=str(SCENARIO), output_dir='', idle_timeout_s=30.0))
+    ros_executor.add_node(node)
+    probe = Probe(ros_context, ros_executor)
+    previews = probe.record(MarkerArray, '/heuristic/preview')
+    publisher = probe.node.create_publisher(Joy, '/joy', 10)
+    box_publisher = probe.node.create_publisher(PoseStamped, '/box/pose', 10)
+    client = probe.node.create_client(Trigger, '/heuristic_model/reset')
+    start = node._scenario.box.start
+    try:
+        assert spin_until(ros_executor, lambda: publisher.get_subscription_count() > 0, 30)
+        assert spin_until(ros_executor, client.service_is_ready, 30)
+        # A joystick at rest (and a stick inside the deadzone) starts no demonstration.
+        for _ in range(20):
+            publisher.publish(joy((0.0, 0.03, 0.0), (0, 0)))
+            ros_executor.spin_once(timeout_sec=0.01)
+        spin_until(ros_executor, lambda: False, 0.3)
+        assert node._start is None
+        # The first press does; a reset drops it, with no /box/pose: the scenario's start.
+        publisher.publish(joy((0.0, 0.0, 0.0), (1, 0)))
+        assert spin_until(ros_executor, lambda: node._start is not None, 30)
+        publisher.publish(joy((-1.0, 0.0, 0.0), (1, 0)))
+        assert spin_until(ros_executor, lambda: preview_box(previews)[1] < start[1] - 0.005
+                          if previews else False, 30)
+        answer = call_reset(ros_executor, client)
+        assert answer.success and "scenario's start" in answer.message
+        assert 'dropped' in answer.message
+        assert node._start is None and node.demonstrations_published == 0
+        assert spin_until(ros_executor, lambda: preview_box(previews) == pytest.approx(
+            start[:2], abs=1e-9), 30)
+        # With a measured box pose, the virtual box starts there.
+        measured = PoseStamped()
+        measured.pose.position.x, measured.pose.position.y = 0.40, 0.02
+        measured.pose.orientation.z, measured.pose.orientation.w = math.sin(0.05), math.cos(0.05)
+        box_publisher.publish(measured)
+        assert spin_until(ros_executor, lambda: node._measured_box is not None, 30)
+        answer = call_reset(ros_executor, client)
+        assert answer.success and 'measured /box/pose' in answer.message
+        assert spin_until(ros_executor, lambda: preview_box(previews) == pytest.approx(
+            (0.40, 0.02), abs=1e-9), 30)
+        cycle = next(m for m in previews[-1].markers if m.ns == 'cycle')
+        assert (cycle.id, cycle.text) == (3, 'waiting for input')   # a start and two resets
+        # The next demonstration drives that box.
+        for t in (0.0, 0.3, 0.6, 0.9, 1.2, 1.4, 1.6):
+            publisher.publish(joy(*push_left_face_script(t)))
+            spin_until(ros_executor, lambda: False, 0.02)
+        assert node._heuristic.box_pose[:2] == pytest.approx((0.40, 0.02), abs=0.05)
+    finally:
+        probe.node.destroy_node()
+        node.destroy_node()
+
+
+@pytest.mark.timeout(2400)
+def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa: F811
+                                                     ros_context, tmp_path):
+    """Each cycle: the fig4 session replayed, a plan, the arm's push, a reset.
+
+    The box the sim pushed stays where it ended unless /nextage_sim/reset is there to put
+    it back (the world issue adds it; then every cycle is planned and executed). Without
+    it, each reset puts the virtual box where /box/pose measured it, and the later
+    cycles' demonstrations (of a box already at the goal) are taken up by the planner.
+    """
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    # Each session ends with its end press; a long idle timeout keeps an executor starved
+    # on a loaded machine from splitting a replay into several demonstrations.
+    graph = Graph(ros_context, tmp_path, condition='C3', idle_timeout_s=15.0)
+    watcher = graph.watcher
+    probe = rclpy.create_node('cycle_probe', context=ros_context)
+    graph.nodes.append(probe)
+    graph.executor.add_node(probe)
+    heuristic = graph.nodes[1]
+    reset_model = probe.create_client(Trigger, '/heuristic_model/reset')
+    reset_sim = probe.create_client(Trigger, '/nextage_sim/reset')
+    stamps, executed = [], []
+    try:
+        assert graph.spin_until(watcher.graph_connected), 'the graph did not connect'
+        assert graph.spin_until(reset_model.service_is_ready, 30)
+        sim_resets = reset_sim.wait_for_service(timeout_sec=2.0)
+        for cycle in range(3):
+            watcher.reset_run()
+            replay = graph.replay()
+            assert graph.spin_until(lambda r=replay: r.done.done(), 60), f'cycle {cycle}'
+            assert graph.spin_until(lambda: watcher.demonstration is not None, 120)
+            if cycle > 0 and not sim_resets:
+                # The box is still where the last push left it, and the planner plans from
+                # the scenario's start: the cycle goes on once the planner took this
+                # demonstration up (its status names it), without waiting for its answer.
+                stamp = watcher.demonstration_stamp
+                assert graph.spin_until(lambda stamp=stamp: any(
+                    values.get('demonstration_stamp') == stamp
+                    for _, _, values in list(watcher.planner_statuses)), 120)
+                stamps.append(stamp)
+            else:
+                assert graph.spin_until(watcher.planner_finished, 900), (
+                    cycle, watcher.demonstration_stamp, watcher.planner_statuses[-2:])
+                status = watcher.planner_result()
+                stamps.append(status['demonstration_stamp'])
+                assert status['stage'] == 'done', status
+                assert graph.spin_until(watcher.execution_finished, 120), watcher.task_values
+                executed.append(cycle)
+            assert heuristic.demonstrations_published == cycle + 1
+            # Reset: the sim (when it can) and the heuristic model, which then starts from
+            # the box as measured.
+            if sim_resets:
+                future = reset_sim.call_async(Trigger.Request())
+                assert graph.spin_until(future.done, 30) and future.result().success
+                assert graph.spin_until(lambda: math.dist(
+                    watcher.box_poses[-1][1:3], graph.scenario.box.start[:2]) < 1e-3, 30)
+            future = reset_model.call_async(Trigger.Request())
+            assert graph.spin_until(future.done, 30) and future.result().success
+            measured = watcher.box_poses[-1][1:]
+            assert heuristic._heuristic.box_pose == pytest.approx(measured, abs=2e-3)
+            assert heuristic._start is None
+    finally:
+        graph.close()
+    assert len(set(stamps)) == 3, 'every cycle planned a demonstration of its own'
+    # The first cycle starts from the scenario: its plan is executed; the others too when
+    # the sim puts the box back.
+    assert executed == ([0, 1, 2] if sim_resets else [0])
