@@ -246,6 +246,9 @@ def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
         assert status['stage'] == 'failed' and status['success'] == 'false'
         assert status['failure_reason'], 'a failure must say why'
         assert STATUS_KEYS <= set(status)
+        # C4 repairs z_H only where a change can help, and says what it tried and why not.
+        assert 'beyond the pusher workspace' in status['repair']
+        assert 'tried as demonstrated' in status['failure_reason']
         harness.spin_until(lambda: False, 0.5)
         assert harness.arm == [] and harness.plans == []
         assert any(status['failure_reason'] in warning for warning in harness.warnings())

@@ -32,6 +32,7 @@ class PlanOptions:
     paper_settings: bool      # the settings that reproduce the paper, not our defaults
     session: Path | None      # pushing: operator session overriding the scenario's
     plot: Path | None         # write a PNG of the plan here
+    repair: bool = True       # pushing, fixed modes: repair z_H when it fails (repair.py)
 
 
 def build_parser():
@@ -54,6 +55,9 @@ def build_parser():
                         help="use the settings that reproduce the paper's numbers")
     parser.add_argument('--session', type=Path, default=None,
                         help='pushing: operator session (rosbag2 or demonstration file)')
+    parser.add_argument('--no-repair', dest='repair', action='store_false',
+                        help="pushing, fixed modes: the paper's C4, z_H as demonstrated "
+                             '(default: repaired when it fails, see docs/repair.md)')
     parser.add_argument('--plot', type=Path, default=None, help='write a PNG of the plan')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     return parser
@@ -85,7 +89,8 @@ def main(argv=None):
                                         regularise=args.regularise, modes=args.modes)
         options = PlanOptions(
             scenario_path=args.scenario, condition=condition, solver=args.solver,
-            paper_settings=args.paper_settings, session=args.session, plot=args.plot)
+            paper_settings=args.paper_settings, session=args.session, plot=args.plot,
+            repair=args.repair)
         result = plan_scenario(options)
     except InputError as error:
         print(f'sa-plan: {error}', file=sys.stderr)

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from shared_autonomy_planner.conditions import condition_from_name
+from shared_autonomy_planner.conditions import condition_from_name, Modes
 from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
@@ -34,6 +34,7 @@ from shared_autonomy_planner.nodes.messages import (
     stamp_text,
 )
 from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -60,6 +61,8 @@ PARAMETERS = {
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
+    'repair': (True, "fixed modes (C4): repair z_H when it fails (docs/repair.md); false: "
+                     "the paper's C4"),
     'settings_file': ('', 'pushing settings YAML (shape of config/pushing.yaml); empty: the '
                           'built-in defaults; the weights below override it'),
     'control_weight': (ProblemSettings.control_weight,
@@ -90,6 +93,7 @@ class PlannerNode(Node):
         self._condition = condition_from_name(
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
+        self._repair = bool(parameters['repair']) and self._condition.modes == Modes.FIXED
         self._settings = _push_settings(parameters)
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
@@ -111,6 +115,7 @@ class PlannerNode(Node):
         self._pending = queue.Queue(maxsize=1)
         self._last_status = None
         self._demonstration_stamp = ''   # header stamp of the demonstration being planned
+        self._repair_text = ''           # what the repair of z_H did, '' for none
         self._stopping = False
 
         self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
@@ -181,17 +186,29 @@ class PlannerNode(Node):
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
+        self._repair_text = ''
         try:
             demonstration = demonstration_from_push_motion(motion)
-            plan = plan_push(self._scenario, demonstration, self._condition,
-                             solver=self._solver or None, settings=self._settings)
+            if self._repair:
+                repaired = plan_with_repair(self._scenario, demonstration,
+                                            solver=self._solver or None,
+                                            settings=self._settings,
+                                            condition=self._condition)
+                plan = repaired.plan
+                if repaired.to_dict() is not None:
+                    self._repair_text = repaired.summary()
+            else:
+                plan = plan_push(self._scenario, demonstration, self._condition,
+                                 solver=self._solver or None, settings=self._settings)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
             self._fail(f'solve failed: {error}', stats)
             return
         if not plan.success:
-            self._fail(plan.failure_reason or 'plan did not pass the check', plan.stats)
+            reason = plan.failure_reason or 'plan did not pass the check'
+            self._fail(f'{reason}; {self._repair_text}' if self._repair_text else reason,
+                       plan.stats)
             return
         plan_motion = push_motion_of(plan)
         self._plan_publisher.publish(joint_trajectory_message(
@@ -250,6 +267,7 @@ class PlannerNode(Node):
             'solver_status': stats.status if stats is not None else '',
             'failure_reason': extra.pop('failure_reason', ''),
             'demonstration_stamp': self._demonstration_stamp,
+            'repair': self._repair_text if stage in ('done', 'failed') else '',
             **extra,
         }
         array = DiagnosticArray()

@@ -10,6 +10,7 @@ from shared_autonomy_planner.heuristics.joystick import (
 )
 from shared_autonomy_planner.problems.pushing.physics import MODES as MODE_NAMES
 from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 
 
@@ -84,9 +85,15 @@ def plan(document, options):
     demonstration = None
     if needs_human or options.session is not None:
         demonstration = load_operator_demonstration(scenario, options.session)
-    result = plan_push(scenario, demonstration, condition, solver=options.solver)
+    repair = None
+    if condition.modes.value == 'fixed' and getattr(options, 'repair', True):
+        repaired = plan_with_repair(scenario, demonstration, solver=options.solver,
+                                    condition=condition)
+        result, repair = repaired.plan, repaired.to_dict()
+    else:
+        result = plan_push(scenario, demonstration, condition, solver=options.solver)
     if options.plot is not None:
         from shared_autonomy_planner.plots.push import plot_plan
         plot_plan(scenario, result, demonstration, options.plot)
-    return plan_to_dict(scenario, result, condition)
+    return {**plan_to_dict(scenario, result, condition), 'repair': repair}
 

@@ -53,13 +53,17 @@ _BIG_GAP = 0.5                       # m, big-M for gaps (far larger than any sc
 _MIDPOINT_SLACK = 1e-3               # in units of the (dimensionless) box clearance
 
 
+MODE_FREE_SLIP = 4   # pattern mode: the face is fixed, stick/slide chosen by the solver
+
+
 @dataclass(frozen=True)
 class NlpShape:
     knots: int                 # intervals K
     slots: int                 # wall-circle capacity per knot
     modes: str                 # 'free' | 'fixed' | 'binary'
     regularise: bool
-    pattern: tuple | None      # fixed: per interval (face or -1, mode code 0..3)
+    pattern: tuple | None      # fixed: per interval (face or -1, mode code 0..3, or
+    #                            MODE_FREE_SLIP: the face fixed, stick or slide left free)
     solver: str = 'ipopt'
 
 
@@ -211,13 +215,19 @@ class PushNlp:
         limit = self.settings.problem.max_normal_force
         shape = self.shape
         if shape.modes == 'fixed':
-            face, _ = shape.pattern[k]
+            face, mode = shape.pattern[k]
             if face < 0:
                 return {}
             force, slice_ = layout.variable(f'f{k}', 2, -limit, limit)
             layout.lower[slice_.start] = 0.0
             self._force_slices.append((k, face, slice_))
-            return {face: (force, {})}
+            extras = {}
+            if mode == MODE_FREE_SLIP:   # the slip split of the free modes, on one face
+                extras['slip_pos'], extras['pos_slice'] = layout.variable(f'vp{k}', 1, 0.0)
+                extras['slip_neg'], extras['neg_slice'] = layout.variable(f'vn{k}', 1, 0.0)
+                self._slip_penalty = self._slip_penalty + extras['slip_pos'] + \
+                    extras['slip_neg']
+            return {face: (force, extras)}
         result = {}
         for face in range(4):
             force, slice_ = layout.variable(f'f{k}_{face}', 2, -limit, limit)
@@ -252,7 +262,7 @@ class PushNlp:
             face, mode = self.shape.pattern[k]
             if face < 0:
                 return
-            force, _ = interval[face]
+            force, extras = interval[face]
             width = self.params.face_half_width(face) - margin
             previous = self.shape.pattern[k - 1][0] if k > 0 else -1
             if previous != face:
@@ -260,6 +270,18 @@ class PushNlp:
             layout.equal(gaps_next[face])
             layout.constrain(coordinates[face] ** 2 - width ** 2, -np.inf, 0.0)
             slip = model.slip_velocity[face](*middle, u, twist)
+            if mode == MODE_FREE_SLIP:
+                # inside the friction cone; slip only on its edge (complementarity,
+                # relaxed by the homotopy's relaxation as in the free modes)
+                layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
+                                 0.0, np.inf)
+                layout.equal(slip - extras['slip_pos'] + extras['slip_neg'])
+                self._slip_split.append((slip, extras['pos_slice'], extras['neg_slice']))
+                layout.constrain(ca.vertcat(
+                    extras['slip_pos'] * (mu * force[0] - force[1]),
+                    extras['slip_neg'] * (mu * force[0] + force[1])) - relaxation,
+                    -np.inf, 0.0)
+                return
             if mode == 1:
                 layout.constrain(ca.vertcat(mu * force[0] - force[1], mu * force[0] + force[1]),
                                  0.0, np.inf)

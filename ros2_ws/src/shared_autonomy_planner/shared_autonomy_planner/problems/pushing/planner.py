@@ -16,7 +16,7 @@ from shared_autonomy_planner.heuristics.demonstration import (
 )
 from shared_autonomy_planner.problems.pushing.check import check_plan
 from shared_autonomy_planner.problems.pushing.model import PushModel
-from shared_autonomy_planner.problems.pushing.nlp import NlpShape, PushNlp
+from shared_autonomy_planner.problems.pushing.nlp import MODE_FREE_SLIP, NlpShape, PushNlp
 from shared_autonomy_planner.problems.pushing.physics import (
     body_twist,
     contact_force,
@@ -63,11 +63,15 @@ class PushPlan:
                              in_contact=self.face >= 0, face=self.face, mode=self.mode)
 
 
-def plan_push(scenario, demonstration, condition, solver=None, settings=None):
+def plan_push(scenario, demonstration, condition, solver=None, settings=None,
+              pattern=None):
     """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
 
     ``demonstration`` (heuristics.Demonstration, or None for conditions that use no human
     input) is resampled to the scenario's knots over the scenario's duration.
+    ``pattern`` (fixed modes only; repair.py builds it) overrides the (face, mode) per
+    interval that the demonstration gives; a mode ``nlp.MODE_FREE_SLIP`` keeps the face
+    and leaves stick or slide to the solver (solved through the warm homotopy).
     """
     settings = settings or PushSettings()
     solver = _solver_name(condition, solver, settings)
@@ -79,8 +83,12 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
     params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
     knots = scenario.horizon.knots
     reference = _reference(demonstration, scenario) if demonstration is not None else None
-    pattern = _mode_pattern(reference, scenario, params) if condition.modes == Modes.FIXED \
-        else None
+    if pattern is not None:
+        if condition.modes != Modes.FIXED or len(pattern) != knots:
+            raise InputError(f'a mode pattern needs fixed modes and {knots} intervals')
+        pattern = tuple((int(face), int(mode)) for face, mode in pattern)
+    elif condition.modes == Modes.FIXED:
+        pattern = _mode_pattern(reference, scenario, params)
     # the nearest circles per knot are chosen on the seed: a human seed lies near the
     # solution, a straight line (C1) may run through the walls, so it gets every circle
     slots = _slots(len(scenario.obstacles))
@@ -95,6 +103,8 @@ def plan_push(scenario, demonstration, condition, solver=None, settings=None):
     guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
                               _seed_forces(seed, params, pattern))
     relaxations = (0.0,)
+    if pattern is not None and any(mode == MODE_FREE_SLIP for _, mode in pattern):
+        relaxations = settings.homotopy.warm_relaxations
     if condition.modes == Modes.FREE:
         relaxations = settings.homotopy.warm_relaxations if condition.seed == Seed.HUMAN \
             else settings.homotopy.cold_relaxations
@@ -271,6 +281,8 @@ def _contact_of(solution, pattern, params, scenario):
             face[k], mode[k] = pattern[k]
             if face[k] >= 0:
                 forces[k] = solution.forces[k, face[k]]
+            if mode[k] == MODE_FREE_SLIP:   # the solver chose: read it off the motion
+                mode[k] = _slip_mode(solution, k, face[k], params)
             continue
         normal = solution.forces[k, :, 0]
         best = int(np.argmax(normal))

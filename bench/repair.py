@@ -1,0 +1,127 @@
+"""Benchmark of the C4 repair ladder on imperfect demonstrations, beside the paper's C4.
+
+Run with the overlay sourced (``source env.sh``): ``python bench/repair.py``. For every
+shipped session of the noisy keyboard operator (data/sessions/human_*, recorded through
+key_joy on a pseudo-terminal; docs/sessions.md) it plans C4 with the repair ladder
+(problems/pushing/repair.py). The ladder's first attempt is C4 with z_H as demonstrated,
+i.e. the paper's C4 (``sa-plan --no-repair``), so both come from one run; a session
+without any contact gets its own plain C4 solve. Reported per session and overall:
+checked success of C4 without and with repair, the iterations of the plan kept, the
+iterations of every attempt together (what the repair costs), and the step that gave
+the plan.
+
+Prints a table and writes bench/results/repair.json. ``--only NAME ...`` limits the
+sessions, ``--time-limit S`` stops starting new ones after S seconds.
+"""
+
+import argparse
+import json
+from pathlib import Path
+import sys
+import time
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+RESULTS = REPO_ROOT / 'bench' / 'results' / 'repair.json'
+
+from machine import machine_description  # noqa: E402
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
+from shared_autonomy_planner.problems.pushing.cli import (  # noqa: E402
+    load_operator_demonstration,
+)
+from shared_autonomy_planner.problems.pushing.planner import plan_push  # noqa: E402
+from shared_autonomy_planner.problems.pushing.repair import plan_with_repair  # noqa: E402
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
+
+
+def sessions(only):
+    for path in sorted((REPO_ROOT / 'data' / 'sessions').glob('human_*')):
+        if only and path.name not in only:
+            continue
+        note = yaml.safe_load((path / 'session.yaml').read_text())
+        yield path, note
+
+
+def run_one(path, note):
+    scenario = load_push_scenario(REPO_ROOT / note['scenario'])
+    demonstration = load_operator_demonstration(scenario, path)
+    started = time.perf_counter()
+    result = plan_with_repair(scenario, demonstration)
+    wall = time.perf_counter() - started
+    first = result.attempts[0]
+    if first.step == 'as demonstrated':
+        plain = {'success': first.success, 'iterations': first.iterations,
+                 'failure_reason': first.failure_reason}
+    else:
+        plan = plan_push(scenario, demonstration, condition_from_name('C4'))
+        plain = {'success': plan.success, 'iterations': plan.stats.iterations,
+                 'failure_reason': plan.failure_reason}
+    return {
+        'session': path.name, 'scenario': scenario.name, 'flaws': note.get('flaws'),
+        'c4_no_repair': plain,
+        'c4_repair': {'success': result.plan.success,
+                      'iterations_kept': int(result.plan.stats.iterations),
+                      'iterations_total': result.total_iterations,
+                      'solve_time_total_s': round(result.total_solve_time_s, 3),
+                      'step': result.repaired_by or ('as demonstrated' if result.plan.success
+                                                     else None),
+                      'summary': result.summary(),
+                      'attempts': [attempt.to_dict() for attempt in result.attempts]},
+        'wall_time_s': round(wall, 1)}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--only', nargs='*', default=None)
+    parser.add_argument('--time-limit', type=float, default=None)
+    arguments = parser.parse_args()
+    started = time.monotonic()
+    rows = []
+    for path, note in sessions(arguments.only):
+        if arguments.time_limit and time.monotonic() - started > arguments.time_limit:
+            print(f'time limit: {path.name} and later not run', file=sys.stderr)
+            break
+        row = run_one(path, note)
+        rows.append(row)
+        print(f'{row["session"]:20s} no repair {str(row["c4_no_repair"]["success"]):5s} '
+              f'repair {str(row["c4_repair"]["success"]):5s} '
+              f'{row["c4_repair"]["iterations_total"]:4d} it  {row["c4_repair"]["step"]}',
+              flush=True)
+    if not rows:
+        return 1
+    plain = [row['c4_no_repair']['success'] for row in rows]
+    repaired = [row['c4_repair']['success'] for row in rows]
+    total = [row['c4_repair']['iterations_total'] for row in rows
+             if row['c4_repair']['success']]
+    plain_iterations = [row['c4_no_repair']['iterations'] for row in rows
+                        if row['c4_no_repair']['success']]
+    summary = {
+        'sessions': len(rows),
+        'c4_no_repair_success_rate': float(np.mean(plain)),
+        'c4_no_repair_median_iterations': float(np.median(plain_iterations))
+        if plain_iterations else None,
+        'c4_repair_success_rate': float(np.mean(repaired)),
+        'c4_repair_median_iterations_total': float(np.median(total)) if total else None,
+        'steps': {step: sum(row['c4_repair']['step'] == step for row in rows)
+                  for step in sorted({str(row['c4_repair']['step']) for row in rows})},
+    }
+    print(f'\n{"":34s} {"checked":>8s} {"median iterations":>18s}')
+    print(f'{"C4 without repair (paper)":34s} {sum(plain):3d}/{len(rows):<4d} '
+          f'{summary["c4_no_repair_median_iterations"]!s:>18s}')
+    print(f'{"C4 with repair (all attempts)":34s} {sum(repaired):3d}/{len(rows):<4d} '
+          f'{summary["c4_repair_median_iterations_total"]!s:>18s}')
+    print(f'steps that gave the plan: {summary["steps"]}')
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps({
+        'benchmark': 'C4 repair ladder on imperfect demonstrations',
+        'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
+        'machine': machine_description(), 'summary': summary, 'sessions': rows},
+        indent=2) + '\n')
+    print(f'written to {RESULTS.relative_to(REPO_ROOT)}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

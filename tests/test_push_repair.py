@@ -1,0 +1,129 @@
+"""The C4 repair ladder (problems/pushing/repair.py): its changes to z_H, what it says
+about bad demonstrations, and real solves on shipped imperfect sessions."""
+
+from dataclasses import replace
+import json
+
+import numpy as np
+import pytest
+from ros_helpers import REPO_ROOT
+
+from shared_autonomy_planner.cli.plan import main as sa_plan
+from shared_autonomy_planner.heuristics.demonstration import MODE_NONE, MODE_STICK
+from shared_autonomy_planner.problems.pushing.cli import load_operator_demonstration
+from shared_autonomy_planner.problems.pushing.nlp import MODE_FREE_SLIP
+from shared_autonomy_planner.problems.pushing.repair import (
+    _cleaned,
+    _free_moves,
+    contacts_of,
+    demonstration_problems,
+    pattern_of,
+    plan_with_repair,
+    RepairSettings,
+)
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+SCENES = REPO_ROOT / 'config' / 'scenarios'
+SESSIONS = REPO_ROOT / 'data' / 'sessions'
+
+
+def fig4():
+    return load_push_scenario(SCENES / 'fig4_channel.yaml')
+
+
+def test_patterns_and_contacts_convert_both_ways():
+    free, stick = (-1, MODE_NONE), (1, MODE_STICK)
+    pattern = (free, stick, stick, free, (2, 2), (2, 2), free)
+    assert contacts_of(pattern) == [(1, 3, 1), (4, 6, 2)]
+    rebuilt = pattern_of(contacts_of(pattern), len(pattern))
+    assert rebuilt == (free, (1, MODE_FREE_SLIP), (1, MODE_FREE_SLIP), free,
+                       (2, MODE_FREE_SLIP), (2, MODE_FREE_SLIP), free)
+    # Contacts on two faces that touch get a free interval between them.
+    assert pattern_of([(0, 3, 1), (3, 5, 2)], 6)[3] == free
+
+
+def test_cleaning_closes_slips_and_drops_brushes():
+    runs = [(2, 4, 1), (5, 20, 1), (22, 30, 1), (35, 37, 3), (40, 55, 2)]
+    cleaned, notes = _cleaned(runs, short=3)
+    assert cleaned == [(2, 30, 1), (40, 55, 2)]
+    assert any('gap of 1 knots' in note for note in notes)
+    assert any('contact of 2 knots on face -y at knot 35 dropped' in note for note in notes)
+
+
+def test_free_moves_between_faces_get_the_knots_to_go_round_the_box():
+    scenario = fig4()
+    widened, notes = _free_moves([(3, 30, 1), (31, 58, 2)], scenario, RepairSettings())
+    (_, end, _), (start, _, _) = widened
+    dt = scenario.horizon.duration / scenario.horizon.knots
+    distance = (start - end) * dt * scenario.pusher.max_speed
+    assert distance >= sum(scenario.box.half_size) + scenario.pusher.radius
+    assert notes and 'widened from 1' in notes[0]
+
+
+def test_bad_demonstrations_are_named():
+    scenario = fig4()
+    demonstration = load_operator_demonstration(scenario, SESSIONS / 'fig4_a')
+    knots = scenario.horizon.knots
+    untouched = replace(demonstration, face=-np.ones_like(demonstration.face),
+                        in_contact=np.zeros_like(demonstration.in_contact),
+                        mode=np.zeros_like(demonstration.mode))
+    assert 'never touches the box' in demonstration_problems(
+        scenario, untouched, ((-1, MODE_NONE),) * knots)[0]
+    all_contact = ((1, MODE_STICK),) * knots
+    assert 'in contact all the time' in demonstration_problems(
+        scenario, demonstration, all_contact)[0]
+    in_wall = demonstration.box_pose.copy()
+    in_wall[-1] = (0.48, 0.05, 0.0)   # on the wall of the upper L
+    problems = demonstration_problems(scenario, replace(demonstration, box_pose=in_wall),
+                                      ((-1, MODE_NONE),) * 3 + ((1, 1),) * (knots - 3))
+    assert any('inside a wall' in problem for problem in problems)
+    assert any('from the goal' in problem for problem in problems)
+
+
+def test_a_demonstration_that_never_touches_the_box_goes_to_c2_and_says_so():
+    scenario = fig4()
+    demonstration = load_operator_demonstration(scenario, SESSIONS / 'fig4_a')
+    untouched = replace(demonstration, face=-np.ones_like(demonstration.face),
+                        in_contact=np.zeros_like(demonstration.in_contact),
+                        mode=np.zeros_like(demonstration.mode))
+    result = plan_with_repair(scenario, untouched)
+    assert [attempt.step for attempt in result.attempts] == ['C2 from the demonstration']
+    assert 'never touches the box' in result.summary()
+    assert result.to_dict()['problems'][0] == 'the demonstration never touches the box'
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1200)
+def test_sa_plan_repairs_a_keyboard_session_that_pure_c4_cannot_plan(capsys):
+    """human_fig4_a (a brush, early contacts, a slip; recorded through key_joy): the
+    paper's C4 is infeasible on it; the ladder gives a checked plan and says how."""
+    scenario_file = str(SCENES / 'fig4_channel.yaml')
+    session = str(SESSIONS / 'human_fig4_a')
+    code = sa_plan([scenario_file, '--condition', 'C4', '--session', session, '--json',
+                    '--no-repair'])
+    plain = json.loads(capsys.readouterr().out)
+    assert code == 1 and not plain['success'] and plain['repair'] is None
+    code = sa_plan([scenario_file, '--condition', 'C4', '--session', session, '--json'])
+    repaired = json.loads(capsys.readouterr().out)
+    assert code == 0 and repaired['success'] and repaired['check']['passed']
+    repair = repaired['repair']
+    assert repair['step'] not in (None, 'as demonstrated')
+    assert repair['attempts'][0]['step'] == 'as demonstrated'
+    assert not repair['attempts'][0]['success'] and repair['attempts'][-1]['success']
+    assert repair['changed'] and repair['total_iterations'] >= repaired['iterations']
+
+
+@pytest.mark.parametrize('name', ['human_fig4_b', 'human_reorient_a', 'human_wall_a',
+                                  'human_longbox_b'])
+def test_shipped_keyboard_sessions_replay_to_what_their_notes_say(name):
+    import yaml
+
+    note = yaml.safe_load((SESSIONS / name / 'session.yaml').read_text())
+    scenario = load_push_scenario(REPO_ROOT / note['scenario'])
+    demonstration = load_operator_demonstration(scenario, SESSIONS / name)
+    recorded = note['recorded']
+    assert demonstration.duration == pytest.approx(recorded['duration_s'], abs=0.011)
+    phases = demonstration.contact_phases()
+    assert [int(face) for _, _, face in phases] == [
+        phase['face'] for phase in recorded['contact_phases']]
+    assert note['mistakes'], 'an imperfect session names its mistakes'
