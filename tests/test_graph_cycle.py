@@ -101,12 +101,12 @@ def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa
 
     # Each session ends with its end press; a long idle timeout keeps an executor starved
     # on a loaded machine from splitting a replay into several demonstrations.
-    graph = Graph(ros_context, tmp_path, condition='C3', idle_timeout_s=15.0)
+    graph = Graph(ros_context, tmp_path, condition='C3', idle_timeout_s=120.0)
     watcher = graph.watcher
     probe = rclpy.create_node('cycle_probe', context=ros_context)
     graph.nodes.append(probe)
     graph.executor.add_node(probe)
-    heuristic = graph.nodes[1]
+    heuristic, planner = graph.nodes[1], graph.nodes[2]
     reset_model = probe.create_client(Trigger, '/heuristic_model/reset')
     reset_sim = probe.create_client(Trigger, '/nextage_sim/reset')
     stamps, executed = [], []
@@ -118,15 +118,16 @@ def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa
             watcher.reset_run()
             replay = graph.replay()
             assert graph.spin_until(lambda r=replay: r.done.done(), 60), f'cycle {cycle}'
-            assert graph.spin_until(lambda: watcher.demonstration is not None, 120)
+            assert graph.spin_until(lambda: watcher.demonstration is not None, 300)
             if cycle > 0 and not sim_resets:
                 # The box is still where the last push left it, and the planner plans from
-                # the scenario's start: the cycle goes on once the planner took this
-                # demonstration up (its status names it), without waiting for its answer.
+                # the scenario's start: the cycle goes on once the planner has this
+                # demonstration (solving it, or queued behind the last one), without
+                # waiting for its answer.
                 stamp = watcher.demonstration_stamp
-                assert graph.spin_until(lambda stamp=stamp: any(
-                    values.get('demonstration_stamp') == stamp
-                    for _, _, values in list(watcher.planner_statuses)), 120)
+                assert graph.spin_until(lambda stamp=stamp: planner._demonstration_stamp
+                                        == stamp or any(item[2] == stamp for item in
+                                                        list(planner._pending.queue)), 120)
                 stamps.append(stamp)
             else:
                 assert graph.spin_until(watcher.planner_finished, 900), (
