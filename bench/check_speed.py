@@ -85,11 +85,15 @@ def worker(arguments):
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.problems.pushing.check import check_plan
     from shared_autonomy_planner.problems.pushing.physics import push_step, PushParams
-    from shared_autonomy_planner.problems.pushing.planner import plan_push
+    try:   # a planner keeps its built problem; trees before it had a module cache
+        from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+        plan_push = PushPlanner().plan
+    except ImportError:
+        from shared_autonomy_planner.problems.pushing.planner import plan_push
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
     from shared_autonomy_planner.problems.pushing.settings import CheckSettings
 
@@ -97,7 +101,19 @@ def worker(arguments):
     params = PushParams.from_scenario(scenario)
     frozen = next(case for case in json.loads(REFERENCE.read_text())['check_plan']
                   if case['name'] == 'c4')
-    plan = SimpleNamespace(**{key: np.array(value) for key, value in frozen['plan'].items()})
+    arrays = frozen['plan']
+    try:
+        from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
+    except ImportError:   # a baseline from before PushTrajectory: check_plan read loose arrays
+        plan = SimpleNamespace(**{key: np.array(value) for key, value in arrays.items()})
+    else:
+        face = np.array(arrays['face'])
+        plan = PushTrajectory.from_intervals(
+            times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
+            pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
+            pusher_velocity=arrays['pusher_velocity'], face=face,
+            mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
+            forces=arrays['forces'])
     check_plan(scenario, params, plan, CheckSettings())
     check_times = []
     for _ in range(arguments.check_calls):
@@ -121,7 +137,7 @@ def worker(arguments):
     contact_rate, contact_share = steps_per_second(touching)
     free_rate, free_share = steps_per_second(touching + [0.0, 0.5])
 
-    demonstration = demonstration_from_joy_samples(read_joy_session(SESSION), scenario)
+    demonstration = demonstration_from_joy_samples(read_joy_samples(SESSION), scenario)
     condition = condition_from_name('C4')
     plan_push(scenario, demonstration, condition)   # builds the problem
     plan_times, ipopt_times = [], []

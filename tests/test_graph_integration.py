@@ -43,7 +43,7 @@ class Graph:
         from rclpy.executors import MultiThreadedExecutor
 
         from pusher_sim.nextage_sim_node import NextageSimNode
-        from shared_autonomy_planner.nodes.graph_watcher import GraphWatcher
+        from shared_autonomy_planner.harness.graph_watcher import GraphWatcher
         from shared_autonomy_planner.nodes.heuristic_model_node import HeuristicModelNode
         from shared_autonomy_planner.nodes.planner_node import PlannerNode
         from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -133,7 +133,7 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
 
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.trajectories import VIRTUAL_JOINT_NAMES
 
@@ -168,7 +168,7 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
     assert {face for _, _, face in watcher.demonstration.contact_phases()} == {1, 2}
     # Live, from the recorded stamps, the heuristic model gives exactly what it gives
     # offline from the same bag, however late the executor ran its updates.
-    offline = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
+    offline = demonstration_from_joy_samples(read_joy_samples(SESSION), graph.scenario)
     live = watcher.demonstration
     assert len(live.times) == len(offline.times)
     np.testing.assert_array_equal(live.face, offline.face)
@@ -206,17 +206,17 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
 
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
-        read_joy_session,
+        read_joy_samples,
     )
     from shared_autonomy_planner.nodes.messages import (
         duration_from_seconds,
         joint_trajectory_message,
     )
-    from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
 
-    # The planner is told of a goal beyond the pusher's workspace: it must fail, and say so.
+    # The planner is told of a goal it cannot reach with the human's contact modes (inside
+    # the workspace: a goal outside it is refused at load): it must fail, and say so.
     document = yaml.safe_load(SCENARIO.read_text())
-    document['goal']['pose'] = [0.75, -0.07, 0.0]
+    document['goal']['pose'] = [0.54, 0.12, 1.5]
     document['operator'] = None
     unreachable = tmp_path / 'unreachable_goal.yaml'
     unreachable.write_text(yaml.safe_dump(document))
@@ -274,9 +274,8 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         # A good demonstration of a goal the planner cannot reach: status says why, no
         # trajectory follows, the sim keeps publishing.
         graph.watcher.reset_run()
-        good = demonstration_from_joy_samples(read_joy_session(SESSION), graph.scenario)
-        demonstration.publish(joint_trajectory_message(virtual_joint_trajectory(
-            push_motion_of(good))))
+        good = demonstration_from_joy_samples(read_joy_samples(SESSION), graph.scenario)
+        demonstration.publish(joint_trajectory_message(good.to_joint_trajectory()))
         assert graph.spin_until(graph.watcher.planner_finished, 120)
         status = graph.watcher.planner_result()
         assert status['stage'] == 'failed' and status['success'] == 'false'

@@ -9,9 +9,7 @@ import pytest
 from ros_helpers import REPO_ROOT
 
 from shared_autonomy_planner.cli.plan import main as sa_plan
-from shared_autonomy_planner.heuristics.demonstration import MODE_NONE, MODE_STICK
 from shared_autonomy_planner.problems.pushing.cli import load_operator_demonstration
-from shared_autonomy_planner.problems.pushing.nlp import MODE_FREE_SLIP
 from shared_autonomy_planner.problems.pushing.repair import (
     _cleaned,
     _free_moves,
@@ -22,6 +20,7 @@ from shared_autonomy_planner.problems.pushing.repair import (
     RepairSettings,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import ContactMode
 
 SCENES = REPO_ROOT / 'config' / 'scenarios'
 SESSIONS = REPO_ROOT / 'data' / 'sessions'
@@ -32,12 +31,15 @@ def fig4():
 
 
 def test_patterns_and_contacts_convert_both_ways():
-    free, stick = (-1, MODE_NONE), (1, MODE_STICK)
-    pattern = (free, stick, stick, free, (2, 2), (2, 2), free)
+    free, stick = (-1, ContactMode.NONE), (1, ContactMode.STICK)
+    slide = (2, ContactMode.SLIDE_POS)
+    pattern = (free, stick, stick, free, slide, slide, free)
     assert contacts_of(pattern) == [(1, 3, 1), (4, 6, 2)]
+    # The ladder plans with free_slip: the faces are kept, every contact labelled stick.
     rebuilt = pattern_of(contacts_of(pattern), len(pattern))
-    assert rebuilt == (free, (1, MODE_FREE_SLIP), (1, MODE_FREE_SLIP), free,
-                       (2, MODE_FREE_SLIP), (2, MODE_FREE_SLIP), free)
+    assert rebuilt == (free, stick, stick, free, (2, ContactMode.STICK),
+                       (2, ContactMode.STICK), free)
+    assert pattern_of(contacts_of(pattern), len(pattern), modes=pattern) == pattern
     # Contacts on two faces that touch get a free interval between them.
     assert pattern_of([(0, 3, 1), (3, 5, 2)], 6)[3] == free
 
@@ -54,7 +56,7 @@ def test_free_moves_between_faces_get_the_knots_to_go_round_the_box():
     scenario = fig4()
     widened, notes = _free_moves([(3, 30, 1), (31, 58, 2)], scenario, RepairSettings())
     (_, end, _), (start, _, _) = widened
-    dt = scenario.horizon.duration / scenario.horizon.knots
+    dt = scenario.horizon.duration / scenario.horizon.intervals
     distance = (start - end) * dt * scenario.pusher.max_speed
     assert distance >= sum(scenario.box.half_size) + scenario.pusher.radius
     assert notes and 'widened from 1' in notes[0]
@@ -63,19 +65,19 @@ def test_free_moves_between_faces_get_the_knots_to_go_round_the_box():
 def test_bad_demonstrations_are_named():
     scenario = fig4()
     demonstration = load_operator_demonstration(scenario, SESSIONS / 'fig4_a')
-    knots = scenario.horizon.knots
+    intervals = scenario.horizon.intervals
     untouched = replace(demonstration, face=-np.ones_like(demonstration.face),
-                        in_contact=np.zeros_like(demonstration.in_contact),
                         mode=np.zeros_like(demonstration.mode))
+    free = (-1, ContactMode.NONE)
     assert 'never touches the box' in demonstration_problems(
-        scenario, untouched, ((-1, MODE_NONE),) * knots)[0]
-    all_contact = ((1, MODE_STICK),) * knots
+        scenario, untouched, (free,) * intervals)[0]
+    all_contact = ((1, ContactMode.STICK),) * intervals
     assert 'in contact all the time' in demonstration_problems(
         scenario, demonstration, all_contact)[0]
     in_wall = demonstration.box_pose.copy()
     in_wall[-1] = (0.48, 0.05, 0.0)   # on the wall of the upper L
     problems = demonstration_problems(scenario, replace(demonstration, box_pose=in_wall),
-                                      ((-1, MODE_NONE),) * 3 + ((1, 1),) * (knots - 3))
+                                      (free,) * 3 + ((1, ContactMode.STICK),) * (intervals - 3))
     assert any('inside a wall' in problem for problem in problems)
     assert any('from the goal' in problem for problem in problems)
 
@@ -84,7 +86,6 @@ def test_a_demonstration_that_never_touches_the_box_goes_to_c2_and_says_so():
     scenario = fig4()
     demonstration = load_operator_demonstration(scenario, SESSIONS / 'fig4_a')
     untouched = replace(demonstration, face=-np.ones_like(demonstration.face),
-                        in_contact=np.zeros_like(demonstration.in_contact),
                         mode=np.zeros_like(demonstration.mode))
     result = plan_with_repair(scenario, untouched)
     assert [attempt.step for attempt in result.attempts] == ['C2 from the demonstration']

@@ -18,24 +18,22 @@ from pathlib import Path
 
 import numpy as np
 
-from shared_autonomy_planner.errors import SessionError
+from shared_autonomy_planner.errors import ScenarioError, SessionError
 from shared_autonomy_planner.heuristics.demonstration import (  # noqa: F401 - re-exported
-    Demonstration,
     load_demonstration,
-    MODE_NONE,
-    MODE_STICK,
     save_demonstration,
 )
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
-    MODE_CODES,
     project_out_of_box,
     push_step,
     PushParams,
     rotation,
     touching_face,
 )
+from shared_autonomy_planner.scenario_io import load_yaml_mapping
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 JOY_TOPIC = '/joy'
 JOY_TYPE = 'sensor_msgs/msg/Joy'
@@ -154,7 +152,7 @@ class JoystickHeuristic:
                 self._held_face = self._capture()
         else:
             self._held_face = None
-        face, mode = -1, MODE_NONE
+        face, mode = NO_FACE, ContactMode.NONE
         if self._held_face is not None:
             frame = rotation(self.box_pose[2])
             normal = frame @ FACE_NORMALS[self._held_face]
@@ -163,7 +161,7 @@ class JoystickHeuristic:
                 velocity = velocity - outward * normal
             result = push_step(self.box_pose, self.pusher_xy, velocity, dt, self.params)
             face = self._held_face
-            mode = MODE_CODES[result.mode] if result.in_contact else MODE_STICK
+            mode = result.mode if result.in_contact else ContactMode.STICK
             self._record(velocity, face, mode)
             self.box_pose, self.pusher_xy = result.box_pose, result.pusher_xy
             if touching_face(self.box_pose, self.pusher_xy, self.params) != self._held_face:
@@ -199,32 +197,32 @@ class JoystickHeuristic:
     def _close(self):
         if self._rows:
             self._rows.append((self._last_time - self._start_time, self.pusher_xy.copy(),
-                               self.box_pose.copy(), np.zeros(2), -1, MODE_NONE))
+                               self.box_pose.copy(), np.zeros(2), NO_FACE,
+                               ContactMode.NONE))
         self.finished = True
 
-    def demonstration(self):
+    def demonstration(self) -> PushTrajectory:
         """The recorded demonstration (closing it if the end button was never pressed)."""
         rows = list(self._rows)
         if not self.finished and rows:
             rows.append((self._last_time - self._start_time, self.pusher_xy.copy(),
-                         self.box_pose.copy(), np.zeros(2), -1, MODE_NONE))
+                         self.box_pose.copy(), np.zeros(2), NO_FACE, ContactMode.NONE))
         # updates of zero length would give repeated times; keep the first of each
         times = np.array([row[0] for row in rows])
         keep = np.concatenate([[True], np.diff(times) > 0.0]) if len(rows) else []
         rows = [row for row, kept in zip(rows, keep, strict=True) if kept]
         if len(rows) < 2:
             raise SessionError('the session is too short to give a demonstration')
-        face = np.array([row[4] for row in rows], dtype=int)
-        return Demonstration(
+        return PushTrajectory(
             times=np.array([row[0] for row in rows]),
             pusher_xy=np.array([row[1] for row in rows]),
             box_pose=np.array([row[2] for row in rows]),
             pusher_velocity=np.array([row[3] for row in rows]),
-            in_contact=face >= 0, face=face,
+            face=np.array([row[4] for row in rows], dtype=int),
             mode=np.array([row[5] for row in rows], dtype=int))
 
 
-def is_idle_input(axes, buttons, mapping):
+def is_idle_input(axes, buttons, mapping) -> bool:
     """Whether a /joy sample is a joystick at rest: the stick inside ``idle_threshold`` and
     neither the trigger nor the end button pressed. Such samples start no demonstration."""
     stick = math.hypot(float(axes[mapping.axis_x]), float(axes[mapping.axis_y]))
@@ -232,7 +230,7 @@ def is_idle_input(axes, buttons, mapping):
             and not buttons[mapping.end_button])
 
 
-def demonstration_from_joy_samples(samples, scenario, mapping=None):
+def demonstration_from_joy_samples(samples, scenario, mapping=None) -> PushTrajectory:
     """Replay ``(t_seconds, axes, buttons)`` samples through the heuristic model.
 
     The model updates at ``mapping.rate_hz`` with the latest sample (zero-order hold, as
@@ -275,8 +273,11 @@ def demonstration_from_joy_samples(samples, scenario, mapping=None):
     return heuristic.demonstration()
 
 
-def read_joy_session(bag_path, topic=None):
+def read_joy_samples(bag_path, topic=None) -> list[tuple[float, tuple, tuple]]:
     """``(t_seconds, axes, buttons)`` of every Joy message in a rosbag2 (mcap or sqlite3).
+
+    The core's reader of sessions (joystick_bridge, which stands alone, has its own
+    ``read_joy_session`` returning a ``JoySession`` with stamps).
 
     ``t_seconds`` is the bag's receive time relative to the first message. ``topic``
     defaults to the bag's only ``sensor_msgs/msg/Joy`` topic.
@@ -289,6 +290,11 @@ def read_joy_session(bag_path, topic=None):
         path = path.parent
     if not (path / 'metadata.yaml').is_file():
         raise SessionError(f'{bag_path}: not a rosbag2 directory (no metadata.yaml)')
+    try:
+        load_yaml_mapping(path / 'metadata.yaml')   # one line for garbage or deep nesting
+    except ScenarioError as error:
+        why = str(error).removeprefix(f'{path / "metadata.yaml"}: ')
+        raise SessionError(f'{bag_path}: unusable metadata.yaml: {why}') from None
     try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             joy = [c for c in reader.connections if c.msgtype == JOY_TYPE
@@ -304,8 +310,11 @@ def read_joy_session(bag_path, topic=None):
                 message = reader.deserialize(data, connection.msgtype)
                 samples.append((timestamp, tuple(float(a) for a in message.axes),
                                 tuple(int(b) for b in message.buttons)))
-    except AnyReaderError as error:
-        raise SessionError(f'{bag_path}: unreadable bag ({error})') from None
+    except SessionError:
+        raise
+    except (AnyReaderError, KeyError, TypeError, ValueError, RecursionError) as error:
+        text = ' '.join(str(error).split()) or type(error).__name__
+        raise SessionError(f'{bag_path}: unreadable bag ({text})') from None
     if not samples:
         raise SessionError(f'{bag_path}: the Joy topic holds no messages')
     first = samples[0][0]

@@ -28,6 +28,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.joy_timeline import JoyTimeline
 from shared_autonomy_planner.heuristics.joystick import (
     is_idle_input,
     JoyMapping,
@@ -36,7 +37,6 @@ from shared_autonomy_planner.heuristics.joystick import (
 )
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
     EVENT_QOS,
     joint_trajectory_message,
     JOY_QUEUE_DEPTH,
@@ -44,12 +44,14 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     yaw_quaternion,
 )
+from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.physics import project_out_of_box, PushParams
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.trajectories import push_motion_of, virtual_joint_trajectory
+from shared_autonomy_planner.throttle import WarningThrottle
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'axis_x': (1, 'Joy axis that moves the pusher +x (forward)'),
     'axis_y': (0, 'Joy axis that moves the pusher +y (left)'),
     'axis_rotation': (2, 'Joy axis reserved for rotation'),
@@ -65,6 +67,7 @@ PARAMETERS = {
     'preview_rate_hz': (10.0, 'rate of the /heuristic/preview markers (Hz)'),
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
 }
+WARNING_PERIOD_S = 5.0    # a warning about /joy repeats at most this often
 
 
 class HeuristicModelNode(Node):
@@ -93,12 +96,16 @@ class HeuristicModelNode(Node):
         self.demonstrations_published = 0
         self._waiting_for_release = False   # after an end press, until it is released
         self._cycle = 0                     # counts demonstrations started and resets
+        self._throttle = WarningThrottle(WARNING_PERIOD_S)
         self._reset()
 
         self._demonstration_publisher = self.create_publisher(
             JointTrajectory, 'heuristic/demonstration', EVENT_QOS)
         self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
-        self.create_subscription(Joy, 'joy', self._on_joy, JOY_QUEUE_DEPTH)
+        # Ten times the usual depth: a second of a 10 kHz flood waits while the executor is
+        # starved, and the drain in _on_joy then takes it all.
+        self._joy_subscription = self.create_subscription(Joy, 'joy', self._on_joy,
+                                                          10 * JOY_QUEUE_DEPTH)
         self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_timer(1.0 / self._mapping.rate_hz, self._step)
@@ -112,23 +119,37 @@ class HeuristicModelNode(Node):
         self._heuristic = JoystickHeuristic(self._start_scenario, self._mapping)
         self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
         self._start = None             # monotonic s of the first /joy of this demonstration
-        self._first_stamp = None       # header stamp (s) of that /joy, None if unstamped
+        self._timeline = JoyTimeline()  # message times from header stamps, checked
         self._last_joy = None          # monotonic s of the last valid /joy
         self._next_tick = 0.0          # s since start of the next fixed-rate update
         self._ahead = None             # [fork of the model, its next update] while quiet
         self._path = []                # pusher positions for the preview
-        self._idle_before = None       # (monotonic s, stamp, axes, buttons) of the last idle
+        self._idle_before = None       # (monotonic s, arrival, stamp, axes, buttons): last idle
         self._shown = (self._heuristic, self._path)   # what the preview draws
 
-    def _on_joy(self, message):
+    def _on_joy(self, message, info):
+        """Take this /joy and every other one already waiting, oldest first.
+
+        Draining the queue here, instead of one message per executor round, keeps up with
+        floods far above the update rate: no message is dropped from a full queue, so each
+        update holds the latest message due rather than an older one.
+        """
+        while message is not None:
+            self._take_joy(message, _arrival_s(info))
+            with self._joy_subscription.handle:
+                taken = self._joy_subscription.handle.take_message(Joy, False)
+            message, info = taken if taken is not None else (None, None)
+
+    def _take_joy(self, message, arrival):
         axes, buttons = tuple(message.axes), tuple(message.buttons)
         if len(axes) < self._mapping.min_axes or len(buttons) < self._mapping.min_buttons:
-            self.get_logger().warning(
-                f'dropped /joy with {len(axes)} axes and {len(buttons)} buttons: the mapping '
-                f'needs {self._mapping.min_axes} axes and {self._mapping.min_buttons} buttons')
+            self._warn(('size', len(axes), len(buttons)),
+                       f'dropped /joy with {len(axes)} axes and {len(buttons)} buttons: the '
+                       f'mapping needs {self._mapping.min_axes} axes and '
+                       f'{self._mapping.min_buttons} buttons')
             return
         if not np.all(np.isfinite(axes)):
-            self.get_logger().warning('dropped /joy with NaN or infinite axes')
+            self._warn('nan', 'dropped /joy with NaN or infinite axes')
             return
         if self._waiting_for_release:
             if buttons[self._mapping.end_button]:
@@ -139,24 +160,25 @@ class HeuristicModelNode(Node):
         if self._start is None and is_idle_input(axes, buttons, self._mapping):
             # A joystick at rest starts nothing; the last such message is kept as the
             # demonstration's first input (its time is where the model starts recording).
-            self._idle_before = (now, stamp, axes, buttons)
+            self._idle_before = (now, arrival, stamp, axes, buttons)
             return
         if self._start is None:
-            self._start, self._first_stamp = now, stamp if stamp > 0.0 else None
+            self._start = now
             if self._idle_before is not None and now - self._idle_before[0] <= 1.0:
-                idle_now, idle_stamp, idle_axes, idle_buttons = self._idle_before
+                idle_now, idle_arrival, idle_stamp, idle_axes, idle_buttons = self._idle_before
                 self._start = idle_now
-                self._first_stamp = idle_stamp if idle_stamp > 0.0 < stamp else None
+                self._timeline.time_of(idle_stamp, idle_arrival)   # the timeline's zero
                 self._inputs.append((0.0, idle_axes, idle_buttons))
             self._shown = (self._heuristic, self._path)
             self._cycle += 1
             self.get_logger().info('demonstration started')
         # The publisher's stamps keep the sender's timing (joy_replay: the recording's);
-        # unstamped /joy falls back to the arrival time.
-        if self._first_stamp is not None and stamp > 0.0:
-            at = stamp - self._first_stamp
-        else:
-            at = now - self._start
+        # unstamped /joy, and stamps that jump, fall back to the arrival time.
+        rejected = self._timeline.rejected
+        at = self._timeline.time_of(stamp, arrival)
+        if self._timeline.rejected > rejected:
+            self._warn('stamp', f'/joy stamp {stamp:.3f} s {self._timeline.last_rejection}: '
+                       'timed by its arrival instead')
         if self._inputs:
             at = max(at, self._inputs[-1][0])
         self._inputs.append((at, axes, buttons))
@@ -199,6 +221,13 @@ class HeuristicModelNode(Node):
                                     params)
         return replace(self._scenario, box=replace(self._scenario.box, start=tuple(box_pose)),
                        pusher=replace(self._scenario.pusher, start=tuple(map(float, pusher))))
+
+    def _warn(self, kind, text):
+        held = self._throttle.due(kind)
+        if held is not None:
+            self.get_logger().warning(
+                text + (f' ({held} more like it in the last {WARNING_PERIOD_S:g} s)'
+                        if held else ''))
 
     def _step(self):
         """Run every update on the fixed grid whose input is known; end the demonstration.
@@ -273,27 +302,32 @@ class HeuristicModelNode(Node):
             return
         try:
             demonstration = heuristic.demonstration()
-            motion = push_motion_of(demonstration)
         except InputError as error:
             self.get_logger().warning(f'demonstration ended ({why}) but is unusable: {error}')
             return
         self._demonstration_publisher.publish(joint_trajectory_message(
-            virtual_joint_trajectory(motion), stamp=self.get_clock().now().to_msg(),
+            demonstration.to_joint_trajectory(), stamp=self.get_clock().now().to_msg(),
             frame_id=self._frame_id))
         self.demonstrations_published += 1
         where = self._save(demonstration)
         self.get_logger().info(
-            f'demonstration ended ({why}): {len(motion.times)} samples, '
-            f'{motion.times[-1]:.2f} s, {len(motion.contact_phases())} contact phases'
+            f'demonstration ended ({why}): {len(demonstration.times)} samples, '
+            f'{demonstration.times[-1]:.2f} s, {len(demonstration.contact_phases())} contact '
+            'phases'
             + (f'; written to {where}' if where else ''))
 
     def _save(self, demonstration):
         if self._output_dir is None:
             return None
-        self._output_dir.mkdir(parents=True, exist_ok=True)
         path = self._output_dir / f'demonstration_{time.strftime("%Y%m%d_%H%M%S")}_' \
             f'{self.demonstrations_published}.json'
-        save_demonstration(demonstration, path)
+        try:
+            self._output_dir.mkdir(parents=True, exist_ok=True)
+            save_demonstration(demonstration, path)
+        except OSError as error:   # published already: a lost file must not stop the node
+            self.get_logger().warning(f'demonstration not written to {path}: '
+                                      f'{error.strerror or error}')
+            return None
         return path
 
     def _publish_preview(self):
@@ -347,6 +381,12 @@ class HeuristicModelNode(Node):
         marker.type = kind
         marker.action = Marker.ADD
         return marker
+
+
+def _arrival_s(info):
+    """When the middleware received a message (s, system clock), else the time now."""
+    received = info.get('received_timestamp', 0) if info else 0
+    return received * 1e-9 if received > 0 else time.time()
 
 
 def _set_orientation(marker, yaw):

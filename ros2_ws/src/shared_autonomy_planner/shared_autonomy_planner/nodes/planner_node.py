@@ -9,6 +9,7 @@ on a worker thread, so the node keeps answering while IPOPT works.
 """
 
 from dataclasses import replace
+import math
 import queue
 import sys
 import threading
@@ -24,7 +25,6 @@ from shared_autonomy_planner.conditions import condition_from_name, Modes
 from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
-    declare_parameters,
     diagnostic_status,
     EVENT_QOS,
     joint_trajectory_lists,
@@ -33,7 +33,8 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     stamp_text,
 )
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
@@ -44,20 +45,15 @@ from shared_autonomy_planner.problems.pushing.settings import (
 from shared_autonomy_planner.push_execution import (
     arm_motion_for_push,
     ArmMotionSettings,
-    demonstration_from_push_motion,
     kinematics_for_arm,
 )
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import KinematicsError
-from shared_autonomy_planner.trajectories import (
-    arm_joint_trajectory,
-    push_motion_from_joint_trajectory,
-    push_motion_of,
-    virtual_joint_trajectory,
-)
+from shared_autonomy_planner.trajectories import arm_joint_trajectory, PushTrajectory
 
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': ('config/scenarios/fig4_channel.yaml', 'pushing scenario file (YAML)'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
@@ -70,7 +66,8 @@ PARAMETERS = {
     'state_weight': (ProblemSettings.state_weight, 'xi_x of the regulariser (1/(m^2 s))'),
     'reference_control_weight': (ProblemSettings.reference_control_weight,
                                  'xi_u of the regulariser (s/m^2)'),
-    'robot_config': ('config/robot.yaml', 'robot file: tool, IK joints and home per arm'),
+    'robot_config': ('package://shared_autonomy_planner/config/robot.yaml',
+                     'robot file: tool, IK joints and home per arm'),
     'arm': ('right', 'arm that pushes (a key of arms in robot_config)'),
     'table_xyz': ([0.0, 0.0, 0.0], 'table frame origin in WAIST (m)'),
     'table_yaw': (0.0, 'table frame yaw in WAIST (rad)'),
@@ -78,7 +75,8 @@ PARAMETERS = {
     'approach_time_s': (1.0, 'time to descend onto the table, and to rise after the push'),
     'travel_speed_fraction': (0.3, 'fraction of joint velocity limits for free moves'),
     'velocity_limit_fraction': (0.9, 'joint speeds stay below this fraction of the limits'),
-    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description'),
+    'robot_description_timeout_s': (30.0, 'how long a solve waits for /robot_description '
+                                           '(s; inf: without limit)'),
     'status_period_s': (1.0, 'period at which the last status is repeated'),
 }
 STATUS_NAME = 'planner'
@@ -95,6 +93,8 @@ class PlannerNode(Node):
         self._solver = str(parameters['solver'])
         self._repair = bool(parameters['repair']) and self._condition.modes == Modes.FIXED
         self._settings = _push_settings(parameters)
+        solver_name(self._condition, self._solver or None, self._settings)  # refuse it now
+        self._planner = PushPlanner(self._settings)   # keeps its built problems
         require(len(parameters['table_xyz']) == 3, 'table_xyz needs 3 values (m)')
         self._arm_config = load_arm_config(parameters['robot_config'], parameters['arm'],
                                            tuple(parameters['table_xyz']),
@@ -139,7 +139,7 @@ class PlannerNode(Node):
     def _on_demonstration(self, message):
         received = time.monotonic()
         try:
-            motion = push_motion_from_joint_trajectory(joint_trajectory_lists(message))
+            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
         except InputError as error:
             self.get_logger().warning(f'dropped demonstration: {error}')
             return
@@ -181,25 +181,28 @@ class PlannerNode(Node):
             except queue.Empty:
                 continue
             self._demonstration_stamp = stamp
-            self._plan_and_publish(motion, received)
+            try:
+                self._plan_and_publish(motion, received)
+            except Exception as error:  # noqa: BLE001 - the worker must outlive any solve
+                self._fail(f'planning raised {type(error).__name__}: {error}', None)
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
         self._repair_text = ''
         try:
-            demonstration = demonstration_from_push_motion(motion)
+            demonstration = motion.starting_at_zero()
             if self._repair:
                 repaired = plan_with_repair(self._scenario, demonstration,
                                             solver=self._solver or None,
-                                            settings=self._settings,
-                                            condition=self._condition)
+                                            condition=self._condition,
+                                            planner=self._planner)
                 plan = repaired.plan
                 if repaired.to_dict() is not None:
                     self._repair_text = repaired.summary()
             else:
-                plan = plan_push(self._scenario, demonstration, self._condition,
-                                 solver=self._solver or None, settings=self._settings)
+                plan = self._planner.plan(self._scenario, demonstration,
+                                          self._condition, solver=self._solver or None)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
@@ -210,9 +213,8 @@ class PlannerNode(Node):
             self._fail(f'{reason}; {self._repair_text}' if self._repair_text else reason,
                        plan.stats)
             return
-        plan_motion = push_motion_of(plan)
         self._plan_publisher.publish(joint_trajectory_message(
-            virtual_joint_trajectory(plan_motion), frame_id='table'))
+            plan.trajectory.to_joint_trajectory(), frame_id='table'))
         kinematics = self._wait_for_kinematics()
         if kinematics is None:
             self._fail('no /robot_description received: cannot map the plan to the arm',
@@ -220,7 +222,7 @@ class PlannerNode(Node):
             return
         arm_started = time.monotonic()
         try:
-            arm_motion = arm_motion_for_push(kinematics, plan_motion, self._joint_positions,
+            arm_motion = arm_motion_for_push(kinematics, plan.trajectory, self._joint_positions,
                                              self._motion_settings)
         except KinematicsError as error:
             self._fail(f'arm cannot reach the plan: {error}', plan.stats)
@@ -247,8 +249,9 @@ class PlannerNode(Node):
 
     def _wait_for_kinematics(self):
         with self._kinematics_ready:
+            timeout = self._description_timeout
             self._kinematics_ready.wait_for(lambda: self._kinematics is not None,
-                                            timeout=self._description_timeout)
+                                            timeout=timeout if math.isfinite(timeout) else None)
             return self._kinematics
 
     def _fail(self, reason, stats):

@@ -6,12 +6,12 @@ from shared_autonomy_planner.errors import InputError, ScenarioError, SessionErr
 from shared_autonomy_planner.heuristics.joystick import (
     demonstration_from_joy_samples,
     load_demonstration,
-    read_joy_session,
+    read_joy_samples,
 )
-from shared_autonomy_planner.problems.pushing.physics import MODES as MODE_NAMES
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.trajectories import ContactMode
 
 
 def load_operator_demonstration(scenario, session=None):
@@ -30,15 +30,17 @@ def load_operator_demonstration(scenario, session=None):
     if not path.exists():
         raise SessionError(f'{path}: no such session (rosbag2 directory or demonstration '
                            'file)')
-    return demonstration_from_joy_samples(read_joy_session(path), scenario)
+    return demonstration_from_joy_samples(read_joy_samples(path), scenario)
 
 
 def plan_to_dict(scenario, plan, condition):
     """The JSON object of one push plan: the documented keys and the pushing extras."""
     stats = plan.stats
-    knots = plan.knots
-    states = [[*box, *pusher] for box, pusher in zip(plan.box_pose.tolist(),
-                                                      plan.pusher_xy.tolist(), strict=True)]
+    intervals = plan.knots   # PushPlan.knots counts intervals K
+    trajectory = plan.trajectory
+    states = [[*box, *pusher] for box, pusher in zip(trajectory.box_pose.tolist(),
+                                                      trajectory.pusher_xy.tolist(),
+                                                      strict=True)]
     return {
         'task': 'pushing',
         'condition': plan.condition,
@@ -54,16 +56,17 @@ def plan_to_dict(scenario, plan, condition):
         'cost': stats.cost,
         'failure_reason': plan.failure_reason,
         'dt': plan.dt,
-        'knots': knots,
+        'knots': intervals + 1,
+        'intervals': intervals,
         'state_names': ['box_x', 'box_y', 'box_yaw', 'pusher_x', 'pusher_y'],
         'states': states,
-        'controls': plan.pusher_velocity[:knots].tolist(),
-        'times': plan.times.tolist(),
-        'box_pose': plan.box_pose.tolist(),
-        'pusher_xy': plan.pusher_xy.tolist(),
-        'modes': [MODE_NAMES[int(mode)] for mode in plan.mode[:knots]],
-        'faces': [int(face) for face in plan.face[:knots]],
-        'forces': plan.forces[:knots].tolist(),
+        'controls': trajectory.pusher_velocity[:intervals].tolist(),
+        'times': trajectory.times.tolist(),
+        'box_pose': trajectory.box_pose.tolist(),
+        'pusher_xy': trajectory.pusher_xy.tolist(),
+        'modes': [ContactMode(mode).label for mode in trajectory.mode[:intervals]],
+        'faces': [int(face) for face in trajectory.face[:intervals]],
+        'forces': trajectory.forces[:intervals].tolist(),
         'goal': list(scenario.goal.pose),
         'check': plan.check.to_dict(),
     }
@@ -85,13 +88,15 @@ def plan(document, options):
     demonstration = None
     if needs_human or options.session is not None:
         demonstration = load_operator_demonstration(scenario, options.session)
+    time_limit_s = getattr(options, 'time_limit_s', None)
     repair = None
     if condition.modes.value == 'fixed' and getattr(options, 'repair', True):
         repaired = plan_with_repair(scenario, demonstration, solver=options.solver,
-                                    condition=condition)
+                                    condition=condition, time_limit_s=time_limit_s)
         result, repair = repaired.plan, repaired.to_dict()
     else:
-        result = plan_push(scenario, demonstration, condition, solver=options.solver)
+        result = plan_push(scenario, demonstration, condition, solver=options.solver,
+                           time_limit_s=time_limit_s)
     if options.plot is not None:
         from shared_autonomy_planner.plots.push import plot_plan
         plot_plan(scenario, result, demonstration, options.plot)

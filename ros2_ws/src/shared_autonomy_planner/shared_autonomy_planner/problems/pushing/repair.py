@@ -21,7 +21,10 @@ this order, and keeps the first plan that converges and passes the check:
 6. ``C2 from the demonstration``: the human seed with contact modes free.
 
 Each step says what it changed. Steps 1 to 5 need a contact: a demonstration that never
-touches the box goes to step 6 at once.
+touches the box goes to step 6 at once. Steps 1 to 5 plan with ``PushPlanner.plan``'s
+``pattern`` (the changed z_H) and ``free_slip=True`` (the pattern's faces fixed, stick or
+slide free within the friction cone); one ``PushPlanner`` solves every step, so a shape
+built once is reused.
 """
 
 from dataclasses import dataclass, field
@@ -31,16 +34,14 @@ import numpy as np
 
 from shared_autonomy_planner.conditions import condition_from_name, Modes
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.heuristics.demonstration import MODE_NONE
-from shared_autonomy_planner.problems.pushing.nlp import MODE_FREE_SLIP
 from shared_autonomy_planner.problems.pushing.physics import PushParams
 from shared_autonomy_planner.problems.pushing.planner import (
     _mode_pattern,
     _reference,
-    plan_push,
+    PushPlanner,
 )
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
-from shared_autonomy_planner.problems.pushing.settings import PushSettings
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE
 
 FACE_NAMES = ('+x', '+y', '-x', '-y')
 STEPS = ('stick/slide free', 'contacts shifted', 'short contacts merged or dropped',
@@ -128,7 +129,7 @@ class RepairResult:
 def contacts_of(pattern):
     """Contacts of a pattern: (first interval, end interval exclusive, face)."""
     runs, start = [], None
-    for k, (face, _) in enumerate(list(pattern) + [(-1, MODE_NONE)]):
+    for k, (face, _) in enumerate(list(pattern) + [(NO_FACE, ContactMode.NONE)]):
         if start is not None and face != pattern[start][0]:
             runs.append((start, k, pattern[start][0]))
             start = None
@@ -137,10 +138,12 @@ def contacts_of(pattern):
     return runs
 
 
-def pattern_of(contacts, knots, mode=MODE_FREE_SLIP, modes=None):
-    """A pattern of ``knots`` intervals with these contacts (``modes`` per interval kept
-    where given, else ``mode``); a face change gets a free interval in between."""
-    pattern = [(-1, MODE_NONE)] * knots
+def pattern_of(contacts, intervals, mode=ContactMode.STICK, modes=None):
+    """A pattern of ``intervals`` (face, ContactMode) with these contacts (``modes`` per
+    interval kept where given, else ``mode``); a face change gets a free interval in
+    between. Under ``free_slip`` only the faces count: the ladder's label is STICK."""
+    knots = intervals
+    pattern = [(NO_FACE, ContactMode.NONE)] * knots
     previous_end, previous_face = None, None
     for start, end, face in sorted(contacts):
         start, end = max(0, start), min(knots, end)
@@ -183,29 +186,36 @@ def demonstration_problems(scenario, demonstration, pattern):
 
 
 def plan_with_repair(scenario, demonstration, solver=None, settings=None,
-                     repair_settings=None, condition=None) -> RepairResult:
+                     repair_settings=None, condition=None, *, planner=None,
+                     time_limit_s=None) -> RepairResult:
     """C4 (or ``condition``, fixed modes) on ``demonstration``, then the ladder of the
     module docstring until a plan converges and passes the check. Returns every attempt;
-    ``result.plan`` is the plan kept, or the last one tried when none passed."""
+    ``result.plan`` is the plan kept, or the last one tried when none passed.
+
+    ``planner``: a ``PushPlanner`` to solve with (its built problems are reused; by
+    default one of ``settings``); ``time_limit_s`` goes to each attempt as
+    ``PushPlanner.plan`` takes it."""
     if demonstration is None:
         raise InputError('repairing z_H needs a demonstration (operator session or '
                          'demonstration file)')
-    settings = settings or PushSettings()
+    planner = planner or PushPlanner(settings)
+    settings = planner.settings
     repair_settings = repair_settings or RepairSettings()
     condition = condition or condition_from_name('C4')
     if condition.modes != Modes.FIXED:
         raise InputError(f'repair changes fixed contact modes; {condition.name} has '
                          f'{condition.modes.value} modes')
     params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
-    knots = scenario.horizon.knots
+    knots = scenario.horizon.intervals
     base = _mode_pattern(_reference(demonstration, scenario), scenario, params)
     problems = demonstration_problems(scenario, demonstration, base)
     attempts, last = [], None
 
     def attempt(step, changed, pattern=None, condition_=condition):
         nonlocal last
-        plan = plan_push(scenario, demonstration, condition_, solver=solver,
-                         settings=settings, pattern=pattern)
+        plan = planner.plan(scenario, demonstration, condition_, solver=solver,
+                            pattern=pattern, free_slip=pattern is not None,
+                            time_limit_s=time_limit_s)
         last = plan
         attempts.append(RepairAttempt(step, changed, plan.success, plan.failure_reason,
                                       max(plan.stats.iterations, 0),
@@ -290,7 +300,7 @@ def _cleaned(runs, short):
 
 def _free_moves(runs, scenario, repair):
     """Free moves between faces widened to the knots the pusher needs round the box."""
-    dt = scenario.horizon.duration / scenario.horizon.knots
+    dt = scenario.horizon.duration / scenario.horizon.intervals
     half = np.asarray(scenario.box.half_size) + scenario.pusher.radius
     step = scenario.pusher.max_speed * dt
     notes, result = [], [list(run) for run in runs]
