@@ -5,11 +5,13 @@ out its key presses on the scene; this script then starts the installed key_joy 
 pseudo-terminal, types those keys at their times (the terminal's press, repeat delay and
 repeats, the person's reaction delays, pauses and mistakes), records the /joy that key_joy
 publishes (header stamps) and writes it as a rosbag2 (mcap, /joy, sensor_msgs/msg/Joy;
-the format of joy_record and of data/sessions/fig4_a) under data/sessions/<name>/, with
-``session.yaml`` beside it (scenario, operator seed and flaws, the mistakes made, what
-the recorded demonstration does). Usage (repository root, env.sh sourced):
+the format of joy_record and of data/sessions/fig4_a) under the package's
+ros2_ws/src/shared_autonomy_planner/data/sessions/<name>/, with ``session.yaml`` beside
+it (scenario, operator seed and flaws, the mistakes made, what the recorded
+demonstration does), and links it from data/sessions/<name> (relative). Usage
+(repository root, env.sh sourced):
 
-    python scripts/record_human_sessions.py [--only NAME ...] [--out data/sessions]
+    python scripts/record_human_sessions.py [--only NAME ...] [--out DIR]
 """
 
 import argparse
@@ -46,6 +48,7 @@ from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 KEY_JOY = REPO / 'ros2_ws' / 'install' / 'joystick_bridge' / 'lib' / 'joystick_bridge' / 'key_joy'
 KEY_BYTES = {'up': b'\x1b[A', 'down': b'\x1b[B', 'right': b'\x1b[C', 'left': b'\x1b[D'}
 SCENES = REPO / 'config' / 'scenarios'
+PACKAGE_SESSIONS = REPO / 'ros2_ws' / 'src' / 'shared_autonomy_planner' / 'data' / 'sessions'
 # name -> (scenario file, operator seed, flaws in [0, 1])
 SESSIONS = {
     'human_fig4_a': ('fig4_channel.yaml', 11, 0.5),
@@ -111,7 +114,9 @@ def drain(master):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--out', type=Path, default=REPO / 'data' / 'sessions')
+    parser.add_argument('--out', type=Path, default=PACKAGE_SESSIONS,
+                        help='where the sessions go (default: the package; then linked '
+                        'from data/sessions)')
     parser.add_argument('--only', nargs='*', default=None, help='session names to record')
     args = parser.parse_args(argv)
     names = args.only or list(SESSIONS)
@@ -184,6 +189,9 @@ def record_one(name, out, master, recorder):
             'planned_final_box': [round(float(v), 4) for v in planned.box_pose],
             'recorded': outcome}
     (path / 'session.yaml').write_text(yaml.safe_dump(note, sort_keys=False))
+    link = REPO / 'data' / 'sessions' / name
+    if path.resolve().parent == PACKAGE_SESSIONS.resolve() and not link.is_symlink():
+        link.symlink_to(os.path.relpath(path.resolve(), link.parent))
     print(f'{path}: {len(samples)} /joy messages; {outcome}')
 
 

@@ -2,7 +2,8 @@
 
 heuristic_model's ~/reset (std_srvs/srv/Trigger) drops the demonstration under way and
 puts the virtual box where /box/pose last measured it; idle /joy starts nothing. Three
-cycles run in one graph (nextage_sim, heuristic_model, planner) without restarting a node.
+cycles run in one graph (nextage_sim, heuristic_model, planner) without restarting a node;
+nextage_sim's ~/reset puts the box back, so each cycle is planned and executed.
 """
 
 import math
@@ -89,12 +90,10 @@ def test_idle_joy_starts_nothing_and_reset_moves_the_virtual_box(ros_context, ro
 @pytest.mark.timeout(2400)
 def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa: F811
                                                      ros_context, tmp_path):
-    """Each cycle: the fig4 session replayed, a plan, the arm's push, a reset.
-
-    The box the sim pushed stays where it ended unless /nextage_sim/reset is there to put
-    it back (the world issue adds it; then every cycle is planned and executed). Without
-    it, each reset puts the virtual box where /box/pose measured it, and the later
-    cycles' demonstrations (of a box already at the goal) are taken up by the planner.
+    """Each cycle: the fig4 session replayed, a plan, the arm's push, then a reset of the
+    sim (/nextage_sim/reset puts the box back at the scenario's start) and of the
+    heuristic model (which starts from the box as measured). Every cycle is planned and
+    executed.
     """
     import rclpy
     from std_srvs.srv import Trigger
@@ -106,45 +105,33 @@ def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa
     probe = rclpy.create_node('cycle_probe', context=ros_context)
     graph.nodes.append(probe)
     graph.executor.add_node(probe)
-    heuristic, planner = graph.nodes[1], graph.nodes[2]
+    heuristic = graph.nodes[1]
     reset_model = probe.create_client(Trigger, '/heuristic_model/reset')
     reset_sim = probe.create_client(Trigger, '/nextage_sim/reset')
     stamps, executed = [], []
     try:
         assert graph.spin_until(watcher.graph_connected), 'the graph did not connect'
         assert graph.spin_until(reset_model.service_is_ready, 30)
-        sim_resets = reset_sim.wait_for_service(timeout_sec=2.0)
+        assert graph.spin_until(reset_sim.service_is_ready, 30), 'no /nextage_sim/reset'
         for cycle in range(3):
             watcher.reset_run()
             replay = graph.replay()
             assert graph.spin_until(lambda r=replay: r.done.done(), 60), f'cycle {cycle}'
             assert graph.spin_until(lambda: watcher.demonstration is not None, 300)
-            if cycle > 0 and not sim_resets:
-                # The box is still where the last push left it, and the planner plans from
-                # the scenario's start: the cycle goes on once the planner has this
-                # demonstration (solving it, or queued behind the last one), without
-                # waiting for its answer.
-                stamp = watcher.demonstration_stamp
-                assert graph.spin_until(lambda stamp=stamp: planner._demonstration_stamp
-                                        == stamp or any(item[2] == stamp for item in
-                                                        list(planner._pending.queue)), 120)
-                stamps.append(stamp)
-            else:
-                assert graph.spin_until(watcher.planner_finished, 900), (
-                    cycle, watcher.demonstration_stamp, watcher.planner_statuses[-2:])
-                status = watcher.planner_result()
-                stamps.append(status['demonstration_stamp'])
-                assert status['stage'] == 'done', status
-                assert graph.spin_until(watcher.execution_finished, 120), watcher.task_values
-                executed.append(cycle)
+            assert graph.spin_until(watcher.planner_finished, 900), (
+                cycle, watcher.demonstration_stamp, watcher.planner_statuses[-2:])
+            status = watcher.planner_result()
+            stamps.append(status['demonstration_stamp'])
+            assert status['stage'] == 'done', status
+            assert graph.spin_until(watcher.execution_finished, 120), watcher.task_values
+            executed.append(cycle)
             assert heuristic.demonstrations_published == cycle + 1
-            # Reset: the sim (when it can) and the heuristic model, which then starts from
-            # the box as measured.
-            if sim_resets:
-                future = reset_sim.call_async(Trigger.Request())
-                assert graph.spin_until(future.done, 30) and future.result().success
-                assert graph.spin_until(lambda: math.dist(
-                    watcher.box_poses[-1][1:3], graph.scenario.box.start[:2]) < 1e-3, 30)
+            # Reset: the sim puts the box back, then the heuristic model starts from the
+            # box as measured.
+            future = reset_sim.call_async(Trigger.Request())
+            assert graph.spin_until(future.done, 30) and future.result().success
+            assert graph.spin_until(lambda: math.dist(
+                watcher.box_poses[-1][1:3], graph.scenario.box.start[:2]) < 1e-3, 30)
             future = reset_model.call_async(Trigger.Request())
             assert graph.spin_until(future.done, 30) and future.result().success
             measured = watcher.box_poses[-1][1:]
@@ -153,6 +140,4 @@ def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa
     finally:
         graph.close()
     assert len(set(stamps)) == 3, 'every cycle planned a demonstration of its own'
-    # The first cycle starts from the scenario: its plan is executed; the others too when
-    # the sim puts the box back.
-    assert executed == ([0, 1, 2] if sim_resets else [0])
+    assert executed == [0, 1, 2], 'every cycle was planned and executed'
