@@ -223,6 +223,7 @@ def test_planner_drops_malformed_demonstrations_and_descriptions(ros_context,
         harness.close()
 
 
+@pytest.mark.timeout(1200)
 def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
         ros_context, session_demonstration, tmp_path):
     document = yaml.safe_load(SCENARIO.read_text())
@@ -237,14 +238,16 @@ def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
         assert harness.connected()
         harness.publish_urdf()
         harness.publish_demonstration(session_demonstration.to_joint_trajectory())
-        assert harness.spin_until(lambda: harness.last_final_status() is not None, 120.0)
+        # C4 with repair: every step of the ladder is tried before the planner gives up.
+        assert harness.spin_until(lambda: harness.last_final_status() is not None, 900.0)
         status = harness.last_final_status()
         assert status['stage'] == 'failed' and status['success'] == 'false'
         assert status['failure_reason'], 'a failure must say why'
         assert STATUS_KEYS <= set(status)
-        # C4 repairs z_H only where a change can help, and says what it tried and why not.
-        assert 'beyond the pusher workspace' in status['repair']
-        assert 'tried as demonstrated' in status['failure_reason']
+        # It says what it tried and what is wrong with the demonstration for this goal.
+        assert 'no plan; tried as demonstrated' in status['repair']
+        assert 'from the goal' in status['repair']
+        assert 'C2 from the demonstration' in status['failure_reason']
         harness.spin_until(lambda: False, 0.5)
         assert harness.arm == [] and harness.plans == []
         assert any(status['failure_reason'] in warning for warning in harness.warnings())

@@ -232,10 +232,12 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
         if not attempts:
             attempt('as demonstrated', describe(runs))
         return RepairResult(last, tuple(attempts), problems)
+    tried = set()   # patterns planned with free slip (z_H as demonstrated is not one)
     for step, changed, pattern in _ladder(scenario, demonstration, base, runs, knots,
                                           repair_settings, settings):
-        if pattern is None or pattern == base:
+        if pattern is None or pattern in tried:
             continue
+        tried.add(pattern)
         if attempt(step, changed, pattern):
             return RepairResult(last, tuple(attempts), problems)
     attempt(STEPS[-1], 'contact modes left free (human seed, no fixed z_H)', None,
