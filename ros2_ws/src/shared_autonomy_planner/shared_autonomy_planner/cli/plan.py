@@ -37,6 +37,7 @@ class PlanOptions:
     session: Path | None      # pushing: operator session overriding the scenario's
     plot: Path | None         # write a PNG of the plan here
     time_limit_s: float | None = None   # wall-clock limit, s (0: none; None: the default)
+    repair: bool = True       # pushing, fixed modes: repair z_H when it fails (repair.py)
 
 
 def build_parser():
@@ -59,6 +60,9 @@ def build_parser():
                         help="use the settings that reproduce the paper's numbers")
     parser.add_argument('--session', type=Path, default=None,
                         help='pushing: operator session (rosbag2 or demonstration file)')
+    parser.add_argument('--no-repair', dest='repair', action='store_false',
+                        help="pushing, fixed modes: the paper's C4, z_H as demonstrated "
+                             '(default: repaired when it fails, see docs/repair.md)')
     parser.add_argument('--plot', type=Path, default=None, help='write a PNG of the plan')
     parser.add_argument('--time-limit', type=seconds, default=None, metavar='S',
                         help='wall-clock limit of the solve, s (0: none; default: the '
@@ -141,7 +145,7 @@ def main(argv=None):
         options = PlanOptions(
             scenario_path=args.scenario, condition=condition, solver=args.solver,
             paper_settings=args.paper_settings, session=args.session, plot=args.plot,
-            time_limit_s=args.time_limit)
+            time_limit_s=args.time_limit, repair=args.repair)
         result = plan_limited(options)
     except InputError as error:
         print(f'sa-plan: {error}', file=sys.stderr)

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from shared_autonomy_planner.conditions import condition_from_name
+from shared_autonomy_planner.conditions import condition_from_name, Modes
 from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
@@ -38,6 +38,7 @@ from shared_autonomy_planner.nodes.messages import (
 from shared_autonomy_planner.nodes.parameters import declare_parameters
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
+from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
@@ -61,6 +62,8 @@ PARAMETERS = {
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
+    'repair': (True, "fixed modes (C4): repair z_H when it fails (docs/repair.md); false: "
+                     "the paper's C4"),
     'settings_file': ('', 'pushing settings YAML (shape of config/pushing.yaml); empty: the '
                           'built-in defaults; the weights below override it'),
     'control_weight': (ProblemSettings.control_weight,
@@ -101,6 +104,7 @@ class PlannerNode(Node):
         self._condition = condition_from_name(
             parameters['condition'], regularise=True if parameters['regularise'] else None)
         self._solver = str(parameters['solver'])
+        self._repair = bool(parameters['repair']) and self._condition.modes == Modes.FIXED
         self._settings = _push_settings(parameters)
         solver_name(self._condition, self._solver or None, self._settings)  # refuse it now
         self._planner = PushPlanner(self._settings)   # keeps its built problems
@@ -141,6 +145,7 @@ class PlannerNode(Node):
         self._pending = queue.Queue(maxsize=1)
         self._last_status = None
         self._demonstration_stamp = ''   # header stamp of the demonstration being planned
+        self._repair_text = ''           # what the repair of z_H did, '' for none
         self._stopping = False
 
         self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
@@ -234,16 +239,30 @@ class PlannerNode(Node):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
         self._stop_loop()
+        self._repair_text = ''
         try:
-            plan = self._planner.plan(self._scenario_now(), motion.starting_at_zero(),
-                                      self._condition, solver=self._solver or None)
+            demonstration = motion.starting_at_zero()
+            scenario = self._scenario_now()
+            if self._repair:
+                repaired = plan_with_repair(scenario, demonstration,
+                                            solver=self._solver or None,
+                                            condition=self._condition,
+                                            planner=self._planner)
+                plan = repaired.plan
+                if repaired.to_dict() is not None:
+                    self._repair_text = repaired.summary()
+            else:
+                plan = self._planner.plan(scenario, demonstration,
+                                          self._condition, solver=self._solver or None)
             plan_time = time.monotonic() - started
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
             self._fail(f'solve failed: {error}', stats)
             return
         if not plan.success:
-            self._fail(plan.failure_reason or 'plan did not pass the check', plan.stats)
+            reason = plan.failure_reason or 'plan did not pass the check'
+            self._fail(f'{reason}; {self._repair_text}' if self._repair_text else reason,
+                       plan.stats)
             return
         self._plan_publisher.publish(joint_trajectory_message(
             plan.trajectory.to_joint_trajectory(), frame_id='table'))
@@ -406,6 +425,7 @@ class PlannerNode(Node):
             'solver_status': stats.status if stats is not None else '',
             'failure_reason': extra.pop('failure_reason', ''),
             'demonstration_stamp': self._demonstration_stamp,
+            'repair': self._repair_text if stage in ('done', 'failed') else '',
             **extra,
         }
         array = DiagnosticArray()

@@ -1,0 +1,1 @@
+../../ros2_ws/src/shared_autonomy_planner/config/scenarios/long_box_slippery.yaml

@@ -1,0 +1,1 @@
+../../ros2_ws/src/shared_autonomy_planner/config/scenarios/open_reorient.yaml
