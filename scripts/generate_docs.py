@@ -170,6 +170,28 @@ def _crash_loss(results: dict) -> str:
     return ', '.join(f'{storage} {lost:.2f} s' for storage, lost in sorted(worst.items()))
 
 
+def _repair(results: dict) -> str:
+    summary = results['summary']
+    return (f"{_pct(summary['c4_repair_success_rate'])} with repair, "
+            f"{_pct(summary['c4_no_repair_success_rate'])} without, of "
+            f"{summary['sessions']} keyboard sessions; median iterations "
+            f"{summary['c4_repair_median_iterations_total']:.0f} / "
+            f"{summary['c4_no_repair_median_iterations']:.0f}")
+
+
+def _closed_loop(results: dict) -> str:
+    reached = sum(1 for row in results['rows'] if row['mpc_reached'])
+    opened = sum(1 for row in results['rows'] if row['open_reached'])
+    fatrop = results['solve_times']['fatrop']
+    return (f"closed {reached} / {len(results['rows'])}, open {opened} / "
+            f"{len(results['rows'])}; fatrop solve p95 {_ms(fatrop['p95_s'])}")
+
+
+def _key_joy(results: dict) -> str:
+    old, new = results['results'][0], results['results'][-1]
+    return f"{new['median_s']:.2f} s (was {old['median_s']:.2f} s)"
+
+
 RESULT_ROWS = (
     ResultRow('navigation, 130 worlds, success C1 / C2 / C3 (seed 0)', 'nav.json',
               _nav_rates, '56.15 / 98.46 / 98.46 %'),
@@ -192,6 +214,12 @@ RESULT_ROWS = (
               'world.json', _open_loop_worlds, 'baseline for the closed loop'),
     ResultRow('MuJoCo physics in nextage_sim, 100 Hz ticks of 2 ms substeps', 'sim_world.json',
               _mujoco_rate, '> 1x real time'),
+    ResultRow('C4 on imperfect keyboard demonstrations, checked plans', 'repair.json', _repair,
+              '>= 95 %, median <= 40'),
+    ResultRow('closed loop (MPC, 10 Hz) vs open loop in changed worlds, reached',
+              'closed_loop.json', _closed_loop, '>= 95 %; p95 <= 20 ms'),
+    ResultRow('key_joy: stop after releasing a held key, median', 'key_joy.json', _key_joy,
+              'no 0.6 s overshoot'),
     ResultRow('graph, end of demonstration -> arm trajectory p50, C4 / C2', 'graph.json',
               _graph_latency, 'C4 <= 0.5 s'),
     ResultRow('joy_bridge, device write -> `/joy` receipt p99', 'joy.json', _bridge_p99,
