@@ -92,7 +92,11 @@ def demonstration_on_sim_time(rate, env, tmp_path):
         for child in (process, model):
             if child is not None and child.poll() is None:
                 child.send_signal(signal.SIGINT)
-                child.communicate(timeout=30)
+                try:
+                    child.communicate(timeout=30)
+                except subprocess.TimeoutExpired:   # never leave a node on the domain
+                    child.kill()
+                    child.communicate()
         node.destroy_node()
         context.try_shutdown()
     assert model.returncode == 0
