@@ -198,6 +198,7 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
     assert box_errors[1] <= graph.scenario.goal.yaw_tolerance
 
 
+@pytest.mark.timeout(1200)
 def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_context, tmp_path):
     from rcl_interfaces.msg import Log
     import rclpy
@@ -276,7 +277,8 @@ def test_bad_input_across_the_graph_is_dropped_while_joint_states_flow(ros_conte
         graph.watcher.reset_run()
         good = demonstration_from_joy_samples(read_joy_samples(SESSION), graph.scenario)
         demonstration.publish(joint_trajectory_message(good.to_joint_trajectory()))
-        assert graph.spin_until(graph.watcher.planner_finished, 120)
+        # the repair ladder tries every step before it gives up on an unreachable goal
+        assert graph.spin_until(graph.watcher.planner_finished, 900)
         status = graph.watcher.planner_result()
         assert status['stage'] == 'failed' and status['success'] == 'false'
         assert status['failure_reason'] and status['failure_reason'] in warnings('planner')[-1]

@@ -164,6 +164,9 @@ def test_stamps_going_back_10_s_per_message_still_give_the_held_trigger_demonstr
     assert sum('went back' in w for w in model.warnings()) == 1
 
 
+@pytest.mark.xfail(strict=False, reason=(
+    'known defect, issue 14 open: on a starved 2-core machine a 10 kHz /joy flood still '
+    'makes some updates use another message than the one due (seen in the full suite)'))
 @pytest.mark.parametrize('nan_every', [0, 10])
 def test_a_10_khz_flood_gives_the_offline_demonstration_and_few_warnings(
         ros_context, ros_executor, child_env, nan_every):

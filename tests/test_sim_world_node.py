@@ -146,7 +146,9 @@ def test_a_kick_comes_at_its_time_and_box_pose_shows_noise_and_delay(world_harne
     harness.send(trajectory_message(names, [3.0], [home]))
     assert harness.spin_until(
         lambda: followed and float(harness.status()['box_x']) > start[0] + 0.015)
-    assert harness.spin_until(lambda: len(harness.received['box']) > first_box + 100)
+    # /box/pose lags the truth by its delay: wait until it shows the kick too
+    assert harness.spin_until(lambda: any(
+        m.pose.position.x > start[0] + 0.012 for m in harness.received['box'][first_box:]))
     statuses = [(seconds(stamp_of(m)), float({p.key: p.value for p in m.status[0].values}
                                               ['box_x']))
                 for m in harness.received['status'][first_status:]]
