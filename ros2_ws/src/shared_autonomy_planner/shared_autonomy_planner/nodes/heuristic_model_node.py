@@ -11,6 +11,12 @@ reset runs any number of times without a restart. Each finished
 demonstration is published once on /heuristic/demonstration (virtual joints) and written
 to a demonstration file in ``output_dir``. /heuristic/preview (MarkerArray) shows the
 virtual box, pusher, its path and the contact state while the human drives.
+
+With ``use_sim_time: true`` every time the node measures (the idle timeout, the input
+latency, a message's arrival for the stamp check) is on the simulated clock, the one the
+/joy stamps of a replay with ``clock: true`` are on; otherwise it is the monotonic clock
+and the middleware's arrival time. So a session replayed at any rate gives the
+demonstration it gives at rate 1.
 """
 
 from collections import deque
@@ -118,13 +124,13 @@ class HeuristicModelNode(Node):
     def _reset(self):
         self._heuristic = JoystickHeuristic(self._start_scenario, self._mapping)
         self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
-        self._start = None             # monotonic s of the first /joy of this demonstration
+        self._start = None             # s (_now) of the first /joy of this demonstration
         self._timeline = JoyTimeline()  # message times from header stamps, checked
-        self._last_joy = None          # monotonic s of the last valid /joy
+        self._last_joy = None          # s (_now) of the last valid /joy
         self._next_tick = 0.0          # s since start of the next fixed-rate update
         self._ahead = None             # [fork of the model, its next update] while quiet
         self._path = []                # pusher positions for the preview
-        self._idle_before = None       # (monotonic s, arrival, stamp, axes, buttons): last idle
+        self._idle_before = None       # (s (_now), arrival, stamp, axes, buttons): last idle
         self._shown = (self._heuristic, self._path)   # what the preview draws
 
     def _on_joy(self, message, info):
@@ -135,12 +141,12 @@ class HeuristicModelNode(Node):
         update holds the latest message due rather than an older one.
         """
         while message is not None:
-            self._take_joy(message, _arrival_s(info))
+            self._take_joy(message, info)
             with self._joy_subscription.handle:
                 taken = self._joy_subscription.handle.take_message(Joy, False)
             message, info = taken if taken is not None else (None, None)
 
-    def _take_joy(self, message, arrival):
+    def _take_joy(self, message, info):
         axes, buttons = tuple(message.axes), tuple(message.buttons)
         if len(axes) < self._mapping.min_axes or len(buttons) < self._mapping.min_buttons:
             self._warn(('size', len(axes), len(buttons)),
@@ -155,8 +161,8 @@ class HeuristicModelNode(Node):
             if buttons[self._mapping.end_button]:
                 return   # the end press of the last demonstration is still held
             self._waiting_for_release = False
-        now = time.monotonic()
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        now, arrival = self._times_of(stamp, info)
         if self._start is None and is_idle_input(axes, buttons, self._mapping):
             # A joystick at rest starts nothing; the last such message is kept as the
             # demonstration's first input (its time is where the model starts recording).
@@ -245,7 +251,7 @@ class HeuristicModelNode(Node):
         """
         if self._start is None:
             return
-        now = time.monotonic()
+        now = self._now()
         self._run_updates(self._input_is_final)
         if self._heuristic.finished:
             self._finish('end button')
@@ -260,6 +266,35 @@ class HeuristicModelNode(Node):
             shown = self._run_ahead(now - self._start - self._input_latency)
         self._path.append(tuple(shown.pusher_xy))
         self._shown = (shown, self._path)
+
+    def _sim_time_s(self):
+        """The simulated time (s) when the node runs on it and /clock has started, else None."""
+        clock = self.get_clock()
+        if not clock.ros_time_is_active:
+            return None
+        nanoseconds = clock.now().nanoseconds
+        return nanoseconds * 1e-9 if nanoseconds > 0 else None
+
+    def _now(self):
+        """The time (s) the node measures timeouts on: simulated with use_sim_time, else
+        monotonic; before the first /clock, the time of the last /joy taken."""
+        if self.get_clock().ros_time_is_active:
+            simulated = self._sim_time_s()
+            return simulated if simulated is not None else (self._last_joy or 0.0)
+        return time.monotonic()
+
+    def _times_of(self, stamp, info):
+        """(now for the timeouts, arrival for the stamp check), both s, of a /joy stamped
+        ``stamp``. With use_sim_time both are the simulated time, the clock a replay's
+        stamps are on (the system clock runs slower than they do at a rate above 1), and
+        before the first /clock the message's own stamp stands for it; otherwise the
+        monotonic clock and the middleware's reception time (system clock)."""
+        if not self.get_clock().ros_time_is_active:
+            return time.monotonic(), _arrival_s(info)
+        simulated = self._sim_time_s()
+        if simulated is None:
+            simulated = stamp if stamp > 0.0 else (self._last_joy or 0.0)
+        return simulated, simulated
 
     def _input_is_final(self, tick, hold):
         latest_time, _, latest_buttons = self._inputs[-1]
