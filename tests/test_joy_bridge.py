@@ -4,6 +4,7 @@ import os
 import subprocess
 
 from joy_test_helpers import FifoWriter, JoyCollector, run_node, start_node, stop_node
+import pytest
 from ros_helpers import spin_until
 
 from joystick_bridge.js_event import JS_EVENT_AXIS, JS_EVENT_BUTTON, pack_js_event
@@ -82,6 +83,44 @@ def test_fifo_events_init_motion_buttons_deadzone_disconnect_reconnect(
     assert output.count('opened') >= 2, output
 
 
+@pytest.mark.parametrize(('default_trig_val', 'before'), [
+    (True, [0.0, 0.0, 1.0, 0.0, 0.0, 1.0]),    # the released triggers read their rest value
+    (False, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),   # joy_linux's default: 0.0 until first moved
+])
+def test_default_trig_val_sets_what_the_triggers_read_before_their_first_event(
+        default_trig_val, before, tmp_path, ros_context, ros_executor, child_env):
+    """A pad whose triggers (axes 2 and 5) rest at -32767, opened with joy_linux's
+    ``default_trig_val``: before any real event every message holds ``before``; after the
+    right trigger is pulled, the left one still reads its value from before."""
+    fifo = tmp_path / 'js0'
+    os.mkfifo(fifo)
+    bridge = start_node('joy_bridge', {'dev': str(fifo), 'autorepeat_rate': 20.0,
+                                       'default_trig_val': default_trig_val}, child_env)
+    node, joy = listener(ros_context, ros_executor)
+    writer = None
+    try:
+        writer = FifoWriter(fifo)
+        # All buttons released: the initial state is published even when nothing is set.
+        writer.write(init_events([0, 0, -32767, 0, 0, -32767], [0, 0]))
+        assert wait_for(ros_executor, joy, before, [0, 0]), joy.values()[-3:]
+        spin_until(ros_executor, lambda: False, 0.3)   # autorepeat: several of them
+        initial = len(joy.messages)
+        writer.write(axis(5, 32767))                   # right trigger fully pulled
+        after = before[:5] + [-1.0]
+        assert wait_for(ros_executor, joy, after, [0, 0]), joy.values()[-3:]
+        assert initial >= 2
+        assert all(joy.values()[index] == (tuple(before), (0, 0))
+                   for index in range(initial)), joy.values()[:initial]
+        writer.write(axis(2, -32767))                  # left trigger moved to rest
+        assert wait_for(ros_executor, joy, [0.0, 0.0, 1.0, 0.0, 0.0, -1.0], [0, 0])
+    finally:
+        node.destroy_node()
+        if writer is not None:
+            writer.close()
+        code, output = stop_node(bridge)
+    assert code == 0, output
+
+
 def test_absent_device_is_reported_once_and_picked_up_when_it_appears(
         tmp_path, ros_context, ros_executor, child_env):
     fifo = tmp_path / 'js0'
@@ -89,7 +128,9 @@ def test_absent_device_is_reported_once_and_picked_up_when_it_appears(
     node, joy = listener(ros_context, ros_executor)
     writer = None
     try:
-        # Several retries go by with the device absent.
+        # Several retries go by with the device absent, counted from when the bridge is up
+        # (its start-up alone can take longer than that on a loaded machine).
+        assert spin_until(ros_executor, lambda: node.count_publishers('joy') >= 1, TIMEOUT)
         spin_until(ros_executor, lambda: False, 2.5)
         assert bridge.poll() is None
         os.mkfifo(fifo)

@@ -109,6 +109,21 @@ def test_joy_state_grows_to_the_highest_index_and_applies_init_events():
     assert state.snapshot() == ((0.0, 0.0, 0.0), (0, 1))
 
 
+def test_initial_axes_false_keeps_each_axis_at_zero_until_its_first_real_event():
+    """joy_linux's default_trig_val false: the positions reported on open are dropped for
+    axes only (a released trigger at -32767 reads 0.0, not 1.0); buttons still take them."""
+    for initial_axes, before in ((True, (0.0, 1.0, 1.0)), (False, (0.0, 0.0, 0.0))):
+        state = JoyState(JoyMappingSettings(deadzone=0.0, initial_axes=initial_axes))
+        decoder = JsEventDecoder()
+        for event in decoder.feed(axis(0, 0, init=True) + axis(1, -32767, init=True)
+                                  + axis(2, -32767, init=True) + button(0, 1, init=True)):
+            state.apply(event)
+        assert state.snapshot() == (before, (1,))
+        (pressed,) = decoder.feed(axis(2, 32767))
+        assert state.apply(pressed) is True
+        assert state.snapshot() == ((before[0], before[1], -1.0), (1,))
+
+
 def test_joy_state_reports_only_changes():
     state = JoyState(JoyMappingSettings(deadzone=0.1))
     decoder = JsEventDecoder()

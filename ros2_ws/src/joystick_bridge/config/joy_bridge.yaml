@@ -7,6 +7,8 @@ joy_bridge:
     coalesce_interval_ms: 1      # ms window that batches events into one message (joy's name)
     # coalesce_interval: 0.001   # the same in s (joy_linux's name); set one of the two
     sticky_buttons: false        # a press toggles a button
+    default_trig_val: true       # apply the axis positions reported on open (joy_linux's
+                                 # name; false: each axis 0.0 until it first moves)
     # invert_axes: [2]           # axis indices negated after the convention (default none)
     frame_id: joy
     reconnect_interval_s: 1.0    # s between attempts to open an absent device

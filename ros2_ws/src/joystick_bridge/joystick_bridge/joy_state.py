@@ -20,6 +20,10 @@ class JoyMappingSettings:
     deadzone: float = 0.05  # fraction of full scale in [0, 1) mapped to 0
     sticky_buttons: bool = False  # a press toggles the button; releases are ignored
     invert_axes: tuple[int, ...] = ()  # axis indices negated once more after the convention
+    # Apply the axis positions the driver reports on open (JS_EVENT_INIT), so that a
+    # released trigger reads its rest value (1.0 on most pads) from the start; False keeps
+    # every axis at 0.0 until its first real event, as joy_linux's default_trig_val false.
+    initial_axes: bool = True
 
     def __post_init__(self):
         if not 0.0 <= self.deadzone < 1.0:
@@ -65,6 +69,8 @@ class JoyState:
 
     def _apply_axis(self, event):
         _grow(self.axes, event.number, 0.0)
+        if event.is_init and not self.settings.initial_axes:
+            return False
         value = rescale_axis(event.value, self.settings.deadzone)
         if event.number in self.settings.invert_axes:
             value = -value

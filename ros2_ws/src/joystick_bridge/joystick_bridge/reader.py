@@ -126,7 +126,9 @@ class JoystickReader:
             return
         changed = False
         for event in self._decoder.feed(data):
-            changed = self._state.apply(event) or changed
+            # The state the driver reports on open is published even when it is all zeros
+            # (as joy_linux does), so a subscriber sees the device before it is touched.
+            changed = self._state.apply(event) or event.is_init or changed
         if changed:
             self._schedule.note_change(self._clock())
         if self._decoder.rejected and not self._reported_rejected:

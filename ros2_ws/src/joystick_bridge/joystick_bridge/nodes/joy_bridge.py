@@ -32,6 +32,10 @@ PARAMETERS = {
                      "does (dev when none has it); '' uses dev"),
     'deadzone': (0.05, 'fraction of full scale around centre mapped to 0, in [0, 1)'),
     'sticky_buttons': (False, 'a press toggles a button, releases are ignored'),
+    'default_trig_val': (True, "joy_linux's name: publish the axis positions the driver "
+                               'reports on open, so a released trigger reads its rest value '
+                               '(1.0) before it is first moved; false: every axis reads 0.0 '
+                               "until its first event (joy_linux's default)"),
     'invert_axes': ((), 'indices of axes to negate after the joy convention', INTEGER_ARRAY),
     'coalesce_interval_ms': (1, 'ms window that batches events into one message (the SDL '
                                 "joy node's name)"),
@@ -57,7 +61,8 @@ class JoyBridge(Node):
                 dev = found
         mapping = JoyMappingSettings(deadzone=values['deadzone'],
                                      sticky_buttons=values['sticky_buttons'],
-                                     invert_axes=values['invert_axes'])
+                                     invert_axes=values['invert_axes'],
+                                     initial_axes=values['default_trig_val'])
         timing = PublishTimingSettings(coalesce_interval=_coalesce_interval(self, values),
                                        autorepeat_rate=values['autorepeat_rate'])
         self._frame_id = values['frame_id']
