@@ -135,11 +135,17 @@ def test_heuristic_model_publishes_demonstration_file_and_preview(
         saved = load_demonstration(files[0])
         np.testing.assert_allclose(saved.box_pose[:, 1], box_y)
 
-        assert spin_until(ros_executor, lambda: previews, 30)
+        def cycle_of(preview):
+            marker = next(m for m in preview.markers if m.ns == 'cycle')
+            return marker.id, marker.text
+
+        # A preview published just before the end may still arrive after it: wait for the
+        # first one that shows the demonstration done.
+        assert spin_until(ros_executor, lambda: previews
+                          and cycle_of(previews[-1]) == (1, 'waiting for input'), 30), \
+            [cycle_of(preview) for preview in previews[-3:]]
         namespaces = {marker.ns for marker in previews[-1].markers}
         assert namespaces == {'box', 'pusher', 'contact', 'path', 'cycle'}
-        cycle = next(m for m in previews[-1].markers if m.ns == 'cycle')
-        assert (cycle.id, cycle.text) == (1, 'waiting for input')   # one demonstration done
         box_marker = next(m for m in previews[-1].markers if m.ns == 'box')
         assert box_marker.pose.position.y == pytest.approx(box_y[-1], abs=1e-6)
 
