@@ -63,6 +63,7 @@ def test_joystick_bridge_stands_alone_and_the_core_needs_no_package_of_ours_but_
 def test_every_pip_key_is_defined_for_rosdep_and_documented():
     defined = yaml.safe_load((REPO_ROOT / 'ros2_ws' / 'rosdep.yaml').read_text())
     install_doc = (REPO_ROOT / 'docs' / 'ros-install.md').read_text()
+    readme = (REPO_ROOT / 'README.md').read_text()
     pip_keys = {key for package in PACKAGES for key in exec_depends(package)
                 if key.endswith('-pip')}
     assert pip_keys == set(defined)
@@ -74,3 +75,4 @@ def test_every_pip_key_is_defined_for_rosdep_and_documented():
                       .splitlines() if line.lower().startswith(f'{name}==')]
             assert pinned, f'{name} is not pinned in requirements.txt'
             assert pinned[0] in install_doc, f'docs/ros-install.md must pin {pinned[0]}'
+            assert pinned[0] in readme, f"README's full-install steps must pin {pinned[0]}"
