@@ -74,3 +74,22 @@ def test_every_pip_key_is_defined_for_rosdep_and_documented():
                       .splitlines() if line.lower().startswith(f'{name}==')]
             assert pinned, f'{name} is not pinned in requirements.txt'
             assert pinned[0] in install_doc, f'docs/ros-install.md must pin {pinned[0]}'
+
+
+def test_the_bag_recovery_both_packages_carry_is_one_file():
+    # decision 0012: neither package may import the other, so each carries bag_recovery.py
+    bridge = SRC_DIR / 'joystick_bridge' / 'joystick_bridge' / 'bag_recovery.py'
+    core = SRC_DIR / 'shared_autonomy_planner' / 'shared_autonomy_planner' / 'bag_recovery.py'
+    assert core.read_bytes() == bridge.read_bytes(), \
+        'the two copies of bag_recovery.py differ: change both alike'
+    assert imported_top_level_modules_of(core) <= sys.stdlib_module_names
+
+
+def imported_top_level_modules_of(path):
+    modules = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            modules |= {alias.name.split('.')[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            modules.add(node.module.split('.')[0])
+    return modules

@@ -164,9 +164,6 @@ def test_stamps_going_back_10_s_per_message_still_give_the_held_trigger_demonstr
     assert sum('went back' in w for w in model.warnings()) == 1
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'known defect, issue 14 open: on a starved 2-core machine a 10 kHz /joy flood still '
-    'makes some updates use another message than the one due (seen in the full suite)'))
 @pytest.mark.parametrize('nan_every', [0, 10])
 def test_a_10_khz_flood_gives_the_offline_demonstration_and_few_warnings(
         ros_context, ros_executor, child_env, nan_every):
@@ -193,9 +190,22 @@ def test_a_10_khz_flood_gives_the_offline_demonstration_and_few_warnings(
     message = model.demonstrations[0]
     times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in message.points]
     positions = np.array([p.positions for p in message.points])
+    velocities = np.array([p.velocities for p in message.points])[:, 0:2]
     np.testing.assert_allclose(times, offline.times, atol=1e-6)
-    np.testing.assert_allclose(positions[:, 0:2], offline.pusher_xy, atol=1e-9)
-    np.testing.assert_allclose(positions[:, 2:5], offline.box_pose, atol=1e-9)
+    lost_warnings = [w for w in model.warnings() if 'were lost before they reached' in w]
+    if model.node.joy_messages_lost == 0:
+        # Nothing lost in transport: every update held exactly the message due.
+        assert lost_warnings == []
+        np.testing.assert_allclose(positions[:, 0:2], offline.pusher_xy, atol=1e-9)
+        np.testing.assert_allclose(positions[:, 2:5], offline.box_pose, atol=1e-9)
+    else:
+        # The publisher (keep_last) dropped messages this starved node had not taken yet:
+        # an update that could not hold its due message is never silent. Each update
+        # whose velocity is not the offline one is counted and said in a warning.
+        stale = int(np.sum(np.any(np.abs(velocities - offline.pusher_velocity) > 1e-9,
+                                  axis=1)))
+        assert lost_warnings, model.warnings()
+        assert stale <= model.node.updates_maybe_stale, (stale, lost_warnings)
     nan_warnings = [w for w in model.warnings() if 'NaN' in w]
     if nan_every:
         assert 1 <= len(nan_warnings) <= 3, nan_warnings

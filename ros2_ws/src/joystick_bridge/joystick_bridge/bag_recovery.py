@@ -6,6 +6,12 @@ write-ahead log. ``recover_messages`` reads every complete record of such a stor
 the mcap records up to the first incomplete one (messages inside complete chunks
 included), or the committed rows of the sqlite3 ``messages`` table. It returns them with
 their topics and types, in log-time order.
+
+The same file is ``joystick_bridge/bag_recovery.py`` (read by ``joy_replay``) and
+``shared_autonomy_planner/bag_recovery.py`` (read by ``sa-plan --session``): neither
+package may import the other, so each carries it, and tests/test_package_dependencies.py
+fails unless the two are identical (docs/decisions/0012-one-bag-recovery-two-packages.md).
+It imports nothing but the standard library.
 """
 
 from dataclasses import dataclass

@@ -11,6 +11,7 @@ import argparse
 from dataclasses import dataclass
 import importlib
 import json
+import logging
 from pathlib import Path
 import sys
 
@@ -84,11 +85,26 @@ def time_limit_of(options, task):
 
 
 def plan_in_process(options):
-    """``plan_scenario`` for a solve process: the result, or the input error's text."""
+    """``plan_scenario`` for a solve process: the result, or the input error's text.
+
+    What the core logs as a warning (a session bag recovered after its writer died)
+    reaches stderr as one line ``sa-plan: ...``.
+    """
+    _warnings_to_stderr()
     try:
         return {'result': plan_scenario(options)}
     except InputError as error:
         return {'input_error': str(error)}
+
+
+def _warnings_to_stderr():
+    logger = logging.getLogger('shared_autonomy_planner')
+    if not any(getattr(handler, 'sa_plan', False) for handler in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter('sa-plan: %(message)s'))
+        handler.sa_plan = True
+        logger.addHandler(handler)
+        logger.propagate = False
 
 
 def plan_limited(options):

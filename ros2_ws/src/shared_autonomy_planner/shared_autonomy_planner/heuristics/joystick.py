@@ -13,6 +13,7 @@ as ``joy_record`` writes them; message times are the bag's receive times.
 
 import copy
 from dataclasses import dataclass
+import logging
 import math
 from pathlib import Path
 
@@ -273,38 +274,70 @@ def demonstration_from_joy_samples(samples, scenario, mapping=None) -> PushTraje
     return heuristic.demonstration()
 
 
-def read_joy_samples(bag_path, topic=None) -> list[tuple[float, tuple, tuple]]:
+def read_joy_samples(bag_path, topic=None, report=None) -> list[tuple[float, tuple, tuple]]:
     """``(t_seconds, axes, buttons)`` of every Joy message in a rosbag2 (mcap or sqlite3).
 
     The core's reader of sessions (joystick_bridge, which stands alone, has its own
     ``read_joy_session`` returning a ``JoySession`` with stamps).
 
     ``t_seconds`` is the bag's receive time relative to the first message. ``topic``
-    defaults to the bag's only ``sensor_msgs/msg/Joy`` topic.
+    defaults to the bag's only ``sensor_msgs/msg/Joy`` topic. A bag whose writer died (no
+    ``metadata.yaml``; an mcap without footer or summary; a sqlite3 file with a WAL or a
+    journal) is read as it is: its complete chunks or committed rows, as ``ros2 bag
+    reindex`` would, and ``report`` (default: a warning of this module's logger) is given
+    one line saying so. SessionError (one line) for anything else that cannot be read.
     """
+    path = Path(bag_path)
+    directory = path.parent if path.is_file() and path.suffix in _STORAGE_SUFFIXES else path
+    if not directory.is_dir():
+        raise SessionError(f'{bag_path}: not a rosbag2 directory or storage file')
+    storage_files = ([path] if path.is_file() else
+                     sorted(p for p in directory.iterdir() if p.suffix in _STORAGE_SUFFIXES))
+    if not (directory / 'metadata.yaml').is_file():
+        if len(storage_files) != 1:
+            raise SessionError(f'{bag_path}: not a rosbag2 directory (no metadata.yaml'
+                               + (f' and {len(storage_files)} storage files)'
+                                  if storage_files else ')'))
+        return _recovered_joy_samples(bag_path, storage_files[0], topic,
+                                      'it has no metadata.yaml', report)
+    try:
+        load_yaml_mapping(directory / 'metadata.yaml')   # one line for garbage or nesting
+    except ScenarioError as error:
+        why = str(error).removeprefix(f'{directory / "metadata.yaml"}: ')
+        raise SessionError(f'{bag_path}: unusable metadata.yaml: {why}') from None
+    try:
+        samples = _read_closed_bag(bag_path, directory, topic)
+    except _UnreadableBagError as error:
+        if len(storage_files) == 1:
+            try:
+                return _recovered_joy_samples(
+                    bag_path, storage_files[0], topic,
+                    f'it cannot be read as it is ({error})', report)
+            except SessionError:
+                pass
+        raise SessionError(f'{bag_path}: unreadable bag ({error})') from None
+    first = samples[0][0]
+    return [((stamp - first) * 1e-9, axes, buttons) for stamp, axes, buttons in samples]
+
+
+_STORAGE_SUFFIXES = ('.mcap', '.db3')
+
+
+class _UnreadableBagError(Exception):
+    """rosbags could not read a bag with a metadata.yaml (the message says why)."""
+
+
+def _read_closed_bag(bag_path, directory, topic):
+    """``(bag time ns, axes, buttons)`` of the Joy topic, read by rosbags' AnyReader."""
     from rosbags.highlevel import AnyReader, AnyReaderError
     from rosbags.typesys import get_typestore, Stores
 
-    path = Path(bag_path)
-    if path.is_file() and path.suffix in ('.mcap', '.db3'):
-        path = path.parent
-    if not (path / 'metadata.yaml').is_file():
-        raise SessionError(f'{bag_path}: not a rosbag2 directory (no metadata.yaml)')
     try:
-        load_yaml_mapping(path / 'metadata.yaml')   # one line for garbage or deep nesting
-    except ScenarioError as error:
-        why = str(error).removeprefix(f'{path / "metadata.yaml"}: ')
-        raise SessionError(f'{bag_path}: unusable metadata.yaml: {why}') from None
-    try:
-        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        with AnyReader([directory],
+                       default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             joy = [c for c in reader.connections if c.msgtype == JOY_TYPE
                    and (topic is None or c.topic == topic)]
-            topics = sorted({c.topic for c in joy})
-            if not topics:
-                raise SessionError(f'{bag_path}: no {JOY_TYPE} topic'
-                                   + (f' named {topic}' if topic else ''))
-            if len(topics) > 1:
-                raise SessionError(f'{bag_path}: several Joy topics {topics}; name one')
+            _chosen_joy_topic(bag_path, {c.topic for c in joy}, topic)
             samples = []
             for connection, timestamp, data in reader.messages(connections=joy):
                 message = reader.deserialize(data, connection.msgtype)
@@ -312,11 +345,58 @@ def read_joy_samples(bag_path, topic=None) -> list[tuple[float, tuple, tuple]]:
                                 tuple(int(b) for b in message.buttons)))
     except SessionError:
         raise
-    except (AnyReaderError, KeyError, TypeError, ValueError, RecursionError) as error:
-        text = ' '.join(str(error).split()) or type(error).__name__
-        raise SessionError(f'{bag_path}: unreadable bag ({text})') from None
+    except (AnyReaderError, KeyError, TypeError, ValueError, RecursionError,
+            OSError) as error:
+        raise _UnreadableBagError(' '.join(str(error).split()) or type(error).__name__) from None
     if not samples:
         raise SessionError(f'{bag_path}: the Joy topic holds no messages')
+    return samples
+
+
+def _chosen_joy_topic(bag_path, joy_topics, topic):
+    """The one Joy topic among ``joy_topics`` (named ``topic`` if given); SessionError."""
+    if not joy_topics:
+        raise SessionError(f'{bag_path}: no {JOY_TYPE} topic'
+                           + (f' named {topic}' if topic else ''))
+    if len(joy_topics) > 1:
+        raise SessionError(f'{bag_path}: several Joy topics {sorted(joy_topics)}; name one')
+    return next(iter(joy_topics))
+
+
+def _recovered_joy_samples(bag_path, storage_file, topic, why, report):
+    """The Joy samples of a bag whose writer died, read as ``ros2 bag reindex`` would."""
+    from rosbags.typesys import get_typestore, Stores
+
+    from shared_autonomy_planner.bag_recovery import recover_messages, RecoveryError
+
+    try:
+        remains = recover_messages(storage_file)
+    except (RecoveryError, OSError) as error:
+        text = ' '.join(str(error).split()) or type(error).__name__
+        raise SessionError(f'{bag_path}: truncated or corrupt bag ({text})') from None
+    if not remains.messages:
+        raise SessionError(f'{bag_path}: truncated or corrupt bag ({Path(storage_file).name} '
+                           'holds no complete message)')
+    chosen = _chosen_joy_topic(bag_path, {name for name, msgtype in remains.topics.items()
+                                          if msgtype == JOY_TYPE
+                                          and (topic is None or name == topic)}, topic)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    samples = []
+    for index, (name, stamp, data) in enumerate(m for m in remains.messages
+                                                 if m[0] == chosen):
+        try:
+            message = typestore.deserialize_cdr(data, JOY_TYPE)
+        except Exception as error:  # noqa: BLE001 - the CDR decoder raises several types
+            raise SessionError(f'{bag_path}: message {index} on {name} is not a valid Joy '
+                               f'({" ".join(str(error).split()) or type(error).__name__})'
+                               ) from None
+        samples.append((stamp, tuple(float(a) for a in message.axes),
+                        tuple(int(b) for b in message.buttons)))
+    if not samples:
+        raise SessionError(f'{bag_path}: the Joy topic {chosen} holds no complete messages')
+    note = (f'bag {bag_path} was not closed ({why}): recovered {len(samples)} complete '
+            f'messages of {chosen} from {Path(storage_file).name}, as ros2 bag reindex would')
+    (report or logging.getLogger(__name__).warning)(note)
     first = samples[0][0]
     return [((stamp - first) * 1e-9, axes, buttons) for stamp, axes, buttons in samples]
 

@@ -15,12 +15,14 @@ virtual box, pusher, its path and the contact state while the human drives.
 
 from collections import deque
 from dataclasses import replace
+import math
 from pathlib import Path
 import sys
 import time
 
 from geometry_msgs.msg import Point, PoseStamped
 import numpy as np
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_srvs.srv import Trigger
@@ -97,6 +99,9 @@ class HeuristicModelNode(Node):
         self._waiting_for_release = False   # after an end press, until it is released
         self._cycle = 0                     # counts demonstrations started and resets
         self._throttle = WarningThrottle(WARNING_PERIOD_S)
+        self.joy_messages_lost = 0          # /joy the middleware lost (message_lost events)
+        self.updates_maybe_stale = 0        # updates whose due /joy may have been lost
+        self._finished_loss = None          # (since s, next update) of the last one ended
         self._reset()
 
         self._demonstration_publisher = self.create_publisher(
@@ -104,8 +109,9 @@ class HeuristicModelNode(Node):
         self._preview_publisher = self.create_publisher(MarkerArray, 'heuristic/preview', 10)
         # Ten times the usual depth: a second of a 10 kHz flood waits while the executor is
         # starved, and the drain in _on_joy then takes it all.
-        self._joy_subscription = self.create_subscription(Joy, 'joy', self._on_joy,
-                                                          10 * JOY_QUEUE_DEPTH)
+        self._joy_subscription = self.create_subscription(
+            Joy, 'joy', self._on_joy, 10 * JOY_QUEUE_DEPTH,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_joy_lost))
         self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_timer(1.0 / self._mapping.rate_hz, self._step)
@@ -126,6 +132,8 @@ class HeuristicModelNode(Node):
         self._path = []                # pusher positions for the preview
         self._idle_before = None       # (monotonic s, arrival, stamp, axes, buttons): last idle
         self._shown = (self._heuristic, self._path)   # what the preview draws
+        self._loss_checked_at = None   # time of the last input taken when a loss was said
+        self._lost_after = None        # (since s, messages): a loss not yet placed
 
     def _on_joy(self, message, info):
         """Take this /joy and every other one already waiting, oldest first.
@@ -139,6 +147,48 @@ class HeuristicModelNode(Node):
             with self._joy_subscription.handle:
                 taken = self._joy_subscription.handle.take_message(Joy, False)
             message, info = taken if taken is not None else (None, None)
+
+    def _on_joy_lost(self, info):
+        """The middleware reports /joy messages that never reached this node.
+
+        A publisher whose history is keep_last drops the messages a starved subscriber
+        has not acknowledged yet when its queue is full; no subscriber QoS can get them
+        back. The lost messages were sent after the last message this node had taken when
+        the previous loss was reported (reliable delivery is in order), so every update
+        whose due time falls between that message and the next one taken may hold an
+        older message than the one due: those are counted and said (throttled warning).
+        """
+        self.joy_messages_lost += info.total_count_change
+        if self._start is not None and self._inputs:
+            since = self._loss_checked_at if self._loss_checked_at is not None else 0.0
+            self._lost_after = (since, info.total_count_change) if self._lost_after is None \
+                else (self._lost_after[0], self._lost_after[1] + info.total_count_change)
+            self._loss_checked_at = self._inputs[-1][0]
+        elif self._finished_loss is not None:
+            # Said after the demonstration they belong to ended (the message that ended
+            # it came in before this report): its updates since the last report count.
+            since, next_tick = self._finished_loss
+            self._finished_loss = None
+            self._lost_after = (since, info.total_count_change)
+            self._count_updates_after_a_loss(next_tick + 0.5 / self._mapping.rate_hz)
+        else:
+            self._warn('lost', f'{info.total_count_change} /joy messages were lost before '
+                       'they reached this node (the publisher dropped them from its queue)')
+
+    def _count_updates_after_a_loss(self, until):
+        """Count and say the updates whose due time lies inside the gap of a loss."""
+        since, lost = self._lost_after
+        self._lost_after = None
+        period = 1.0 / self._mapping.rate_hz
+        hold = period / 2.0
+        first = max(0, math.floor((since - hold) / period))
+        updates = sum(1 for k in range(first, math.ceil((until - hold) / period) + 1)
+                      if since < k * period + hold < until)
+        self.updates_maybe_stale += updates
+        self._warn('lost', f'{lost} /joy messages were lost before they reached this node '
+                   f'(the publisher dropped them from its queue): {updates} updates between '
+                   f'{since:.3f} s and {until:.3f} s may hold an older message than the one '
+                   f'due ({self.updates_maybe_stale} in all)')
 
     def _take_joy(self, message, arrival):
         axes, buttons = tuple(message.axes), tuple(message.buttons)
@@ -182,6 +232,8 @@ class HeuristicModelNode(Node):
         if self._inputs:
             at = max(at, self._inputs[-1][0])
         self._inputs.append((at, axes, buttons))
+        if self._lost_after is not None:
+            self._count_updates_after_a_loss(at)
         self._last_joy = now
         self._ahead = None
 
@@ -293,6 +345,7 @@ class HeuristicModelNode(Node):
 
     def _finish(self, why):
         heuristic, path = self._heuristic, self._path
+        self._finished_loss = (self._loss_checked_at or 0.0, self._next_tick)
         self._waiting_for_release = heuristic.finished
         self._reset()
         self._shown = (heuristic, path)   # the preview keeps the finished scene
