@@ -181,8 +181,10 @@ def test_a_10_khz_flood_gives_the_offline_demonstration_and_few_warnings(
     child = subprocess.Popen([sys.executable, str(FLOOD_CHILD), str(count), str(period),
                               str(nan_every)], env=child_env, stdout=subprocess.PIPE,
                              text=True)
+    started = time.monotonic()
     try:
         assert spin_until(ros_executor, lambda: model.demonstrations, 90)
+        flooded_s = time.monotonic() - started
         spin_until(ros_executor, lambda: False, 0.5)
     finally:
         model.close()
@@ -208,7 +210,8 @@ def test_a_10_khz_flood_gives_the_offline_demonstration_and_few_warnings(
         assert stale <= model.node.updates_maybe_stale, (stale, lost_warnings)
     nan_warnings = [w for w in model.warnings() if 'NaN' in w]
     if nan_every:
-        assert 1 <= len(nan_warnings) <= 3, nan_warnings
+        # one per 5 s throttle period (the flood lasts longer on a starved machine)
+        assert 1 <= len(nan_warnings) <= 2 + flooded_s / 5.0, nan_warnings
     else:
         assert nan_warnings == []
 
@@ -295,3 +298,75 @@ def test_a_restamped_replay_under_load_gives_the_offline_demonstration(
     np.testing.assert_allclose(positions[:, 0:2], offline.pusher_xy, atol=1e-9)
     np.testing.assert_allclose(positions[:, 2:5], offline.box_pose, atol=1e-9)
     np.testing.assert_array_equal(positions[:, 6].astype(int), offline.face)
+
+
+def test_a_stopped_model_that_loses_joy_says_so_and_counts_every_stale_update(
+        ros_context, ros_executor, child_env):
+    """A starved node, made certain: the real heuristic_model is SIGSTOPped while a
+    keep_last (depth 10) reliable publisher sends 7,000 messages, so the publisher drops
+    what the node never acknowledged. The updates that could not hold their due message
+    are counted and said; every one that differs from the offline model is among them."""
+    import re
+    import signal
+
+    from rclpy.qos import QoSProfile
+    from rclpy.time import Time
+    from ros_helpers import installed_executable
+    from sensor_msgs.msg import Joy
+    from trajectory_msgs.msg import JointTrajectory
+
+    from shared_autonomy_planner.heuristics.joystick import demonstration_from_joy_samples
+    from shared_autonomy_planner.nodes.messages import EVENT_QOS
+    from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+
+    sys.path.insert(0, str(FLOOD_CHILD.parent))
+    from joy_flood_child import push_script
+
+    period, count = 1e-4, 12_000
+    node = subprocess.Popen(
+        [str(installed_executable('shared_autonomy_planner', 'heuristic_model')),
+         '--ros-args', '-p', f'scenario:={SCENARIO}', '-p', "output_dir:=''",
+         '-p', 'idle_timeout_s:=30.0'],
+        env=child_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    probe = Probe(ros_context, ros_executor)
+    demonstrations = probe.record(JointTrajectory, '/heuristic/demonstration', EVENT_QOS)
+    publisher = probe.node.create_publisher(Joy, '/joy', QoSProfile(depth=10))
+
+    def send(k):
+        axes, buttons = push_script(k * period)
+        message = Joy()
+        message.header.stamp = Time(nanoseconds=round((1000.0 + k * period) * 1e9)).to_msg()
+        message.axes, message.buttons = list(axes), list(buttons)
+        publisher.publish(message)
+
+    try:
+        assert spin_until(ros_executor, lambda: publisher.get_subscription_count() >= 1, 60)
+        spin_until(ros_executor, lambda: False, 1.0)
+        for k in range(2000):
+            send(k)
+        spin_until(ros_executor, lambda: False, 1.0)
+        node.send_signal(signal.SIGSTOP)
+        for k in range(2000, 9000):
+            send(k)
+        spin_until(ros_executor, lambda: False, 1.0)
+        node.send_signal(signal.SIGCONT)
+        spin_until(ros_executor, lambda: False, 1.0)
+        for k in range(9000, count):
+            send(k)
+        assert spin_until(ros_executor, lambda: demonstrations, 90)
+        spin_until(ros_executor, lambda: False, 2.0)   # a late loss report is said too
+    finally:
+        node.send_signal(signal.SIGCONT)
+        node.send_signal(signal.SIGINT)
+        output, _ = node.communicate(timeout=30)
+    samples = [(k * period, *push_script(k * period)) for k in range(count)]
+    offline = demonstration_from_joy_samples(samples, load_push_scenario(SCENARIO))
+    points = demonstrations[0].points
+    velocities = np.array([p.velocities for p in points])[:, 0:2]
+    assert len(points) == len(offline.times), output[-3000:]
+    stale = int(np.sum(np.any(np.abs(velocities - offline.pusher_velocity) > 1e-9, axis=1)))
+    counted = [int(n) for n in re.findall(r'(\d+) updates may hold an older /joy', output)]
+    counted += [int(n) for n in re.findall(r'\((\d+) in all\)', output)]
+    assert 'were lost before they reached this node' in output, output[-3000:]
+    assert stale <= max(counted, default=0), (stale, output[-3000:])
+    assert stale > 0 or max(counted) > 0, output[-3000:]

@@ -160,11 +160,11 @@ def killed_sqlite3_writer(tmp_path):
     script = f"""
 import os, signal
 from pathlib import Path
-from joystick_bridge.bag_io import JoySample, serialize_joy
+from joystick_bridge.bag_io import JoySample, serialize_joy, TYPESTORE
 from rosbags.rosbag2 import StoragePlugin, Writer
 writer = Writer(Path({str(bag)!r}), version=9, storage_plugin=StoragePlugin.SQLITE3)
 writer.open()
-connection = writer.add_connection('/joy', 'sensor_msgs/msg/Joy')
+connection = writer.add_connection('/joy', 'sensor_msgs/msg/Joy', typestore=TYPESTORE)
 def write(k):
     stamp = 1_700_000_000_000_000_000 + k * 20_000_000
     sample = JoySample(stamp, stamp, 'joy', (0.0, -0.5, 0.0, float(k)), (1, 0))

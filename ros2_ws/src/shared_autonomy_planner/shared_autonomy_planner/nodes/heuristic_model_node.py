@@ -134,6 +134,7 @@ class HeuristicModelNode(Node):
         self._shown = (self._heuristic, self._path)   # what the preview draws
         self._loss_checked_at = None   # time of the last input taken when a loss was said
         self._lost_after = None        # (since s, messages): a loss not yet placed
+        self._stale_updates = 0        # updates of this demonstration counted after a loss
 
     def _on_joy(self, message, info):
         """Take this /joy and every other one already waiting, oldest first.
@@ -185,6 +186,7 @@ class HeuristicModelNode(Node):
         updates = sum(1 for k in range(first, math.ceil((until - hold) / period) + 1)
                       if since < k * period + hold < until)
         self.updates_maybe_stale += updates
+        self._stale_updates += updates
         self._warn('lost', f'{lost} /joy messages were lost before they reached this node '
                    f'(the publisher dropped them from its queue): {updates} updates between '
                    f'{since:.3f} s and {until:.3f} s may hold an older message than the one '
@@ -346,6 +348,7 @@ class HeuristicModelNode(Node):
     def _finish(self, why):
         heuristic, path = self._heuristic, self._path
         self._finished_loss = (self._loss_checked_at or 0.0, self._next_tick)
+        stale = self._stale_updates
         self._waiting_for_release = heuristic.finished
         self._reset()
         self._shown = (heuristic, path)   # the preview keeps the finished scene
@@ -367,7 +370,9 @@ class HeuristicModelNode(Node):
             f'demonstration ended ({why}): {len(demonstration.times)} samples, '
             f'{demonstration.times[-1]:.2f} s, {len(demonstration.contact_phases())} contact '
             'phases'
-            + (f'; written to {where}' if where else ''))
+            + (f'; written to {where}' if where else '')
+            + (f'; {stale} updates may hold an older /joy than the one due (lost on the way)'
+               if stale else ''))
 
     def _save(self, demonstration):
         if self._output_dir is None:
