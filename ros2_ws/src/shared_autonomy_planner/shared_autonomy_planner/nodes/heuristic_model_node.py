@@ -172,6 +172,7 @@ class HeuristicModelNode(Node):
             self._finished_loss = None
             self._lost_after = (since, info.total_count_change)
             self._count_updates_after_a_loss(next_tick + 0.5 / self._mapping.rate_hz)
+            self._stale_updates = 0   # the next demonstration's summary starts clean
         else:
             self._warn('lost', f'{info.total_count_change} /joy messages were lost before '
                        'they reached this node (the publisher dropped them from its queue)')
@@ -347,6 +348,8 @@ class HeuristicModelNode(Node):
 
     def _finish(self, why):
         heuristic, path = self._heuristic, self._path
+        if self._lost_after is not None:   # said after the last message this one took
+            self._count_updates_after_a_loss(self._next_tick + 0.5 / self._mapping.rate_hz)
         self._finished_loss = (self._loss_checked_at or 0.0, self._next_tick)
         stale = self._stale_updates
         self._waiting_for_release = heuristic.finished
