@@ -38,7 +38,7 @@ from shared_autonomy_planner.nodes.messages import (
     stamp_seconds,
     yaw_quaternion,
 )
-from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.nodes.parameters import declare_parameters, DEFAULT_SCENARIO
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
@@ -48,9 +48,8 @@ LONGEST_STEP_S = 0.1      # a stalled timer does not turn into one huge physics 
 FACE_NAMES = ('+x', '+y', '-x', '-y')
 
 PARAMETERS = {
-    'scenario': ('package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml',
-                 'pushing scenario file (box start, goal, walls); a relative path is '
-                 'relative to the current directory'),
+    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (box start, goal, walls); a '
+                 'relative path is relative to the current directory'),
     'robot_config': ('package://shared_autonomy_planner/config/robot.yaml',
                      'arm file (tool, IK joints, home pose per arm)'),
     'arm': ('right', 'which arm of robot_config pushes'),

@@ -91,15 +91,21 @@ def plan_in_process(options):
         return {'input_error': str(error)}
 
 
-def plan_limited(options):
-    """Solve in a solve process stopped at the time limit; InputError for bad input."""
-    from shared_autonomy_planner.experiments.executors import Call, SolveProcess
-
+def scenario_document(options) -> tuple[dict, str]:
+    """The scenario file ``options`` names and its task; ScenarioError for an unknown task."""
     document = load_yaml_mapping(options.scenario_path)
     task = document.get('task')
     if task not in TASK_PLANNERS:
         raise ScenarioError(f'{options.scenario_path}: task must be one of '
                             f'{", ".join(TASK_PLANNERS)}, got {task!r}')
+    return document, task
+
+
+def plan_limited(options):
+    """Solve in a solve process stopped at the time limit; InputError for bad input."""
+    from shared_autonomy_planner.experiments.executors import Call, SolveProcess
+
+    _, task = scenario_document(options)
     limit = time_limit_of(options, task)
     process = SolveProcess()
     try:
@@ -120,11 +126,7 @@ def plan_limited(options):
 
 def plan_scenario(options):
     """Load the scenario named in ``options`` and solve it with its task's planner."""
-    document = load_yaml_mapping(options.scenario_path)
-    task = document.get('task')
-    if task not in TASK_PLANNERS:
-        raise ScenarioError(f'{options.scenario_path}: task must be one of '
-                            f'{", ".join(TASK_PLANNERS)}, got {task!r}')
+    document, task = scenario_document(options)
     planner = importlib.import_module(TASK_PLANNERS[task])
     return planner.plan(document, options)
 

@@ -18,19 +18,17 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.nodes.messages import (
     contact_face,
     diagnostic_values,
     duration_seconds,
-    joint_trajectory_lists,
     JOY_QUEUE_DEPTH,
     LATCHED_QOS,
     pose_xy_yaw,
+    push_trajectory_or_warn,
     stamp_text,
 )
 from shared_autonomy_planner.plots.scene_view import SceneState
-from shared_autonomy_planner.trajectories import PushTrajectory
 
 # Who must be listening before a session is replayed: topic -> subscribing node.
 REQUIRED_SUBSCRIBERS = {
@@ -169,10 +167,9 @@ class GraphWatcher(Node):
 
     def _on_demonstration(self, message):
         now = time.monotonic()
-        try:
-            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
-        except InputError as error:
-            self.get_logger().warning(f'malformed demonstration seen: {error}')
+        motion = push_trajectory_or_warn(message, self.get_logger(),
+                                         'malformed demonstration seen')
+        if motion is None:
             return
         with self._lock:
             self.demonstration, self.demonstration_time = motion, now
@@ -181,10 +178,9 @@ class GraphWatcher(Node):
             self.end_of_input_time = self.last_joy_time
 
     def _on_plan(self, message):
-        try:
-            self.plan = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
-        except InputError as error:
-            self.get_logger().warning(f'malformed plan seen: {error}')
+        plan = push_trajectory_or_warn(message, self.get_logger(), 'malformed plan seen')
+        if plan is not None:
+            self.plan = plan
 
     def _on_planner_status(self, message):
         now = time.monotonic()

@@ -44,14 +44,13 @@ from shared_autonomy_planner.nodes.messages import (
     require,
     yaw_quaternion,
 )
-from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.nodes.parameters import declare_parameters, SCENARIO_PARAMETER
 from shared_autonomy_planner.problems.pushing.physics import project_out_of_box, PushParams
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.throttle import WarningThrottle
 
-DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
+    'scenario': SCENARIO_PARAMETER,
     'axis_x': (1, 'Joy axis that moves the pusher +x (forward)'),
     'axis_y': (0, 'Joy axis that moves the pusher +y (left)'),
     'axis_rotation': (2, 'Joy axis reserved for rotation'),

@@ -9,7 +9,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.trajectories import JointTrajectoryLists
+from shared_autonomy_planner.trajectories import JointTrajectoryLists, PushTrajectory
 
 # /robot_description as robot_state_publisher offers it: late joiners still get the URDF.
 LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -78,6 +78,20 @@ def joint_trajectory_lists(message: JointTrajectory) -> JointTrajectoryLists:
         positions=tuple(tuple(point.positions) for point in points),
         velocities=tuple(tuple(point.velocities) for point in points) if with_velocities
         else ())
+
+
+def push_trajectory_or_warn(message: JointTrajectory, logger,
+                            dropped: str) -> PushTrajectory | None:
+    """The PushTrajectory a JointTrajectory message carries, or None after one warning.
+
+    A message the core's check refuses is logged as ``'<dropped>: <reason>'`` on
+    ``logger`` (a node's ``get_logger()``), so a node survives it.
+    """
+    try:
+        return PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
+    except InputError as error:
+        logger.warning(f'{dropped}: {error}')
+        return None
 
 
 def diagnostic_values(status) -> dict:

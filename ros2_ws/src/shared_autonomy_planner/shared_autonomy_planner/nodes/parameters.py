@@ -23,6 +23,10 @@ from rclpy.parameter import Parameter
 from shared_autonomy_planner.errors import InputError
 
 PACKAGE_URI = 'package://'
+# The pushing scene the graph's nodes load unless told otherwise: one entry for all of
+# them, so that they cannot start on different scenes.
+DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
+SCENARIO_PARAMETER = (DEFAULT_SCENARIO, 'pushing scenario file (YAML)')
 # Parameters every rclpy node declares itself; a params file may set them.
 BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 _ARRAY_TYPES = {

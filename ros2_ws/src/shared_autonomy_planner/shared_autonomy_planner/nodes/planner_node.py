@@ -29,13 +29,13 @@ from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
     diagnostic_status,
     EVENT_QOS,
-    joint_trajectory_lists,
     joint_trajectory_message,
     LATCHED_QOS,
+    push_trajectory_or_warn,
     require,
     stamp_text,
 )
-from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.nodes.parameters import declare_parameters, SCENARIO_PARAMETER
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
@@ -54,11 +54,10 @@ from shared_autonomy_planner.push_execution import (
 )
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import KinematicsError
-from shared_autonomy_planner.trajectories import arm_joint_trajectory, PushTrajectory
+from shared_autonomy_planner.trajectories import arm_joint_trajectory
 
-DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
+    'scenario': SCENARIO_PARAMETER,
     'condition': ('C4', 'experimental condition C1..C5'),
     'solver': ('', "CasADi solver plugin; '' the condition's own (ipopt, bonmin for C5)"),
     'regularise': (False, 'add the regulariser towards the demonstration (any condition)'),
@@ -169,10 +168,8 @@ class PlannerNode(Node):
 
     def _on_demonstration(self, message):
         received = time.monotonic()
-        try:
-            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
-        except InputError as error:
-            self.get_logger().warning(f'dropped demonstration: {error}')
+        motion = push_trajectory_or_warn(message, self.get_logger(), 'dropped demonstration')
+        if motion is None:
             return
         try:
             self._pending.get_nowait()

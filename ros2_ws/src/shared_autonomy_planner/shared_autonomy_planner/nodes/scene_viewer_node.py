@@ -27,11 +27,11 @@ from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
     contact_face,
     diagnostic_values,
-    joint_trajectory_lists,
     pose_xy_yaw,
+    push_trajectory_or_warn,
     require,
 )
-from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.nodes.parameters import declare_parameters, SCENARIO_PARAMETER
 from shared_autonomy_planner.plots.scene_view import (
     draw_scene,
     render_scene_png,
@@ -39,11 +39,9 @@ from shared_autonomy_planner.plots.scene_view import (
     SceneState,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.trajectories import PushTrajectory
 
-DEFAULT_SCENARIO = 'package://shared_autonomy_planner/config/scenarios/fig4_channel.yaml'
 PARAMETERS = {
-    'scenario': (DEFAULT_SCENARIO, 'pushing scenario file (YAML)'),
+    'scenario': SCENARIO_PARAMETER,
     'snapshot_path': ('', 'PNG file to write headless; empty opens a matplotlib window'),
     'refresh_rate_hz': (5.0, 'how often the drawing is refreshed (Hz)'),
     'executed_height_m': (0.03, 'tool tip heights above this are not part of the push (m)'),
@@ -126,19 +124,15 @@ class SceneViewerNode(Node):
             self._update(**changes)
 
     def _on_demonstration(self, message):
-        try:
-            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
-        except InputError as error:
-            self.get_logger().warning(f'dropped demonstration: {error}')
+        motion = push_trajectory_or_warn(message, self.get_logger(), 'dropped demonstration')
+        if motion is None:
             return
         self._update(demonstration=motion, plan=None, title='demonstration received: planning',
                      stage='planning', detail='the optimiser is solving')
 
     def _on_plan(self, message):
-        try:
-            motion = PushTrajectory.from_joint_trajectory(joint_trajectory_lists(message))
-        except InputError as error:
-            self.get_logger().warning(f'dropped plan: {error}')
+        motion = push_trajectory_or_warn(message, self.get_logger(), 'dropped plan')
+        if motion is None:
             return
         with self._lock:
             self._executed = ([], [], [])
