@@ -21,25 +21,18 @@ import argparse
 import json
 import os
 from pathlib import Path
-import pty
-import signal
-import subprocess
 import threading
 import time
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-INSTALL_LIB = REPO_ROOT / 'ros2_ws' / 'install' / 'joystick_bridge' / 'lib' / 'joystick_bridge'
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'key_joy.json'
-PARAMS_FILE = REPO_ROOT / 'config' / 'key_joy.yaml'
 os.environ.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from machine import machine_description  # noqa: E402
 import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from sensor_msgs.msg import Joy  # noqa: E402
+
+from shared_autonomy_planner.harness.key_joy_terminal import KeyJoyTerminal  # noqa: E402
 
 CONFIGURATIONS = (('as it was: one 0.6 s timeout', {'key_timeout': 0.6,
                                                      'repeat_timeout': 0.6}),
@@ -49,13 +42,11 @@ CONFIGURATIONS = (('as it was: one 0.6 s timeout', {'key_timeout': 0.6,
 class Listener:
     """/joy on this process's clock: (arrival, forward axis)."""
 
-    def __init__(self, context):
-        self.node = rclpy.create_node('key_joy_bench', context=context)
+    def __init__(self):
         self.samples = []
         self._lock = threading.Lock()
-        self.node.create_subscription(Joy, '/joy', self._on_joy, 100)
 
-    def _on_joy(self, message):
+    def on_joy(self, message):
         with self._lock:
             self.samples.append((time.monotonic(), float(message.axes[1])))
 
@@ -64,24 +55,14 @@ class Listener:
             return [sample for sample in self.samples if sample[0] >= instant]
 
 
-def drain(master):
-    while True:
-        try:
-            if not os.read(master, 1024):
-                return
-        except OSError:
-            return
-
-
-def hold_key(master, delay, rate, duration):
+def hold_key(terminal, delay, rate, duration):
     """Write a held 'w' as a terminal does; return the instant of the last byte."""
-    os.write(master, b'w')
+    terminal.type(b'w')
     time.sleep(delay)
     end = time.monotonic() + duration
     last = time.monotonic()
     while time.monotonic() < end:
-        os.write(master, b'w')
-        last = time.monotonic()
+        last = terminal.type(b'w')
         time.sleep(1.0 / rate)
     return last
 
@@ -98,38 +79,15 @@ def overshoot(listener, released, timeout=5.0):
 
 
 def run_configuration(params, trials, delay, rate, hold_s):
-    master, slave = pty.openpty()
-    reader = threading.Thread(target=drain, args=(master,), daemon=True)
-    reader.start()
-    arguments = [str(INSTALL_LIB / 'key_joy'), '--ros-args', '--params-file', str(PARAMS_FILE)]
-    for name, value in params.items():
-        arguments += ['-p', f'{name}:={value}']
-    process = subprocess.Popen(arguments, stdin=slave, stdout=slave, stderr=subprocess.PIPE)
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    listener = Listener(context)
-    executor.add_node(listener.node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    listener = Listener()
     results = []
-    try:
-        deadline = time.monotonic() + 60.0
-        while not listener.samples and time.monotonic() < deadline:
-            time.sleep(0.05)
+    with KeyJoyTerminal(listener.on_joy, params, node_name='key_joy_bench') as terminal:
+        terminal.wait_for_joy(timeout_s=60.0)
         time.sleep(0.5)
         for _ in range(trials):
-            released = hold_key(master, delay, rate, hold_s)
+            released = hold_key(terminal, delay, rate, hold_s)
             results.append(overshoot(listener, released))
             time.sleep(1.0)
-    finally:
-        process.send_signal(signal.SIGINT)
-        process.communicate(timeout=30)
-        executor.shutdown(timeout_sec=2.0)
-        listener.node.destroy_node()
-        rclpy.shutdown(context=context)
-        os.close(slave)
-        os.close(master)
     return np.array(results)
 
 

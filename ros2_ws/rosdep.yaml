@@ -25,3 +25,7 @@ python3-dask-pip:
   ubuntu:
     pip:
       packages: [dask, distributed]
+python3-pytest-ruff-pip:
+  ubuntu:
+    pip:
+      packages: [pytest-ruff]

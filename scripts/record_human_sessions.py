@@ -18,10 +18,7 @@ import argparse
 import math
 import os
 from pathlib import Path
-import pty
 import shutil
-import signal
-import subprocess
 import sys
 import threading
 import time
@@ -32,20 +29,16 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from keyboard_operator import KeyboardOperator  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from sensor_msgs.msg import Joy  # noqa: E402
 import yaml  # noqa: E402
 
 from shared_autonomy_planner.errors import InputError  # noqa: E402
+from shared_autonomy_planner.harness.key_joy_terminal import KeyJoyTerminal  # noqa: E402
 from shared_autonomy_planner.heuristics.joystick import (  # noqa: E402
     demonstration_from_joy_samples,
     write_joy_session,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
 
-KEY_JOY = REPO / 'ros2_ws' / 'install' / 'joystick_bridge' / 'lib' / 'joystick_bridge' / 'key_joy'
 KEY_BYTES = {'up': b'\x1b[A', 'down': b'\x1b[B', 'right': b'\x1b[C', 'left': b'\x1b[D'}
 SCENES = REPO / 'config' / 'scenarios'
 PACKAGE_SESSIONS = REPO / 'ros2_ws' / 'src' / 'shared_autonomy_planner' / 'data' / 'sessions'
@@ -68,15 +61,11 @@ SESSIONS = {
 class JoyRecorder:
     """/joy as (header stamp s, axes, buttons), from a start mark on."""
 
-    def __init__(self, context):
-        self.node = rclpy.create_node('human_session_recorder', context=context)
+    def __init__(self):
         self._lock = threading.Lock()
         self._samples = None
-        self.node.create_subscription(Joy, '/joy', self._on_joy, 200)
-        self.seen = 0
 
-    def _on_joy(self, message):
-        self.seen += 1
+    def on_joy(self, message):
         with self._lock:
             if self._samples is not None:
                 stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
@@ -93,23 +82,14 @@ class JoyRecorder:
         return [(stamp - first, axes, buttons) for stamp, axes, buttons in samples]
 
 
-def type_keys(master, events):
+def type_keys(terminal, events):
     """Write ``(t, key)`` events into the terminal at their times (from now)."""
     start = time.monotonic()
     for t, key in events:
         delay = start + t - time.monotonic()
         if delay > 0.0:
             time.sleep(delay)
-        os.write(master, KEY_BYTES.get(key, key.encode()))
-
-
-def drain(master):
-    while True:
-        try:
-            if not os.read(master, 1024):
-                return
-        except OSError:
-            return
+        terminal.type(KEY_BYTES.get(key, key.encode()))
 
 
 def main(argv=None):
@@ -124,38 +104,18 @@ def main(argv=None):
     if unknown:
         print(f'record_human_sessions: unknown session {unknown[0]!r}', file=sys.stderr)
         return 2
-    master, slave = pty.openpty()
-    threading.Thread(target=drain, args=(master,), daemon=True).start()
-    key_joy = subprocess.Popen([str(KEY_JOY), '--ros-args', '--params-file',
-                                str(REPO / 'config' / 'key_joy.yaml')],
-                               stdin=slave, stdout=slave, stderr=subprocess.PIPE)
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    recorder = JoyRecorder(context)
-    executor.add_node(recorder.node)
-    threading.Thread(target=executor.spin, daemon=True).start()
-    try:
-        deadline = time.monotonic() + 60.0
-        while recorder.seen == 0 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        if recorder.seen == 0:
+    recorder = JoyRecorder()
+    with KeyJoyTerminal(recorder.on_joy, node_name='human_session_recorder',
+                        depth=200) as terminal:
+        if not terminal.wait_for_joy(timeout_s=60.0):
             print('record_human_sessions: no /joy from key_joy within 60 s', file=sys.stderr)
             return 1
         for name in names:
-            record_one(name, args.out, master, recorder)
-    finally:
-        key_joy.send_signal(signal.SIGINT)
-        key_joy.communicate(timeout=30)
-        executor.shutdown(timeout_sec=2.0)
-        recorder.node.destroy_node()
-        rclpy.shutdown(context=context)
-        os.close(slave)
-        os.close(master)
+            record_one(name, args.out, terminal, recorder)
     return 0
 
 
-def record_one(name, out, master, recorder):
+def record_one(name, out, terminal, recorder):
     scenario_file, seed, flaws = SESSIONS[name]
     scenario = load_push_scenario(SCENES / scenario_file)
     operator = KeyboardOperator(scenario, flaws=flaws, seed=seed)
@@ -163,7 +123,7 @@ def record_one(name, out, master, recorder):
     time.sleep(1.0)
     recorder.start()
     time.sleep(0.3)
-    type_keys(master, events)
+    type_keys(terminal, events)
     time.sleep(1.2)                  # the end press is held, then released
     samples = recorder.stop()
     path = out / name

@@ -2,10 +2,9 @@
 
 import signal
 import subprocess
-import time
 
 import pytest
-from ros_helpers import installed_executable, REPO_ROOT
+from ros_helpers import installed_executable, REPO_ROOT, wait_for_line
 
 PACKAGE = 'shared_autonomy_planner'
 READY_LINES = {
@@ -22,19 +21,6 @@ def start(executable, *arguments, env):
                             stderr=subprocess.STDOUT, text=True)
 
 
-def wait_for_line(process, text, timeout_s=60.0):
-    deadline = time.monotonic() + timeout_s
-    seen = []
-    while time.monotonic() < deadline:
-        line = process.stdout.readline()
-        if not line and process.poll() is not None:
-            break
-        seen.append(line)
-        if text in line:
-            return True, ''.join(seen)
-    return False, ''.join(seen)
-
-
 @pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
 @pytest.mark.parametrize('executable', sorted(READY_LINES))
 def test_node_starts_from_its_params_file_and_exits_cleanly(executable, stop_signal, child_env,
@@ -46,7 +32,7 @@ def test_node_starts_from_its_params_file_and_exits_cleanly(executable, stop_sig
         extra = ['-p', f'output_dir:={tmp_path}']
     process = start(executable, *extra, env=child_env)
     try:
-        ready, output = wait_for_line(process, READY_LINES[executable])
+        ready, output = wait_for_line(process, READY_LINES[executable], timeout_s=60.0)
         assert ready, output
         process.send_signal(stop_signal)
         rest, _ = process.communicate(timeout=30)

@@ -5,16 +5,13 @@ temporary working directory, with no arguments or with the one a user would give
 nothing may depend on the repository being the working directory.
 """
 
-import ast
 import importlib
 import signal
 import subprocess
-import time
 
 import pytest
-from ros_helpers import INSTALL_DIR, installed_executable, REPO_ROOT
+from ros_helpers import console_scripts, INSTALL_DIR, installed_executable, wait_for_line
 
-SRC_DIR = REPO_ROOT / 'ros2_ws' / 'src'
 SESSION = (INSTALL_DIR / 'shared_autonomy_planner' / 'share' / 'shared_autonomy_planner'
            / 'data' / 'sessions' / 'fig4_a')
 # Every node executable: (package, module holding PARAMETERS).
@@ -38,16 +35,6 @@ READY = {
     'joy_bridge': ('reading /dev/input/js0', ()),
     'joy_record': ('recording /joy', ()),
 }
-
-
-def console_scripts(package):
-    tree = ast.parse((SRC_DIR / package / 'setup.py').read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Dict):
-            for key, value in zip(node.keys, node.values, strict=True):
-                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
-                    return [ast.literal_eval(item).split('=')[0].strip() for item in value.elts]
-    return []
 
 
 ALL_EXECUTABLES = [(package, executable)
@@ -124,19 +111,6 @@ def start(executable, *arguments, cwd, env):
     return subprocess.Popen([str(installed_executable(package, executable)), *arguments],
                             cwd=cwd, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-
-
-def wait_for_line(process, text, timeout_s=90.0):
-    deadline = time.monotonic() + timeout_s
-    seen = []
-    while time.monotonic() < deadline:
-        line = process.stdout.readline()
-        if not line and process.poll() is not None:
-            break
-        seen.append(line)
-        if text in line:
-            return True, ''.join(seen)
-    return False, ''.join(seen)
 
 
 def stop(process):

@@ -40,9 +40,9 @@ def imported_top_level_modules(package):
             if name not in sys.stdlib_module_names and name != package}
 
 
-def exec_depends(package):
+def exec_depends(package, kind='exec_depend'):
     root = ElementTree.parse(SRC_DIR / package / 'package.xml').getroot()
-    return {element.text for element in root.findall('exec_depend')}
+    return {element.text for element in root.findall(kind)}
 
 
 @pytest.mark.parametrize('package', PACKAGES)
@@ -63,8 +63,8 @@ def test_joystick_bridge_stands_alone_and_the_core_needs_no_package_of_ours_but_
 def test_every_pip_key_is_defined_for_rosdep_and_documented():
     defined = yaml.safe_load((REPO_ROOT / 'ros2_ws' / 'rosdep.yaml').read_text())
     install_doc = (REPO_ROOT / 'docs' / 'ros-install.md').read_text()
-    pip_keys = {key for package in PACKAGES for key in exec_depends(package)
-                if key.endswith('-pip')}
+    pip_keys = {key for package in PACKAGES for kind in ('exec_depend', 'test_depend')
+                for key in exec_depends(package, kind) if key.endswith('-pip')}
     assert pip_keys == set(defined)
     for key in pip_keys:
         assert defined[key]['ubuntu']['pip']['packages'], key

@@ -8,21 +8,9 @@ import subprocess
 import xml.etree.ElementTree as ElementTree
 
 import pytest
-from ros_helpers import INSTALL_DIR, installed_executable, REPO_ROOT
+from ros_helpers import console_scripts, INSTALL_DIR, installed_executable, REPO_ROOT, SRC_DIR
 
 PACKAGES = ('joystick_bridge', 'shared_autonomy_planner', 'pusher_sim')
-SRC_DIR = REPO_ROOT / 'ros2_ws' / 'src'
-
-
-def console_scripts(package):
-    """Executable names from the package's setup.py, read without running it."""
-    tree = ast.parse((SRC_DIR / package / 'setup.py').read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Dict):
-            for key, value in zip(node.keys, node.values, strict=True):
-                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
-                    return [ast.literal_eval(item).split('=')[0].strip() for item in value.elts]
-    return []
 
 
 ALL_EXECUTABLES = [(pkg, exe) for pkg in PACKAGES for exe in console_scripts(pkg)]

@@ -17,6 +17,7 @@
   <exec_depend>python3-rosbags-pip</exec_depend>  <!-- pip only: see docs/ros-install.md and ros2_ws/rosdep.yaml -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-ruff-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

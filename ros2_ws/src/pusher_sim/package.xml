@@ -23,6 +23,7 @@
   <exec_depend>pinocchio</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-ruff-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
