@@ -20,7 +20,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Joy
 
-from shared_autonomy_planner.harness.graph_run import NodeCommand
+from shared_autonomy_planner.harness.graph_run import NodeCommand, spin_until_shutdown
 
 STOP_TIMEOUT_S = 30.0   # s key_joy gets to exit after SIGINT
 
@@ -64,7 +64,9 @@ class KeyJoyTerminal:
         self.node = rclpy.create_node(self._node_name, context=self._context)
         self.node.create_subscription(Joy, '/joy', self._on_joy, self._depth)
         self._executor.add_node(self.node)
-        threading.Thread(target=self._executor.spin, daemon=True).start()
+        self._spinner = threading.Thread(target=spin_until_shutdown,
+                                         args=(self._executor, self._context), daemon=True)
+        self._spinner.start()
         return self
 
     def _on_joy(self, message):
@@ -87,8 +89,8 @@ class KeyJoyTerminal:
         """Stop key_joy with SIGINT (as Ctrl-C does), then the listener, then close the pty."""
         self.process.send_signal(signal.SIGINT)
         self.process.communicate(timeout=STOP_TIMEOUT_S)
-        self._executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
-        rclpy.shutdown(context=self._context)
+        self._context.try_shutdown()
+        self._spinner.join(timeout=2.0)
         os.close(self._slave)
         os.close(self.master)
