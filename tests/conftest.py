@@ -10,7 +10,7 @@ import os
 import sys
 
 import pytest
-from ros_helpers import INSTALL_DIR
+from ros_helpers import INSTALL_DIR, REPO_ROOT
 
 try:
     from shared_autonomy_planner.harness.domain import claim_free_domain_id
@@ -75,3 +75,28 @@ def child_env():
 @pytest.fixture
 def python_exe():
     return sys.executable
+
+
+# The pushing tests' shared problem: fig4 with the shipped joystick session.
+
+@pytest.fixture(scope='module')
+def fig4_short():
+    """fig4 at 45 intervals (tests stay fast; bench/push.py runs the full 60)."""
+    from dataclasses import replace
+
+    from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
+
+    scenario = load_push_scenario(REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml')
+    return replace(scenario, horizon=Horizon(45, scenario.horizon.duration))
+
+
+@pytest.fixture(scope='module')
+def demonstration(fig4_short):
+    """The shipped session data/sessions/fig4_a as a demonstration on ``fig4_short``."""
+    from shared_autonomy_planner.heuristics.joystick import (
+        demonstration_from_joy_samples,
+        read_joy_samples,
+    )
+
+    session = REPO_ROOT / 'data' / 'sessions' / 'fig4_a'
+    return demonstration_from_joy_samples(read_joy_samples(session), fig4_short)

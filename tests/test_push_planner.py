@@ -13,8 +13,6 @@ import yaml
 from shared_autonomy_planner.conditions import condition_from_name
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.heuristics.joystick import (
-    demonstration_from_joy_samples,
-    read_joy_samples,
     write_joy_session,
 )
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
@@ -31,7 +29,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     rotation,
 )
 from shared_autonomy_planner.problems.pushing.planner import plan_push
-from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     CheckSettings,
     load_push_settings,
@@ -54,18 +52,6 @@ STRAIGHT = {
     'obstacles': [{'center': [0.45, 0.10], 'radius': 0.02}],
     'horizon': {'intervals': 12, 'duration': 2.0},
 }
-
-
-@pytest.fixture(scope='module')
-def fig4_short():
-    """fig4 at 45 intervals (tests stay fast; full studies are in bench/push.py)."""
-    scenario = load_push_scenario(FIG4)
-    return replace(scenario, horizon=Horizon(45, scenario.horizon.duration))
-
-
-@pytest.fixture(scope='module')
-def demonstration(fig4_short):
-    return demonstration_from_joy_samples(read_joy_samples(SESSION), fig4_short)
 
 
 @pytest.fixture(scope='module')

@@ -1,7 +1,6 @@
 """Pushing on the problem builder: IPOPT and fatrop from one declaration, the planner's
 built problems, mode-pattern overrides and the fixed-faces treatment."""
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,24 +13,12 @@ from shared_autonomy_planner.heuristics.joystick import (
     read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
-from shared_autonomy_planner.problems.pushing.scenario import Horizon, load_push_scenario
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.trajectories import ContactMode
 
 REPO = Path(__file__).resolve().parents[1]
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 SESSION = REPO / 'data' / 'sessions' / 'fig4_a'
-
-
-@pytest.fixture(scope='module')
-def fig4_short():
-    """fig4 at 45 intervals (the tests stay short; bench/push.py runs the full 60)."""
-    scenario = load_push_scenario(FIG4)
-    return replace(scenario, horizon=Horizon(45, scenario.horizon.duration))
-
-
-@pytest.fixture(scope='module')
-def demonstration(fig4_short):
-    return demonstration_from_joy_samples(read_joy_samples(SESSION), fig4_short)
 
 
 @pytest.fixture(scope='module')

@@ -2,15 +2,17 @@
 
 import numpy as np
 import pytest
-from ros_helpers import REPO_ROOT
 from test_sim_node import (
     box_xy_yaw,
     Harness,
     PUSH_HEIGHT,
+    ROBOT_CONFIG,
     run_executable,
+    SMALL_SCENE,
     stamp_of,
     tool_path_message,
     trajectory_message,
+    URDF,
     WAIT_S,
 )
 import yaml
@@ -18,17 +20,6 @@ import yaml
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
 
-ROBOT_CONFIG = REPO_ROOT / 'config' / 'robot.yaml'
-URDF = REPO_ROOT / 'ros2_ws' / 'src' / 'pusher_sim' / 'urdf' / 'nextage.urdf'
-SCENE = {
-    'task': 'pushing', 'name': 'one_box',
-    'box': {'size': [0.09, 0.09], 'height': 0.065, 'start': [0.45, 0.0, 0.0]},
-    'pusher': {'radius': 0.008, 'start': [0.35, 0.0]},
-    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
-    'goal': {'pose': [0.52, 0.0, 0.0]},
-    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
-    'obstacles': [{'center': [0.55, 0.15], 'radius': 0.01}],
-}
 WORLD_START = (0.45, 0.01, 0.0)
 
 
@@ -52,7 +43,7 @@ def world_harness(request, ros_context, ros_executor, tmp_path):
     from rclpy.parameter import Parameter
 
     physics, world = request.param
-    scene = write(tmp_path / 'one_box.yaml', SCENE)
+    scene = write(tmp_path / 'one_box.yaml', SMALL_SCENE)
     world_file = write(tmp_path / 'world.yaml', world)
     harness = Harness(ros_context, ros_executor, scene, extra_parameters=[
         Parameter('physics', value=physics), Parameter('world', value=str(world_file))])
@@ -132,7 +123,7 @@ def test_a_kick_comes_at_its_time_and_box_pose_shows_noise_and_delay(world_harne
     harness.probe.create_subscription(
         Log, 'rosout', lambda m: followed.append(seconds((m.stamp.sec, m.stamp.nanosec)))
         if m.name == 'nextage_sim' and m.msg.startswith('following') else None, 100)
-    start = np.array(SCENE['box']['start'])
+    start = np.array(SMALL_SCENE['box']['start'])
     assert harness.spin_until(lambda: len(harness.received['box']) >= 150)
     quiet = np.array([box_xy_yaw(m) for m in harness.received['box']])
     # Before any trajectory there is no disturbance clock: the box stays, /box/pose scatters.
