@@ -107,15 +107,21 @@ def _warnings_to_stderr():
         logger.propagate = False
 
 
-def plan_limited(options):
-    """Solve in a solve process stopped at the time limit; InputError for bad input."""
-    from shared_autonomy_planner.experiments.executors import Call, SolveProcess
-
+def scenario_document(options) -> tuple[dict, str]:
+    """The scenario file ``options`` names and its task; ScenarioError for an unknown task."""
     document = load_yaml_mapping(options.scenario_path)
     task = document.get('task')
     if task not in TASK_PLANNERS:
         raise ScenarioError(f'{options.scenario_path}: task must be one of '
                             f'{", ".join(TASK_PLANNERS)}, got {task!r}')
+    return document, task
+
+
+def plan_limited(options):
+    """Solve in a solve process stopped at the time limit; InputError for bad input."""
+    from shared_autonomy_planner.experiments.executors import Call, SolveProcess
+
+    _, task = scenario_document(options)
     limit = time_limit_of(options, task)
     process = SolveProcess()
     try:
@@ -136,11 +142,7 @@ def plan_limited(options):
 
 def plan_scenario(options):
     """Load the scenario named in ``options`` and solve it with its task's planner."""
-    document = load_yaml_mapping(options.scenario_path)
-    task = document.get('task')
-    if task not in TASK_PLANNERS:
-        raise ScenarioError(f'{options.scenario_path}: task must be one of '
-                            f'{", ".join(TASK_PLANNERS)}, got {task!r}')
+    document, task = scenario_document(options)
     planner = importlib.import_module(TASK_PLANNERS[task])
     return planner.plan(document, options)
 
