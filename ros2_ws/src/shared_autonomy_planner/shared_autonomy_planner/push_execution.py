@@ -136,12 +136,17 @@ def arm_motion_for_horizon(kinematics, times, pusher_xy, current_positions):
 
     ``times`` (N,) s from now, ``pusher_xy`` (N, 2) m; raises ``UnreachableWaypoint`` or
     ``JointVelocityLimitExceeded`` (the horizon is not stretched: the loop keeps time).
+    The last point is at rest: the next horizon replaces the motion before it ends, and
+    when none comes the arm stops there (a controller refuses a trajectory that ends
+    moving).
     """
     start = dict(kinematics.home_positions)
     start.update({name: value for name, value in current_positions.items()
                   if name in start})
     path = kinematics.solve_tool_path(np.asarray(pusher_xy, float), np.asarray(times, float),
                                       start)
+    velocities = np.array(path.velocities, dtype=float)
+    velocities[-1] = 0.0
     return ArmMotion(joint_names=path.joint_names, times=np.asarray(path.times, float),
-                     positions=path.positions, velocities=path.velocities, push_start_s=0.0,
+                     positions=path.positions, velocities=velocities, push_start_s=0.0,
                      time_scale=1.0, max_position_error_m=path.max_position_error_m)

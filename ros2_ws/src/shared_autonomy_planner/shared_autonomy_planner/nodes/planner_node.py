@@ -5,7 +5,10 @@ configured condition (C1..C5), publishes the optimised virtual-joint trajectory
 (/planner/plan), turns the pusher path into a Nextage arm motion with the robot's own
 kinematics (built from /robot_description) and publishes it on
 /arm_controller/joint_trajectory. /planner/status says what every solve did. Solving runs
-on a worker thread, so the node keeps answering while IPOPT works.
+on a worker thread, so the node keeps answering while IPOPT works. Before its first
+'ready' status the worker builds the problem shape of the scenario's operator
+demonstration (its session or demonstration file), so that the first demonstration like
+it is not kept waiting by a build.
 """
 
 from dataclasses import replace
@@ -23,8 +26,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from shared_autonomy_planner.conditions import condition_from_name, Modes
-from shared_autonomy_planner.errors import InputError, SolveError
+from shared_autonomy_planner.conditions import condition_from_name, Modes, Seed
+from shared_autonomy_planner.errors import InputError, ScenarioError, SessionError, SolveError
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
     diagnostic_status,
@@ -36,6 +39,7 @@ from shared_autonomy_planner.nodes.messages import (
     stamp_text,
 )
 from shared_autonomy_planner.nodes.parameters import declare_parameters
+from shared_autonomy_planner.problems.pushing.cli import load_operator_demonstration
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
@@ -147,6 +151,8 @@ class PlannerNode(Node):
         self._demonstration_stamp = ''   # header stamp of the demonstration being planned
         self._repair_text = ''           # what the repair of z_H did, '' for none
         self._stopping = False
+        self._prebuilt = (0, '')          # shapes built at start-up, and what they were
+        self._builds_before_plan = None   # the planner's build count when this plan began
 
         self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
         self._arm_publisher = self.create_publisher(
@@ -161,7 +167,6 @@ class PlannerNode(Node):
         self.create_timer(parameters['status_period_s'], self._repeat_status)
         self._worker = threading.Thread(target=self._work, name='planner-solve', daemon=True)
         self._worker.start()
-        self._publish_status(True, 'ready', stage='ready')
         self.get_logger().info(f'planning under {self._condition.name} with '
                                f'{self._solver or "its default solver"}')
 
@@ -224,20 +229,56 @@ class PlannerNode(Node):
     # Worker thread: one solve at a time.
 
     def _work(self):
+        self._prebuild()
         while not self._stopping:
             try:
                 motion, received, stamp = self._pending.get(timeout=0.2)
             except queue.Empty:
                 continue
+            self._stop_loop()   # before the stamp changes: its statuses are the old push's
             self._demonstration_stamp = stamp
             try:
                 self._plan_and_publish(motion, received)
             except Exception as error:  # noqa: BLE001 - the worker must outlive any solve
                 self._fail(f'planning raised {type(error).__name__}: {error}', None)
 
+    def _prebuild(self):
+        """Build the shape the scenario's operator demonstration plans with, then 'ready'.
+
+        The fixed modes of C4 are part of a problem's shape, so only a demonstration with
+        the operator's contact pattern finds its problem built; any other is built when
+        it arrives (its status says so in ``shapes_built``).
+        """
+        started = time.monotonic()
+        try:
+            demonstration = load_operator_demonstration(self._scenario)
+            scenario = self._scenario_now()
+            condition = self._condition
+            uses_human = (condition.seed == Seed.HUMAN or condition.regularise
+                          or condition.modes == Modes.FIXED)
+            if demonstration is None and uses_human:
+                built, text = 0, 'nothing: the scenario names no operator demonstration'
+            else:
+                if demonstration is not None:
+                    demonstration = demonstration.starting_at_zero()
+                self._planner.prepare(scenario, demonstration, self._condition,
+                                      self._solver or None)
+                built = self._planner.builds
+                source = 'the straight seed' if demonstration is None else \
+                    'the operator demonstration'
+                text = (f'{self._condition.name} shape of {source} in '
+                        f'{time.monotonic() - started:.1f} s')
+        except (InputError, ScenarioError, SessionError, SolveError, RuntimeError) as error:
+            built, text = 0, f'nothing: {error}'
+            self.get_logger().warning(f'built no problem at start-up: {error}')
+        self._prebuilt = (built, text)
+        self.get_logger().info(f'built at start-up: {text}')
+        self._publish_status(True, 'ready', stage='ready')
+
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
         started = time.monotonic()
+        self._builds_before_plan = self._planner.builds
         self._stop_loop()
         self._repair_text = ''
         try:
@@ -368,6 +409,12 @@ class PlannerNode(Node):
             elif cycle is not None:
                 reason = cycle.reason
             in_row = 0 if published else in_row + 1
+            if cycle is not None and cycle.event is not None and cycle.event.replan == 'failed':
+                # the rest of the push could not be planned again: tracking cannot go on
+                self._hold(kinematics)
+                self._loop_status(False, 'failed', 'failed', cycles, started, late,
+                                  cycle.reason)
+                return
             if in_row >= self._mpc_max_failed:
                 self._hold(kinematics)
                 self._loop_status(False, 'failed', 'failed', cycles, started, late,
@@ -390,6 +437,11 @@ class PlannerNode(Node):
     def _loop_status(self, ok, message, stage, cycles, started, late, reason, cycle=None):
         record = self._tracker.record
         times = record.solve_times_s
+        if stage == 'failed':
+            self.get_logger().warning(f'closed loop stopped: {reason}')
+        elif stage == 'done':
+            self.get_logger().info(f'closed loop: {message} after {cycles} cycles, '
+                                   f'{len(record.events)} re-plans')
         self._publish_status(
             ok, message, stage=stage, execution=self._execution,
             loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
@@ -426,6 +478,11 @@ class PlannerNode(Node):
             'failure_reason': extra.pop('failure_reason', ''),
             'demonstration_stamp': self._demonstration_stamp,
             'repair': self._repair_text if stage in ('done', 'failed') else '',
+            'prebuilt_shapes': self._prebuilt[0],
+            'prebuilt': self._prebuilt[1],
+            # problem shapes this plan had to build (0: it found its problem built)
+            'shapes_built': '' if self._builds_before_plan is None or stage == 'ready'
+            else self._planner.builds - self._builds_before_plan,
             **extra,
         }
         array = DiagnosticArray()

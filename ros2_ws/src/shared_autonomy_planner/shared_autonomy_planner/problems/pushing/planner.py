@@ -63,6 +63,7 @@ class PushPlanner:
     def __init__(self, settings: PushSettings | None = None) -> None:
         self.settings = settings or PushSettings()
         self._built: dict = {}
+        self.builds = 0          # problem shapes built so far (evicted ones included)
 
     @property
     def shapes_built(self) -> int:
@@ -91,30 +92,9 @@ class PushPlanner:
         settings = self.settings
         if time_limit_s is None:
             time_limit_s = settings.time_limits.for_condition(condition)
-        solver = solver_name(condition, solver, settings)
-        if (pattern is not None or free_slip) and condition.modes != Modes.FIXED:
-            raise InputError(f'a mode pattern or free slip needs fixed modes; condition '
-                             f'{condition.name} has modes={condition.modes.value}')
-        uses_human = (condition.seed == Seed.HUMAN or condition.regularise
-                      or (condition.modes == Modes.FIXED and pattern is None))
-        if uses_human and demonstration is None:
-            raise InputError(f'condition {condition.name} needs a demonstration (operator '
-                             'session or demonstration file)')
-        params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
-        intervals = scenario.horizon.intervals
-        reference = _reference(demonstration, scenario) if demonstration is not None \
-            else None
-        if condition.modes == Modes.FIXED:
-            pattern = _checked_pattern(pattern, intervals) if pattern is not None \
-                else _mode_pattern(reference, scenario, params)
-        contacts = _contact_choice(condition.modes, pattern, free_slip)
-        # the nearest circles per knot are chosen on the seed: a human seed lies near the
-        # solution, a straight line (C1) may run through the walls, so it gets every circle
-        slots = _slots(len(scenario.obstacles))
-        if condition.seed == Seed.HUMAN:
-            slots = min(slots, settings.problem.wall_slots)
-        shape = NlpShape(intervals=intervals, slots=slots, contacts=contacts,
-                         regularise=condition.regularise, solver=solver)
+        shape, params, reference, pattern = self._shape(scenario, demonstration, condition,
+                                                        solver, pattern, free_slip)
+        intervals = shape.intervals
         nlp = self._nlp(shape, params)
         seed = _goal_blended(reference, scenario, settings) \
             if condition.seed == Seed.HUMAN else _straight_seed(scenario)
@@ -152,6 +132,45 @@ class PushPlanner:
                         check=report, iterations_per_step=solution.iterations_per_step,
                         knots=intervals)
 
+    def prepare(self, scenario, demonstration, condition, solver: str | None = None, *,
+                pattern: Pattern | None = None, free_slip: bool = False) -> bool:
+        """Build the problem shape that ``plan`` with these arguments would solve, without
+        solving it; return whether it had to be built (False: it was built already)."""
+        shape, params, _, _ = self._shape(scenario, demonstration, condition, solver,
+                                          pattern, free_slip)
+        builds = self.builds
+        self._nlp(shape, params)
+        return self.builds > builds
+
+    def _shape(self, scenario, demonstration, condition, solver, pattern, free_slip):
+        """(NlpShape, PushParams, resampled reference or None, pattern) of a plan."""
+        settings = self.settings
+        solver = solver_name(condition, solver, settings)
+        if (pattern is not None or free_slip) and condition.modes != Modes.FIXED:
+            raise InputError(f'a mode pattern or free slip needs fixed modes; condition '
+                             f'{condition.name} has modes={condition.modes.value}')
+        uses_human = (condition.seed == Seed.HUMAN or condition.regularise
+                      or (condition.modes == Modes.FIXED and pattern is None))
+        if uses_human and demonstration is None:
+            raise InputError(f'condition {condition.name} needs a demonstration (operator '
+                             'session or demonstration file)')
+        params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
+        intervals = scenario.horizon.intervals
+        reference = _reference(demonstration, scenario) if demonstration is not None \
+            else None
+        if condition.modes == Modes.FIXED:
+            pattern = _checked_pattern(pattern, intervals) if pattern is not None \
+                else _mode_pattern(reference, scenario, params)
+        contacts = _contact_choice(condition.modes, pattern, free_slip)
+        # the nearest circles per knot are chosen on the seed: a human seed lies near the
+        # solution, a straight line (C1) may run through the walls, so it gets every circle
+        slots = _slots(len(scenario.obstacles))
+        if condition.seed == Seed.HUMAN:
+            slots = min(slots, settings.problem.wall_slots)
+        shape = NlpShape(intervals=intervals, slots=slots, contacts=contacts,
+                         regularise=condition.regularise, solver=solver)
+        return shape, params, reference, pattern
+
     def _nlp(self, shape, params):
         key = (shape, params)
         if key not in self._built:
@@ -159,6 +178,7 @@ class PushPlanner:
                 self._built.pop(next(iter(self._built)))
             model = PushModel(params, self.settings.problem.superellipse_exponent)
             self._built[key] = PushNlp(shape, model, self.settings)
+            self.builds += 1
         return self._built[key]
 
 
