@@ -13,7 +13,15 @@ its two parts, and the simulator's real-time factor (simulated time of /joint_st
 stamps over wall time while the arm executes). Prints a table, writes
 bench/results/graph.json.
 
+With ``--fresh-starts N`` it instead starts the graph N times from nothing and replays the
+session once into each: end of input -> the first arm trajectory of a fresh planner
+(the target: <= 0.5 s), with how many problem shapes that first plan had to build
+(``shapes_built``; the planner builds the operator session's shape before it is ready).
+``--execution mpc`` runs the planner's closed loop (the first arm trajectory is then its
+approach). Writes bench/results/graph_fresh.json.
+
     python bench/graph.py [--runs 10] [--conditions C4 C2]
+    python bench/graph.py --fresh-starts 5 --conditions C4 [--execution mpc]
 """
 
 import argparse
@@ -29,6 +37,7 @@ import numpy as np
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph.json'
+FRESH_RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph_fresh.json'
 DEFAULT_SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
 
 
@@ -36,7 +45,8 @@ def percentile(values, q):
     return float(np.percentile(values, q)) if values else float('nan')
 
 
-def run_condition(condition, scenario, session, runs, out_dir, timeout):
+def run_condition(condition, scenario, session, runs, out_dir, timeout,
+                  execution='open_loop'):
     """Start the graph under ``condition``, replay ``runs`` times; per-run measurements."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -62,7 +72,8 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout):
     measurements = []
     try:
         commands = graph_commands(condition, str(scenario.source.resolve()), '',
-                                       str(out_dir / 'demonstrations'))
+                                  str(out_dir / 'demonstrations'),
+                                  extra={'planner': (('execution', execution),)})
         for name, command in commands.items():
             group.start(name, command, env)
         wait_for(watcher.graph_connected, timeout, 'the graph to connect', group)
@@ -72,7 +83,8 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout):
             wait_for(lambda: watcher.demonstration is not None, timeout,
                      'the demonstration', group)
             wait_for(watcher.planner_finished, timeout, 'the planner', group)
-            if watcher.planner_result()['stage'] == 'done':
+            if watcher.first_arm_trajectory_time is not None or \
+                    watcher.planner_result()['stage'] == 'done':
                 wait_for(lambda: watcher.arm_trajectory is not None, timeout,
                          'the arm trajectory', group)
             replay.wait(timeout=timeout)
@@ -104,18 +116,26 @@ def wait_for(predicate, timeout, what, group):
 
 def measure(watcher):
     values = watcher.planner_result()
-    done = values.get('stage') == 'done'
     end = watcher.end_of_input_time
+    first = watcher.first_arm_trajectory_time
+    # the plan's own status (mpc: 'tracking', before the loop's) has its figures
+    planned = next((v for _, _, v in reversed(watcher.planner_statuses)
+                    if v.get('demonstration_stamp') == watcher.demonstration_stamp
+                    and v.get('plan_time_s')), values)
+    done = first is not None
     return {
+        'stage': values.get('stage'),
+        'shapes_built': int(planned['shapes_built']) if planned.get('shapes_built') else None,
+        'first_trajectory_s': first - end if done else float('nan'),
         'success': done,
         'failure_reason': values.get('failure_reason', ''),
         'iterations': int(values['iterations']) if values.get('iterations') else None,
         'solve_time_s': float(values['solve_time_s']) if values.get('solve_time_s') else None,
-        'plan_push_time_s': float(values['plan_time_s']) if done else None,
-        'arm_ik_time_s': float(values['arm_time_s']) if done else None,
+        'plan_push_time_s': float(planned['plan_time_s']) if done else None,
+        'arm_ik_time_s': float(planned['arm_time_s']) if done else None,
         'end_to_demonstration_s': watcher.demonstration_time - end,
-        'demonstration_to_trajectory_s': watcher.latency_s() if done else None,
-        'end_to_trajectory_s': watcher.arm_trajectory_time - end if done else float('nan'),
+        'demonstration_to_trajectory_s': first - watcher.demonstration_time if done else None,
+        'end_to_trajectory_s': first - end if done else float('nan'),
     }
 
 
@@ -160,11 +180,70 @@ def summarise(condition, measurements, rtf):
     }
 
 
+def fresh_starts(arguments, scenario, session, out_dir):
+    """Start the graph ``--fresh-starts`` times per condition, one replay each; print the
+    table of end of input -> first arm trajectory, write bench/results/graph_fresh.json."""
+    import os
+
+    from shared_autonomy_planner.conditions import condition_from_name
+
+    rows = []
+    for name in arguments.conditions:
+        condition = condition_from_name(name).name
+        measurements = []
+        for start in range(arguments.fresh_starts):
+            print(f'{condition} ({arguments.execution}): fresh start {start + 1}/'
+                  f'{arguments.fresh_starts}, load average {os.getloadavg()[0]:.1f}',
+                  flush=True)
+            runs, _ = run_condition(condition, scenario, session, 1, out_dir,
+                                    arguments.timeout, arguments.execution)
+            runs[0]['load_average_1min'] = os.getloadavg()[0]
+            measurements += runs
+        first = [m['first_trajectory_s'] for m in measurements if m['success']]
+        rows.append({
+            'condition': condition, 'execution': arguments.execution,
+            'fresh_starts': len(measurements), 'successes': len(first),
+            'first_trajectory_p50_s': percentile(first, 50),
+            'first_trajectory_p95_s': percentile(first, 95),
+            'plan_push_time_p50_s': percentile(
+                [m['plan_push_time_s'] for m in measurements if m['success']], 50),
+            'shapes_built_max': max((m['shapes_built'] for m in measurements
+                                     if m['shapes_built'] is not None), default=None),
+            'load_average_1min': [m['load_average_1min'] for m in measurements],
+            'measurements': measurements,
+        })
+    print(f'\n{"condition":<9} {"execution":<9} {"ok/starts":>9} {"first traj p50":>14} '
+          f'{"p95":>7} {"plan p50":>8} {"built":>5}')
+    for row in rows:
+        print(f'{row["condition"]:<9} {row["execution"]:<9} '
+              f'{row["successes"]:>4}/{row["fresh_starts"]:<4} '
+              f'{row["first_trajectory_p50_s"]:>14.3f} {row["first_trajectory_p95_s"]:>7.3f} '
+              f'{row["plan_push_time_p50_s"]:>8.3f} {row["shapes_built_max"]!s:>5}')
+    previous = json.loads(FRESH_RESULTS.read_text()) if FRESH_RESULTS.exists() else {}
+    kept = [row for row in previous.get('conditions', [])
+            if (row['condition'], row['execution']) not in
+            {(new['condition'], new['execution']) for new in rows}]
+    FRESH_RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    FRESH_RESULTS.write_text(json.dumps({
+        'benchmark': 'graph_fresh',
+        'machine': machine_description(),
+        'note': ("each start is a new graph (nextage_sim, heuristic_model, planner); times "
+                 "in s at this process's subscribers, end of input -> first arm trajectory"),
+        'session': str(session.relative_to(REPO_ROOT)),
+        'conditions': kept + rows,
+    }, indent=2) + '\n')
+    print(f'\nwrote {FRESH_RESULTS.relative_to(REPO_ROOT)}')
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--runs', type=int, default=10, help='replays per condition (>= 10)')
     parser.add_argument('--conditions', nargs='+', default=['C4', 'C2'])
     parser.add_argument('--timeout', type=float, default=120.0)
+    parser.add_argument('--fresh-starts', type=int, default=0,
+                        help='start the graph this many times, one replay each (0: warm runs)')
+    parser.add_argument('--execution', choices=('open_loop', 'mpc'), default='open_loop')
     arguments = parser.parse_args(argv)
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -173,6 +252,8 @@ def main(argv=None):
     session = scenario.operator.session.resolve()
     out_dir = REPO_ROOT / 'out' / 'bench_graph'
     out_dir.mkdir(parents=True, exist_ok=True)
+    if arguments.fresh_starts:
+        return fresh_starts(arguments, scenario, session, out_dir)
     rows = []
     for name in arguments.conditions:
         condition = condition_from_name(name).name

@@ -10,7 +10,15 @@ from ros_helpers import installed_executable, REPO_ROOT
     (('execution:=closed',), 'execution must be open_loop or mpc'),
     (('execution:=mpc', 'mpc_rate:=0.0'), 'mpc_rate must be in (0, 200] Hz'),
     (('execution:=mpc', 'mpc_rate:=1000.0'), 'mpc_rate must be in (0, 200] Hz'),
+    (('execution:=mpc', 'mpc_rate:=-5.0'), 'mpc_rate must be in (0, 200] Hz'),
+    (('execution:=mpc', 'mpc_rate:=.nan'), 'mpc_rate must be in (0, 200] Hz'),
+    (('execution:=mpc', 'mpc_rate:=fast'), 'parameter mpc_rate must be of type double'),
     (('execution:=mpc', 'mpc_intervals:=1'), 'mpc horizon intervals must be an integer'),
+    (('execution:=mpc', 'mpc_intervals:=-3'), 'mpc horizon intervals must be an integer'),
+    (('execution:=mpc', 'mpc_intervals:=100'), 'mpc horizon intervals must be an integer'),
+    (('execution:=mpc', 'mpc_intervals:=ten'),
+     'parameter mpc_intervals must be of type integer'),
+    (('execution:=mpc', 'mpc_max_failed:=0'), 'mpc_max_failed must be >= 1'),
     (('execution:=mpc', 'mpc_solver:=bonmin'), 'mpc solver must be one of'),
 ])
 def test_bad_mpc_parameters_are_one_line_and_exit_code_2(parameters, reason, child_env):

@@ -60,6 +60,7 @@ class GraphWatcher(Node):
         self.planner_statuses = []               # every status, (time, level, values)
         self.arm_trajectory = None
         self.arm_trajectory_time = None
+        self.first_arm_trajectory_time = None    # monotonic s of the first one since a reset
         self.arm_duration_s = math.nan
         self.execution_started = False          # the sim tracks the latest arm trajectory
         self.execution_done = False             # ... and has finished it
@@ -91,6 +92,7 @@ class GraphWatcher(Node):
             self.plan = None
             self.planner_values = {}
             self.arm_trajectory = self.arm_trajectory_time = None
+            self.first_arm_trajectory_time = None
             self.arm_duration_s = math.nan
             self.execution_started = self.execution_done = False
             self.pusher_samples = []
@@ -198,6 +200,8 @@ class GraphWatcher(Node):
         now = time.monotonic()
         with self._lock:
             self.arm_trajectory, self.arm_trajectory_time = message, now
+            if self.first_arm_trajectory_time is None:
+                self.first_arm_trajectory_time = now
             self.execution_started = self.execution_done = False
             self.arm_duration_s = (duration_seconds(message.points[-1].time_from_start)
                                    if message.points else 0.0)
