@@ -14,14 +14,15 @@ stamps over wall time while the arm executes). Prints a table, writes
 bench/results/graph.json.
 
 With ``--fresh-starts N`` it instead starts the graph N times from nothing and replays the
-session once into each: end of input -> the first arm trajectory of a fresh planner
-(the target: <= 0.5 s), with how many problem shapes that first plan had to build
-(``shapes_built``; the planner builds the operator session's shape before it is ready).
+session twice into each: end of input -> the first arm trajectory of a fresh planner
+(the target: <= 0.5 s) and the same for the second replay (a later demonstration, same
+graph, same load), with how many problems and solvers the first plan had to build
+(``built_for_plan``; the planner builds the operator session's before it is ready).
 ``--execution mpc`` runs the planner's closed loop (the first arm trajectory is then its
 approach). Writes bench/results/graph_fresh.json.
 
     python bench/graph.py [--runs 10] [--conditions C4 C2]
-    python bench/graph.py --fresh-starts 5 --conditions C4 [--execution mpc]
+    python bench/graph.py --fresh-starts 5 --conditions C4 [--execution mpc] [--timeout 600]
 """
 
 import argparse
@@ -125,7 +126,8 @@ def measure(watcher):
     done = first is not None
     return {
         'stage': values.get('stage'),
-        'shapes_built': int(planned['shapes_built']) if planned.get('shapes_built') else None,
+        'built_for_plan': int(planned['built_for_plan']) if planned.get('built_for_plan')
+        else None,
         'first_trajectory_s': first - end if done else float('nan'),
         'success': done,
         'failure_reason': values.get('failure_reason', ''),
@@ -195,30 +197,37 @@ def fresh_starts(arguments, scenario, session, out_dir):
             print(f'{condition} ({arguments.execution}): fresh start {start + 1}/'
                   f'{arguments.fresh_starts}, load average {os.getloadavg()[0]:.1f}',
                   flush=True)
-            runs, _ = run_condition(condition, scenario, session, 1, out_dir,
+            # a second replay into the same graph: a later demonstration at the same load
+            runs, _ = run_condition(condition, scenario, session, 2, out_dir,
                                     arguments.timeout, arguments.execution)
             runs[0]['load_average_1min'] = os.getloadavg()[0]
-            measurements += runs
+            runs[0]['second_replay'] = runs[1]
+            measurements.append(runs[0])
         first = [m['first_trajectory_s'] for m in measurements if m['success']]
+        second = [m['second_replay']['first_trajectory_s'] for m in measurements
+                  if m['second_replay']['success']]
         rows.append({
             'condition': condition, 'execution': arguments.execution,
             'fresh_starts': len(measurements), 'successes': len(first),
             'first_trajectory_p50_s': percentile(first, 50),
             'first_trajectory_p95_s': percentile(first, 95),
+            'second_replay_p50_s': percentile(second, 50),
+            'second_replay_p95_s': percentile(second, 95),
             'plan_push_time_p50_s': percentile(
                 [m['plan_push_time_s'] for m in measurements if m['success']], 50),
-            'shapes_built_max': max((m['shapes_built'] for m in measurements
-                                     if m['shapes_built'] is not None), default=None),
+            'built_for_plan_max': max((m['built_for_plan'] for m in measurements
+                                       if m['built_for_plan'] is not None), default=None),
             'load_average_1min': [m['load_average_1min'] for m in measurements],
             'measurements': measurements,
         })
     print(f'\n{"condition":<9} {"execution":<9} {"ok/starts":>9} {"first traj p50":>14} '
-          f'{"p95":>7} {"plan p50":>8} {"built":>5}')
+          f'{"p95":>7} {"2nd p50":>8} {"p95":>7} {"plan p50":>8} {"built":>5}')
     for row in rows:
         print(f'{row["condition"]:<9} {row["execution"]:<9} '
               f'{row["successes"]:>4}/{row["fresh_starts"]:<4} '
               f'{row["first_trajectory_p50_s"]:>14.3f} {row["first_trajectory_p95_s"]:>7.3f} '
-              f'{row["plan_push_time_p50_s"]:>8.3f} {row["shapes_built_max"]!s:>5}')
+              f'{row["second_replay_p50_s"]:>8.3f} {row["second_replay_p95_s"]:>7.3f} '
+              f'{row["plan_push_time_p50_s"]:>8.3f} {row["built_for_plan_max"]!s:>5}')
     previous = json.loads(FRESH_RESULTS.read_text()) if FRESH_RESULTS.exists() else {}
     kept = [row for row in previous.get('conditions', [])
             if (row['condition'], row['execution']) not in

@@ -145,7 +145,8 @@ class MpcGraph:
         """Publish ``demonstration`` once the graph is connected."""
         from shared_autonomy_planner.nodes.messages import joint_trajectory_message
 
-        self.wait(self.connected, 120.0, 'the graph to connect')
+        # the planner builds its problems before it says ready: minutes under load
+        self.wait(self.connected, 600.0, 'the graph to connect')
         self.watcher.reset_run()
         self.publisher.publish(joint_trajectory_message(
             demonstration.to_joint_trajectory(),
@@ -278,8 +279,9 @@ def test_the_first_demonstration_finds_its_problem_built_at_start_up(mpc_graph):
     graph.demonstrate(session)
     ready = [values for _, _, values in graph.watcher.planner_statuses
              if values.get('stage') == 'ready']
-    assert ready[0]['prebuilt_shapes'] == '1', ready[0]
-    assert ready[0]['prebuilt'].startswith('C4 shape of the operator demonstration')
+    # the C4 problem and its solvers (the seed's, the wall reselection's)
+    assert int(ready[0]['built_at_start']) >= 2, ready[0]
+    assert 'the C4 problem of the operator demonstration' in ready[0]['prebuilt'], ready[0]
     # the first demonstration is the operator's session: its plan builds nothing
     def published():
         return [values for values in graph.statuses()
@@ -288,7 +290,7 @@ def test_the_first_demonstration_finds_its_problem_built_at_start_up(mpc_graph):
     graph.wait(published, RUN_TIMEOUT_S, 'the plan of the first demonstration')
     first = published()[0]
     assert first['stage'] in ('tracking', 'done'), first
-    assert first['shapes_built'] == '0', first
+    assert first['built_for_plan'] == '0', first
     # a demonstration with another contact pattern is a shape of its own, built when it
     # comes: one slide where the session sticks
     mode = session.mode.copy()
@@ -300,4 +302,4 @@ def test_the_first_demonstration_finds_its_problem_built_at_start_up(mpc_graph):
                            face=session.face, mode=mode)
     graph.demonstrate(other)
     graph.wait(published, RUN_TIMEOUT_S, 'the plan of the second demonstration')
-    assert int(published()[0]['shapes_built']) >= 1, published()[0]
+    assert int(published()[0]['built_for_plan']) >= 1, published()[0]

@@ -151,7 +151,7 @@ class PlannerNode(Node):
         self._demonstration_stamp = ''   # header stamp of the demonstration being planned
         self._repair_text = ''           # what the repair of z_H did, '' for none
         self._stopping = False
-        self._prebuilt = (0, '')          # shapes built at start-up, and what they were
+        self._prebuilt = (0, '')          # built at start-up: how many, and what
         self._builds_before_plan = None   # the planner's build count when this plan began
 
         self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
@@ -243,35 +243,38 @@ class PlannerNode(Node):
                 self._fail(f'planning raised {type(error).__name__}: {error}', None)
 
     def _prebuild(self):
-        """Build the shape the scenario's operator demonstration plans with, then 'ready'.
+        """Build the problem and solvers of the scenario's operator demonstration (and, in
+        mpc, the receding-horizon solvers), then say 'ready'.
 
         The fixed modes of C4 are part of a problem's shape, so only a demonstration with
         the operator's contact pattern finds its problem built; any other is built when
-        it arrives (its status says so in ``shapes_built``).
+        it arrives (its status says so in ``built_for_plan``).
         """
         started = time.monotonic()
+        parts = []
         try:
+            if self._tracker is not None:
+                self._tracker.mpc.prepare()
+                parts.append('the receding-horizon solvers')
             demonstration = load_operator_demonstration(self._scenario)
-            scenario = self._scenario_now()
             condition = self._condition
             uses_human = (condition.seed == Seed.HUMAN or condition.regularise
                           or condition.modes == Modes.FIXED)
             if demonstration is None and uses_human:
-                built, text = 0, 'nothing: the scenario names no operator demonstration'
+                parts.append('no plan problem: the scenario names no operator demonstration')
             else:
                 if demonstration is not None:
                     demonstration = demonstration.starting_at_zero()
-                self._planner.prepare(scenario, demonstration, self._condition,
+                self._planner.prepare(self._scenario_now(), demonstration, condition,
                                       self._solver or None)
-                built = self._planner.builds
                 source = 'the straight seed' if demonstration is None else \
                     'the operator demonstration'
-                text = (f'{self._condition.name} shape of {source} in '
-                        f'{time.monotonic() - started:.1f} s')
+                parts.append(f'the {condition.name} problem of {source}')
         except (InputError, ScenarioError, SessionError, SolveError, RuntimeError) as error:
-            built, text = 0, f'nothing: {error}'
-            self.get_logger().warning(f'built no problem at start-up: {error}')
-        self._prebuilt = (built, text)
+            parts.append(f'no plan problem: {error}')
+            self.get_logger().warning(f'built no plan problem at start-up: {error}')
+        text = f'{", ".join(parts)} in {time.monotonic() - started:.1f} s'
+        self._prebuilt = (self._planner.builds, text)
         self.get_logger().info(f'built at start-up: {text}')
         self._publish_status(True, 'ready', stage='ready')
 
@@ -478,10 +481,11 @@ class PlannerNode(Node):
             'failure_reason': extra.pop('failure_reason', ''),
             'demonstration_stamp': self._demonstration_stamp,
             'repair': self._repair_text if stage in ('done', 'failed') else '',
-            'prebuilt_shapes': self._prebuilt[0],
+            # plan problems and solvers built before 'ready', and what they were
+            'built_at_start': self._prebuilt[0],
             'prebuilt': self._prebuilt[1],
-            # problem shapes this plan had to build (0: it found its problem built)
-            'shapes_built': '' if self._builds_before_plan is None or stage == 'ready'
+            # plan problems and solvers this plan had to build (0: it found them built)
+            'built_for_plan': '' if self._builds_before_plan is None or stage == 'ready'
             else self._planner.builds - self._builds_before_plan,
             **extra,
         }

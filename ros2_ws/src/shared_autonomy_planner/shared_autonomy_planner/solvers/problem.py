@@ -460,6 +460,16 @@ class BuiltProblem:
             raise ProblemError(f'{self.name}: unknown variable {name!r}; known: '
                                f'{", ".join(self._sizes)}')
 
+    @property
+    def solvers_built(self) -> int:
+        """How many solvers (one per start profile and time limit) this problem holds."""
+        return len(self._solvers)
+
+    def prepare_solver(self, start: str = 'cold', time_limit_s: float = 0.0) -> None:
+        """Create the solver that ``solve(warm_start=start, time_limit_s=...)`` runs, now
+        (creating one takes most of a first solve's time)."""
+        self._solver(start, time_limit_s)
+
     def _solver(self, start: str, time_limit_s: float = 0.0) -> ca.Function:
         key = (start, time_limit_s)
         if key not in self._solvers:

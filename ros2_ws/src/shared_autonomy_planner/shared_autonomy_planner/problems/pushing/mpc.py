@@ -242,6 +242,13 @@ class PushMpc:
         if settings.fallback_solver and settings.fallback_solver != settings.solver:
             self._fallback = builder.build(self._choice(settings.fallback_solver))
 
+    def prepare(self) -> None:
+        """Create the solvers ``solve`` runs (the first solver's and the fallback's) now,
+        so that the first cycle does not pay for them."""
+        self._problem.prepare_solver()
+        if self._fallback is not None:
+            self._fallback.prepare_solver()
+
     def _choice(self, plugin):
         settings = self.settings
         options = {'print_level': 0, 'tol': settings.tol, 'max_iter': settings.max_iter,

@@ -312,6 +312,14 @@ class PushNlp:
         values = {'q': box_pose, 'p': pusher_xy, 'u': pusher_velocity[:self.shape.intervals]}
         return self.treatment.seed(self.problem, values, forces)
 
+    def prepare(self, relaxations=(0.0,), warm: bool = False,
+                time_limit_s: float = 0.0) -> None:
+        """Create the solvers that ``solve`` with these arguments runs: its first step's
+        and, when a homotopy or a wall reselection may follow, the later steps'."""
+        self.problem.prepare_solver('seed' if warm else 'cold', time_limit_s)
+        if len(relaxations) > 1 or self.settings.problem.wall_reselections > 0:
+            self.problem.prepare_solver('step', time_limit_s)
+
     def solve(self, scenario, guess: dict, relaxations=(0.0,), reference=None,
               warm: bool = False, time_limit_s: float = 0.0) -> NlpSolution:
         """Solve from ``guess``; relaxed treatments run the homotopy over ``relaxations``.

@@ -63,7 +63,7 @@ class PushPlanner:
     def __init__(self, settings: PushSettings | None = None) -> None:
         self.settings = settings or PushSettings()
         self._built: dict = {}
-        self.builds = 0          # problem shapes built so far (evicted ones included)
+        self.builds = 0          # problem shapes and solvers built so far
 
     @property
     def shapes_built(self) -> int:
@@ -100,13 +100,12 @@ class PushPlanner:
             if condition.seed == Seed.HUMAN else _straight_seed(scenario)
         guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
                                   _seed_forces(seed, params, pattern))
-        relaxations = (0.0,)
-        if nlp.treatment.uses_relaxation:
-            relaxations = settings.homotopy.warm_relaxations \
-                if condition.seed == Seed.HUMAN else settings.homotopy.cold_relaxations
+        relaxations = self._relaxations(nlp, condition)
+        solvers = nlp.problem.solvers_built
         solution = nlp.solve(scenario, guess, relaxations=relaxations,
                              reference=reference if condition.regularise else None,
                              warm=condition.seed == Seed.HUMAN, time_limit_s=time_limit_s)
+        self.builds += nlp.problem.solvers_built - solvers
         face, mode, forces = nlp.treatment.contacts(solution.box_pose, solution.pusher_xy,
                                                     solution.pusher_velocity,
                                                     solution.forces, params)
@@ -133,14 +132,29 @@ class PushPlanner:
                         knots=intervals)
 
     def prepare(self, scenario, demonstration, condition, solver: str | None = None, *,
-                pattern: Pattern | None = None, free_slip: bool = False) -> bool:
-        """Build the problem shape that ``plan`` with these arguments would solve, without
-        solving it; return whether it had to be built (False: it was built already)."""
+                pattern: Pattern | None = None, free_slip: bool = False,
+                time_limit_s: float | None = None) -> int:
+        """Build the problem shape and the solvers that ``plan`` with these arguments
+        would use, without solving; return how many had to be built (0: all were)."""
+        if time_limit_s is None:
+            time_limit_s = self.settings.time_limits.for_condition(condition)
         shape, params, _, _ = self._shape(scenario, demonstration, condition, solver,
                                           pattern, free_slip)
         builds = self.builds
-        self._nlp(shape, params)
-        return self.builds > builds
+        nlp = self._nlp(shape, params)
+        solvers = nlp.problem.solvers_built
+        nlp.prepare(self._relaxations(nlp, condition), warm=condition.seed == Seed.HUMAN,
+                    time_limit_s=time_limit_s)
+        self.builds += nlp.problem.solvers_built - solvers
+        return self.builds - builds
+
+    def _relaxations(self, nlp, condition):
+        """The homotopy's relaxations of a plan (one step for exact treatments)."""
+        if not nlp.treatment.uses_relaxation:
+            return (0.0,)
+        homotopy = self.settings.homotopy
+        return homotopy.warm_relaxations if condition.seed == Seed.HUMAN \
+            else homotopy.cold_relaxations
 
     def _shape(self, scenario, demonstration, condition, solver, pattern, free_slip):
         """(NlpShape, PushParams, resampled reference or None, pattern) of a plan."""
