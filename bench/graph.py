@@ -14,10 +14,10 @@ stamps over wall time while the arm executes). Prints a table, writes
 bench/results/graph.json.
 
 With ``--fresh-starts N`` it instead starts the graph N times from nothing and replays the
-session twice into each: end of input -> the first arm trajectory of a fresh planner
-(the target: <= 0.5 s) and the same for the second replay (a later demonstration, same
-graph, same load), with how many problems and solvers the first plan had to build
-(``built_for_plan``; the planner builds the operator session's before it is ready).
+session once into each: end of input -> the first arm trajectory of a fresh planner
+(the target: <= 0.5 s), its solve time (what a warm plan costs at the same load) and how
+many problems and solvers that first plan had to build (``built_for_plan``; the planner
+builds the operator session's before it is ready).
 ``--execution mpc`` runs the planner's closed loop (the first arm trajectory is then its
 approach). Writes bench/results/graph_fresh.json.
 
@@ -197,22 +197,18 @@ def fresh_starts(arguments, scenario, session, out_dir):
             print(f'{condition} ({arguments.execution}): fresh start {start + 1}/'
                   f'{arguments.fresh_starts}, load average {os.getloadavg()[0]:.1f}',
                   flush=True)
-            # a second replay into the same graph: a later demonstration at the same load
-            runs, _ = run_condition(condition, scenario, session, 2, out_dir,
+            runs, _ = run_condition(condition, scenario, session, 1, out_dir,
                                     arguments.timeout, arguments.execution)
             runs[0]['load_average_1min'] = os.getloadavg()[0]
-            runs[0]['second_replay'] = runs[1]
-            measurements.append(runs[0])
+            measurements += runs
         first = [m['first_trajectory_s'] for m in measurements if m['success']]
-        second = [m['second_replay']['first_trajectory_s'] for m in measurements
-                  if m['second_replay']['success']]
         rows.append({
             'condition': condition, 'execution': arguments.execution,
             'fresh_starts': len(measurements), 'successes': len(first),
             'first_trajectory_p50_s': percentile(first, 50),
             'first_trajectory_p95_s': percentile(first, 95),
-            'second_replay_p50_s': percentile(second, 50),
-            'second_replay_p95_s': percentile(second, 95),
+            'solve_time_p50_s': percentile(
+                [m['solve_time_s'] for m in measurements if m['success']], 50),
             'plan_push_time_p50_s': percentile(
                 [m['plan_push_time_s'] for m in measurements if m['success']], 50),
             'built_for_plan_max': max((m['built_for_plan'] for m in measurements
@@ -221,12 +217,12 @@ def fresh_starts(arguments, scenario, session, out_dir):
             'measurements': measurements,
         })
     print(f'\n{"condition":<9} {"execution":<9} {"ok/starts":>9} {"first traj p50":>14} '
-          f'{"p95":>7} {"2nd p50":>8} {"p95":>7} {"plan p50":>8} {"built":>5}')
+          f'{"p95":>7} {"solve p50":>9} {"plan p50":>8} {"built":>5}')
     for row in rows:
         print(f'{row["condition"]:<9} {row["execution"]:<9} '
               f'{row["successes"]:>4}/{row["fresh_starts"]:<4} '
               f'{row["first_trajectory_p50_s"]:>14.3f} {row["first_trajectory_p95_s"]:>7.3f} '
-              f'{row["second_replay_p50_s"]:>8.3f} {row["second_replay_p95_s"]:>7.3f} '
+              f'{row["solve_time_p50_s"]:>9.3f} '
               f'{row["plan_push_time_p50_s"]:>8.3f} {row["built_for_plan_max"]!s:>5}')
     previous = json.loads(FRESH_RESULTS.read_text()) if FRESH_RESULTS.exists() else {}
     kept = [row for row in previous.get('conditions', [])
