@@ -187,6 +187,14 @@ def _closed_loop(results: dict) -> str:
             f"{len(results['rows'])}; fatrop solve p95 {_ms(fatrop['p95_s'])}")
 
 
+def _graph_fresh(results: dict) -> str:
+    row = next(row for row in results['conditions']
+               if (row['condition'], row['execution']) == ('C4', 'open_loop'))
+    load = row['load_average_1min']
+    return (f"{row['first_trajectory_p50_s']:.2f} s (solve {row['solve_time_p50_s']:.2f} s, "
+            f"load average {min(load):.0f}-{max(load):.0f})")
+
+
 def _key_joy(results: dict) -> str:
     old, new = results['results'][0], results['results'][-1]
     return f"{new['median_s']:.2f} s (was {old['median_s']:.2f} s)"
@@ -222,6 +230,8 @@ RESULT_ROWS = (
               'no 0.6 s overshoot'),
     ResultRow('graph, end of demonstration -> arm trajectory p50, C4 / C2', 'graph.json',
               _graph_latency, 'C4 <= 0.5 s'),
+    ResultRow('graph from a fresh start, end of demonstration -> first arm trajectory p50, C4',
+              'graph_fresh.json', _graph_fresh, '<= 0.5 s'),
     ResultRow('joy_bridge, device write -> `/joy` receipt p99', 'joy.json', _bridge_p99,
               '< 5 ms'),
     ResultRow('joy_replay, 100 Hz timing error p99', 'joy.json', _replay_p99, '< 2 ms'),
