@@ -131,8 +131,9 @@ def measure(watcher):
         'first_trajectory_s': first - end if done else float('nan'),
         'success': done,
         'failure_reason': values.get('failure_reason', ''),
-        'iterations': int(values['iterations']) if values.get('iterations') else None,
-        'solve_time_s': float(values['solve_time_s']) if values.get('solve_time_s') else None,
+        'iterations': int(planned['iterations']) if planned.get('iterations') else None,
+        'solve_time_s': float(planned['solve_time_s']) if planned.get('solve_time_s')
+        else None,
         'plan_push_time_s': float(planned['plan_time_s']) if done else None,
         'arm_ik_time_s': float(planned['arm_time_s']) if done else None,
         'end_to_demonstration_s': watcher.demonstration_time - end,

@@ -6,9 +6,10 @@ configured condition (C1..C5), publishes the optimised virtual-joint trajectory
 kinematics (built from /robot_description) and publishes it on
 /arm_controller/joint_trajectory. /planner/status says what every solve did. Solving runs
 on a worker thread, so the node keeps answering while IPOPT works. Before its first
-'ready' status the worker builds the problem shape of the scenario's operator
-demonstration (its session or demonstration file), so that the first demonstration like
-it is not kept waiting by a build.
+'ready' status the worker builds the problem and the solvers of the scenario's operator
+demonstration (its session or demonstration file; in mpc also the receding-horizon
+solvers), so that a first demonstration like it is not kept waiting by a build
+(decision 0014).
 """
 
 from dataclasses import replace
