@@ -6,6 +6,7 @@ from ros_helpers import REPO_ROOT
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.push_execution import (
+    arm_motion_for_horizon,
     arm_motion_for_push,
     ArmMotionSettings,
     kinematics_for_arm,
@@ -94,3 +95,18 @@ def test_an_unreachable_point_is_reported_not_clipped(kinematics):
 def test_settings_are_validated(field, value):
     with pytest.raises(InputError, match=field):
         ArmMotionSettings(**{field: value})
+
+
+def test_a_horizon_moves_the_arm_and_ends_at_rest(kinematics):
+    # one receding horizon in the middle of a push: the arm follows its pusher path and
+    # stops at its end (a controller refuses a trajectory that ends moving; the next
+    # horizon replaces this one before then)
+    push = straight_push(8.0)
+    start = arm_motion_for_push(kinematics, push, {}, ArmMotionSettings())
+    current = dict(zip(start.joint_names, start.positions[1], strict=True))
+    times = 0.15 * np.arange(11)
+    path = np.linspace(push.pusher_xy[0], push.pusher_xy[0] + [0.015, -0.01], 11)
+    motion = arm_motion_for_horizon(kinematics, times, path, current)
+    np.testing.assert_allclose(tool_tips(kinematics, motion)[:, :2], path, atol=1e-5)
+    assert np.all(motion.velocities[-1] == 0.0)
+    assert np.max(np.abs(motion.velocities[1:-1])) > 1e-3
