@@ -220,10 +220,6 @@ def test_half_friction_and_the_box_off_open_loop_misses_mpc_reaches(mpc_graph):
 KICK_WORLD = {'disturbances': [{'t': 3.5, 'dx': 0.0, 'dy': 0.015, 'dyaw': 0.1}]}
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'known defect under load (issue 13): a re-plan builds a new problem and its solvers; '
-    'at a load average of 27-30 that took about 3 minutes of the push, after which the '
-    'box was 33 mm off the new reference and the next re-plan failed (passed at load 19)'))
 @pytest.mark.parametrize('mpc_graph', [(STRAIGHT, KICK_WORLD, MPC_SLOW)], indirect=True)
 def test_a_kick_during_the_push_is_reported_as_a_replan_and_recovered(mpc_graph):
     graph = mpc_graph

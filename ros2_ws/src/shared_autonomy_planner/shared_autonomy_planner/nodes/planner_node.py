@@ -385,7 +385,10 @@ class PlannerNode(Node):
             tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
             box = self._box_pose or self._scenario.box.start
             try:
-                cycle = tracker.cycle(now - started, box, tool)
+                # a re-plan takes seconds: the arm holds meanwhile (the ROS-free loop's
+                # pusher does too), or it pushes the box on from the state planned from
+                cycle = tracker.cycle(now - started, box, tool,
+                                      before_replan=lambda: self._hold(kinematics))
             except (InputError, SolveError) as error:
                 cycle, reason = None, f'mpc cycle failed: {error}'
             cycles += 1

@@ -155,8 +155,13 @@ class PushTracker:
         return distance <= share * goal.position_tolerance and \
             yaw <= share * goal.yaw_tolerance
 
-    def cycle(self, now_s, box_pose, pusher_xy, replan=True):
-        """One control cycle at clock ``now_s`` from the measured box and pusher."""
+    def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None):
+        """One control cycle at clock ``now_s`` from the measured box and pusher.
+
+        ``before_replan``: called (without arguments) when an event is about to re-plan,
+        so that an executor can stop the pusher first: the re-plan starts from the state
+        measured now, and a pusher that goes on meanwhile moves the box away from it.
+        """
         if self._reference is None:
             raise InputError('tracking has no reference: call start(plan) first')
         box_pose, pusher_xy = np.asarray(box_pose, float), np.asarray(pusher_xy, float)
@@ -169,6 +174,8 @@ class PushTracker:
         event = None
         kind, detail = self._event(box_pose, pusher_xy, error_m, error_yaw)
         if kind is not None and replan:
+            if before_replan is not None:
+                before_replan()
             event = self._replan(now_s, kind, detail, box_pose, pusher_xy)
             if event.replan == 'failed':
                 return CycleResult(ok=False, at_goal=False, progress=self._progress,
