@@ -63,6 +63,7 @@ class PushPlanner:
     def __init__(self, settings: PushSettings | None = None) -> None:
         self.settings = settings or PushSettings()
         self._built: dict = {}
+        self.builds = 0          # problem shapes and solvers built so far
 
     @property
     def shapes_built(self) -> int:
@@ -91,42 +92,20 @@ class PushPlanner:
         settings = self.settings
         if time_limit_s is None:
             time_limit_s = settings.time_limits.for_condition(condition)
-        solver = solver_name(condition, solver, settings)
-        if (pattern is not None or free_slip) and condition.modes != Modes.FIXED:
-            raise InputError(f'a mode pattern or free slip needs fixed modes; condition '
-                             f'{condition.name} has modes={condition.modes.value}')
-        uses_human = (condition.seed == Seed.HUMAN or condition.regularise
-                      or (condition.modes == Modes.FIXED and pattern is None))
-        if uses_human and demonstration is None:
-            raise InputError(f'condition {condition.name} needs a demonstration (operator '
-                             'session or demonstration file)')
-        params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
-        intervals = scenario.horizon.intervals
-        reference = _reference(demonstration, scenario) if demonstration is not None \
-            else None
-        if condition.modes == Modes.FIXED:
-            pattern = _checked_pattern(pattern, intervals) if pattern is not None \
-                else _mode_pattern(reference, scenario, params)
-        contacts = _contact_choice(condition.modes, pattern, free_slip)
-        # the nearest circles per knot are chosen on the seed: a human seed lies near the
-        # solution, a straight line (C1) may run through the walls, so it gets every circle
-        slots = _slots(len(scenario.obstacles))
-        if condition.seed == Seed.HUMAN:
-            slots = min(slots, settings.problem.wall_slots)
-        shape = NlpShape(intervals=intervals, slots=slots, contacts=contacts,
-                         regularise=condition.regularise, solver=solver)
+        shape, params, reference, pattern = self._shape(scenario, demonstration, condition,
+                                                        solver, pattern, free_slip)
+        intervals = shape.intervals
         nlp = self._nlp(shape, params)
         seed = _goal_blended(reference, scenario, settings) \
             if condition.seed == Seed.HUMAN else _straight_seed(scenario)
         guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
                                   _seed_forces(seed, params, pattern))
-        relaxations = (0.0,)
-        if nlp.treatment.uses_relaxation:
-            relaxations = settings.homotopy.warm_relaxations \
-                if condition.seed == Seed.HUMAN else settings.homotopy.cold_relaxations
+        relaxations = self._relaxations(nlp, condition)
+        solvers = nlp.problem.solvers_built
         solution = nlp.solve(scenario, guess, relaxations=relaxations,
                              reference=reference if condition.regularise else None,
                              warm=condition.seed == Seed.HUMAN, time_limit_s=time_limit_s)
+        self.builds += nlp.problem.solvers_built - solvers
         face, mode, forces = nlp.treatment.contacts(solution.box_pose, solution.pusher_xy,
                                                     solution.pusher_velocity,
                                                     solution.forces, params)
@@ -152,6 +131,60 @@ class PushPlanner:
                         check=report, iterations_per_step=solution.iterations_per_step,
                         knots=intervals)
 
+    def prepare(self, scenario, demonstration, condition, solver: str | None = None, *,
+                pattern: Pattern | None = None, free_slip: bool = False,
+                time_limit_s: float | None = None) -> int:
+        """Build the problem shape and the solvers that ``plan`` with these arguments
+        would use, without solving; return how many had to be built (0: all were)."""
+        if time_limit_s is None:
+            time_limit_s = self.settings.time_limits.for_condition(condition)
+        shape, params, _, _ = self._shape(scenario, demonstration, condition, solver,
+                                          pattern, free_slip)
+        builds = self.builds
+        nlp = self._nlp(shape, params)
+        solvers = nlp.problem.solvers_built
+        nlp.prepare(self._relaxations(nlp, condition), warm=condition.seed == Seed.HUMAN,
+                    time_limit_s=time_limit_s)
+        self.builds += nlp.problem.solvers_built - solvers
+        return self.builds - builds
+
+    def _relaxations(self, nlp, condition):
+        """The homotopy's relaxations of a plan (one step for exact treatments)."""
+        if not nlp.treatment.uses_relaxation:
+            return (0.0,)
+        homotopy = self.settings.homotopy
+        return homotopy.warm_relaxations if condition.seed == Seed.HUMAN \
+            else homotopy.cold_relaxations
+
+    def _shape(self, scenario, demonstration, condition, solver, pattern, free_slip):
+        """(NlpShape, PushParams, resampled reference or None, pattern) of a plan."""
+        settings = self.settings
+        solver = solver_name(condition, solver, settings)
+        if (pattern is not None or free_slip) and condition.modes != Modes.FIXED:
+            raise InputError(f'a mode pattern or free slip needs fixed modes; condition '
+                             f'{condition.name} has modes={condition.modes.value}')
+        uses_human = (condition.seed == Seed.HUMAN or condition.regularise
+                      or (condition.modes == Modes.FIXED and pattern is None))
+        if uses_human and demonstration is None:
+            raise InputError(f'condition {condition.name} needs a demonstration (operator '
+                             'session or demonstration file)')
+        params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
+        intervals = scenario.horizon.intervals
+        reference = _reference(demonstration, scenario) if demonstration is not None \
+            else None
+        if condition.modes == Modes.FIXED:
+            pattern = _checked_pattern(pattern, intervals) if pattern is not None \
+                else _mode_pattern(reference, scenario, params)
+        contacts = _contact_choice(condition.modes, pattern, free_slip)
+        # the nearest circles per knot are chosen on the seed: a human seed lies near the
+        # solution, a straight line (C1) may run through the walls, so it gets every circle
+        slots = _slots(len(scenario.obstacles))
+        if condition.seed == Seed.HUMAN:
+            slots = min(slots, settings.problem.wall_slots)
+        shape = NlpShape(intervals=intervals, slots=slots, contacts=contacts,
+                         regularise=condition.regularise, solver=solver)
+        return shape, params, reference, pattern
+
     def _nlp(self, shape, params):
         key = (shape, params)
         if key not in self._built:
@@ -159,6 +192,7 @@ class PushPlanner:
                 self._built.pop(next(iter(self._built)))
             model = PushModel(params, self.settings.problem.superellipse_exponent)
             self._built[key] = PushNlp(shape, model, self.settings)
+            self.builds += 1
         return self._built[key]
 
 
