@@ -14,6 +14,7 @@ solvers), so that a first demonstration like it is not kept waiting by a build
 
 from dataclasses import replace
 import math
+import os
 import queue
 import sys
 import threading
@@ -515,7 +516,18 @@ def _push_settings(parameters):
 
 
 def main(args=None):
-    return run_node('planner', PlannerNode, args)
+    code = run_node('planner', PlannerNode, args)
+    busy = [thread.name for thread in threading.enumerate()
+            if thread.name in ('planner-solve', 'planner-mpc') and thread.is_alive()]
+    if busy:
+        # A build or a solve inside CasADi cannot be interrupted, and a daemon thread
+        # still in native code when the interpreter finalises aborts the process: leave
+        # without finalising (the node and ROS are already shut down).
+        sys.stderr.write(f'planner: stopped while {", ".join(busy)} was still working\n')
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == '__main__':
