@@ -2,24 +2,33 @@
 
 For each session and condition the plan is solved once on the nominal fig4_channel
 scenario; in every world of the grid (``pusher_sim.world_grid.robustness_worlds``, the
-grid bench/world.py uses) the same plan is executed open loop and tracked closed loop
-(``problems.pushing.tracking.PushTracker`` at ``--rate`` Hz), in the same run, by the
-ROS-free loop of ``problems.pushing.closed_loop`` with the model physics. What that loop
-does not model of a grid world: the centre-of-mass offset and the pose delay (the rows
-say so). Then the receding-horizon problem is solved with fatrop and with IPOPT on the
-same horizons (measured states of the runs), for the solve-time percentiles and ratio.
+grid bench/world.py uses) and under each physics (``model``: pusher_sim's ``BoxWorld``,
+the planner's quasi-static model; ``mujoco``: ``MujocoBoxWorld``) the same plan is
+executed open loop and tracked closed loop (``problems.pushing.tracking.PushTracker`` at
+``--rate`` Hz), in the same run, by the ROS-free loop of ``problems.pushing.closed_loop``.
+The world is the simulator's box world with the grid world's pose sensor (noise, delay),
+kicks and centre of mass (``SimWorld``); the tool tip is put where the pusher path says
+at the arm's pushing height (no arm: no IK, no joint-speed limits, no approach from
+above). Then the receding-horizon problem is solved with fatrop and with IPOPT on the
+same horizons (plan knots with the box a few mm off), for the solve-time percentiles and
+ratio.
 
 Run from the repository root with env.sh sourced:
 
-    python bench/closed_loop.py [--sessions fig4_a] [--conditions C4] [--rate 10]
+    python bench/closed_loop.py [--sessions fig4_a fig4_b] [--conditions C4 C2]
+                                [--physics model mujoco] [--rate 10] [--jobs 2]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
+
+The defaults run the whole grid. The JSON says which part a run covered.
 
 Prints a table and writes bench/results/closed_loop.json.
 """
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import datetime
 import json
+import math
 import os
 from pathlib import Path
 import sys
@@ -29,19 +38,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_description  # noqa: E402
+import yaml  # noqa: E402
 
-from pusher_sim.world_grid import robustness_worlds  # noqa: E402
+from pusher_sim.simulation import make_box_world  # noqa: E402
+from pusher_sim.world import PoseSensor  # noqa: E402
+from pusher_sim.world_grid import PHYSICS_BACKENDS, robustness_worlds  # noqa: E402
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.heuristics.joystick import (  # noqa: E402
     demonstration_from_joy_samples,
     read_joy_samples,
 )
 from shared_autonomy_planner.problems.pushing.closed_loop import (  # noqa: E402
-    Kick,
-    PushWorld,
     run_closed_loop,
     run_open_loop,
-    WorldSpec,
 )
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings  # noqa: E402
 from shared_autonomy_planner.problems.pushing.planner import plan_push  # noqa: E402
@@ -54,96 +63,181 @@ from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 RESULTS = REPO / 'bench' / 'results' / 'closed_loop.json'
+ROBOT_CONFIG = REPO / 'config' / 'robot.yaml'
+SESSIONS = ('fig4_a', 'fig4_b')
+CONDITIONS = ('C4', 'C2')
 
 
-def world_spec(world, scenario):
-    """The ROS-free loop's ``WorldSpec`` of a grid ``World``; and what it leaves out."""
-    start = np.array(world.box_start if world.box_start is not None else scenario.box.start)
-    left_out = []
-    if any(world.com_offset):
-        left_out.append('com offset')
-    if world.pose_delay_s:
-        left_out.append('pose delay')
-    spec = WorldSpec(mu_p=world.pusher_box_friction, box_size=world.box_size,
-                     box_offset=tuple(start - np.array(scenario.box.start)),
-                     kicks=tuple(Kick(d.t, d.dx, d.dy, d.dyaw) for d in world.disturbances),
-                     noise_position_m=world.position_noise_m,
-                     noise_yaw_rad=world.yaw_noise_rad, seed=world.seed)
-    return spec, left_out
+class SimWorld:
+    """A grid world as the simulator steps it, with the tool tip placed on the path.
+
+    The box is pusher_sim's box world of ``physics`` (``make_box_world``) for the world's
+    scenario (friction, size, start, centre of mass); the measured pose comes through the
+    world's ``PoseSensor`` (noise, delay); its kicks are applied on the push's clock. The
+    interface is ``problems.pushing.closed_loop.PushWorld``'s (what run_open_loop and
+    run_closed_loop use).
+    """
+
+    def __init__(self, scenario, world, physics, tool_height, max_substep_s=0.002):
+        self.scenario = scenario
+        self.box = make_box_world(physics, world.scenario_for(scenario), world.com_offset,
+                                  max_substep_s)
+        self.sensor = PoseSensor(world)
+        self.tool_height = float(tool_height)
+        self.pusher_xy = np.array(scenario.pusher.start, dtype=float)
+        self.time_s = 0.0
+        self._pending = sorted(world.disturbances, key=lambda item: item.t)
+        self.box.step(self._tool(), 0.0)
+        self.sensor.record(0.0, self.box.box_pose)
+
+    @property
+    def box_pose(self) -> np.ndarray:
+        """The true box pose (x, y, yaw)."""
+        return self.box.box_pose
+
+    def _tool(self):
+        return np.array([*self.pusher_xy, self.tool_height])
+
+    def measure(self) -> tuple:
+        """The sensor's box pose (noise, delay) and the pusher position."""
+        return self.sensor.measure(self.time_s), self.pusher_xy.copy()
+
+    def step_to(self, target_xy, dt) -> None:
+        """Move the tool tip in a straight line to ``target_xy`` over ``dt`` s."""
+        if dt <= 0.0:
+            return
+        self.time_s += dt
+        while self._pending and self._pending[0].t <= self.time_s:
+            kick = self._pending.pop(0)
+            pose = self.box.box_pose
+            self.box.place((pose[0] + kick.dx, pose[1] + kick.dy,
+                            math.remainder(pose[2] + kick.dyaw, math.tau)))
+        self.pusher_xy = np.asarray(target_xy, dtype=float).copy()
+        self.box.step(self._tool(), dt)
+        self.sensor.record(self.time_s, self.box.box_pose)
+
+    def goal_error(self) -> tuple:
+        """(position m, |yaw| rad) of the true box to the goal."""
+        error = self.box.goal_error()
+        return error.position_m, abs(error.yaw_rad)
+
+    def reached(self) -> bool:
+        """The true box is within the goal tolerance."""
+        return self.box.goal_error().reached
+
+
+def tool_height() -> float:
+    """The arm's pushing height above the table (config/robot.yaml's tool_height)."""
+    return float(yaml.safe_load(ROBOT_CONFIG.read_text())['tool_height'])
 
 
 def solve_times(scenario, samples):
-    """fatrop and IPOPT on the same horizons: measured states of the runs."""
+    """fatrop and IPOPT on the same horizons (seeded from the reference, no fallback)."""
     times = {}
     for solver in ('fatrop', 'ipopt'):
         tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver=solver,
                                                                  fallback_solver=''))
-        values, failures = [], 0
+        values, iterations, failures = [], [], 0
         for reference, progress, box, pusher in samples:
             tracker.start(reference, progress)
             horizon = tracker.horizon_reference(box, pusher)
             solution = tracker.mpc.solve(box, pusher, horizon)
             values.append(solution.stats.solve_time_s)
+            iterations.append(solution.stats.iterations)
             failures += not solution.stats.converged
         times[solver] = {'p50_s': percentile(values, 50), 'p95_s': percentile(values, 95),
                          'p99_s': percentile(values, 99), 'failed': failures,
+                         'iterations_p50': percentile(iterations, 50),
                          'samples': len(values)}
     return times
 
 
+def run_task(task):
+    """Open and closed loop of one plan in every world of the grid under one physics."""
+    session, condition, physics, trajectory, world_names, rate = task
+    scenario = load_push_scenario(SCENARIO)
+    height = tool_height()
+    tracker = PushTracker(scenario)
+    rows = []
+    for grid_world in robustness_worlds(scenario):
+        if world_names is not None and grid_world.name not in world_names:
+            continue
+        world = grid_world.world
+        opened = run_open_loop(SimWorld(scenario, world, physics, height), trajectory)
+        tick = time.perf_counter()
+        closed = run_closed_loop(SimWorld(scenario, world, physics, height), tracker,
+                                 trajectory, rate_hz=rate)
+        wall = time.perf_counter() - tick
+        times = closed.solve_times_s
+        row = {'session': session, 'condition': condition, 'physics': physics,
+               'world': grid_world.name,
+               'open_reached': opened.reached,
+               'open_error_mm': 1000 * opened.position_error_m,
+               'open_yaw_rad': opened.yaw_error_rad,
+               'mpc_reached': closed.reached,
+               'mpc_error_mm': 1000 * closed.position_error_m,
+               'mpc_yaw_rad': closed.yaw_error_rad, 'mpc_failure': closed.failure,
+               'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}' for e in closed.events],
+               'replan_time_s': [e.replan_time_s for e in closed.events],
+               'duration_s': closed.duration_s,
+               'cycles': len(times), 'failed_cycles': closed.failed_cycles,
+               'fallback_cycles': closed.fallback_cycles,
+               'solve_p50_s': percentile(times, 50), 'solve_p95_s': percentile(times, 95),
+               'solve_p99_s': percentile(times, 99), 'solve_times_s': list(times),
+               'wall_s': wall}
+        rows.append(row)
+        print(f"{session} {condition} {physics:6s} {grid_world.name:14s} open "
+              f"{'ok ' if opened.reached else 'MISS'} {row['open_error_mm']:6.1f} mm"
+              f" | mpc {'ok ' if closed.reached else 'MISS'} "
+              f"{row['mpc_error_mm']:6.1f} mm, {len(closed.events)} re-plans, "
+              f"p50 {1000 * row['solve_p50_s']:.0f} ms p95 {1000 * row['solve_p95_s']:.0f}"
+              f" ms {closed.failure}", flush=True)
+    return rows
+
+
+def _rate(rows, key):
+    return f'{sum(row[key] for row in rows)}/{len(rows)}'
+
+
 def main(argv=None):
+    """Run the grid part the options choose; print the table; write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--sessions', nargs='+', default=['fig4_a'])
-    parser.add_argument('--conditions', nargs='+', default=['C4'])
+    parser.add_argument('--sessions', nargs='+', default=list(SESSIONS))
+    parser.add_argument('--conditions', nargs='+', default=list(CONDITIONS))
+    parser.add_argument('--physics', nargs='+', default=list(PHYSICS_BACKENDS),
+                        choices=PHYSICS_BACKENDS)
     parser.add_argument('--rate', type=float, default=10.0)
     parser.add_argument('--worlds', nargs='*', default=None)
     parser.add_argument('--solve-samples', type=int, default=60)
+    parser.add_argument('--jobs', type=int, default=1)
+    parser.add_argument('--output', type=Path, default=RESULTS)
     options = parser.parse_args(argv)
+    if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1:
+        print('closed_loop: --rate must be positive and --jobs >= 1', file=sys.stderr)
+        return 2
     started = datetime.datetime.now(datetime.UTC)
     machine = machine_description()
     scenario = load_push_scenario(SCENARIO)
-    grid = [w for w in robustness_worlds(scenario)
-            if options.worlds is None or w.name in options.worlds]
-    rows, samples = [], []
+    known = [w.name for w in robustness_worlds(scenario)]
+    unknown = set(options.worlds or ()) - set(known)
+    if unknown:
+        print(f'closed_loop: unknown world {sorted(unknown)[0]!r}; known: {", ".join(known)}',
+              file=sys.stderr)
+        return 2
+    tasks, samples, plans = [], [], {}
     rng = np.random.default_rng(0)
     for session in options.sessions:
         demonstration = demonstration_from_joy_samples(
             read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
         for name in options.conditions:
             plan = plan_push(scenario, demonstration, condition_from_name(name))
+            plans[f'{session} {name}'] = plan.success
             print(f'plan {session} {name}: ok={plan.success}', flush=True)
             if not plan.success:
                 continue
-            tracker = PushTracker(scenario)
-            for grid_world in grid:
-                spec, left_out = world_spec(grid_world.world, scenario)
-                opened = run_open_loop(PushWorld(scenario, spec), plan.trajectory)
-                tick = time.perf_counter()
-                closed = run_closed_loop(PushWorld(scenario, spec), tracker, plan.trajectory,
-                                         rate_hz=options.rate)
-                wall = time.perf_counter() - tick
-                row = {'session': session, 'condition': name, 'world': grid_world.name,
-                       'left_out': left_out,
-                       'open_reached': opened.reached,
-                       'open_error_mm': 1000 * opened.position_error_m,
-                       'open_yaw_rad': opened.yaw_error_rad,
-                       'mpc_reached': closed.reached,
-                       'mpc_error_mm': 1000 * closed.position_error_m,
-                       'mpc_yaw_rad': closed.yaw_error_rad, 'mpc_failure': closed.failure,
-                       'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}'
-                                  for e in closed.events],
-                       'cycles': len(closed.solve_times_s),
-                       'failed_cycles': closed.failed_cycles,
-                       'fallback_cycles': closed.fallback_cycles,
-                       'solve_p50_s': percentile(closed.solve_times_s, 50),
-                       'solve_p95_s': percentile(closed.solve_times_s, 95),
-                       'wall_s': wall}
-                rows.append(row)
-                print(f"{session} {name} {grid_world.name:14s} open "
-                      f"{'ok ' if opened.reached else 'MISS'} {row['open_error_mm']:6.1f} mm"
-                      f" | mpc {'ok ' if closed.reached else 'MISS'} "
-                      f"{row['mpc_error_mm']:6.1f} mm, {len(closed.events)} re-plans, "
-                      f"p50 {1000 * row['solve_p50_s']:.0f} ms", flush=True)
+            for physics in options.physics:
+                tasks.append((session, name, physics, plan.trajectory, options.worlds,
+                              options.rate))
             # horizons near the plan, with the box a few mm off, for the solver comparison
             for _ in range(options.solve_samples):
                 index = int(rng.integers(0, plan.knots - 2))
@@ -151,25 +245,62 @@ def main(argv=None):
                 trajectory = plan.trajectory
                 samples.append((trajectory, float(index), trajectory.box_pose[index] + offset,
                                 trajectory.pusher_xy[index]))
+    rows = []
+    if options.jobs == 1:
+        for task in tasks:
+            rows += run_task(task)
+    else:
+        with ProcessPoolExecutor(options.jobs) as pool:
+            for result in pool.map(run_task, tasks):
+                rows += result
+    rng.shuffle(samples)
     solves = solve_times(scenario, samples[:options.solve_samples])
-    opened = sum(row['open_reached'] for row in rows)
-    closed = sum(row['mpc_reached'] for row in rows)
-    print(f'\nopen loop reached {opened}/{len(rows)}, closed loop {closed}/{len(rows)}')
+    print(f"\nopen loop reached {_rate(rows, 'open_reached')}, closed loop "
+          f"{_rate(rows, 'mpc_reached')}")
+    print('| physics | session | condition | open loop reached | closed loop reached | '
+          're-plans | loop solve p50 / p95 / p99 |')
+    print('|---|---|---|---|---|---|---|')
+    groups = {}
+    for row in rows:
+        groups.setdefault((row['physics'], row['session'], row['condition']), []).append(row)
+    for (physics, session, name), group in groups.items():
+        times = [t for row in group for t in row['solve_times_s']]
+        print(f"| {physics} | {session} | {name} | {_rate(group, 'open_reached')} | "
+              f"{_rate(group, 'mpc_reached')} | {sum(len(r['events']) for r in group)} | "
+              f"{1000 * percentile(times, 50):.0f} / {1000 * percentile(times, 95):.0f} / "
+              f"{1000 * percentile(times, 99):.0f} ms |")
     for solver, figures in solves.items():
         print(f"{solver}: p50 {1000 * figures['p50_s']:.1f} ms, p95 "
               f"{1000 * figures['p95_s']:.1f} ms, p99 {1000 * figures['p99_s']:.1f} ms, "
-              f"failed {figures['failed']}/{figures['samples']}")
-    ratio = solves['fatrop']['p50_s'] / solves['ipopt']['p50_s']
-    print(f'fatrop/IPOPT p50 ratio {ratio:.2f}')
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({
+              f"failed {figures['failed']}/{figures['samples']}, iterations p50 "
+              f"{figures['iterations_p50']:.0f}")
+    ratios = {f'p{q}': solves['fatrop'][f'p{q}_s'] / solves['ipopt'][f'p{q}_s']
+              for q in (50, 95, 99)}
+    print('fatrop/IPOPT ratio ' + ', '.join(f'{k} {v:.2f}' for k, v in ratios.items()))
+    all_times = [t for row in rows for t in row['solve_times_s']]
+    options.output.parent.mkdir(parents=True, exist_ok=True)
+    options.output.write_text(json.dumps({
         'started_utc': started.isoformat(timespec='seconds'),
         'finished_utc': datetime.datetime.now(datetime.UTC).isoformat(
             timespec='seconds'),
         'machine': dict(machine, load_average_1min_end=round(os.getloadavg()[0], 2)),
-        'rate_hz': options.rate, 'mpc': MpcSettings().__dict__,
-        'rows': rows, 'open_reached': opened, 'mpc_reached': closed,
-        'solve_times': solves, 'fatrop_ipopt_p50_ratio': ratio}, indent=1, default=str))
+        'covers': {'sessions': options.sessions, 'conditions': options.conditions,
+                   'physics': options.physics, 'worlds': options.worlds or known,
+                   'full_grid': (sorted(options.sessions) == sorted(SESSIONS)
+                                 and sorted(options.conditions) == sorted(CONDITIONS)
+                                 and sorted(options.physics) == sorted(PHYSICS_BACKENDS)
+                                 and options.worlds in (None, known))},
+        'plans': plans, 'rate_hz': options.rate, 'mpc': MpcSettings().__dict__,
+        'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
+                 'the pushing height, no arm',
+        'rows': [{k: v for k, v in row.items() if k != 'solve_times_s'} for row in rows],
+        'open_reached': sum(row['open_reached'] for row in rows),
+        'mpc_reached': sum(row['mpc_reached'] for row in rows), 'worlds_run': len(rows),
+        'loop_solve_p50_s': percentile(all_times, 50),
+        'loop_solve_p95_s': percentile(all_times, 95),
+        'loop_solve_p99_s': percentile(all_times, 99),
+        'solve_times': solves, 'fatrop_ipopt_ratio': ratios,
+        'fatrop_ipopt_p50_ratio': ratios['p50']}, indent=1, default=str))
     return 0
 
 

@@ -433,6 +433,7 @@ class BuiltProblem:
                      'g': ca.vertcat(*layout.rows) if layout.rows else ca.SX(0, 1)}
         self._solvers: dict[tuple[str, float], ca.Function] = {}
         self._row_groups: dict[str, list[tuple[int, slice]]] = {}
+        self._row_indices: dict[str, np.ndarray] = {}   # constraint_indices, computed once
         offset = 0
         for name, stage, count in layout.row_blocks:
             self._row_groups.setdefault(name, []).append(
@@ -543,10 +544,16 @@ class BuiltProblem:
     def constraint_indices(self, name: str) -> np.ndarray:
         """Positions of the rows of constraint group ``name`` in the row vector, by stage
         (the order ``solve(constraint_bounds=...)`` takes them in)."""
+        cached = self._row_indices.get(name)
+        if cached is not None:
+            return cached
         if name not in self._row_groups:
             raise ProblemError(f'{self.name}: unknown constraint {name!r}')
         blocks = sorted(self._row_groups[name], key=lambda block: block[0])
-        return np.concatenate([np.arange(where.start, where.stop) for _, where in blocks])
+        indices = np.concatenate([np.arange(where.start, where.stop) for _, where in blocks])
+        indices.flags.writeable = False
+        self._row_indices[name] = indices
+        return indices
 
     def default_bounds(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The declared lower and upper bounds by name."""

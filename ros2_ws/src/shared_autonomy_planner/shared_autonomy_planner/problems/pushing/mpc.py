@@ -66,7 +66,7 @@ class MpcSettings:
     max_normal_force: float = 0.5     # bound on f_n, model units
     clearance_margin: float = 0.001   # m added to every wall radius
     fallback_solver: str = 'ipopt'    # solves a cycle the first solver failed; '' none
-    tol: float = 1e-5                 # solver tolerance
+    tol: float = 1e-4                 # solver tolerance (docs/decisions/0015)
     max_iter: int = 60                # solver iterations; more: the cycle failed
 
     def __post_init__(self):
