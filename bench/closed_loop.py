@@ -152,47 +152,47 @@ def solve_times(scenario, samples):
     return times
 
 
+_trackers = {}   # per worker process: one built PushTracker serves every world
+
+
 def run_task(task):
-    """Open and closed loop of one plan in every world of the grid under one physics."""
-    session, condition, physics, trajectory, world_names, rate = task
+    """Open and closed loop of one plan in one world of the grid under one physics."""
+    session, condition, physics, trajectory, world_name, rate = task
     scenario = load_push_scenario(SCENARIO)
-    height = tool_height()
-    tracker = PushTracker(scenario)
-    rows = []
-    for grid_world in robustness_worlds(scenario):
-        if world_names is not None and grid_world.name not in world_names:
-            continue
-        world = grid_world.world
-        opened = run_open_loop(SimWorld(scenario, world, physics, height), trajectory)
-        tick = time.perf_counter()
-        closed = run_closed_loop(SimWorld(scenario, world, physics, height), tracker,
-                                 trajectory, rate_hz=rate)
-        wall = time.perf_counter() - tick
-        times = closed.solve_times_s
-        row = {'session': session, 'condition': condition, 'physics': physics,
-               'world': grid_world.name,
-               'open_reached': opened.reached,
-               'open_error_mm': 1000 * opened.position_error_m,
-               'open_yaw_rad': opened.yaw_error_rad,
-               'mpc_reached': closed.reached,
-               'mpc_error_mm': 1000 * closed.position_error_m,
-               'mpc_yaw_rad': closed.yaw_error_rad, 'mpc_failure': closed.failure,
-               'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}' for e in closed.events],
-               'replan_time_s': [e.replan_time_s for e in closed.events],
-               'duration_s': closed.duration_s,
-               'cycles': len(times), 'failed_cycles': closed.failed_cycles,
-               'fallback_cycles': closed.fallback_cycles,
-               'solve_p50_s': percentile(times, 50), 'solve_p95_s': percentile(times, 95),
-               'solve_p99_s': percentile(times, 99), 'solve_times_s': list(times),
-               'wall_s': wall}
-        rows.append(row)
-        print(f"{session} {condition} {physics:6s} {grid_world.name:14s} open "
-              f"{'ok ' if opened.reached else 'MISS'} {row['open_error_mm']:6.1f} mm"
-              f" | mpc {'ok ' if closed.reached else 'MISS'} "
-              f"{row['mpc_error_mm']:6.1f} mm, {len(closed.events)} re-plans, "
-              f"p50 {1000 * row['solve_p50_s']:.0f} ms p95 {1000 * row['solve_p95_s']:.0f}"
-              f" ms {closed.failure}", flush=True)
-    return rows
+    if 'tracker' not in _trackers:
+        _trackers['tracker'] = PushTracker(scenario)
+    tracker = _trackers['tracker']
+    grid_world = next(w for w in robustness_worlds(scenario) if w.name == world_name)
+    world, height = grid_world.world, tool_height()
+    opened = run_open_loop(SimWorld(scenario, world, physics, height), trajectory)
+    tick = time.perf_counter()
+    closed = run_closed_loop(SimWorld(scenario, world, physics, height), tracker,
+                             trajectory, rate_hz=rate)
+    wall = time.perf_counter() - tick
+    times = closed.solve_times_s
+    row = {'session': session, 'condition': condition, 'physics': physics,
+           'world': grid_world.name,
+           'open_reached': opened.reached,
+           'open_error_mm': 1000 * opened.position_error_m,
+           'open_yaw_rad': opened.yaw_error_rad,
+           'mpc_reached': closed.reached,
+           'mpc_error_mm': 1000 * closed.position_error_m,
+           'mpc_yaw_rad': closed.yaw_error_rad, 'mpc_failure': closed.failure,
+           'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}' for e in closed.events],
+           'replan_time_s': [e.replan_time_s for e in closed.events],
+           'duration_s': closed.duration_s,
+           'cycles': len(times), 'failed_cycles': closed.failed_cycles,
+           'fallback_cycles': closed.fallback_cycles,
+           'solve_p50_s': percentile(times, 50), 'solve_p95_s': percentile(times, 95),
+           'solve_p99_s': percentile(times, 99), 'solve_times_s': list(times),
+           'wall_s': wall}
+    print(f"{session} {condition} {physics:6s} {grid_world.name:14s} open "
+          f"{'ok ' if opened.reached else 'MISS'} {row['open_error_mm']:6.1f} mm"
+          f" | mpc {'ok ' if closed.reached else 'MISS'} "
+          f"{row['mpc_error_mm']:6.1f} mm, {len(closed.events)} re-plans, "
+          f"p50 {1000 * row['solve_p50_s']:.0f} ms p95 {1000 * row['solve_p95_s']:.0f}"
+          f" ms {closed.failure}", flush=True)
+    return row
 
 
 def _rate(rows, key):
@@ -236,8 +236,8 @@ def main(argv=None):
             if not plan.success:
                 continue
             for physics in options.physics:
-                tasks.append((session, name, physics, plan.trajectory, options.worlds,
-                              options.rate))
+                tasks += [(session, name, physics, plan.trajectory, world, options.rate)
+                          for world in (options.worlds or known)]
             # horizons near the plan, with the box a few mm off, for the solver comparison
             for _ in range(options.solve_samples):
                 index = int(rng.integers(0, plan.knots - 2))
@@ -246,13 +246,22 @@ def main(argv=None):
                 samples.append((trajectory, float(index), trajectory.box_pose[index] + offset,
                                 trajectory.pusher_xy[index]))
     rows = []
-    if options.jobs == 1:
-        for task in tasks:
-            rows += run_task(task)
-    else:
-        with ProcessPoolExecutor(options.jobs) as pool:
-            for result in pool.map(run_task, tasks):
-                rows += result
+    partial = options.output.with_suffix('.partial.jsonl')
+    partial.parent.mkdir(parents=True, exist_ok=True)
+    with partial.open('w') as rows_so_far:   # every finished world, should the run stop
+        def keep(row):
+            rows.append(row)
+            rows_so_far.write(json.dumps(row, default=str) + '\n')
+            rows_so_far.flush()
+
+        if options.jobs == 1:
+            for task in tasks:
+                keep(run_task(task))
+        else:
+            with ProcessPoolExecutor(options.jobs) as pool:
+                for row in pool.map(run_task, tasks):
+                    keep(row)
+    partial.unlink()
     rng.shuffle(samples)
     solves = solve_times(scenario, samples[:options.solve_samples])
     print(f"\nopen loop reached {_rate(rows, 'open_reached')}, closed loop "

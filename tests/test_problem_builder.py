@@ -75,6 +75,23 @@ def test_bounds_can_be_replaced_at_solve_time():
     assert np.max(np.abs(solution['u'])) > 1.0   # the declared bound 2 was not active
 
 
+def test_prepare_creates_the_solver_and_the_last_stats_say_how_the_solve_went():
+    built = _declare(False).build(SolverChoice('fatrop', {'print_time': False,
+                                                          'fatrop': {'print_level': 0}}))
+    assert built.last_solver_stats() == {}
+    built.prepare()
+    assert built.last_solver_stats() == {}   # prepared, not solved
+    solution = built.solve(PARAMETERS, _seed())
+    stats = built.last_solver_stats()
+    assert solution.stats.converged
+    # CasADi's own counts of this solve: the Hessian was evaluated once per iteration
+    assert stats['n_call_nlp_hess_l'] >= solution.stats.iterations > 0
+    assert stats['t_wall_nlp_hess_l'] >= 0.0
+    # the goal rows' indices are computed once and cannot be changed by a caller
+    rows = built.constraint_indices('goal')
+    assert rows is built.constraint_indices('goal') and not rows.flags.writeable
+
+
 def test_bad_inputs_raise_one_line_problem_errors():
     built = _declare(False).build()
     with pytest.raises(ProblemError, match="parameter 'goal' is missing"):

@@ -434,12 +434,23 @@ class BuiltProblem:
         self._solvers: dict[tuple[str, float], ca.Function] = {}
         self._row_groups: dict[str, list[tuple[int, slice]]] = {}
         self._row_indices: dict[str, np.ndarray] = {}   # constraint_indices, computed once
+        self._last_stats: dict = {}
         offset = 0
         for name, stage, count in layout.row_blocks:
             self._row_groups.setdefault(name, []).append(
                 (-1 if stage is None else stage, slice(offset, offset + count)))
             offset += count
         self.build_time_s = time.perf_counter() - started
+
+    def prepare(self, warm_start: str = 'cold', time_limit_s: float = 0.0) -> None:
+        """Create the CasADi solver of a start profile and limit now, not on its first
+        solve (that solve is then as fast as the later ones)."""
+        self._solver(warm_start, float(time_limit_s))
+
+    def last_solver_stats(self) -> dict:
+        """CasADi's statistics of the last solve (``Function.stats()``: iterations, the
+        time of each function evaluation, ...); empty before the first."""
+        return dict(self._last_stats)
 
     @property
     def variable_names(self) -> tuple[str, ...]:
@@ -622,7 +633,8 @@ class BuiltProblem:
         started = time.perf_counter()
         result = solver(**arguments)
         elapsed = time.perf_counter() - started
-        stats = stats_from_casadi(self.choice.plugin, readable_status(solver.stats()),
+        self._last_stats = solver.stats()
+        stats = stats_from_casadi(self.choice.plugin, readable_status(self._last_stats),
                                   float(result['f']) / self.choice.objective_scale, elapsed)
         flat = np.array(result['x']).ravel()
         return Solution(values=self.unflat(flat),

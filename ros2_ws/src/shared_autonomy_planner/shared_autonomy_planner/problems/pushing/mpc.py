@@ -237,10 +237,13 @@ class PushMpc:
                              * ca.sumsqr(x[:2] - target[:2])
                              + settings.terminal_yaw_weight * (x[2] - target[2]) ** 2,
                              stage=j)
+        self._last_problem = None
         self._problem = builder.build(self._choice(settings.solver))
+        self._problem.prepare()
         self._fallback = None
         if settings.fallback_solver and settings.fallback_solver != settings.solver:
             self._fallback = builder.build(self._choice(settings.fallback_solver))
+            self._fallback.prepare()
 
     def _choice(self, plugin):
         settings = self.settings
@@ -277,6 +280,7 @@ class PushMpc:
             attempts.append((self._fallback, None))
         elapsed, solution, status = 0.0, None, ''
         for problem, seed in attempts:
+            self._last_problem = problem
             started = time.perf_counter()
             try:
                 solution = problem.solve(parameters, self._guess(measured, reference, seed),
@@ -292,6 +296,10 @@ class PushMpc:
             raise SolveError(f'mpc: {status}')
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
+
+    def last_solver_stats(self) -> dict:
+        """CasADi's statistics of the last solver call (BuiltProblem.last_solver_stats)."""
+        return self._last_problem.last_solver_stats() if self._last_problem else {}
 
     def _parameters(self, measured, reference):
         schedule = reference.schedule

@@ -1,0 +1,165 @@
+"""Where one receding-horizon solve spends its time, and what the solver options change.
+
+The fig4_a C4 plan is solved once; horizons are cut from it at random knots with the box
+a few mm off (``--samples`` of them, the same for every variant). Each variant of the MPC
+settings (the previous defaults, then one change at a time, then IPOPT) solves every
+horizon twice: *cold* (seeded from the reference) and *warm* (seeded from the cold
+solution shifted by one interval, from the state the cold solution predicts one interval
+on: what the loop sees when the world does what the model says). Per variant: wall and
+CPU time of ``PushMpc.solve`` (p50/p95/p99), iterations, failures, and where the time went
+(CasADi's function evaluations: Hessian, constraint Jacobian, constraints, objective and
+gradient; the solver's own linear algebra is the rest of the solver call; Python around
+the call: parameter packing, bounds, seed, unpacking).
+
+Run from the repository root with env.sh sourced:
+
+    python bench/mpc_profile.py [--samples 40]
+
+Prints a table and writes bench/results/mpc_profile.json.
+"""
+
+import argparse
+import datetime
+import json
+import os
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import machine_description  # noqa: E402
+
+from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
+from shared_autonomy_planner.heuristics.joystick import (  # noqa: E402
+    demonstration_from_joy_samples,
+    read_joy_samples,
+)
+from shared_autonomy_planner.problems.pushing.mpc import MpcSettings  # noqa: E402
+from shared_autonomy_planner.problems.pushing.planner import plan_push  # noqa: E402
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
+from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
+    percentile,
+    PushTracker,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
+RESULTS = REPO / 'bench' / 'results' / 'mpc_profile.json'
+# (name, MpcSettings fields) measured in this order; each against the same horizons
+VARIANTS = (
+    ('previous (tol 1e-5, 10 intervals, 8 wall slots)', {'tol': 1e-5}),
+    ('tol 1e-4 (the default)', {}),
+    ('tol 1e-4, max_iter 30', {'max_iter': 30}),
+    ('tol 1e-4, 8 intervals', {'intervals': 8}),
+    ('tol 1e-4, 4 wall slots', {'wall_slots': 4}),
+    ('IPOPT, tol 1e-4', {'solver': 'ipopt'}),
+)
+_EVALUATIONS = ('nlp_hess_l', 'nlp_jac_g', 'nlp_g', 'nlp_f', 'nlp_grad_f')
+
+
+def _figures(values):
+    return {'p50': percentile(values, 50), 'p95': percentile(values, 95),
+            'p99': percentile(values, 99)}
+
+
+def measure(scenario, trajectory, samples, fields):
+    """Cold and warm solves of ``samples`` with ``MpcSettings(**fields)`` (no fallback)."""
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(fallback_solver='', **fields))
+    mpc = tracker.mpc
+    out = {'build_s': mpc.build_time_s}
+    for seed in ('cold', 'warm'):
+        walls, cpus, iterations, failures = [], [], [], 0
+        split = dict.fromkeys(_EVALUATIONS, 0.0)
+        solver_total, python_total = 0.0, 0.0
+        for progress, box, pusher in samples:
+            tracker.start(trajectory, progress)
+            horizon = tracker.horizon_reference(box, pusher)
+            warm = None
+            if seed == 'warm':
+                first = mpc.solve(box, pusher, horizon)
+                box, pusher = first.box_pose[1], first.pusher_xy[1]
+                tracker.start(trajectory, min(progress + 1.0, len(trajectory.times) - 1.0))
+                horizon = tracker.horizon_reference(box, pusher)
+                warm = first.shifted(1.0)
+            wall, cpu = time.perf_counter(), time.thread_time()
+            solution = mpc.solve(box, pusher, horizon, warm=warm)
+            cpu, wall = time.thread_time() - cpu, time.perf_counter() - wall
+            walls.append(wall)
+            cpus.append(cpu)
+            iterations.append(solution.stats.iterations)
+            failures += not solution.stats.converged
+            stats = mpc.last_solver_stats()
+            for name in _EVALUATIONS:
+                split[name] += stats.get(f't_wall_{name}', 0.0)
+            solver_total += solution.stats.solve_time_s
+            python_total += wall - solution.stats.solve_time_s
+        total = sum(walls)
+        evaluation = sum(split.values())
+        out[seed] = {
+            'wall_s': _figures(walls), 'cpu_s': _figures(cpus),
+            'iterations': _figures(iterations), 'failed': failures, 'samples': len(walls),
+            'share': {**{name: value / total for name, value in split.items()},
+                      'solver_linear_algebra': (solver_total - evaluation) / total,
+                      'python_around_the_call': python_total / total}}
+    return out
+
+
+def main(argv=None):
+    """Measure every variant on the same horizons; print the table; write the JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--samples', type=int, default=40)
+    parser.add_argument('--output', type=Path, default=RESULTS)
+    options = parser.parse_args(argv)
+    if options.samples < 1:
+        print('mpc_profile: --samples must be >= 1', file=sys.stderr)
+        return 2
+    started = datetime.datetime.now(datetime.UTC)
+    machine = machine_description()
+    scenario = load_push_scenario(SCENARIO)
+    demonstration = demonstration_from_joy_samples(
+        read_joy_samples(REPO / 'data' / 'sessions' / 'fig4_a'), scenario)
+    plan = plan_push(scenario, demonstration, condition_from_name('C4'))
+    if not plan.success:
+        print('mpc_profile: the fig4_a C4 plan failed', file=sys.stderr)
+        return 1
+    trajectory = plan.trajectory
+    rng = np.random.default_rng(0)
+    samples = []
+    for _ in range(options.samples):
+        index = int(rng.integers(0, plan.knots - 2))
+        samples.append((float(index),
+                        trajectory.box_pose[index] + rng.normal(0.0, [0.003, 0.003, 0.02]),
+                        trajectory.pusher_xy[index]))
+    results = {}
+    print('| variant | seed | wall p50 / p95 / p99 ms | CPU p50 / p95 ms | iterations p50 / '
+          'p95 | failed | Hessian / Jacobian / rest of evaluations / solver / Python |')
+    print('|---|---|---|---|---|---|---|')
+    for name, fields in VARIANTS:
+        figures = measure(scenario, trajectory, samples, fields)
+        results[name] = {'settings': fields, **figures}
+        for seed in ('cold', 'warm'):
+            row = figures[seed]
+            share = row['share']
+            rest = share['nlp_g'] + share['nlp_f'] + share['nlp_grad_f']
+            print(f"| {name} | {seed} | {1000 * row['wall_s']['p50']:.1f} / "
+                  f"{1000 * row['wall_s']['p95']:.1f} / {1000 * row['wall_s']['p99']:.1f} | "
+                  f"{1000 * row['cpu_s']['p50']:.1f} / {1000 * row['cpu_s']['p95']:.1f} | "
+                  f"{row['iterations']['p50']:.0f} / {row['iterations']['p95']:.0f} | "
+                  f"{row['failed']}/{row['samples']} | {100 * share['nlp_hess_l']:.0f} / "
+                  f"{100 * share['nlp_jac_g']:.0f} / {100 * rest:.0f} / "
+                  f"{100 * share['solver_linear_algebra']:.0f} / "
+                  f"{100 * share['python_around_the_call']:.0f} % |", flush=True)
+    options.output.parent.mkdir(parents=True, exist_ok=True)
+    options.output.write_text(json.dumps({
+        'started_utc': started.isoformat(timespec='seconds'),
+        'finished_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
+        'machine': dict(machine, load_average_1min_end=round(os.getloadavg()[0], 2)),
+        'samples': options.samples, 'plan': 'fig4_a C4', 'variants': results},
+        indent=1, default=str))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
