@@ -17,6 +17,7 @@ Run from the repository root with env.sh sourced:
 
     python bench/closed_loop.py [--sessions fig4_a fig4_b] [--conditions C4 C2]
                                 [--physics model mujoco] [--rate 10] [--jobs 2]
+                                [--intervals 10] [--output FILE]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
 
 The defaults run the whole grid. The JSON says which part a run covered.
@@ -44,6 +45,7 @@ from pusher_sim.simulation import make_box_world  # noqa: E402
 from pusher_sim.world import PoseSensor  # noqa: E402
 from pusher_sim.world_grid import PHYSICS_BACKENDS, robustness_worlds  # noqa: E402
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
+from shared_autonomy_planner.errors import InputError  # noqa: E402
 from shared_autonomy_planner.heuristics.joystick import (  # noqa: E402
     demonstration_from_joy_samples,
     read_joy_samples,
@@ -131,12 +133,14 @@ def tool_height() -> float:
     return float(yaml.safe_load(ROBOT_CONFIG.read_text())['tool_height'])
 
 
-def solve_times(scenario, samples):
+def solve_times(scenario, samples, intervals):
     """fatrop and IPOPT on the same horizons (seeded from the reference, no fallback)."""
     times = {}
+    if not samples:
+        return times
     for solver in ('fatrop', 'ipopt'):
-        tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver=solver,
-                                                                 fallback_solver=''))
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(
+            solver=solver, fallback_solver='', intervals=intervals))
         values, iterations, failures = [], [], 0
         for reference, progress, box, pusher in samples:
             tracker.start(reference, progress)
@@ -157,11 +161,12 @@ _trackers = {}   # per worker process: one built PushTracker serves every world
 
 def run_task(task):
     """Open and closed loop of one plan in one world of the grid under one physics."""
-    session, condition, physics, trajectory, world_name, rate = task
+    session, condition, physics, trajectory, world_name, rate, intervals = task
     scenario = load_push_scenario(SCENARIO)
-    if 'tracker' not in _trackers:
-        _trackers['tracker'] = PushTracker(scenario)
-    tracker = _trackers['tracker']
+    if intervals not in _trackers:
+        _trackers[intervals] = PushTracker(scenario,
+                                           mpc_settings=MpcSettings(intervals=intervals))
+    tracker = _trackers[intervals]
     grid_world = next(w for w in robustness_worlds(scenario) if w.name == world_name)
     world, height = grid_world.world, tool_height()
     opened = run_open_loop(SimWorld(scenario, world, physics, height), trajectory)
@@ -195,6 +200,19 @@ def run_task(task):
     return row
 
 
+def covered(rows, known) -> dict:
+    """Which part of the grid ``rows`` cover: the worlds run per plan and physics."""
+    parts = {}
+    for row in rows:
+        parts.setdefault(f"{row['session']} {row['condition']} {row['physics']}",
+                         []).append(row['world'])
+    whole = len(SESSIONS) * len(CONDITIONS) * len(PHYSICS_BACKENDS)
+    return {'worlds_by_plan_and_physics': parts, 'runs': len(rows),
+            'grid_runs': whole * len(known),
+            'full_grid': len(parts) == whole and all(sorted(worlds) == sorted(known)
+                                                     for worlds in parts.values())}
+
+
 def _rate(rows, key):
     return f'{sum(row[key] for row in rows)}/{len(rows)}'
 
@@ -210,10 +228,20 @@ def main(argv=None):
     parser.add_argument('--worlds', nargs='*', default=None)
     parser.add_argument('--solve-samples', type=int, default=60)
     parser.add_argument('--jobs', type=int, default=1)
+    parser.add_argument('--intervals', type=int, default=MpcSettings().intervals,
+                        help='MPC horizon intervals')
     parser.add_argument('--output', type=Path, default=RESULTS)
+    parser.add_argument('--rows', type=Path, default=None,
+                        help='summarise the rows of an earlier run (its .partial.jsonl, '
+                             'kept when a run is stopped) instead of running')
     options = parser.parse_args(argv)
     if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1:
         print('closed_loop: --rate must be positive and --jobs >= 1', file=sys.stderr)
+        return 2
+    try:
+        MpcSettings(intervals=options.intervals)
+    except InputError as error:
+        print(f'closed_loop: {error}', file=sys.stderr)
         return 2
     started = datetime.datetime.now(datetime.UTC)
     machine = machine_description()
@@ -226,7 +254,7 @@ def main(argv=None):
         return 2
     tasks, samples, plans = [], [], {}
     rng = np.random.default_rng(0)
-    for session in options.sessions:
+    for session in options.sessions if options.rows is None else ():
         demonstration = demonstration_from_joy_samples(
             read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
         for name in options.conditions:
@@ -236,7 +264,8 @@ def main(argv=None):
             if not plan.success:
                 continue
             for physics in options.physics:
-                tasks += [(session, name, physics, plan.trajectory, world, options.rate)
+                tasks += [(session, name, physics, plan.trajectory, world, options.rate,
+                           options.intervals)
                           for world in (options.worlds or known)]
             # horizons near the plan, with the box a few mm off, for the solver comparison
             for _ in range(options.solve_samples):
@@ -246,6 +275,8 @@ def main(argv=None):
                 samples.append((trajectory, float(index), trajectory.box_pose[index] + offset,
                                 trajectory.pusher_xy[index]))
     rows = []
+    if options.rows is not None:
+        rows = [json.loads(line) for line in options.rows.read_text().splitlines() if line]
     partial = options.output.with_suffix('.partial.jsonl')
     partial.parent.mkdir(parents=True, exist_ok=True)
     with partial.open('w') as rows_so_far:   # every finished world, should the run stop
@@ -254,6 +285,8 @@ def main(argv=None):
             rows_so_far.write(json.dumps(row, default=str) + '\n')
             rows_so_far.flush()
 
+        for row in rows:
+            rows_so_far.write(json.dumps(row, default=str) + '\n')
         if options.jobs == 1:
             for task in tasks:
                 keep(run_task(task))
@@ -261,9 +294,10 @@ def main(argv=None):
             with ProcessPoolExecutor(options.jobs) as pool:
                 for row in pool.map(run_task, tasks):
                     keep(row)
-    partial.unlink()
+    if options.rows is None:
+        partial.unlink()
     rng.shuffle(samples)
-    solves = solve_times(scenario, samples[:options.solve_samples])
+    solves = solve_times(scenario, samples[:options.solve_samples], options.intervals)
     print(f"\nopen loop reached {_rate(rows, 'open_reached')}, closed loop "
           f"{_rate(rows, 'mpc_reached')}")
     print('| physics | session | condition | open loop reached | closed loop reached | '
@@ -284,7 +318,7 @@ def main(argv=None):
               f"failed {figures['failed']}/{figures['samples']}, iterations p50 "
               f"{figures['iterations_p50']:.0f}")
     ratios = {f'p{q}': solves['fatrop'][f'p{q}_s'] / solves['ipopt'][f'p{q}_s']
-              for q in (50, 95, 99)}
+              for q in (50, 95, 99)} if solves else {}
     print('fatrop/IPOPT ratio ' + ', '.join(f'{k} {v:.2f}' for k, v in ratios.items()))
     all_times = [t for row in rows for t in row['solve_times_s']]
     options.output.parent.mkdir(parents=True, exist_ok=True)
@@ -293,13 +327,9 @@ def main(argv=None):
         'finished_utc': datetime.datetime.now(datetime.UTC).isoformat(
             timespec='seconds'),
         'machine': dict(machine, load_average_1min_end=round(os.getloadavg()[0], 2)),
-        'covers': {'sessions': options.sessions, 'conditions': options.conditions,
-                   'physics': options.physics, 'worlds': options.worlds or known,
-                   'full_grid': (sorted(options.sessions) == sorted(SESSIONS)
-                                 and sorted(options.conditions) == sorted(CONDITIONS)
-                                 and sorted(options.physics) == sorted(PHYSICS_BACKENDS)
-                                 and options.worlds in (None, known))},
-        'plans': plans, 'rate_hz': options.rate, 'mpc': MpcSettings().__dict__,
+        'covers': covered(rows, known),
+        'plans': plans, 'rate_hz': options.rate,
+        'mpc': MpcSettings(intervals=options.intervals).__dict__,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
                  'the pushing height, no arm',
         'rows': [{k: v for k, v in row.items() if k != 'solve_times_s'} for row in rows],
@@ -309,7 +339,7 @@ def main(argv=None):
         'loop_solve_p95_s': percentile(all_times, 95),
         'loop_solve_p99_s': percentile(all_times, 99),
         'solve_times': solves, 'fatrop_ipopt_ratio': ratios,
-        'fatrop_ipopt_p50_ratio': ratios['p50']}, indent=1, default=str))
+        'fatrop_ipopt_p50_ratio': ratios.get('p50')}, indent=1, default=str))
     return 0
 
 

@@ -5,7 +5,8 @@ a few mm off (``--samples`` of them, the same for every variant). Each variant o
 settings (the previous defaults, then one change at a time, then IPOPT) solves every
 horizon twice: *cold* (seeded from the reference) and *warm* (seeded from the cold
 solution shifted by one interval, from the state the cold solution predicts one interval
-on: what the loop sees when the world does what the model says). Per variant: wall and
+on: what the loop sees when the world does what the model says; from the reference when
+the cold solve failed, as the loop does). Per variant: wall and
 CPU time of ``PushMpc.solve`` (p50/p95/p99), iterations, failures, and where the time went
 (CasADi's function evaluations: Hessian, constraint Jacobian, constraints, objective and
 gradient; the solver's own linear algebra is the rest of the solver call; Python around
@@ -82,7 +83,8 @@ def measure(scenario, trajectory, samples, fields):
                 box, pusher = first.box_pose[1], first.pusher_xy[1]
                 tracker.start(trajectory, min(progress + 1.0, len(trajectory.times) - 1.0))
                 horizon = tracker.horizon_reference(box, pusher)
-                warm = first.shifted(1.0)
+                # as the loop does: a failed solve leaves no warm start
+                warm = first.shifted(1.0) if first.stats.converged else None
             wall, cpu = time.perf_counter(), time.thread_time()
             solution = mpc.solve(box, pusher, horizon, warm=warm)
             cpu, wall = time.thread_time() - cpu, time.perf_counter() - wall

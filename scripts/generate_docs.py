@@ -182,9 +182,18 @@ def _repair(results: dict) -> str:
 def _closed_loop(results: dict) -> str:
     reached = sum(1 for row in results['rows'] if row['mpc_reached'])
     opened = sum(1 for row in results['rows'] if row['open_reached'])
-    fatrop = results['solve_times']['fatrop']
-    return (f"closed {reached} / {len(results['rows'])}, open {opened} / "
-            f"{len(results['rows'])}; fatrop solve p95 {_ms(fatrop['p95_s'])}")
+    runs = len(results['rows'])
+    return (f"closed {reached} / {runs}, open {opened} / {runs} "
+            f"({runs} of the grid's {results['covers']['grid_runs']} runs); loop solve "
+            f"p95 {_ms(results['loop_solve_p95_s'])} (load "
+            f"{results['machine']['load_average_1min']:.0f})")
+
+
+def _mpc_profile(results: dict) -> str:
+    chosen = results['variants']['tol 1e-4 (the default)']['warm']
+    return (f"warm CPU p50 / p95 {_ms(chosen['cpu_s']['p50'])} / "
+            f"{_ms(chosen['cpu_s']['p95'])}, wall p95 {_ms(chosen['wall_s']['p95'])} "
+            f"(load {results['machine']['load_average_1min']:.0f})")
 
 
 def _key_joy(results: dict) -> str:
@@ -218,6 +227,8 @@ RESULT_ROWS = (
               '>= 95 %, median <= 40'),
     ResultRow('closed loop (MPC, 10 Hz) vs open loop in changed worlds, reached',
               'closed_loop.json', _closed_loop, '>= 95 %; p95 <= 20 ms'),
+    ResultRow('MPC horizon solve (fatrop, fig4_a C4 horizons, warm start)', 'mpc_profile.json',
+              _mpc_profile, 'p95 <= 20 ms'),
     ResultRow('key_joy: stop after releasing a held key, median', 'key_joy.json', _key_joy,
               'no 0.6 s overshoot'),
     ResultRow('graph, end of demonstration -> arm trajectory p50, C4 / C2', 'graph.json',
