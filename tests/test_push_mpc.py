@@ -20,7 +20,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     PushParams,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.problems.pushing.tracking import PushTracker
+from shared_autonomy_planner.problems.pushing.tracking import PushTracker, TrackingSettings
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 # a straight push of the -x face: approach over two intervals, then push 7 cm
@@ -153,6 +153,30 @@ def test_a_kick_is_an_event_and_the_push_recovers(scenario, reference):
     assert result.events and result.events[0].kind in ('tracking_error', 'lost_contact')
     assert result.events[0].replan in ('C4', 'C2')
     assert result.reached, (result.failure, result.position_error_m, result.events)
+
+
+def test_a_smaller_box_is_pushed_on_its_real_face(scenario, reference):
+    # the real box is 9 mm smaller than the model's: on its face the pusher is 4.5 mm
+    # inside the model's box; taken as being on the face the push reaches the goal,
+    # backing out onto the model's face it stalls
+    spec = WorldSpec(box_size=(0.081, 0.081))
+    stalls = PushTracker(scenario, tracking=TrackingSettings(max_face_shift_m=1e-9))
+    stalled = run_closed_loop(PushWorld(scenario, spec), stalls, reference, rate_hz=10.0)
+    assert not stalled.reached
+    tracker = PushTracker(scenario)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+    # the horizon's path is the real pusher's: it starts where the pusher is
+    world = PushWorld(scenario, spec)
+    world.box_pose = reference.box_pose[4].copy()
+    world.pusher_xy = reference.pusher_xy[4] + np.array([0.0045, 0.0])
+    tracker.start(reference, 4.0)
+    box, pusher = world.measure()
+    inside = -face_gaps(box, pusher, tracker.params)[0][2]   # the -x face, pushed here
+    assert inside > 0.003
+    np.testing.assert_allclose(tracker.face_shift(box, pusher), [-inside, 0.0], atol=1e-9)
+    cycle = tracker.cycle(0.0, box, pusher, replan=False)
+    np.testing.assert_allclose(cycle.solution.pusher_xy[0], pusher, atol=1e-6)
 
 
 def test_bad_horizon_settings_are_one_line_errors(scenario):

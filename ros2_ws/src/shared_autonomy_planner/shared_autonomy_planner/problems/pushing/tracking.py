@@ -32,7 +32,11 @@ from shared_autonomy_planner.problems.pushing.mpc import (
     PushMpc,
     Schedule,
 )
-from shared_autonomy_planner.problems.pushing.physics import face_gaps, PushParams
+from shared_autonomy_planner.problems.pushing.physics import (
+    face_gaps,
+    FACE_NORMALS,
+    PushParams,
+)
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
@@ -49,13 +53,15 @@ class TrackingSettings:
     progress_window: float = 3.0       # knots ahead of the last progress searched
     progress_resolution: float = 0.05  # knots between the candidates of the search
     reapproach_knots: int = 8          # free intervals of a re-plan's re-approach
+    max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
+    #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 4               # per push; more: the push failed
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
     replan_conditions: tuple = ('C4', 'C2')
 
     def __post_init__(self):
         for name in ('lost_contact_m', 'touch_m', 'tracking_position_m', 'tracking_yaw_rad',
-                     'progress_window', 'progress_resolution'):
+                     'progress_window', 'progress_resolution', 'max_face_shift_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise InputError(f'{name} must be a positive number, got {value}')
@@ -155,6 +161,31 @@ class PushTracker:
         return distance <= share * goal.position_tolerance and \
             yaw <= share * goal.yaw_tolerance
 
+    def face_shift(self, box_pose, pusher_xy):
+        """The shift (world frame, m) that puts a pusher found inside the model's box on
+        the face the reference pushes now back onto that face, or zeros.
+
+        A pusher cannot be inside the real box: when it is found up to
+        ``max_face_shift_m`` inside the model's box, within the face's ends, the real face
+        is nearer the centre than the model's (a smaller box, a box measured off). The
+        loop then solves from the pusher moved out by that depth, onto the model's face,
+        and moves the horizon's pusher path back by the same shift, so it pushes the real
+        face instead of backing out of a box that is not there.
+        """
+        plan = self._reference
+        interval = self._interval(self._progress)
+        face = int(plan.face[interval])
+        if face < 0 or self._progress >= self._end:
+            return np.zeros(2)
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        depth = -float(gaps[face])
+        if not 0.0 < depth <= self.tracking.max_face_shift_m or \
+                abs(coordinates[face]) > self.params.face_half_width(face):
+            return np.zeros(2)
+        yaw = float(box_pose[2])
+        rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        return depth * (rotation @ FACE_NORMALS[face])
+
     def cycle(self, now_s, box_pose, pusher_xy, replan=True):
         """One control cycle at clock ``now_s`` from the measured box and pusher."""
         if self._reference is None:
@@ -163,6 +194,16 @@ class PushTracker:
         if self.at_goal(box_pose):
             return CycleResult(ok=True, at_goal=True, progress=self._progress, solution=None,
                                tracking_error_m=0.0, event=None)
+        shift = self.face_shift(box_pose, pusher_xy)
+        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan)
+        if result.solution is not None and np.any(shift):
+            solution = result.solution
+            result = replace(result, solution=replace(solution,
+                                                      pusher_xy=solution.pusher_xy - shift))
+        return result
+
+    def _cycle(self, now_s, box_pose, pusher_xy, replan):
+        """A cycle from the (shifted) pusher; the solution is in the model's frame."""
         self._progress = self._advance(box_pose, pusher_xy)
         error_m, error_yaw = self._tracking_error(box_pose)
         self.record.max_tracking_error_m = max(self.record.max_tracking_error_m, error_m)
