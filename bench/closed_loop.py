@@ -200,6 +200,26 @@ def run_task(task):
     return row
 
 
+def run_grid(tasks, jobs, partial, rows) -> None:
+    """Run ``tasks`` on ``jobs`` processes into ``rows``; each finished row is also
+    appended to ``partial`` (removed at the end), should the run be stopped."""
+    partial.parent.mkdir(parents=True, exist_ok=True)
+    with partial.open('w') as rows_so_far:
+        def keep(row):
+            rows.append(row)
+            rows_so_far.write(json.dumps(row, default=str) + '\n')
+            rows_so_far.flush()
+
+        if jobs == 1:
+            for task in tasks:
+                keep(run_task(task))
+        else:
+            with ProcessPoolExecutor(jobs) as pool:
+                for row in pool.map(run_task, tasks):
+                    keep(row)
+    partial.unlink()
+
+
 def covered(rows, known) -> dict:
     """Which part of the grid ``rows`` cover: the worlds run per plan and physics."""
     parts = {}
@@ -277,25 +297,8 @@ def main(argv=None):
     rows = []
     if options.rows is not None:
         rows = [json.loads(line) for line in options.rows.read_text().splitlines() if line]
-    partial = options.output.with_suffix('.partial.jsonl')
-    partial.parent.mkdir(parents=True, exist_ok=True)
-    with partial.open('w') as rows_so_far:   # every finished world, should the run stop
-        def keep(row):
-            rows.append(row)
-            rows_so_far.write(json.dumps(row, default=str) + '\n')
-            rows_so_far.flush()
-
-        for row in rows:
-            rows_so_far.write(json.dumps(row, default=str) + '\n')
-        if options.jobs == 1:
-            for task in tasks:
-                keep(run_task(task))
-        else:
-            with ProcessPoolExecutor(options.jobs) as pool:
-                for row in pool.map(run_task, tasks):
-                    keep(row)
     if options.rows is None:
-        partial.unlink()
+        run_grid(tasks, options.jobs, options.output.with_suffix('.partial.jsonl'), rows)
     rng.shuffle(samples)
     solves = solve_times(scenario, samples[:options.solve_samples], options.intervals)
     print(f"\nopen loop reached {_rate(rows, 'open_reached')}, closed loop "
