@@ -190,7 +190,9 @@ def run_task(task):
            'fallback_cycles': closed.fallback_cycles,
            'solve_p50_s': percentile(times, 50), 'solve_p95_s': percentile(times, 95),
            'solve_p99_s': percentile(times, 99), 'solve_times_s': list(times),
-           'wall_s': wall}
+           'wall_s': wall,
+           'finished_utc': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
+           'load_average_1min': round(os.getloadavg()[0], 2)}
     print(f"{session} {condition} {physics:6s} {grid_world.name:14s} open "
           f"{'ok ' if opened.reached else 'MISS'} {row['open_error_mm']:6.1f} mm"
           f" | mpc {'ok ' if closed.reached else 'MISS'} "
@@ -253,7 +255,8 @@ def main(argv=None):
     parser.add_argument('--output', type=Path, default=RESULTS)
     parser.add_argument('--rows', type=Path, default=None,
                         help='summarise the rows of an earlier run (its .partial.jsonl, '
-                             'kept when a run is stopped) instead of running')
+                             "kept when a run is stopped) instead of running; the JSON's "
+                             "start, end and load are then the summary's, the rows' own")
     options = parser.parse_args(argv)
     if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1:
         print('closed_loop: --rate must be positive and --jobs >= 1', file=sys.stderr)
@@ -331,6 +334,7 @@ def main(argv=None):
             timespec='seconds'),
         'machine': dict(machine, load_average_1min_end=round(os.getloadavg()[0], 2)),
         'covers': covered(rows, known),
+        'summarised_from': str(options.rows) if options.rows else None,
         'plans': plans, 'rate_hz': options.rate,
         'mpc': MpcSettings(intervals=options.intervals).__dict__,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
