@@ -433,12 +433,19 @@ class BuiltProblem:
                      'g': ca.vertcat(*layout.rows) if layout.rows else ca.SX(0, 1)}
         self._solvers: dict[tuple[str, float], ca.Function] = {}
         self._row_groups: dict[str, list[tuple[int, slice]]] = {}
+        self._row_indices: dict[str, np.ndarray] = {}   # constraint_indices, computed once
+        self._last_stats: dict = {}
         offset = 0
         for name, stage, count in layout.row_blocks:
             self._row_groups.setdefault(name, []).append(
                 (-1 if stage is None else stage, slice(offset, offset + count)))
             offset += count
         self.build_time_s = time.perf_counter() - started
+
+    def last_solver_stats(self) -> dict:
+        """CasADi's statistics of the last solve (``Function.stats()``: iterations, the
+        time of each function evaluation, ...); empty before the first."""
+        return dict(self._last_stats)
 
     @property
     def variable_names(self) -> tuple[str, ...]:
@@ -553,10 +560,16 @@ class BuiltProblem:
     def constraint_indices(self, name: str) -> np.ndarray:
         """Positions of the rows of constraint group ``name`` in the row vector, by stage
         (the order ``solve(constraint_bounds=...)`` takes them in)."""
+        cached = self._row_indices.get(name)
+        if cached is not None:
+            return cached
         if name not in self._row_groups:
             raise ProblemError(f'{self.name}: unknown constraint {name!r}')
         blocks = sorted(self._row_groups[name], key=lambda block: block[0])
-        return np.concatenate([np.arange(where.start, where.stop) for _, where in blocks])
+        indices = np.concatenate([np.arange(where.start, where.stop) for _, where in blocks])
+        indices.flags.writeable = False
+        self._row_indices[name] = indices
+        return indices
 
     def default_bounds(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The declared lower and upper bounds by name."""
@@ -625,7 +638,8 @@ class BuiltProblem:
         started = time.perf_counter()
         result = solver(**arguments)
         elapsed = time.perf_counter() - started
-        stats = stats_from_casadi(self.choice.plugin, readable_status(solver.stats()),
+        self._last_stats = solver.stats()
+        stats = stats_from_casadi(self.choice.plugin, readable_status(self._last_stats),
                                   float(result['f']) / self.choice.objective_scale, elapsed)
         flat = np.array(result['x']).ravel()
         return Solution(values=self.unflat(flat),

@@ -66,7 +66,7 @@ class MpcSettings:
     max_normal_force: float = 0.5     # bound on f_n, model units
     clearance_margin: float = 0.001   # m added to every wall radius
     fallback_solver: str = 'ipopt'    # solves a cycle the first solver failed; '' none
-    tol: float = 1e-5                 # solver tolerance
+    tol: float = 1e-4                 # solver tolerance (docs/decisions/0015)
     max_iter: int = 60                # solver iterations; more: the cycle failed
 
     def __post_init__(self):
@@ -237,10 +237,13 @@ class PushMpc:
                              * ca.sumsqr(x[:2] - target[:2])
                              + settings.terminal_yaw_weight * (x[2] - target[2]) ** 2,
                              stage=j)
+        self._last_problem = None
         self._problem = builder.build(self._choice(settings.solver))
+        self._problem.prepare_solver()
         self._fallback = None
         if settings.fallback_solver and settings.fallback_solver != settings.solver:
             self._fallback = builder.build(self._choice(settings.fallback_solver))
+            self._fallback.prepare_solver()
 
     def prepare(self) -> None:
         """Create the solvers ``solve`` runs (the first solver's and the fallback's) now,
@@ -284,6 +287,7 @@ class PushMpc:
             attempts.append((self._fallback, None))
         elapsed, solution, status = 0.0, None, ''
         for problem, seed in attempts:
+            self._last_problem = problem
             started = time.perf_counter()
             try:
                 solution = problem.solve(parameters, self._guess(measured, reference, seed),
@@ -299,6 +303,10 @@ class PushMpc:
             raise SolveError(f'mpc: {status}')
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
+
+    def last_solver_stats(self) -> dict:
+        """CasADi's statistics of the last solver call (BuiltProblem.last_solver_stats)."""
+        return self._last_problem.last_solver_stats() if self._last_problem else {}
 
     def _parameters(self, measured, reference):
         schedule = reference.schedule
