@@ -149,3 +149,40 @@ def plot_iterations(summary, path, title='Pushing: IPOPT iterations per conditio
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)
+
+
+def plot_operator_levels(summary, path, title='Operator skill') -> None:
+    """Two panels against the operator level, one line per condition: the checked-plan
+    success rate, and the median IPOPT iterations with the interquartile range (for
+    C4+repair: every attempt of the ladder counted)."""
+    levelled = {name: entry for name, entry in summary.items() if 'operator_level' in entry}
+    conditions = list(dict.fromkeys(entry['condition'] for entry in levelled.values()))
+    figure, (success_axes, iteration_axes) = plt.subplots(1, 2, figsize=(10.0, 4.2))
+    for index, condition in enumerate(conditions):
+        entries = sorted((entry for entry in levelled.values()
+                          if entry['condition'] == condition),
+                         key=lambda entry: entry['operator_level'])
+        levels = np.array([entry['operator_level'] for entry in entries])
+        offset = 0.04 * (index - (len(conditions) - 1) / 2.0)   # lines side by side
+        success_axes.plot(levels + offset, [100 * e['success_rate'] for e in entries],
+                          'o-', label=condition)
+        medians = np.array([e['median_iterations'] for e in entries])
+        lower = medians - np.array([e['q25_iterations'] for e in entries])
+        upper = np.array([e['q75_iterations'] for e in entries]) - medians
+        iteration_axes.errorbar(levels + offset, medians, yerr=[lower, upper], fmt='o-',
+                                capsize=3, label=condition)
+    success_axes.axhline(95, color='0.5', linestyle=':', linewidth=1, label='target 95 %')
+    success_axes.set_ylim(-5, 105)
+    success_axes.set_ylabel('checked plans, %')
+    iteration_axes.axhline(40, color='0.5', linestyle=':', linewidth=1, label='target 40')
+    iteration_axes.set_yscale('log')
+    iteration_axes.set_ylabel('IPOPT iterations (median, IQR; log)')
+    for axes in (success_axes, iteration_axes):
+        axes.set_xlabel('operator level (0: scripted operator)')
+        axes.set_xticks(sorted({e['operator_level'] for e in levelled.values()}))
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)

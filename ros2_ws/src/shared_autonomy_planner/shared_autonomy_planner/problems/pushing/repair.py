@@ -29,6 +29,7 @@ built once is reused.
 
 from dataclasses import dataclass, field
 import math
+import time
 
 import numpy as np
 
@@ -193,8 +194,9 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
     ``result.plan`` is the plan kept, or the last one tried when none passed.
 
     ``planner``: a ``PushPlanner`` to solve with (its built problems are reused; by
-    default one of ``settings``); ``time_limit_s`` goes to each attempt as
-    ``PushPlanner.plan`` takes it."""
+    default one of ``settings``); ``time_limit_s`` covers the whole ladder: each attempt
+    gets what is left of it (as ``PushPlanner.plan`` takes a limit), and no attempt starts
+    once it is used up."""
     if demonstration is None:
         raise InputError('repairing z_H needs a demonstration (operator session or '
                          'demonstration file)')
@@ -210,12 +212,17 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
     base = _mode_pattern(_reference(demonstration, scenario), scenario, params)
     problems = demonstration_problems(scenario, demonstration, base)
     attempts, last = [], None
+    deadline = None if not time_limit_s else time.monotonic() + float(time_limit_s)
+
+    def out_of_time():
+        return deadline is not None and time.monotonic() >= deadline and bool(attempts)
 
     def attempt(step, changed, pattern=None, condition_=condition):
         nonlocal last
+        left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
         plan = planner.plan(scenario, demonstration, condition_, solver=solver,
                             pattern=pattern, free_slip=pattern is not None,
-                            time_limit_s=time_limit_s)
+                            time_limit_s=left)
         last = plan
         attempts.append(RepairAttempt(step, changed, plan.success, plan.failure_reason,
                                       max(plan.stats.iterations, 0),
@@ -237,9 +244,15 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
                                           repair_settings, settings):
         if pattern is None or pattern in tried:
             continue
+        if out_of_time():
+            return RepairResult(last, tuple(attempts), problems + (
+                f'the time limit ({time_limit_s:g} s) ended the ladder before {step}',))
         tried.add(pattern)
         if attempt(step, changed, pattern):
             return RepairResult(last, tuple(attempts), problems)
+    if out_of_time():
+        return RepairResult(last, tuple(attempts), problems + (
+            f'the time limit ({time_limit_s:g} s) ended the ladder before {STEPS[-1]}',))
     attempt(STEPS[-1], 'contact modes left free (human seed, no fixed z_H)', None,
             condition_from_name('C2'))
     return RepairResult(last, tuple(attempts), problems)
