@@ -269,3 +269,64 @@ def test_planner_rejects_bad_parameters(ros_context, name, value, reason):
     overrides = {'scenario': str(SCENARIO), 'robot_config': str(ROBOT_CONFIG), name: value}
     with pytest.raises(InputError, match=reason):
         PlannerNode(context=ros_context, parameter_overrides=parameters(**overrides))
+
+
+@pytest.mark.timeout(2400)
+def test_planner_says_what_is_wrong_with_bad_demonstrations_and_keeps_running(
+        ros_context, session_demonstration):
+    """Issue 11's bad input through the node: a demonstration that never touches the box,
+    one that is in contact all the time, one that ends with the box inside a wall. Each
+    gets a final status that names its problem and what the repair ladder tried; a good
+    demonstration afterwards is planned as usual."""
+    from shared_autonomy_planner.trajectories import ContactMode
+
+    good = session_demonstration
+    in_wall = good.box_pose.copy()
+    in_wall[-1] = (0.48, 0.05, 0.0)   # on the wall of the upper L
+    bad = [
+        (replace(good, face=-np.ones_like(good.face), mode=np.zeros_like(good.mode)),
+         'never touches the box'),
+        (replace(good, face=np.ones_like(good.face),
+                 mode=np.full_like(good.mode, int(ContactMode.STICK))),
+         'in contact all the time'),
+        (replace(good, box_pose=in_wall), 'inside a wall'),
+    ]
+    harness = PlannerHarness(ros_context)
+
+    def finals():
+        """The final status of each demonstration planned, in order (the node repeats
+        its status; one per demonstration stamp)."""
+        by_stamp = {}
+        for values in harness.stages():
+            if values['stage'] in ('done', 'failed'):
+                by_stamp.setdefault(values['demonstration_stamp'], values)
+        return list(by_stamp.values())
+
+    try:
+        assert harness.connected()
+        harness.publish_urdf()
+        for index, (demonstration, problem) in enumerate(bad):
+            harness.publish_demonstration(demonstration.to_joint_trajectory(),
+                                          stamp_s=1.0 + index)
+            assert harness.spin_until(lambda i=index: len(finals()) > i, 900.0), problem
+            status = finals()[index]
+            assert problem in status['repair'], status
+            if status['stage'] == 'failed':
+                # what was tried, in the status and the failure reason
+                assert 'no plan; tried as demonstrated' in status['repair'] or \
+                    'no plan; tried C2' in status['repair'], status
+                assert status['repair'] in status['failure_reason']
+            else:
+                assert status['stage'] == 'done' and status['success'] == 'true'
+                # the step that gave the plan (or z_H as demonstrated) is named
+                assert status['repair'].split(':')[0].split(' (')[0] in (
+                    'z_H as demonstrated', 'stick/slide free', 'contacts shifted',
+                    'short contacts merged or dropped', 'final push added',
+                    'free moves re-planned', 'C2 from the demonstration'), status
+        # never touching the box: only C2 can plan it
+        assert 'C2 from the demonstration' in finals()[0]['repair']
+        harness.publish_demonstration(good.to_joint_trajectory(), stamp_s=10.0)
+        assert harness.spin_until(lambda: len(finals()) > 3, 900.0)
+        assert finals()[3]['stage'] == 'done'
+    finally:
+        harness.close()

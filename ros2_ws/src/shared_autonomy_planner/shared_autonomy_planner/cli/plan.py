@@ -134,7 +134,9 @@ def summary_lines(result):
             'solve_time_s', 'cost')
     return [f'{key:>14}: {result.get(key)}' for key in keys] + [
         f'{"failure":>14}: {result["failure_reason"]}'
-        for _ in [0] if result.get('failure_reason')]
+        for _ in [0] if result.get('failure_reason')] + [
+        f'{"repair":>14}: {result["repair_summary"]}'
+        for _ in [0] if result.get('repair_summary')]
 
 
 def main(argv=None):

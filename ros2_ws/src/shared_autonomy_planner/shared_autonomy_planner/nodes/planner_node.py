@@ -249,7 +249,8 @@ class PlannerNode(Node):
                                             condition=self._condition,
                                             planner=self._planner)
                 plan = repaired.plan
-                if repaired.to_dict() is not None:
+                if repaired.to_dict() is not None or repaired.problems:
+                    # what changed, or what is wrong with the demonstration
                     self._repair_text = repaired.summary()
             else:
                 plan = self._planner.plan(scenario, demonstration,

@@ -89,16 +89,19 @@ def plan(document, options):
     if needs_human or options.session is not None:
         demonstration = load_operator_demonstration(scenario, options.session)
     time_limit_s = getattr(options, 'time_limit_s', None)
-    repair = None
+    repair, said = None, {}
     if condition.modes.value == 'fixed' and getattr(options, 'repair', True):
         repaired = plan_with_repair(scenario, demonstration, solver=options.solver,
                                     condition=condition, time_limit_s=time_limit_s)
         result, repair = repaired.plan, repaired.to_dict()
+        # what is wrong with the demonstration and what was tried, also when z_H as
+        # demonstrated gave the plan (repair null)
+        said = {'problems': list(repaired.problems), 'repair_summary': repaired.summary()}
     else:
         result = plan_push(scenario, demonstration, condition, solver=options.solver,
                            time_limit_s=time_limit_s)
     if options.plot is not None:
         from shared_autonomy_planner.plots.push import plot_plan
         plot_plan(scenario, result, demonstration, options.plot)
-    return {**plan_to_dict(scenario, result, condition), 'repair': repair}
+    return {**plan_to_dict(scenario, result, condition), 'repair': repair, **said}
 

@@ -292,6 +292,21 @@ def _ladder(scenario, demonstration, base, runs, knots, repair, settings):
             pattern_of(replanned, knots)
 
 
+def cleaned_pattern(base, repair_settings=None):
+    """The pre-solve clean-up of z_H ``base``: same-face gaps of at most ``short_knots``
+    closed and contacts shorter than that dropped (``_cleaned``). Returns ``(pattern with
+    the demonstrated stick/slide kept, pattern for free slip, what changed)``, or None
+    when the clean-up changes nothing or leaves no contact."""
+    repair_settings = repair_settings or RepairSettings()
+    runs = contacts_of(base)
+    cleaned, notes = _cleaned(runs, repair_settings.short_knots)
+    if not notes or not cleaned:
+        return None
+    knots = len(base)
+    return (pattern_of(cleaned, knots, modes=base), pattern_of(cleaned, knots),
+            '; '.join(notes) + f' -> {describe(cleaned)}')
+
+
 def _cleaned(runs, short):
     """Same-face gaps of at most ``short`` knots closed; contacts shorter than ``short``
     dropped. Returns (contacts, notes)."""
