@@ -102,6 +102,13 @@ def main(argv=None):
                       f'{"checked" if plan.success else "failed ":8s} '
                       f'{plan.stats.iterations:5d}', file=sys.stderr, flush=True)
             demos.append(entry)
+            write(args, started, levels, families, demos)   # a stopped run keeps its rows
+    write(args, started, levels, families, demos)
+    return 0
+
+
+def write(args, started, levels, families, demos):
+    """Print the per-step table of ``demos`` and write the JSON."""
     labels = list(dict.fromkeys(step['step'] for demo in demos for step in demo['steps']))
     table = []
     for label in labels:
@@ -124,7 +131,6 @@ def main(argv=None):
         'families': list(families), 'steps': table, 'demonstrations': demos},
         indent=2) + '\n')
     print(f'wrote {args.out}')
-    return 0
 
 
 if __name__ == '__main__':

@@ -128,3 +128,25 @@ def test_shipped_keyboard_sessions_replay_to_what_their_notes_say(name):
     assert [int(face) for _, _, face in phases] == [
         phase['face'] for phase in recorded['contact_phases']]
     assert note['mistakes'], 'an imperfect session names its mistakes'
+
+
+def test_the_ladder_tries_shrunk_contacts_before_stick_slide_free():
+    from shared_autonomy_planner.problems.pushing.repair import _ladder
+    from shared_autonomy_planner.problems.pushing.settings import PushSettings
+
+    scenario = fig4()
+    demonstration = load_operator_demonstration(scenario, SESSIONS / 'human_fig4_a')
+    free, stick = (-1, ContactMode.NONE), (1, ContactMode.STICK)
+    base = (free,) * 5 + (stick,) * 20 + (free,) * 35
+    runs = contacts_of(base)
+
+    def steps(repair):
+        return [(step, changed.split(':')[0]) for step, changed, _ in _ladder(
+            scenario, demonstration, base, runs, 60, repair, PushSettings())]
+
+    shrunk = ('contacts shifted', 'contacts 2 knots shorter at each end')
+    assert steps(RepairSettings())[:2] == [shrunk, ('stick/slide free',
+                                                    'stick/slide left free in face +y knots 5-25')]
+    assert steps(RepairSettings(shrink_first=False))[:2] == [
+        ('stick/slide free', 'stick/slide left free in face +y knots 5-25'), shrunk]
+    assert sorted(steps(RepairSettings())) == sorted(steps(RepairSettings(shrink_first=False)))

@@ -6,10 +6,12 @@ meant to stick, a contact a little early or late, a push that stops short. When 
 with z_H as demonstrated is infeasible or fails the check, ``plan_with_repair`` tries, in
 this order, and keeps the first plan that converges and passes the check:
 
-1. ``stick/slide free``: every contact keeps its face and its knots; stick or slide
-   within it is left to the solver.
-2. ``contacts shifted``: every contact starts and ends a few knots later and earlier
-   (shrunk), then starts earlier, then later (moved), each with stick/slide free.
+1. ``contacts shifted`` (shrunk): every contact starts a few knots later and ends a few
+   knots earlier, stick/slide free (``RepairSettings.shrink_first``; false puts it back
+   after step 2 with the other shifts).
+2. ``stick/slide free``: every contact keeps its face and its knots; stick or slide
+   within it is left to the solver. Then ``contacts shifted`` (moved): every contact
+   starts earlier, then later, each with stick/slide free.
 3. ``short contacts merged or dropped``: a contact shorter than ``short_knots`` joins the
    next contact on the same face when the gap is short, and is dropped otherwise; gaps of
    at most ``short_knots`` between two contacts on one face (a slip) are closed.
@@ -56,6 +58,7 @@ class RepairSettings:
     shift_knots: int = 2        # contacts start/end this many knots earlier or later
     short_knots: int = 3        # contacts (and same-face gaps) this short are cleaned
     travel_margin: float = 1.3  # free moves get this times the knots the path needs
+    shrink_first: bool = True   # contacts shrunk at both ends tried before stick/slide free
 
 
 @dataclass(frozen=True)
@@ -262,17 +265,24 @@ def _ladder(scenario, demonstration, base, runs, knots, repair, settings):
     """(step, what it changes, pattern) in the ladder's order; patterns built lazily."""
     if not runs:
         return
-    free = pattern_of(runs, knots)
-    yield STEPS[0], f'stick/slide left free in {describe(runs)}', free
     shift = repair.shift_knots
-    for label, moved in (
-            (f'{shift} knots shorter at each end', [(s + shift, e - shift, f)
-                                                    for s, e, f in runs]),
-            (f'{shift} knots earlier', [(s - shift, e - shift, f) for s, e, f in runs]),
-            (f'{shift} knots later', [(s + shift, e + shift, f) for s, e, f in runs])):
+    shifts = [
+        (f'{shift} knots shorter at each end', [(s + shift, e - shift, f)
+                                                for s, e, f in runs]),
+        (f'{shift} knots earlier', [(s - shift, e - shift, f) for s, e, f in runs]),
+        (f'{shift} knots later', [(s + shift, e + shift, f) for s, e, f in runs])]
+    shifted = []
+    for label, moved in shifts:
         moved = [(s, e, f) for s, e, f in moved if e - s >= 1]
         if moved:
-            yield STEPS[1], f'contacts {label}: {describe(moved)}', pattern_of(moved, knots)
+            shifted.append((STEPS[1], f'contacts {label}: {describe(moved)}',
+                            pattern_of(moved, knots)))
+    if repair.shrink_first and shifted and shifts[0][0] in shifted[0][1]:
+        # the shrunk contacts first: on the demonstrations measured (docs/repair.md) the
+        # step that most often gave the plan where stick/slide free failed, at its cost
+        yield shifted.pop(0)
+    yield STEPS[0], f'stick/slide left free in {describe(runs)}', pattern_of(runs, knots)
+    yield from shifted
     cleaned, notes = _cleaned(runs, repair.short_knots)
     if notes:
         yield STEPS[2], '; '.join(notes) + f' -> {describe(cleaned)}', \
