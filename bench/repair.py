@@ -11,7 +11,8 @@ iterations of every attempt together (what the repair costs), and the step that 
 the plan.
 
 Prints a table and writes bench/results/repair.json. ``--only NAME ...`` limits the
-sessions, ``--time-limit S`` stops starting new ones after S seconds.
+sessions, ``--time-limit S`` stops starting new ones after S seconds, ``--out FILE``
+writes elsewhere (a run on a few sessions beside the full one).
 """
 
 import argparse
@@ -76,6 +77,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--only', nargs='*', default=None)
     parser.add_argument('--time-limit', type=float, default=None)
+    parser.add_argument('--out', type=Path, default=RESULTS,
+                        help='JSON to write (default bench/results/repair.json)')
     arguments = parser.parse_args()
     started = time.monotonic()
     rows = []
@@ -113,13 +116,14 @@ def main():
     print(f'{"C4 with repair (all attempts)":34s} {sum(repaired):3d}/{len(rows):<4d} '
           f'{summary["c4_repair_median_iterations_total"]!s:>18s}')
     print(f'steps that gave the plan: {summary["steps"]}')
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({
+    out = arguments.out.resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
         'benchmark': 'C4 repair ladder on imperfect demonstrations',
         'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
         'machine': machine_description(), 'summary': summary, 'sessions': rows},
         indent=2) + '\n')
-    print(f'written to {RESULTS.relative_to(REPO_ROOT)}')
+    print(f'written to {out}')
     return 0
 
 
