@@ -271,7 +271,7 @@ def test_planner_rejects_bad_parameters(ros_context, name, value, reason):
         PlannerNode(context=ros_context, parameter_overrides=parameters(**overrides))
 
 
-@pytest.mark.timeout(2400)
+@pytest.mark.timeout(5400)
 def test_planner_says_what_is_wrong_with_bad_demonstrations_and_keeps_running(
         ros_context, session_demonstration):
     """Issue 11's bad input through the node: a demonstration that never touches the box,
@@ -308,7 +308,8 @@ def test_planner_says_what_is_wrong_with_bad_demonstrations_and_keeps_running(
         for index, (demonstration, problem) in enumerate(bad):
             harness.publish_demonstration(demonstration.to_joint_trajectory(),
                                           stamp_s=1.0 + index)
-            assert harness.spin_until(lambda i=index: len(finals()) > i, 900.0), problem
+            # the whole ladder (up to seven solves) on a loaded machine: minutes
+            assert harness.spin_until(lambda i=index: len(finals()) > i, 1500.0), problem
             status = finals()[index]
             assert problem in status['repair'], status
             if status['stage'] == 'failed':

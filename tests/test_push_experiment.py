@@ -67,9 +67,10 @@ def skill_manifest(**overrides):
 
     from shared_autonomy_planner.experiments.push import new_manifest
 
-    args = Namespace(seed=5, trials=2, conditions=None, c5_trials=None, c5_knots=None,
-                     settings=None, time_limit=None, operator_levels='0,3',
-                     families='fig4,wall', **overrides)
+    values = {'seed': 5, 'trials': 2, 'conditions': None, 'c5_trials': None,
+              'c5_knots': None, 'settings': None, 'time_limit': None,
+              'operator_levels': '0,3', 'families': 'fig4,wall', **overrides}
+    args = Namespace(**values)
     return new_manifest(args)
 
 
