@@ -6,10 +6,12 @@ meant to stick, a contact a little early or late, a push that stops short. When 
 with z_H as demonstrated is infeasible or fails the check, ``plan_with_repair`` tries, in
 this order, and keeps the first plan that converges and passes the check:
 
-1. ``stick/slide free``: every contact keeps its face and its knots; stick or slide
-   within it is left to the solver.
-2. ``contacts shifted``: every contact starts and ends a few knots later and earlier
-   (shrunk), then starts earlier, then later (moved), each with stick/slide free.
+1. ``contacts shifted`` (shrunk): every contact starts a few knots later and ends a few
+   knots earlier, stick/slide free (``RepairSettings.shrink_first``; false puts it back
+   after step 2 with the other shifts).
+2. ``stick/slide free``: every contact keeps its face and its knots; stick or slide
+   within it is left to the solver. Then ``contacts shifted`` (moved): every contact
+   starts earlier, then later, each with stick/slide free.
 3. ``short contacts merged or dropped``: a contact shorter than ``short_knots`` joins the
    next contact on the same face when the gap is short, and is dropped otherwise; gaps of
    at most ``short_knots`` between two contacts on one face (a slip) are closed.
@@ -29,6 +31,7 @@ built once is reused.
 
 from dataclasses import dataclass, field
 import math
+import time
 
 import numpy as np
 
@@ -55,6 +58,7 @@ class RepairSettings:
     shift_knots: int = 2        # contacts start/end this many knots earlier or later
     short_knots: int = 3        # contacts (and same-face gaps) this short are cleaned
     travel_margin: float = 1.3  # free moves get this times the knots the path needs
+    shrink_first: bool = True   # contacts shrunk at both ends tried before stick/slide free
 
 
 @dataclass(frozen=True)
@@ -193,8 +197,9 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
     ``result.plan`` is the plan kept, or the last one tried when none passed.
 
     ``planner``: a ``PushPlanner`` to solve with (its built problems are reused; by
-    default one of ``settings``); ``time_limit_s`` goes to each attempt as
-    ``PushPlanner.plan`` takes it."""
+    default one of ``settings``); ``time_limit_s`` covers the whole ladder: each attempt
+    gets what is left of it (as ``PushPlanner.plan`` takes a limit), and no attempt starts
+    once it is used up."""
     if demonstration is None:
         raise InputError('repairing z_H needs a demonstration (operator session or '
                          'demonstration file)')
@@ -210,12 +215,17 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
     base = _mode_pattern(_reference(demonstration, scenario), scenario, params)
     problems = demonstration_problems(scenario, demonstration, base)
     attempts, last = [], None
+    deadline = None if not time_limit_s else time.monotonic() + float(time_limit_s)
+
+    def out_of_time():
+        return deadline is not None and time.monotonic() >= deadline and bool(attempts)
 
     def attempt(step, changed, pattern=None, condition_=condition):
         nonlocal last
+        left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
         plan = planner.plan(scenario, demonstration, condition_, solver=solver,
                             pattern=pattern, free_slip=pattern is not None,
-                            time_limit_s=time_limit_s)
+                            time_limit_s=left)
         last = plan
         attempts.append(RepairAttempt(step, changed, plan.success, plan.failure_reason,
                                       max(plan.stats.iterations, 0),
@@ -237,9 +247,15 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
                                           repair_settings, settings):
         if pattern is None or pattern in tried:
             continue
+        if out_of_time():
+            return RepairResult(last, tuple(attempts), problems + (
+                f'the time limit ({time_limit_s:g} s) ended the ladder before {step}',))
         tried.add(pattern)
         if attempt(step, changed, pattern):
             return RepairResult(last, tuple(attempts), problems)
+    if out_of_time():
+        return RepairResult(last, tuple(attempts), problems + (
+            f'the time limit ({time_limit_s:g} s) ended the ladder before {STEPS[-1]}',))
     attempt(STEPS[-1], 'contact modes left free (human seed, no fixed z_H)', None,
             condition_from_name('C2'))
     return RepairResult(last, tuple(attempts), problems)
@@ -249,17 +265,24 @@ def _ladder(scenario, demonstration, base, runs, knots, repair, settings):
     """(step, what it changes, pattern) in the ladder's order; patterns built lazily."""
     if not runs:
         return
-    free = pattern_of(runs, knots)
-    yield STEPS[0], f'stick/slide left free in {describe(runs)}', free
     shift = repair.shift_knots
-    for label, moved in (
-            (f'{shift} knots shorter at each end', [(s + shift, e - shift, f)
-                                                    for s, e, f in runs]),
-            (f'{shift} knots earlier', [(s - shift, e - shift, f) for s, e, f in runs]),
-            (f'{shift} knots later', [(s + shift, e + shift, f) for s, e, f in runs])):
+    shifts = [
+        (f'{shift} knots shorter at each end', [(s + shift, e - shift, f)
+                                                for s, e, f in runs]),
+        (f'{shift} knots earlier', [(s - shift, e - shift, f) for s, e, f in runs]),
+        (f'{shift} knots later', [(s + shift, e + shift, f) for s, e, f in runs])]
+    shifted = []
+    for label, moved in shifts:
         moved = [(s, e, f) for s, e, f in moved if e - s >= 1]
         if moved:
-            yield STEPS[1], f'contacts {label}: {describe(moved)}', pattern_of(moved, knots)
+            shifted.append((STEPS[1], f'contacts {label}: {describe(moved)}',
+                            pattern_of(moved, knots)))
+    if repair.shrink_first and shifted and shifts[0][0] in shifted[0][1]:
+        # the shrunk contacts first: on the demonstrations measured (docs/repair.md) the
+        # step that most often gave the plan where stick/slide free failed, at its cost
+        yield shifted.pop(0)
+    yield STEPS[0], f'stick/slide left free in {describe(runs)}', pattern_of(runs, knots)
+    yield from shifted
     cleaned, notes = _cleaned(runs, repair.short_knots)
     if notes:
         yield STEPS[2], '; '.join(notes) + f' -> {describe(cleaned)}', \
@@ -277,6 +300,21 @@ def _ladder(scenario, demonstration, base, runs, knots, repair, settings):
     if notes:
         yield STEPS[4], '; '.join(notes) + f' -> {describe(replanned)}', \
             pattern_of(replanned, knots)
+
+
+def cleaned_pattern(base, repair_settings=None):
+    """The pre-solve clean-up of z_H ``base``: same-face gaps of at most ``short_knots``
+    closed and contacts shorter than that dropped (``_cleaned``). Returns ``(pattern with
+    the demonstrated stick/slide kept, pattern for free slip, what changed)``, or None
+    when the clean-up changes nothing or leaves no contact."""
+    repair_settings = repair_settings or RepairSettings()
+    runs = contacts_of(base)
+    cleaned, notes = _cleaned(runs, repair_settings.short_knots)
+    if not notes or not cleaned:
+        return None
+    knots = len(base)
+    return (pattern_of(cleaned, knots, modes=base), pattern_of(cleaned, knots),
+            '; '.join(notes) + f' -> {describe(cleaned)}')
 
 
 def _cleaned(runs, short):
