@@ -3,7 +3,7 @@
 nextage_sim (model physics, with a world file) and the planner run as their installed
 executables; the test publishes a demonstration on /heuristic/demonstration and watches
 the graph (GraphWatcher). The scene is a short straight push of the -x face, the
-demonstration the model's own push (tests/test_push_mpc.py's reference), so that a run
+demonstration the model's own push (tests/straight_push.py), so that a run
 takes seconds.
 """
 
@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 from ros_helpers import REPO_ROOT
+from straight_push import STRAIGHT, straight_reference
 import yaml
 
 from shared_autonomy_planner.problems.pushing.closed_loop import (
@@ -21,55 +22,16 @@ from shared_autonomy_planner.problems.pushing.closed_loop import (
     run_open_loop,
     WorldSpec,
 )
-from shared_autonomy_planner.problems.pushing.physics import push_step, PushParams
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
+from shared_autonomy_planner.trajectories import ContactMode, PushTrajectory
 
-STRAIGHT = {
-    'task': 'pushing', 'name': 'straight',
-    'box': {'size': [0.09, 0.09], 'height': 0.065, 'start': [0.40, 0.0, 0.0]},
-    'pusher': {'radius': 0.008, 'start': [0.34, 0.0], 'max_speed': 0.1},
-    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
-    'goal': {'pose': [0.47, 0.0, 0.0], 'tolerance': {'position': 0.01, 'yaw': 0.1}},
-    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
-    'obstacles': [{'center': [0.45, 0.12], 'radius': 0.02}],
-    'horizon': {'intervals': 16, 'duration': 3.2},
-}
 HALF_FRICTION_OFF = {'friction': {'pusher_box': 0.15}, 'box': {'start': [0.40, 0.01, 0.0]}}
 RUN_TIMEOUT_S = 240.0
 # 2 Hz: a period that the loop's solves keep on this shared 2-core machine under the load
 # of parallel sessions (at 5 Hz, load average 15, solves of 0.23 s stopped a push as late;
 # docs/closed-loop.md)
 MPC_SLOW = (('mpc_rate', 2.0),)
-
-
-def straight_reference(scenario):
-    """The model's own straight push (push_step), two free intervals then 7 cm on face 2."""
-    params = PushParams.from_scenario(scenario)
-    intervals, dt = scenario.horizon.intervals, scenario.horizon.dt
-    box = np.array(scenario.box.start)
-    pusher = np.array(scenario.pusher.start)
-    contact_x = box[0] - params.half_size[0] - params.pusher_radius - 0.0009
-    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
-    for k in range(intervals):
-        if k < 2:
-            velocity = np.array([(contact_x - scenario.pusher.start[0]) / (2 * dt), 0.0])
-            face, mode = NO_FACE, ContactMode.NONE
-        else:
-            velocity = np.array([0.07 / ((intervals - 2) * dt), 0.0])
-            face, mode = 2, ContactMode.STICK
-        for _ in range(20):
-            step = push_step(box, pusher, velocity, dt / 20, params)
-            box, pusher = step.box_pose, step.pusher_xy
-        boxes.append(box)
-        pushers.append(pusher)
-        velocities.append(velocity)
-        faces.append(face)
-        modes.append(mode)
-    return PushTrajectory.from_intervals(dt * np.arange(intervals + 1), np.array(pushers),
-                                         np.array(boxes), np.array(velocities),
-                                         np.array(faces), np.array(modes, dtype=int))
 
 
 class MpcGraph:

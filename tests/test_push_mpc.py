@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from straight_push import STRAIGHT, straight_reference
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.closed_loop import (
@@ -16,24 +17,10 @@ from shared_autonomy_planner.problems.pushing.mpc import MpcSettings, PushMpc
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
-    push_step,
     PushParams,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import PushTracker, TrackingSettings
-from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
-
-# a straight push of the -x face: approach over two intervals, then push 7 cm
-STRAIGHT = {
-    'task': 'pushing', 'name': 'straight',
-    'box': {'size': [0.09, 0.09], 'start': [0.40, 0.0, 0.0]},
-    'pusher': {'radius': 0.008, 'start': [0.34, 0.0], 'max_speed': 0.1},
-    'friction': {'pusher_box': 0.3, 'box_table': 0.35},
-    'goal': {'pose': [0.47, 0.0, 0.0], 'tolerance': {'position': 0.01, 'yaw': 0.1}},
-    'workspace': {'lower': [0.31, -0.21], 'upper': [0.59, 0.17]},
-    'obstacles': [{'center': [0.45, 0.12], 'radius': 0.02}],
-    'horizon': {'intervals': 16, 'duration': 3.2},
-}
 
 
 @pytest.fixture(scope='module')
@@ -43,31 +30,7 @@ def scenario():
 
 @pytest.fixture(scope='module')
 def reference(scenario):
-    """The model's own straight push, integrated with push_step (a consistent plan)."""
-    params = PushParams.from_scenario(scenario)
-    intervals, dt = scenario.horizon.intervals, scenario.horizon.dt
-    box = np.array(scenario.box.start)
-    pusher = np.array(scenario.pusher.start)
-    contact_x = box[0] - params.half_size[0] - params.pusher_radius - 0.0009
-    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
-    for k in range(intervals):
-        if k < 2:
-            velocity = np.array([(contact_x - scenario.pusher.start[0]) / (2 * dt), 0.0])
-            face, mode = NO_FACE, ContactMode.NONE
-        else:
-            velocity = np.array([0.07 / ((intervals - 2) * dt), 0.0])
-            face, mode = 2, ContactMode.STICK
-        for _ in range(20):
-            step = push_step(box, pusher, velocity, dt / 20, params)
-            box, pusher = step.box_pose, step.pusher_xy
-        boxes.append(box)
-        pushers.append(pusher)
-        velocities.append(velocity)
-        faces.append(face)
-        modes.append(mode)
-    return PushTrajectory.from_intervals(dt * np.arange(intervals + 1), np.array(pushers),
-                                         np.array(boxes), np.array(velocities),
-                                         np.array(faces), np.array(modes, dtype=int))
+    return straight_reference(scenario)
 
 
 def test_face_as_input_functions_equal_the_fixed_face_ones():
