@@ -48,7 +48,7 @@ def write(tmp_path, document, name='scenario.yaml'):
 def test_unbounded_or_misfit_pushing_scenarios_are_refused_in_one_line(tmp_path, changes,
                                                                        reason):
     path = write(tmp_path, fig4(**changes))
-    with pytest.raises(ScenarioError, match='') as error:
+    with pytest.raises(ScenarioError) as error:
         load_push_scenario(path)
     assert reason in str(error.value) and '\n' not in str(error.value)
 
