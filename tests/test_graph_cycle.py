@@ -132,6 +132,11 @@ def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa
             assert graph.spin_until(future.done, 30) and future.result().success
             assert graph.spin_until(lambda: math.dist(
                 watcher.box_poses[-1][1:3], graph.scenario.box.start[:2]) < 1e-3, 30)
+            # The model resets to the box it has measured when the call comes: wait until
+            # its own /box/pose subscription has the reset box too (the watcher's may be
+            # served first by the executor).
+            assert graph.spin_until(lambda: heuristic._measured_box is not None and math.dist(
+                heuristic._measured_box[:2], graph.scenario.box.start[:2]) < 1e-3, 30)
             future = reset_model.call_async(Trigger.Request())
             assert graph.spin_until(future.done, 30) and future.result().success
             measured = watcher.box_poses[-1][1:]
