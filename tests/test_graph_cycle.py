@@ -110,7 +110,8 @@ def test_three_cycles_in_one_graph_without_a_restart(udp_transport_only,  # noqa
     reset_sim = probe.create_client(Trigger, '/nextage_sim/reset')
     stamps, executed = [], []
     try:
-        assert graph.spin_until(watcher.graph_connected), 'the graph did not connect'
+        # the planner says ready only after its start-up build (seconds to minutes here)
+        assert graph.spin_until(watcher.graph_connected, 600), 'the graph did not connect'
         assert graph.spin_until(reset_model.service_is_ready, 30)
         assert graph.spin_until(reset_sim.service_is_ready, 30), 'no /nextage_sim/reset'
         for cycle in range(3):

@@ -140,7 +140,8 @@ def test_graph_in_one_process_replays_the_session_and_pushes_the_box(udp_transpo
     graph = Graph(ros_context, tmp_path, condition='C3')
     watcher = graph.watcher
     try:
-        assert graph.spin_until(watcher.graph_connected), 'the graph did not connect'
+        # the planner says ready only after its start-up build (seconds to minutes here)
+        assert graph.spin_until(watcher.graph_connected, 600), 'the graph did not connect'
         replay = graph.replay()
         assert graph.spin_until(lambda: replay.done.done(), 60), 'the replay did not finish'
         assert replay.sent > 100
