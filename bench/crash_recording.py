@@ -88,7 +88,7 @@ def main(argv=None):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from shared_autonomy_planner.nodes.domain import claim_free_domain_id
+    from shared_autonomy_planner.harness.domain import claim_free_domain_id
 
     os.environ.setdefault('ROS_DOMAIN_ID', str(claim_free_domain_id()))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

@@ -135,3 +135,42 @@ def test_repository_config_and_sessions_are_links_into_the_packages():
 def test_data_files_come_from_inside_the_package(package):
     text = (SRC_DIR / package / 'setup.py').read_text()
     assert '../' not in text, f'{package}/setup.py installs a file from outside the package'
+
+
+OUR_PACKAGES = PACKAGES
+
+
+def _project_imports(path: Path) -> set:
+    """Every module of our packages that ``path`` imports, at any depth of the file."""
+    modules = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+        else:
+            continue
+        modules.update(name for name in names if name.split('.')[0] in OUR_PACKAGES)
+    return modules
+
+
+@pytest.mark.parametrize('script', sorted(
+    str(path.relative_to(REPO_ROOT))
+    for folder in ('bench', 'scripts') for path in (REPO_ROOT / folder).glob('*.py')))
+def test_bench_and_script_imports_of_our_packages_resolve(script):
+    """A module moved inside a package must not leave a script that fails at run time.
+
+    The scripts import some modules inside their functions (after parsing arguments),
+    so a broken import shows only when the script runs: resolve each one here.
+    """
+    import importlib.util
+
+    missing = []
+    for module in sorted(_project_imports(REPO_ROOT / script)):
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except ModuleNotFoundError:
+            found = False
+        if not found:
+            missing.append(module)
+    assert not missing, f'{script} imports modules that do not exist: {missing}'
