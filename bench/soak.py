@@ -13,9 +13,7 @@ bench/results/soak.json.
 """
 
 import argparse
-import importlib.util
 import json
-import os
 from pathlib import Path
 import sys
 import tempfile
@@ -27,13 +25,7 @@ import numpy as np
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'soak.json'
-
-
-def load_demo_module():
-    spec = importlib.util.spec_from_file_location('demo', REPO_ROOT / 'scripts' / 'demo.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+DEFAULT_SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
 
 
 def resident_kb(pid):
@@ -100,24 +92,28 @@ def main(argv=None):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from shared_autonomy_planner.harness.graph_run import (
+        graph_commands,
+        graph_environment,
+        ProcessGroup,
+        replay_command,
+        spin_until_shutdown,
+    )
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 
-    demo = load_demo_module()
-    scenario = load_push_scenario(demo.DEFAULT_SCENARIO)
+    scenario = load_push_scenario(DEFAULT_SCENARIO)
     session = Path(scenario.operator.session).resolve()
-    env = demo.graph_environment()
-    os.environ.update({key: env[key] for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                 'RMW_IMPLEMENTATION')})
+    env = graph_environment()
     work = Path(tempfile.mkdtemp(prefix='sa_soak_'))
-    group = demo.ProcessGroup(work)
+    group = ProcessGroup(work)
     context = rclpy.context.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     joystick = IdleJoystick(context, arguments.joy_rate)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(joystick.node)
-    spinner = threading.Thread(target=demo._spin, args=(executor, context), daemon=True)
+    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context), daemon=True)
     spinner.start()
-    commands = demo.graph_commands(arguments.condition, str(scenario.source.resolve()), '',
+    commands = graph_commands(arguments.condition, str(scenario.source.resolve()), '',
                                    str(work / 'demonstrations'))
     pids = {name: group.start(name, command, env).pid for name, command in commands.items()}
     samples = {name: [] for name in pids}
@@ -138,7 +134,7 @@ def main(argv=None):
                     and elapsed >= next_replay):
                 joystick.paused.set()
                 replay = group.start(f'joy_replay_{replays}',
-                                     demo.replay_command(str(session)), env)
+                                     replay_command(str(session)), env)
                 next_replay = elapsed + arguments.replay_every
             dead = group.failed_early()
             if dead:
