@@ -5,7 +5,9 @@ joy_record as a separate process, publishes ``--seconds`` of /joy at that rate f
 process, SIGKILLs the recorder ``--kill-after`` s after the last message (0: at once, the
 worst case) and reads the bag back as joy_replay does (bag_io.read_joy_session, which
 recovers a bag whose writer died). Reports published, recovered, lost and the lost
-messages as seconds of input. Prints a table, writes bench/results/crash_recording.json.
+messages as seconds of input, split into those after the last recovered message (what
+the kill cost) and those dropped before it (the recorder never received them).
+Prints a table, writes bench/results/crash_recording.json.
 
     python bench/crash_recording.py [--seconds 3] [--kill-after 0] [--repeats 2]
 """
@@ -63,13 +65,19 @@ def run_once(context, executor, node, storage, rate_hz, seconds, kill_after, wor
     recorder.wait(timeout=30)
     node.destroy_publisher(publisher)
     try:
-        recovered = len(read_joy_session(bag).samples)
+        indices = [int(sample.axes[2]) for sample in read_joy_session(bag).samples]
         error = ''
     except BagError as failure:
-        recovered, error = 0, str(failure)
+        indices, error = [], str(failure)
+    recovered = len(indices)
+    # Message i carries i in axes[2]: what is missing after the last recovered one is what
+    # the kill cost; what is missing before it the recorder never received (it fell behind).
+    last = max(indices) + 1 if indices else 0
     return {'storage': storage, 'rate_hz': rate_hz, 'published': count,
             'recovered': recovered, 'lost': count - recovered,
-            'lost_s': round((count - recovered) / rate_hz, 3), 'error': error}
+            'lost_s': round((count - recovered) / rate_hz, 3),
+            'lost_at_end': count - last, 'lost_at_end_s': round((count - last) / rate_hz, 3),
+            'dropped_before_end': last - recovered, 'error': error}
 
 
 def main(argv=None):
@@ -112,10 +120,11 @@ def main(argv=None):
     node.destroy_node()
     context.try_shutdown()
     print(f'\n{"storage":<8} {"rate":>7} {"published":>9} {"recovered":>9} {"lost":>5} '
-          f'{"lost (s)":>8}')
+          f'{"lost (s)":>8} {"at end (s)":>10} {"dropped before":>14}')
     for row in rows:
         print(f'{row["storage"]:<8} {row["rate_hz"]:>5.0f}Hz {row["published"]:>9} '
-              f'{row["recovered"]:>9} {row["lost"]:>5} {row["lost_s"]:>8.3f}')
+              f'{row["recovered"]:>9} {row["lost"]:>5} {row["lost_s"]:>8.3f} '
+              f'{row["lost_at_end_s"]:>10.3f} {row["dropped_before_end"]:>14}')
     result = {'date_utc': time.strftime('%Y-%m-%d %H:%M', time.gmtime()),
               'machine': machine_description(), 'seconds': arguments.seconds,
               'kill_after_s': arguments.kill_after, 'stop': arguments.stop, 'runs': rows}

@@ -3,13 +3,14 @@
 import pytest
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.experiments.push import study_settings as push_study_settings
 from shared_autonomy_planner.problems.navigation.settings import (
     load_navigation_settings,
     navigation_settings_from_mapping,
     NavigationSettings,
 )
 from shared_autonomy_planner.problems.pushing.settings import load_push_settings, PushSettings
-from shared_autonomy_planner.settings_io import settings_from_mapping
+from shared_autonomy_planner.settings_io import one_of, settings_from_mapping
 
 
 def test_overrides_replace_only_the_keys_given():
@@ -46,12 +47,27 @@ def test_bad_overrides_raise_one_line_errors(mapping, message):
 
 
 def test_choices_limit_strings():
-    choices = {('solver', 'default_solver'): ('ipopt', 'bonmin')}
+    # pushing's solver is one of ipopt and bonmin (declared with the field, settings_io.one_of)
     assert settings_from_mapping({'solver': {'default_solver': 'bonmin'}}, PushSettings(),
-                                 'test', choices).solver.default_solver == 'bonmin'
+                                 'test').solver.default_solver == 'bonmin'
     with pytest.raises(InputError, match='expected one of ipopt, bonmin, got .snopt.'):
-        settings_from_mapping({'solver': {'default_solver': 'snopt'}}, PushSettings(), 'test',
-                              choices)
+        settings_from_mapping({'solver': {'default_solver': 'snopt'}}, PushSettings(), 'test')
+    with pytest.raises(InputError, match='obstacle_form: expected one of squared, distance'):
+        settings_from_mapping({'problem': {'obstacle_form': 'box'}}, NavigationSettings(),
+                              'test')
+
+
+def test_a_study_manifest_is_held_to_the_same_choices():
+    # A study's manifest is read by the same rules as a settings file (it once skipped the
+    # choice check for pushing: the choices were a table only the file loader passed).
+    with pytest.raises(InputError, match='study.json settings: solver.bonmin_algorithm'):
+        push_study_settings({'settings': {'solver': {'bonmin_algorithm': 'B-XX'}}})
+    assert push_study_settings({'settings': {}}) == PushSettings()
+
+
+def test_one_of_refuses_a_default_outside_its_choices():
+    with pytest.raises(ValueError, match="'fast' is not one of"):
+        one_of('fast', ('ipopt', 'fatrop'))
 
 
 def test_both_tasks_read_their_files_by_the_same_rules(tmp_path):

@@ -6,21 +6,33 @@ mapping ``{section: {key: value}}``, every section and key optional. An unknown 
 key is an error, and so is a value of another kind than its default's: booleans stay
 booleans, integers are non-negative integers, numbers are finite and non-negative (every
 number of our settings is a weight, a tolerance, a length or a time), tuples of numbers
-are non-empty lists of finite numbers, strings may be limited to a set of choices.
+are non-empty lists of finite numbers, and a string declared with ``one_of`` takes only
+its choices.
 """
 
-from dataclasses import fields, replace
+from dataclasses import field, fields, replace
 import math
 from numbers import Real
 
 from shared_autonomy_planner.errors import InputError
 
 
-def settings_from_mapping(mapping, base, where, choices=None):
+def one_of(default: str, choices) -> str:
+    """A string setting (a dataclass field) that takes only ``choices``; ``default`` first.
+
+    The choices live in the field's metadata, so every reader of the settings
+    (``settings_from_mapping``) refuses the same strings.
+    """
+    choices = tuple(choices)
+    if default not in choices:
+        raise ValueError(f'default {default!r} is not one of {choices}')
+    return field(default=default, metadata={'choices': choices})
+
+
+def settings_from_mapping(mapping, base, where):
     """``base`` with the sections of ``mapping`` applied; ``InputError`` on anything else.
 
-    ``where`` starts every error message (a file name, or what the mapping is);
-    ``choices`` maps ``(section, key)`` to the strings that key accepts.
+    ``where`` starts every error message (a file name, or what the mapping is).
     """
     if not isinstance(mapping, dict):
         raise InputError(f'{where}: expected a mapping of sections, got {mapping!r}')
@@ -35,12 +47,12 @@ def settings_from_mapping(mapping, base, where, choices=None):
         if not isinstance(values, dict):
             raise InputError(f'{where}: {section} must be a mapping of keys to values')
         current = getattr(settings, section)
-        keys = {f.name for f in fields(current)}
+        keys = {f.name: f for f in fields(current)}
         changes = {}
         for key, value in values.items():
             if key not in keys:
                 raise InputError(f'{where}: unknown key {section}.{key}')
-            allowed = (choices or {}).get((section, key))
+            allowed = keys[key].metadata.get('choices')
             changes[key] = _value_like(f'{where}: {section}.{key}', getattr(current, key),
                                        value, allowed)
         settings = replace(settings, **{section: replace(current, **changes)})

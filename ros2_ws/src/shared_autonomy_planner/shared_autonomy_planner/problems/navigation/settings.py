@@ -9,7 +9,7 @@ from pathlib import Path
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
-from shared_autonomy_planner.settings_io import settings_from_mapping
+from shared_autonomy_planner.settings_io import one_of, settings_from_mapping
 
 COST_FORMS = ('squared', 'norm')           # sum ||u||^2 dt, or the paper's sum ||u|| dt
 OBSTACLE_FORMS = ('squared', 'distance')   # ||x-c||^2 >= r^2, or ||x-c|| >= r
@@ -21,8 +21,8 @@ SUCCESS_CRITERIA = ('verified', 'converged')   # converged AND verifier passed, 
 class ProblemSettings:
     """How the NLP is written."""
 
-    cost_form: str = 'squared'
-    obstacle_form: str = 'squared'
+    cost_form: str = one_of('squared', COST_FORMS)
+    obstacle_form: str = one_of('squared', OBSTACLE_FORMS)
     clearance_margin: float = 1e-4     # m added to every radius in the NLP (segments stay clear)
     state_weight: float = 100.0        # xi_x of the regulariser, 1/(m^2 s)
     control_weight: float = 0.01       # xi_u of the regulariser, s/m^2
@@ -33,10 +33,10 @@ class ProblemSettings:
 class SolverSettings:
     """Which solver and its options."""
 
-    default_solver: str = 'fatrop'
+    default_solver: str = one_of('fatrop', SOLVERS)
     ipopt_tol: float = 1e-8            # IPOPT's default
     ipopt_max_iter: int = 3000         # IPOPT's default
-    ipopt_mu_strategy: str = 'monotone'
+    ipopt_mu_strategy: str = one_of('monotone', ('monotone', 'adaptive'))
     fatrop_tol: float = 1e-6           # fatrop reports failure at an optimum with tighter ones
     fatrop_max_iter: int = 1000
     mu_init: float = 0.1               # initial barrier parameter from a straight-line seed
@@ -47,7 +47,7 @@ class SolverSettings:
     clear_seed: bool = True            # move the human seed's knots out of the circles first
     clear_seed_margin: float = 0.005   # m beyond a circle's edge a moved knot lands
     clear_seed_passes: int = 10        # at most this many sweeps over the circles
-    success_criterion: str = 'verified'
+    success_criterion: str = one_of('verified', SUCCESS_CRITERIA)
 
 
 @dataclass(frozen=True)
@@ -122,19 +122,11 @@ class NavigationSettings:
     time_limits: TimeLimitSettings = field(default_factory=TimeLimitSettings)
 
 
-_CHOICES = {
-    ('problem', 'cost_form'): COST_FORMS,
-    ('problem', 'obstacle_form'): OBSTACLE_FORMS,
-    ('solver', 'default_solver'): SOLVERS,
-    ('solver', 'success_criterion'): SUCCESS_CRITERIA,
-    ('solver', 'ipopt_mu_strategy'): ('monotone', 'adaptive'),
-}
-
 
 def navigation_settings_from_mapping(mapping, base=None,
                                      where='navigation settings') -> 'NavigationSettings':
     """``base`` (default ``NavigationSettings()``) with the sections of ``mapping`` applied."""
-    config = settings_from_mapping(mapping, base or NavigationSettings(), where, _CHOICES)
+    config = settings_from_mapping(mapping, base or NavigationSettings(), where)
     world = config.world
     if world.min_radius > world.max_radius or world.min_obstacles > world.max_obstacles:
         raise InputError(f'{where}: world minimums must not exceed the maximums')

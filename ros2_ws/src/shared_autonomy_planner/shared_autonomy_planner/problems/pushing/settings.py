@@ -10,7 +10,7 @@ from pathlib import Path
 from shared_autonomy_planner.conditions import Modes, Seed
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.scenario_io import load_yaml_mapping
-from shared_autonomy_planner.settings_io import settings_from_mapping
+from shared_autonomy_planner.settings_io import one_of, settings_from_mapping
 
 SOLVERS = ('ipopt', 'bonmin')
 
@@ -48,7 +48,7 @@ class HomotopySettings:
 
 @dataclass(frozen=True)
 class SolverSettings:
-    default_solver: str = 'ipopt'
+    default_solver: str = one_of('ipopt', SOLVERS)
     ipopt_tol: float = 1e-6
     # the running cost is ~1e-2 while unit barrier terms of the wall rows are not: scaling
     # the objective up keeps the barrier from dominating (IPOPT obj_scaling_factor)
@@ -60,11 +60,11 @@ class SolverSettings:
     warm_bound_push: float = 1e-4
     # free modes from a human seed: IPOPT keeps the seed (warm_start_init_point) instead
     # of estimating the constraint multipliers by least squares and setting every bound
-    # multiplier to 1; the bound multipliers start at this floor (with the seed's slip
-    # split, fig4 C2 107 / 93 iterations -> 78 / 66; README, pushing benchmark)
+    # multiplier to 1; the bound multipliers start at this floor (decision 0003)
     free_warm_start_point: bool = True
     warm_mult_bound_push: float = 1e-2
-    bonmin_algorithm: str = 'B-BB'     # NLP-based branch and bound
+    # NLP-based branch and bound; bonmin's B-* algorithms
+    bonmin_algorithm: str = one_of('B-BB', ('B-BB', 'B-OA', 'B-QG', 'B-Hyb', 'B-Ecp', 'B-iFP'))
     bonmin_node_max_iter: int = 500    # IPOPT iterations per branch-and-bound node
 
 
@@ -131,18 +131,12 @@ class PushSettings:
     time_limits: TimeLimitSettings = field(default_factory=TimeLimitSettings)
 
 
-# The strings a settings file may give (bonmin's algorithms: its B-* choices).
-_CHOICES = {
-    ('solver', 'default_solver'): SOLVERS,
-    ('solver', 'bonmin_algorithm'): ('B-BB', 'B-OA', 'B-QG', 'B-Hyb', 'B-Ecp', 'B-iFP'),
-}
 _STUDY_RANGES = ('box_start_x', 'box_start_y', 'goal_x', 'goal_y', 'gap_width')
 
 
 def load_push_settings(path):
     """Settings from a YAML file shaped like config/pushing.yaml; unknown keys are errors."""
-    settings = settings_from_mapping(load_yaml_mapping(Path(path)), PushSettings(), str(path),
-                                     _CHOICES)
+    settings = settings_from_mapping(load_yaml_mapping(Path(path)), PushSettings(), str(path))
     for name in _STUDY_RANGES:
         low_high = getattr(settings.study, name)
         if len(low_high) != 2 or low_high[0] > low_high[1]:
