@@ -4,7 +4,10 @@ Starts nextage_sim, heuristic_model and planner as the demo does (separate proce
 their config files), keeps /joy alive at ``--joy-rate`` Hz with an idle joystick (what
 joy_bridge does with a pad on the desk) and replays the scenario's recorded session
 every ``--replay-every`` s, so that demonstrations, solves and arm trajectories keep
-happening. Every ``--sample`` s it reads VmRSS of each node from /proc. It reports, per
+happening. Before each replay after the first it resets the world and the model
+(``/nextage_sim/reset``, then ``/heuristic_model/reset``), as an operator's cycle does:
+every replay is then the same push from the scenario's start.
+Every ``--sample`` s it reads VmRSS of each node from /proc. It reports, per
 node, RSS after the warm-up, at the end, the peak, and the least-squares growth rate over
 the samples after the warm-up (kB/min, MB/h). Prints a table, writes
 bench/results/soak.json.
@@ -64,6 +67,24 @@ class IdleJoystick:
         message.buttons = [0] * 12
         self._publisher.publish(message)
         self.published += 1
+
+
+def reset_cycle(node, timeout_s=30.0):
+    """Put the box back (/nextage_sim/reset), then the model's virtual scene onto it."""
+    from std_srvs.srv import Trigger
+
+    for service in ('/nextage_sim/reset', '/heuristic_model/reset'):
+        client = node.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise SystemExit(f'soak: {service} is not offered')
+        future = client.call_async(Trigger.Request())
+        deadline = time.monotonic() + timeout_s
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if not future.done() or not future.result().success:
+            raise SystemExit(f'soak: {service} failed')
+        node.destroy_client(client)
+        time.sleep(1.0)   # the reset box reaches the model on /box/pose (100 Hz)
 
 
 def growth(samples, warmup_s):
@@ -133,6 +154,8 @@ def main(argv=None):
             if (replay is None and arguments.replay_every > 0.0
                     and elapsed >= next_replay):
                 joystick.paused.set()
+                if replays:
+                    reset_cycle(joystick.node)
                 replay = group.start(f'joy_replay_{replays}',
                                      replay_command(str(session)), env)
                 next_replay = elapsed + arguments.replay_every

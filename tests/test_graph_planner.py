@@ -255,12 +255,58 @@ def test_planner_reports_an_unreachable_goal_and_publishes_no_trajectory(
         harness.close()
 
 
+def test_planner_refuses_a_demonstration_made_from_elsewhere_than_the_measured_box(
+        ros_context, session_demonstration):
+    """A box measured at the goal (pushed there, the model not reset) and a demonstration
+    from the scenario's start: the planner fails at once saying so, solves nothing, and
+    plans the same demonstration once the box is back where it began."""
+    from geometry_msgs.msg import PoseStamped
+
+    harness = PlannerHarness(ros_context)
+    box = harness.probe.create_publisher(PoseStamped, '/box/pose', 10)
+
+    def publish_box(x, y):
+        message = PoseStamped()
+        message.header.frame_id = 'table'
+        message.pose.position.x, message.pose.position.y = x, y
+        message.pose.orientation.w = 1.0
+        box.publish(message)
+
+    try:
+        assert harness.connected()
+        assert harness.spin_until(lambda: box.get_subscription_count() > 0)
+        harness.publish_urdf()
+        start = session_demonstration.box_pose[0]
+        for _ in range(5):
+            publish_box(start[0] + 0.12, start[1] - 0.14)
+            harness.spin_until(lambda: False, 0.1)
+        harness.publish_demonstration(session_demonstration.to_joint_trajectory(), 1.0)
+        assert harness.spin_until(lambda: harness.last_final_status() is not None, 120.0)
+        status = harness.last_final_status()
+        assert status['stage'] == 'failed' and status['iterations'] == '', status
+        assert 'reset the heuristic model' in status['failure_reason']
+        assert '0.184 m' in status['failure_reason']   # hypot(0.12, 0.14)
+        assert harness.arm == [] and harness.plans == []
+        for _ in range(5):
+            publish_box(start[0], start[1])
+            harness.spin_until(lambda: False, 0.1)
+        harness.publish_demonstration(session_demonstration.to_joint_trajectory(), 2.0)
+        assert harness.spin_until(
+            lambda: harness.last_final_status()['demonstration_stamp'] != status[
+                'demonstration_stamp'], 900.0)
+        assert harness.last_final_status()['stage'] == 'done'
+    finally:
+        harness.close()
+
+
 @pytest.mark.parametrize(('name', 'value', 'reason'), [
     ('condition', 'C9', 'unknown condition'),
     ('arm', 'middle', "no arm 'middle'"),
     ('table_xyz', [0.0, 0.0], 'table_xyz needs 3 values'),
     ('state_weight', -1.0, 'state_weight must not be negative'),
     ('approach_height_m', 0.0, 'approach_height_m must be a positive number'),
+    ('max_start_offset_m', 0.0, 'max_start_offset_m and max_start_yaw_rad must be positive'),
+    ('max_start_yaw_rad', float('nan'), 'max_start_offset_m and max_start_yaw_rad must be'),
 ])
 def test_planner_rejects_bad_parameters(ros_context, name, value, reason):
     from shared_autonomy_planner.errors import InputError

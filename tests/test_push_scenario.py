@@ -105,3 +105,16 @@ def test_box_circle_distances_is_box_circle_distance_on_arrays():
     expected = [[box_circle_distance(box, half, point) for point in points] for box in boxes]
     np.testing.assert_allclose(table, expected, rtol=0.0, atol=1e-15)
     assert (table < 0.0).any() and (table > 0.0).any()
+
+
+def test_a_demonstration_is_refused_when_the_box_is_measured_far_from_its_start():
+    from shared_autonomy_planner.problems.pushing.scenario import demonstration_start_mismatch
+
+    shown = (0.39, 0.07, 0.0)
+    assert demonstration_start_mismatch(shown, (0.40, 0.07, 0.1), 0.05, 0.5) == ''
+    # the yaw compares modulo a turn
+    assert demonstration_start_mismatch(shown, (0.39, 0.07, 6.2), 0.05, 0.5) == ''
+    far = demonstration_start_mismatch(shown, (0.51, -0.07, 0.0), 0.05, 0.5)
+    assert '0.184 m' in far and 'reset the heuristic model' in far
+    turned = demonstration_start_mismatch(shown, (0.39, 0.07, 1.0), 0.05, 0.5)
+    assert '1.00 rad away' in turned

@@ -45,7 +45,10 @@ from shared_autonomy_planner.problems.pushing.cli import load_operator_demonstra
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
-from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.problems.pushing.scenario import (
+    demonstration_start_mismatch,
+    load_push_scenario,
+)
 from shared_autonomy_planner.problems.pushing.settings import (
     load_push_settings,
     ProblemSettings,
@@ -95,6 +98,9 @@ PARAMETERS = {
                                              "plan's dt each)"),
     'mpc_solver': (MpcSettings.solver, 'fatrop (stage-wise) or ipopt'),
     'mpc_max_failed': (5, 'late or failed cycles in a row that stop the arm'),
+    'max_start_offset_m': (0.05, 'a demonstration whose box started farther than this from '
+                                 'the measured box (/box/pose) is refused (m)'),
+    'max_start_yaw_rad': (0.5, 'the same for the box yaw (rad)'),
 }
 EXECUTIONS = ('open_loop', 'mpc')
 STATUS_NAME = 'planner'
@@ -134,6 +140,10 @@ class PlannerNode(Node):
                 f'mpc_rate must be in (0, 200] Hz, got {rate}')
         require(parameters['mpc_max_failed'] >= 1, 'mpc_max_failed must be >= 1')
         self._mpc_rate = rate
+        self._max_start_offset = (float(parameters['max_start_offset_m']),
+                                  float(parameters['max_start_yaw_rad']))
+        require(all(math.isfinite(value) and value > 0.0 for value in self._max_start_offset),
+                'max_start_offset_m and max_start_yaw_rad must be positive')
         self._mpc_max_failed = int(parameters['mpc_max_failed'])
         mpc_settings = MpcSettings(intervals=int(parameters['mpc_intervals']),
                                    solver=str(parameters['mpc_solver']))
@@ -286,6 +296,11 @@ class PlannerNode(Node):
         try:
             demonstration = motion.starting_at_zero()
             scenario = self._scenario_now()
+            mismatch = demonstration_start_mismatch(
+                demonstration.box_pose[0], scenario.box.start, *self._max_start_offset)
+            if mismatch:
+                self._fail(mismatch, None)
+                return
             if self._repair:
                 repaired = plan_with_repair(scenario, demonstration,
                                             solver=self._solver or None,

@@ -365,3 +365,24 @@ def _check_geometry(scenario):
     for index, circle in enumerate(scenario.obstacles):
         if math.dist(circle.center, scenario.pusher.start) < circle.radius + radius:
             raise ScenarioError(f'pusher.start overlaps wall circle {index}')
+
+
+def demonstration_start_mismatch(demonstration_box_start, measured_box_start,
+                                 max_offset_m: float, max_yaw_rad: float) -> str:
+    """Why a demonstration cannot be planned from the measured box, or '' when it can.
+
+    A demonstration is made in the operator's virtual scene. When the box is measured far
+    from where that scene's box started (the box was pushed and the model not reset, or
+    it was moved by hand), the human's contacts and path belong to another scene: plan it
+    and the solver works on a push that cannot be what the operator meant.
+    """
+    shown = np.asarray(demonstration_box_start, dtype=float)
+    measured = np.asarray(measured_box_start, dtype=float)
+    offset = float(np.hypot(*(measured[:2] - shown[:2])))
+    turn = abs(math.remainder(float(measured[2] - shown[2]), math.tau))
+    if offset <= max_offset_m and turn <= max_yaw_rad:
+        return ''
+    return (f'the demonstration starts with the box at ({shown[0]:.3f}, {shown[1]:.3f}, '
+            f'{shown[2]:.2f} rad) but it is measured at ({measured[0]:.3f}, '
+            f'{measured[1]:.3f}, {measured[2]:.2f} rad), {offset:.3f} m and {turn:.2f} rad '
+            'away: reset the heuristic model (~/reset) and demonstrate from where the box is')
