@@ -142,7 +142,7 @@ class BagWriter:
         self._connections = {}
         self.message_counts = {}  # topic -> messages written
 
-    def add_topic(self, topic, msgtype, offered_qos_profiles=()):
+    def add_topic(self, topic, msgtype, offered_qos_profiles=()) -> None:
         """Register a topic of a type the Jazzy type store knows; BagError otherwise.
 
         ``offered_qos_profiles``: its publishers' entries (``qos_profile_entry``), stored
@@ -159,7 +159,7 @@ class BagWriter:
     def has_topic(self, topic):
         return topic in self._connections
 
-    def write(self, topic, timestamp_ns, data):
+    def write(self, topic, timestamp_ns, data) -> None:
         """Append one CDR-serialised message received at ``timestamp_ns``."""
         try:
             self._writer.write(self._connections[topic], timestamp_ns, data)
@@ -167,7 +167,7 @@ class BagWriter:
             raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
         self.message_counts[topic] += 1
 
-    def flush(self):
+    def flush(self) -> None:
         """Put every message written so far on the disk; BagError (one line) if it fails."""
         if self._writer is None:
             return
@@ -185,12 +185,12 @@ class BagWriter:
         except Exception as error:  # noqa: BLE001 - sqlite3 raises its own error types
             raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
 
-    def close(self):
+    def close(self) -> None:
         if self._writer is not None:
             writer, self._writer = self._writer, None
             writer.close()
 
-    def abandon(self):
+    def abandon(self) -> None:
         """Stop writing without finalising (after a write error): what was flushed stays."""
         if self._writer is not None:
             writer, self._writer = self._writer, None

@@ -29,7 +29,7 @@ class DeviceDisconnectedError(Exception):
     """The open device stopped delivering events (unplugged, or the FIFO writer closed)."""
 
 
-def check_joystick_path(path):
+def check_joystick_path(path) -> None:
     """Raise DeviceError when ``path`` exists and is not a joystick; absent paths pass.
 
     A character device is opened once to ask the driver (a device that cannot be opened
@@ -108,7 +108,7 @@ class JoystickDevice:
             raise DeviceDisconnectedError('end of file')
         return data
 
-    def close(self):
+    def close(self) -> None:
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None

@@ -59,7 +59,7 @@ class JoyState:
             return self._apply_button(event)
         return False
 
-    def neutral(self):
+    def neutral(self) -> None:
         """All axes centred and all buttons released (sizes kept)."""
         self.axes = [0.0] * len(self.axes)
         self.buttons = [0] * len(self.buttons)

@@ -58,6 +58,6 @@ class JsEventDecoder:
             events.append(JsEvent(time_ms, value, kind, number, bool(type_byte & JS_EVENT_INIT)))
         return events
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget a partial record (the device was reopened)."""
         self._pending = b''

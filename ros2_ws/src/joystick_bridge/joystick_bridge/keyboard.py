@@ -92,7 +92,7 @@ class KeyJoyState:
         self.trigger = False
         self._end_until = None
 
-    def press(self, key, now):
+    def press(self, key, now) -> bool:
         """Apply one key; return whether it is bound."""
         if key in AXIS_KEYS:
             axis, direction = AXIS_KEYS[key]
@@ -127,7 +127,7 @@ class KeyJoyState:
         return tuple(axes), tuple(buttons)
 
 
-def require_terminal(fd):
+def require_terminal(fd) -> None:
     if not os.isatty(fd):
         raise TerminalError('key_joy reads keys from a terminal, but its standard input is '
                             'not one (run it in its own terminal)')
@@ -148,7 +148,7 @@ def enter_cbreak(fd, signal_keys=True):
     return saved
 
 
-def restore_terminal(fd, saved):
+def restore_terminal(fd, saved) -> None:
     termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 

@@ -35,7 +35,7 @@ class PublishSchedule:
         self._pending_since = None
         self._last_publish = None
 
-    def note_change(self, now):
+    def note_change(self, now) -> None:
         if self._pending_since is None:
             self._pending_since = now
 
@@ -52,11 +52,11 @@ class PublishSchedule:
         deadline = self.next_deadline()
         return deadline is not None and now >= deadline
 
-    def mark_published(self, now):
+    def mark_published(self, now) -> None:
         self._pending_since = None
         self._last_publish = now
 
-    def reset(self):
+    def reset(self) -> None:
         """Nothing pending and no autorepeat until the next publication (device lost)."""
         self._pending_since = None
         self._last_publish = None

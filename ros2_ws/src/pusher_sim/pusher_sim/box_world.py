@@ -86,7 +86,7 @@ class BoxWorld:
             mode=contact.mode if contact else ContactMode.NONE, tool_velocity=velocity,
             tool_overlap_m=overlap)
 
-    def place(self, pose):
+    def place(self, pose) -> None:
         """Put the box at ``pose`` (x, y, yaw) at rest: a reset or a disturbance."""
         self.box_pose = np.array(pose, dtype=float)
 

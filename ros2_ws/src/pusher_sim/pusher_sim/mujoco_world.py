@@ -59,7 +59,7 @@ class MujocoSettings:
     gravity: float = 9.81                  # m/s^2
 
 
-def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()):
+def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()) -> str:
     """MJCF text of the table, the box of ``scenario`` and the tool."""
     length, width = (float(value) for value in scenario.box.size)
     height = float(scenario.box.height)
@@ -136,7 +136,7 @@ class MujocoBoxWorld(BoxWorld):
         self._settle()
         self._last_tool = None
 
-    def place(self, pose):
+    def place(self, pose) -> None:
         """Put the box at ``pose`` (x, y, yaw) at rest on the table: a reset or a kick."""
         self._set_box(pose, self._rest_z)
         self.box_pose = self._planar_pose()

@@ -82,7 +82,7 @@ class NextageSimulation:
     def trajectory(self):
         return self._reference.trajectory if self._reference is not None else None
 
-    def accept(self, trajectory, now_s=None):
+    def accept(self, trajectory, now_s=None) -> None:
         """Follow ``trajectory`` (an ``ArmTrajectory``) from now on, replacing any other.
 
         The first accepted trajectory starts the disturbance clock, at ``now_s`` (default:
@@ -96,7 +96,7 @@ class NextageSimulation:
         self._done = False
         self.aborted = None
 
-    def reset(self):
+    def reset(self) -> str:
         """Box to its start, arm to its start positions, no trajectory, disturbance clock
         restarted; a sentence saying what was done."""
         stopped = self._reference is not None and not self._done

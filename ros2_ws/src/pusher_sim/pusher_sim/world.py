@@ -101,7 +101,7 @@ class World:
             parts.append(f'{len(self.disturbances)} disturbance(s)')
         return ', '.join(parts)
 
-    def summary(self):
+    def summary(self) -> str:
         """'the scenario', or the file and how it differs, for logs and demo summaries."""
         if self.source is None and self == World():
             return 'the scenario'
@@ -290,13 +290,13 @@ class PoseSensor:
         self._seed = world.seed
         self.clear()
 
-    def clear(self):
+    def clear(self) -> None:
         """Forget the history and restart the noise from the seed."""
         self._rng = np.random.default_rng(self._seed)
         self._times = []
         self._poses = []
 
-    def record(self, now_s, pose):
+    def record(self, now_s, pose) -> None:
         """The true box pose (3,) at clock time ``now_s``."""
         self._times.append(now_s)
         self._poses.append(np.array(pose, dtype=float))

@@ -157,7 +157,7 @@ def summary_lines(result):
         for _ in [0] if result.get('repair_summary')]
 
 
-def main(argv=None):
+def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         condition = condition_from_name(args.condition, seed=args.seed_kind,

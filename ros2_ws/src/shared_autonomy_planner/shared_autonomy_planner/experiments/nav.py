@@ -33,7 +33,7 @@ from shared_autonomy_planner.problems.navigation.worlds import make_world
 RECORDED_OPTIONS = ('settings', 'paper_settings', 'solver', 'conditions')
 
 
-def add_arguments(parser):
+def add_arguments(parser) -> None:
     parser.add_argument('--settings', '--config', dest='settings', type=Path, default=None,
                         help='navigation settings YAML (sections as config/navigation.yaml)')
     parser.add_argument('--paper-settings', action='store_true',
@@ -154,7 +154,7 @@ def record(manifest, key, outcome):
     return row, {'worlds.jsonl': world}
 
 
-def write_outputs(directory, manifest, rows):
+def write_outputs(directory, manifest, rows) -> None:
     """worlds.jsonl (one per trial, in order), summary.json and the figure."""
     directory = Path(directory)
     worlds = {}
@@ -184,7 +184,7 @@ def new_manifest(args):
             'time_limit_s': args.time_limit, 'settings': navigation_settings_to_mapping(config)}
 
 
-def write_jsonl(path, items):
+def write_jsonl(path, items) -> None:
     with open(path, 'w') as stream:
         for item in items:
             stream.write(json.dumps(item) + '\n')

@@ -64,7 +64,7 @@ WALL_X = 0.48            # m, mouth of the channel
 CHANNEL_END_X = 0.58     # m
 
 
-def add_arguments(parser):
+def add_arguments(parser) -> None:
     parser.add_argument('--conditions', default=None,
                         help=f'comma-separated, of {", ".join(STUDY_CONDITIONS)} (default '
                         f'{DEFAULT_CONDITIONS}: 3 scenes take minutes; C1, C1+fixed and C5 '
@@ -379,7 +379,7 @@ def record(manifest, key, outcome):
     return row, {}
 
 
-def write_outputs(directory, manifest, rows):
+def write_outputs(directory, manifest, rows) -> None:
     """summary.json, trajectories.png and iterations.png from the rows there are."""
     directory = Path(directory)
     summary = summarise(rows)

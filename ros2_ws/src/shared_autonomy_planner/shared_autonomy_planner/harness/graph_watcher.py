@@ -81,7 +81,7 @@ class GraphWatcher(Node):
         self.create_subscription(PoseStamped, 'pusher/pose', self._on_pusher_pose, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 50)
 
-    def reset_run(self):
+    def reset_run(self) -> None:
         """Forget the last demonstration and everything after it (for repeated runs)."""
         with self._lock:
             self.demonstration = self.demonstration_time = self.demonstration_message = None

@@ -11,7 +11,7 @@ import numpy as np
 _COLOURS = {'C1': 'tab:red', 'C2': 'tab:blue', 'C3': 'tab:green'}
 
 
-def plot_iterations_figure(rows, summary, path):
+def plot_iterations_figure(rows, summary, path) -> None:
     """Three panels, one per condition: iterations against obstacles, fitted line, and
     m, c, rho and the success rate in the title (failed trials drawn as crosses)."""
     names = list(summary)
@@ -47,7 +47,7 @@ def plot_iterations_figure(rows, summary, path):
     figure.savefig(path, dpi=110)
 
 
-def draw_world(axis, scenario):
+def draw_world(axis, scenario) -> None:
     """Bounds, obstacles, start and goal of a navigation scenario on ``axis``."""
     for center, radius in zip(scenario.centers, scenario.radii, strict=True):
         axis.add_patch(Circle(center, radius, color='0.55', alpha=0.8, linewidth=0))
@@ -60,7 +60,7 @@ def draw_world(axis, scenario):
     axis.set_ylabel('y [m]')
 
 
-def draw_plan(axis, scenario, plan=None, rrt_path=None):
+def draw_plan(axis, scenario, plan=None, rrt_path=None) -> None:
     """Clicks, heuristic path, RRT* path and the plan, as in Fig. 2b."""
     if scenario.waypoints is not None and len(scenario.waypoints):
         axis.plot(scenario.waypoints[:, 0], scenario.waypoints[:, 1], 's', color='tab:purple',
@@ -78,7 +78,7 @@ def draw_plan(axis, scenario, plan=None, rrt_path=None):
                   label=f'plan {plan.condition} ({"ok" if plan.success else "failed"})')
 
 
-def plot_plan(scenario, plan, rrt_path, path):
+def plot_plan(scenario, plan, rrt_path, path) -> None:
     """Fig. 2b-style PNG of one solved scenario."""
     figure = Figure(figsize=(6, 6))
     axis = figure.subplots()

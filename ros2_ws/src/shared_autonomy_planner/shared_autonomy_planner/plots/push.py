@@ -25,7 +25,7 @@ def box_corners(pose, half_size):
     return local @ rotation.T + [x, y]
 
 
-def draw_scene(axes, scenario):
+def draw_scene(axes, scenario) -> None:
     """Workspace, wall circles, start box and goal box outline."""
     lower, upper = scenario.workspace.lower, scenario.workspace.upper
     axes.add_patch(Rectangle(lower, upper[0] - lower[0], upper[1] - lower[1], fill=False,
@@ -70,7 +70,7 @@ def draw_trajectory(axes, scenario, trajectory, every=6, label=True) -> None:
                            edgecolor='k', linewidth=1.2))
 
 
-def plot_plan(scenario, plan, demonstration, path):
+def plot_plan(scenario, plan, demonstration, path) -> None:
     """One plan: scene, the human demonstration (dashed) and the plan."""
     figure, axes = plt.subplots(figsize=(6.5, 7.5))
     draw_scene(axes, scenario)
@@ -89,7 +89,7 @@ def plot_plan(scenario, plan, demonstration, path):
     plt.close(figure)
 
 
-def plot_study_trajectories(scenes, path, columns=3):
+def plot_study_trajectories(scenes, path, columns=3) -> None:
     """A grid of scenes: each a (scenario, {condition: plan}) pair; one plan per panel."""
     rows = int(np.ceil(len(scenes) / columns))
     figure, grid = plt.subplots(rows, columns, figsize=(4.2 * columns, 4.6 * rows),
@@ -110,7 +110,7 @@ def plot_study_trajectories(scenes, path, columns=3):
     plt.close(figure)
 
 
-def plot_iterations(summary, path, title='Pushing: IPOPT iterations per condition'):
+def plot_iterations(summary, path, title='Pushing: IPOPT iterations per condition') -> None:
     """Bar chart: median iterations per condition with the interquartile range, success
     rate written above each bar; the paper's pushing numbers for C1..C3 as markers.
 

@@ -81,7 +81,7 @@ def box_corners(pose, size):
     return local @ rotation.T + np.array([x, y])
 
 
-def draw_scene(axes, geometry, state):
+def draw_scene(axes, geometry, state) -> None:
     """Draw the scene on ``axes`` (cleared first)."""
     axes.clear()
     axes.set_aspect('equal')
@@ -115,7 +115,7 @@ def draw_scene(axes, geometry, state):
         _draw_banner(axes, state)
 
 
-def render_scene_png(path, geometry, state, size_inches=(9.5, 6.5), dpi=110):
+def render_scene_png(path, geometry, state, size_inches=(9.5, 6.5), dpi=110) -> None:
     """Write the scene to a PNG file at ``path`` without any window system."""
     figure = Figure(figsize=size_inches)
     FigureCanvasAgg(figure)

@@ -52,7 +52,7 @@ class NavViewer:
     def current_scenario(self):
         return self.scenario.with_waypoints(np.array(self.waypoints).reshape(-1, 2))
 
-    def on_click(self, event):
+    def on_click(self, event) -> None:
         if event.inaxes is not self.axis or event.button != 1 or event.xdata is None:
             return
         point = np.array([event.xdata, event.ydata])
@@ -63,7 +63,7 @@ class NavViewer:
         self.message = f'{len(self.waypoints)} waypoints'
         self.redraw()
 
-    def on_key(self, event):
+    def on_key(self, event) -> None:
         if event.key in ('backspace', 'u') and self.waypoints:
             self.waypoints.pop()
             self.plan = None
@@ -81,7 +81,7 @@ class NavViewer:
             return
         self.redraw()
 
-    def solve(self):
+    def solve(self) -> None:
         """Plan the current clicks, save them into the scenario file, and the PNG if asked."""
         scenario = self.current_scenario()
         if self.rrt_path is None:
@@ -97,7 +97,7 @@ class NavViewer:
         if self.png_path is not None:
             self.figure.savefig(self.png_path, dpi=110)
 
-    def redraw(self):
+    def redraw(self) -> None:
         axis = self.axis
         axis.clear()
         scenario = self.current_scenario()
@@ -126,7 +126,7 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         scenario = load_nav_scenario(args.scenario)

@@ -197,7 +197,7 @@ def scenario_to_mapping(scenario):
     return mapping
 
 
-def save_nav_scenario(scenario, path):
+def save_nav_scenario(scenario, path) -> None:
     """Write ``scenario`` as a navigation scenario YAML file."""
     Path(path).write_text(yaml.safe_dump(scenario_to_mapping(scenario), sort_keys=False,
                                          default_flow_style=None))
