@@ -53,11 +53,11 @@ class JoySession:
     recovered: str = ''  # one line when the bag was damaged and its remains were read
 
     @property
-    def duration_s(self):
+    def duration_s(self) -> float:
         return (self.samples[-1].timestamp_ns - self.samples[0].timestamp_ns) * 1e-9
 
 
-def read_joy_session(path, topic=''):
+def read_joy_session(path, topic='') -> JoySession:
     """Read the Joy topic ``topic`` (default: the only Joy topic) of the bag at ``path``.
 
     Raises BagError with one line for a missing path, something that is not a bag, a
@@ -98,7 +98,7 @@ def read_joy_session(path, topic=''):
     return JoySession(str(path), chosen, tuple(samples))
 
 
-def serialize_joy(sample):
+def serialize_joy(sample) -> bytes:
     """CDR bytes of a sensor_msgs/msg/Joy holding ``sample`` (for writing bags)."""
     joy_class = TYPESTORE.types[JOY_TYPE]
     header_class = TYPESTORE.types['std_msgs/msg/Header']
@@ -156,7 +156,7 @@ class BagWriter:
             offered_qos_profiles=parse_qos(list(offered_qos_profiles)))
         self.message_counts[topic] = 0
 
-    def has_topic(self, topic):
+    def has_topic(self, topic) -> bool:
         return topic in self._connections
 
     def write(self, topic, timestamp_ns, data) -> None:

@@ -94,7 +94,7 @@ class JoystickDevice:
                 '(JSIOCGVERSION); use a /dev/input/js* device') from None
         return cls(path, fd, name, axes, buttons)
 
-    def read(self):
+    def read(self) -> bytes:
         """Bytes available now (b'' when none); raise DeviceDisconnectedError when it is gone."""
         try:
             data = os.read(self.fd, _READ_SIZE)

@@ -33,7 +33,7 @@ class JoyMappingSettings:
             raise ParameterError(f'invert_axes must be axis indices in 0..255, got {bad}')
 
 
-def rescale_axis(raw_value, deadzone):
+def rescale_axis(raw_value, deadzone) -> float:
     """Driver value (+ right/down) -> joy value in [-1, 1] (+ left/forward), deadzone removed."""
     fraction = max(-1.0, min(1.0, raw_value / AXIS_MAX))
     magnitude = abs(fraction)
@@ -51,7 +51,7 @@ class JoyState:
         self.axes = [0.0] * axis_count
         self.buttons = [0] * button_count
 
-    def apply(self, event):
+    def apply(self, event) -> bool:
         """Update from one JsEvent; return whether the published state changed."""
         if event.kind == JS_EVENT_AXIS:
             return self._apply_axis(event)
@@ -64,7 +64,7 @@ class JoyState:
         self.axes = [0.0] * len(self.axes)
         self.buttons = [0] * len(self.buttons)
 
-    def snapshot(self):
+    def snapshot(self) -> tuple[tuple[float, ...], tuple[int, ...]]:
         return tuple(self.axes), tuple(self.buttons)
 
     def _apply_axis(self, event):

@@ -27,7 +27,7 @@ class JsEvent:
     is_init: bool  # part of the initial state the driver reports on open
 
 
-def pack_js_event(time_ms, value, kind, number, is_init=False):
+def pack_js_event(time_ms, value, kind, number, is_init=False) -> bytes:
     """The 8 bytes the driver would write for this event (used by tests and benchmarks)."""
     kind_byte = kind | (JS_EVENT_INIT if is_init else 0)
     return JS_EVENT_FORMAT.pack(time_ms & 0xFFFFFFFF, value, kind_byte, number)
@@ -44,7 +44,7 @@ class JsEventDecoder:
         self._pending = b''
         self.rejected = 0
 
-    def feed(self, data):
+    def feed(self, data) -> list[JsEvent]:
         """Decode every complete record in ``self._pending + data``; return the events."""
         buffer = self._pending + data
         whole = len(buffer) - len(buffer) % JS_EVENT_SIZE

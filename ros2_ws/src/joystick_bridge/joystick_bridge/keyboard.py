@@ -68,7 +68,7 @@ class KeyJoySettings:
             raise ParameterError(f'end_hold must be in (0, 5] s, got {self.end_hold}')
 
 
-def decode_keys(data):
+def decode_keys(data) -> list[str]:
     """Key names in a chunk read from a terminal: characters, arrow keys as 'up' etc."""
     text = data.decode(errors='replace')
     keys = []
@@ -115,7 +115,7 @@ class KeyJoyState:
             return False
         return True
 
-    def snapshot(self, now):
+    def snapshot(self, now) -> tuple[tuple[float, ...], tuple[int, ...]]:
         """(axes, buttons) at ``now``; a key not repeated in time counts as released."""
         axes = [0.0] * AXIS_COUNT
         for axis, (direction, pressed, hold) in self._held.items():
@@ -133,7 +133,7 @@ def require_terminal(fd) -> None:
                             'not one (run it in its own terminal)')
 
 
-def enter_cbreak(fd, signal_keys=True):
+def enter_cbreak(fd, signal_keys=True) -> list:
     """Keys arrive one by one without echo; return the settings to restore.
 
     With ``signal_keys`` false, Ctrl-C and Ctrl-Z arrive as keys instead of signals.
@@ -152,7 +152,7 @@ def restore_terminal(fd, saved) -> None:
     termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 
-def read_available(fd):
+def read_available(fd) -> bytes:
     """Bytes the terminal has ready now, without waiting (b'' when none)."""
     ready, _, _ = select.select([fd], [], [], 0.0)
     if not ready:

@@ -39,7 +39,7 @@ class PublishSchedule:
         if self._pending_since is None:
             self._pending_since = now
 
-    def next_deadline(self):
+    def next_deadline(self) -> float | None:
         """Time of the next publication, or None when nothing is due ever."""
         deadlines = []
         if self._pending_since is not None:
@@ -48,7 +48,7 @@ class PublishSchedule:
             deadlines.append(self._last_publish + 1.0 / self.settings.autorepeat_rate)
         return min(deadlines) if deadlines else None
 
-    def is_due(self, now):
+    def is_due(self, now) -> bool:
         deadline = self.next_deadline()
         return deadline is not None and now >= deadline
 

@@ -48,10 +48,10 @@ class JoystickReader:
         self._reported_rejected = False
 
     @property
-    def connected(self):
+    def connected(self) -> bool:
         return self._device is not None
 
-    def poll(self, max_wait):
+    def poll(self, max_wait) -> PollResult:
         """Wait up to ``max_wait`` s for input; return what to publish and to report."""
         notices = []
         snapshots = []
@@ -69,7 +69,7 @@ class JoystickReader:
             self._schedule.mark_published(now)
         return PollResult(tuple(snapshots), tuple(notices))
 
-    def close(self):
+    def close(self) -> tuple[tuple[float, ...], tuple[int, ...]] | None:
         """Close the device; return the released state to publish last, or None."""
         if self._device is None:
             return None

@@ -19,7 +19,7 @@ class ReplaySettings:
             raise ParameterError(f'start_offset must be >= 0 s, got {self.start_offset}')
 
 
-def playback_schedule(timestamps_ns, settings):
+def playback_schedule(timestamps_ns, settings) -> tuple[tuple[int, float], ...]:
     """(index, seconds after playback start) for every message played, in order.
 
     Messages recorded before ``start_offset`` are skipped; the first one played is due at

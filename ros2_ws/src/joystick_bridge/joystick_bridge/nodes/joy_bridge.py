@@ -78,7 +78,7 @@ class JoyBridge(Node):
         self._thread.start()
         self.get_logger().info(f'reading {dev}, publishing {self._publisher.topic_name}')
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
         released = self._reader.close()
@@ -116,7 +116,7 @@ def _coalesce_interval(node, values):
     return values['coalesce_interval_ms'] * 1e-3
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run('joy_bridge', JoyBridge, args)
 
 

@@ -3,7 +3,7 @@
 from sensor_msgs.msg import Joy
 
 
-def stamped_joy(node, axes, buttons, frame_id):
+def stamped_joy(node, axes, buttons, frame_id) -> Joy:
     """A Joy message of ``axes`` and ``buttons``, stamped now by ``node``'s clock."""
     message = Joy()
     message.header.stamp = node.get_clock().now().to_msg()

@@ -42,7 +42,7 @@ _FLUSH_PERIOD = 0.5  # s between flushes: a crash loses at most this much plus o
 EXIT_WRITE_FAILED = 1
 
 
-def default_output_name(now=None):
+def default_output_name(now=None) -> str:
     """Like ros2 bag's rosbag2_YYYY_MM_DD-HH_MM_SS, in the working directory."""
     return (now or datetime.now()).strftime('joy_%Y_%m_%d-%H_%M_%S')
 
@@ -77,7 +77,7 @@ class JoyRecord(Node):
             f'recording {", ".join([*self._subscriptions_by_topic, *self._pending_topics])} '
             f'to {self._writer.path} ({storage})')
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._close_bag()
         return super().destroy_node()
 
@@ -201,7 +201,7 @@ def _message_class(msgtype):
                        'installed') from None
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run('joy_record', JoyRecord, args)
 
 

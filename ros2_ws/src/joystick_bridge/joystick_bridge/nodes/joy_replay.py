@@ -96,7 +96,7 @@ class JoyReplay(Node):
         self._thread = threading.Thread(target=self._play, name='joy_replay', daemon=True)
         self._thread.start()
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
         if not self.done.done():
@@ -191,7 +191,7 @@ class JoyReplay(Node):
         return message
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run('joy_replay', JoyReplay, args)
 
 

@@ -79,7 +79,7 @@ class KeyJoy(Node):
         sys.stdout.write(HELP_TEXT + '\r\n')
         sys.stdout.flush()
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._finish()  # on a signal: released sticks and buttons, terminal restored
         return super().destroy_node()
 
@@ -156,7 +156,7 @@ def _reset_answer(name, future):
     return f'reset: {name}: {"ok" if response.success else "refused"}: {response.message}'
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run('key_joy', KeyJoy, args)
 
 

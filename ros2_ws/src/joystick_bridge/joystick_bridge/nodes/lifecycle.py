@@ -21,6 +21,7 @@ import threading
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from joystick_bridge.errors import JoystickBridgeError
@@ -53,7 +54,7 @@ def localhost_unless_set(environ=os.environ) -> str:
     return environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
-def create_or_report(program, factory):
+def create_or_report(program, factory) -> Node | None:
     """``factory()``, or None after writing its one-line input error to stderr."""
     try:
         return factory()
