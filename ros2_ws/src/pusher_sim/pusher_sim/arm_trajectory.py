@@ -40,7 +40,7 @@ class ArmTrajectory:
     velocities: np.ndarray | None   # (N, k) rad/s, or None when the points have none
 
     @property
-    def end_time(self):
+    def end_time(self) -> float:
         return self.start_time + float(self.times[-1])
 
 
@@ -123,7 +123,7 @@ class TrajectoryReference:
         self._times, self._positions, self._velocities = times, positions, velocities
         self._start = start
 
-    def sample(self, now_s):
+    def sample(self, now_s) -> np.ndarray:
         """Reference positions (k,) at clock time ``now_s``."""
         elapsed = now_s - self.trajectory.start_time
         times = self._times
@@ -143,7 +143,7 @@ class TrajectoryReference:
         h01, h11 = -2 * s ** 3 + 3 * s ** 2, s ** 3 - s ** 2
         return h00 * p0 + h10 * v0 + h01 * p1 + h11 * v1
 
-    def progress(self, now_s):
+    def progress(self, now_s) -> float:
         """Share of the trajectory's duration elapsed at ``now_s``, in [0, 1]."""
         duration = float(self.trajectory.times[-1])
         elapsed = now_s - self.trajectory.start_time

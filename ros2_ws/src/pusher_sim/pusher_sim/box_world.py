@@ -59,7 +59,7 @@ class BoxWorld:
         self._centers, self._radii = scenario.obstacle_arrays()
         self._last_tool = None
 
-    def step(self, tool_xyz, dt):
+    def step(self, tool_xyz, dt) -> BoxStep:
         """Advance ``dt`` s with the tool tip now at ``tool_xyz`` (table frame, m)."""
         tool_xyz = np.asarray(tool_xyz, dtype=float)
         previous = self._last_tool if self._last_tool is not None else tool_xyz
@@ -90,19 +90,19 @@ class BoxWorld:
         """Put the box at ``pose`` (x, y, yaw) at rest: a reset or a disturbance."""
         self.box_pose = np.array(pose, dtype=float)
 
-    def tool_overlap(self, tool_xyz):
+    def tool_overlap(self, tool_xyz) -> float:
         """Depth (m) by which the tip's circle overlaps the box footprint; 0 if it does not."""
         distance = box_circle_distance(self.box_pose, self.params.half_size, tool_xyz[:2])
         return max(0.0, self.params.pusher_radius - distance)
 
-    def goal_error(self):
+    def goal_error(self) -> GoalError:
         goal = self.scenario.goal
         position = math.dist(self.box_pose[:2], goal.pose[:2])
         yaw = math.remainder(self.box_pose[2] - goal.pose[2], math.tau)
         reached = position <= goal.position_tolerance and abs(yaw) <= goal.yaw_tolerance
         return GoalError(position_m=position, yaw_rad=yaw, reached=reached)
 
-    def wall_clearance(self):
+    def wall_clearance(self) -> float:
         """Smallest gap (m) between the box and a wall circle; negative when they overlap."""
         if not len(self._radii):
             return math.inf

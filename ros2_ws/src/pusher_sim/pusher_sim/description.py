@@ -21,12 +21,12 @@ TOOL_JOINT = 'tool_joint'
 ROD_RADIUS_M = 0.005
 
 
-def installed_urdf_path():
+def installed_urdf_path() -> Path:
     """``share/pusher_sim/urdf/nextage.urdf`` of the installed package."""
     return Path(get_package_share_directory('pusher_sim')) / 'urdf' / 'nextage.urdf'
 
 
-def cell_description(urdf_text, config):
+def cell_description(urdf_text, config) -> str:
     """``urdf_text`` with the table and tool frames placed as ``config`` says."""
     try:
         root = ElementTree.fromstring(urdf_text)

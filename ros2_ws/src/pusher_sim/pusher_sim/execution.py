@@ -18,7 +18,11 @@ import numpy as np
 from pusher_sim.arm_trajectory import ArmTrajectory
 from pusher_sim.description import cell_description, installed_urdf_path
 from pusher_sim.simulation import DONE, NextageSimulation
-from shared_autonomy_planner.push_execution import arm_motion_for_push, ArmMotionSettings
+from shared_autonomy_planner.push_execution import (
+    arm_motion_for_push,
+    ArmMotion,
+    ArmMotionSettings,
+)
 from shared_autonomy_planner.robot.arm_config import load_arm_config
 from shared_autonomy_planner.robot.kinematics import RobotKinematics
 from shared_autonomy_planner.trajectories import PushTrajectory
@@ -79,7 +83,7 @@ def arm_trajectory_of(motion, start_time=0.0) -> ArmTrajectory:
 
 
 def arm_motion_of_plan(kinematics, plan, current_positions=None,
-                       settings=DEFAULT_MOTION):
+                       settings=DEFAULT_MOTION) -> ArmMotion:
     """The planner's ``ArmMotion`` for a ``PushPlan`` (or a ``PushTrajectory``), from
     ``current_positions`` (default: home)."""
     push = plan if isinstance(plan, PushTrajectory) else plan.trajectory

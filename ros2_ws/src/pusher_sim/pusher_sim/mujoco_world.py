@@ -150,7 +150,7 @@ class MujocoBoxWorld(BoxWorld):
         self._rest_z = float(self.data.qpos[2])
         self.place(self._planar_pose())
 
-    def step(self, tool_xyz, dt):
+    def step(self, tool_xyz, dt) -> BoxStep:
         """Advance ``dt`` s with the tool tip moving in a straight line to ``tool_xyz``."""
         tool_xyz = np.asarray(tool_xyz, dtype=float)
         previous = self._last_tool if self._last_tool is not None else tool_xyz

@@ -301,7 +301,7 @@ def _check_parameters(values):
                          f'{values["physics"]!r}')
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run_node('nextage_sim', NextageSimNode, args)
 
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from pusher_sim.arm_trajectory import TrajectoryReference
+from pusher_sim.arm_trajectory import ArmTrajectory, TrajectoryReference
 from pusher_sim.box_world import BoxWorld
 from pusher_sim.mujoco_world import MujocoBoxWorld
 from pusher_sim.world import PoseSensor, World
@@ -70,16 +70,16 @@ class NextageSimulation:
         self.box.step(self._tool[:3, 3], 0.0)
 
     @property
-    def positions(self):
+    def positions(self) -> np.ndarray:
         """Joint positions (n,) in kinematics.joint_names order."""
         return self._q[self._by_name].copy()
 
     @property
-    def tool_in_table(self):
+    def tool_in_table(self) -> np.ndarray:
         return self._tool.copy()
 
     @property
-    def trajectory(self):
+    def trajectory(self) -> ArmTrajectory | None:
         return self._reference.trajectory if self._reference is not None else None
 
     def accept(self, trajectory, now_s=None) -> None:
@@ -114,7 +114,7 @@ class NextageSimulation:
                 f'arm at home, trajectory cleared, disturbance clock restarted'
                 f'{f" ({len(self._pending)} pending)" if self._pending else ""}')
 
-    def step(self, now_s, dt):
+    def step(self, now_s, dt) -> SimulationStep:
         """Advance the cell by ``dt`` s, ending at clock time ``now_s``."""
         kicks = self._due_disturbances(now_s)
         previous = self._q.copy()
@@ -174,7 +174,8 @@ class NextageSimulation:
         return (DONE if self._done else TRACKING), progress
 
 
-def make_box_world(physics, world_scenario, com_offset=(0.0, 0.0), max_substep_s=0.002):
+def make_box_world(physics, world_scenario, com_offset=(0.0, 0.0),
+                   max_substep_s=0.002) -> BoxWorld:
     """The box world of ``physics``: ``BoxWorld`` (model) or ``MujocoBoxWorld`` (mujoco).
 
     The quasi-static model has no centre of mass: under ``model`` ``com_offset`` has no

@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.problems.pushing.scenario import PushScenario
 from shared_autonomy_planner.settings_io import settings_from_mapping
 
 SECTIONS = ('friction', 'box', 'pose_noise')
@@ -61,7 +62,7 @@ class World:
     seed: int = 0                              # of the pose noise
     source: Path | None = field(default=None, compare=False)   # the file, if any
 
-    def scenario_for(self, scenario):
+    def scenario_for(self, scenario) -> PushScenario:
         """``scenario`` (a ``PushScenario``) with this world's box and friction."""
         box = scenario.box
         box = replace(box,
@@ -82,7 +83,7 @@ class World:
                                  f'is not inside the box of size {list(box.size)}')
         return replace(scenario, box=box, friction=friction)
 
-    def describe(self):
+    def describe(self) -> str:
         """One line saying how this world differs from the scenario ('' if it does not)."""
         parts = []
         for name, value in (('pusher_box friction', self.pusher_box_friction),
@@ -139,7 +140,7 @@ class _Sections:
     pose_noise: _PoseNoise = _PoseNoise()
 
 
-def load_world(path):
+def load_world(path) -> World:
     """The ``World`` of a world file; ``InputError`` with one line naming what is wrong.
 
     An empty file is the empty world (everything as the scenario says).
@@ -157,7 +158,7 @@ def load_world(path):
                               source=path)
 
 
-def world_from_mapping(mapping, where='world', source=None):
+def world_from_mapping(mapping, where='world', source=None) -> World:
     """The ``World`` of an already parsed mapping; ``where`` starts every error message."""
     if not isinstance(mapping, dict):
         raise InputError(f'{where}: expected a mapping at the top level, got '
@@ -307,7 +308,7 @@ class PoseSensor:
         if drop:
             del self._times[:drop], self._poses[:drop]
 
-    def measure(self, now_s):
+    def measure(self, now_s) -> np.ndarray:
         """The reported pose (3,) at ``now_s``; ``record`` must have been called once."""
         horizon = now_s - self.delay_s
         index = 0
