@@ -6,7 +6,7 @@ from setuptools import find_packages, setup
 PACKAGE = 'shared_autonomy_planner'
 
 
-def tree(directory):
+def tree(directory) -> list[tuple[str, list[str]]]:
     """data_files entries installing every file under ``directory`` (of this package)."""
     entries = {}
     for path in sorted(glob(os.path.join(directory, '**', '*'), recursive=True)):

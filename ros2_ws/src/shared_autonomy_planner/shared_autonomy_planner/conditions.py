@@ -33,7 +33,7 @@ class Condition:
     regularise: bool
     modes: Modes
 
-    def with_switches(self, seed=None, regularise=None, modes=None):
+    def with_switches(self, seed=None, regularise=None, modes=None) -> 'Condition':
         """This condition with some switches overridden; the name records the change."""
         changed = replace(
             self,
@@ -55,7 +55,7 @@ PRESETS = {
 }
 
 
-def describe(seed, regularise, modes):
+def describe(seed, regularise, modes) -> str:
     """Name of a switch combination: the preset's name when it is one."""
     for preset in PRESETS.values():
         if (preset.seed, preset.regularise, preset.modes) == (seed, regularise, modes):
@@ -63,7 +63,7 @@ def describe(seed, regularise, modes):
     return f'seed={seed.value},reg={"on" if regularise else "off"},modes={modes.value}'
 
 
-def condition_from_name(name, seed=None, regularise=None, modes=None):
+def condition_from_name(name, seed=None, regularise=None, modes=None) -> Condition:
     """The preset called ``name`` (C1..C5), with any switch overridden."""
     try:
         preset = PRESETS[str(name).upper()]

@@ -51,7 +51,7 @@ class ArmMotion:
     max_position_error_m: float   # largest IK tip error along the path
 
 
-def kinematics_for_arm(urdf_text, arm_config):
+def kinematics_for_arm(urdf_text, arm_config) -> RobotKinematics:
     """The robot's kinematics from /robot_description text and the arm's configuration."""
     return RobotKinematics.from_urdf_string(urdf_text, arm_config,
                                             source='/robot_description')
@@ -130,7 +130,7 @@ def _with(start, solution, row):
     return positions
 
 
-def arm_motion_for_horizon(kinematics, times, pusher_xy, current_positions):
+def arm_motion_for_horizon(kinematics, times, pusher_xy, current_positions) -> ArmMotion:
     """``ArmMotion`` of one receding horizon: the IK of its pusher path from where the arm
     is now (no approach or retreat: the tool is already on the table).
 

@@ -10,7 +10,7 @@ MAX_FILE_BYTES = 1 << 20   # a scenario, settings or robot file is a few kB
 MAX_DEPTH = 50             # nesting of lists and mappings; ours nest four deep
 
 
-def load_yaml_mapping(path):
+def load_yaml_mapping(path) -> dict:
     """The top-level mapping of a YAML file; ``ScenarioError`` when it is not one.
 
     One line for each way a file can be wrong: missing, a directory, larger than

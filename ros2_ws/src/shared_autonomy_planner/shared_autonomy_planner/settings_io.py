@@ -13,8 +13,11 @@ its choices.
 from dataclasses import field, fields, replace
 import math
 from numbers import Real
+from typing import TypeVar
 
 from shared_autonomy_planner.errors import InputError
+
+SettingsT = TypeVar('SettingsT')  # a settings dataclass of sections
 
 
 def one_of(default: str, choices) -> str:
@@ -29,7 +32,7 @@ def one_of(default: str, choices) -> str:
     return field(default=default, metadata={'choices': choices})
 
 
-def settings_from_mapping(mapping, base, where):
+def settings_from_mapping(mapping: dict, base: SettingsT, where: str) -> SettingsT:
     """``base`` with the sections of ``mapping`` applied; ``InputError`` on anything else.
 
     ``where`` starts every error message (a file name, or what the mapping is).

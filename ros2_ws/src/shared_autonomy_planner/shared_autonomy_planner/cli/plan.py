@@ -41,7 +41,7 @@ class PlanOptions:
     repair: bool = True       # pushing, fixed modes: repair z_H when it fails (repair.py)
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='sa-plan', description='Solve one scenario under one condition.')
     parser.add_argument('scenario', type=Path, help='scenario YAML file')
@@ -73,7 +73,7 @@ def build_parser():
 
 
 
-def time_limit_of(options, task):
+def time_limit_of(options, task) -> float:
     """The wall-clock limit of a solve: ``--time-limit``, else the task's default."""
     if options.time_limit_s is not None:
         return options.time_limit_s
@@ -84,7 +84,7 @@ def time_limit_of(options, task):
     return NavigationSettings().time_limits.for_condition(options.condition)
 
 
-def plan_in_process(options):
+def plan_in_process(options) -> dict:
     """``plan_scenario`` for a solve process: the result, or the input error's text.
 
     What the core logs as a warning (a session bag recovered after its writer died)
@@ -117,7 +117,7 @@ def scenario_document(options) -> tuple[dict, str]:
     return document, task
 
 
-def plan_limited(options):
+def plan_limited(options) -> dict:
     """Solve in a solve process stopped at the time limit; InputError for bad input."""
     from shared_autonomy_planner.experiments.executors import Call, SolveProcess
 
@@ -140,14 +140,14 @@ def plan_limited(options):
     return {**outcome.result['result'], 'time_limit_s': limit}
 
 
-def plan_scenario(options):
+def plan_scenario(options) -> dict:
     """Load the scenario named in ``options`` and solve it with its task's planner."""
     document, task = scenario_document(options)
     planner = importlib.import_module(TASK_PLANNERS[task])
     return planner.plan(document, options)
 
 
-def summary_lines(result):
+def summary_lines(result) -> list[str]:
     keys = ('task', 'condition', 'solver', 'success', 'solver_status', 'iterations',
             'solve_time_s', 'cost')
     return [f'{key:>14}: {result.get(key)}' for key in keys] + [

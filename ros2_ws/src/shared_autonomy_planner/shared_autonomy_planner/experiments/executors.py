@@ -250,7 +250,8 @@ class DaskExecutor:
             self._cluster.close()
 
 
-def make_executor(name: str, jobs: int = 1, scheduler: str | None = None, log=None):
+def make_executor(name: str, jobs: int = 1, scheduler: str | None = None,
+                  log=None) -> LocalExecutor | DaskExecutor:
     """The executor ``name`` ('local' or 'dask'); ``scheduler`` only with 'dask'."""
     if name == 'local':
         if scheduler:

@@ -45,7 +45,7 @@ def add_arguments(parser) -> None:
     parser.add_argument('--no-plot', action='store_true', help='skip the figure')
 
 
-def study_config(args):
+def study_config(args) -> NavigationSettings:
     """The configuration an invocation asks for."""
     base = paper_settings() if args.paper_settings else NavigationSettings()
     if args.settings is not None:
@@ -53,7 +53,7 @@ def study_config(args):
     return base
 
 
-def parse_conditions(text):
+def parse_conditions(text) -> tuple[str, ...]:
     names = [name.strip().upper() for name in text.split(',') if name.strip()]
     if not names:
         raise InputError('--conditions: give at least one of C1, C2, C3')
@@ -81,7 +81,7 @@ def _world(seed, trial, config):
     return scenario, record
 
 
-def solve(job):
+def solve(job) -> dict:
     """One solve of the study, in a solve process: its row and its trial's world record."""
     config = job['settings']
     scenario, record = _world(job['seed'], job['trial'], config)
@@ -117,7 +117,7 @@ def _row(job, obstacles):
             'corridor_refined': None, 'retried_cold': None, 'min_segment_clearance': None}
 
 
-def manifest_config(manifest):
+def manifest_config(manifest) -> NavigationSettings:
     """The NavigationSettings a manifest records."""
     return navigation_settings_from_mapping(manifest['settings'], where='study.json settings')
 
@@ -133,7 +133,7 @@ def _jobs(manifest, config):
                    'time_limit_s': float(limit)}
 
 
-def calls(manifest):
+def calls(manifest) -> list[tuple[tuple[int, str], Call]]:
     """Every solve of the study, in study order: ``[((trial, condition), Call)]``."""
     config = manifest_config(manifest)
     return [((job['trial'], job['condition']),
@@ -141,7 +141,7 @@ def calls(manifest):
             for job in _jobs(manifest, config)]
 
 
-def record(manifest, key, outcome):
+def record(manifest, key, outcome) -> tuple[dict, dict]:
     """The row (and world record) of a finished, stopped or failed solve."""
     if outcome.ok:
         return outcome.result['row'], {'worlds.jsonl': outcome.result['world']}
@@ -174,7 +174,7 @@ def write_outputs(directory, manifest, rows) -> None:
         plot_iterations_figure(rows, summary['conditions'], directory / 'fig3_iterations.png')
 
 
-def new_manifest(args):
+def new_manifest(args) -> dict:
     """What ``sa-experiment nav`` with ``args`` is asked to run."""
     config = study_config(args)
     conditions = parse_conditions(args.conditions or ','.join(CONDITIONS))
@@ -191,7 +191,7 @@ def write_jsonl(path, items) -> None:
 
 
 def run_study(config, seed, trials, conditions, solver=None, jobs=1, progress=True,
-              time_limit_s=None):
+              time_limit_s=None) -> tuple[list[dict], list[dict]]:
     """Rows and world records of ``trials`` trials, in study order (no files written)."""
     from tqdm import tqdm
 

@@ -87,7 +87,7 @@ def add_arguments(parser) -> None:
                         f'{", ".join(FAMILY_NAMES)} (default fig4)')
 
 
-def random_scene(rng, study, name):
+def random_scene(rng, study, name) -> dict:
     """A scene document of the fig4 family drawn from ``rng``."""
     box_x = rng.uniform(*study.box_start_x)
     box_y = rng.uniform(*study.box_start_y)
@@ -114,7 +114,7 @@ def random_scene(rng, study, name):
     }
 
 
-def family_of(trial, families=('fig4',)):
+def family_of(trial, families=('fig4',)) -> str:
     """The scene family of ``trial``: the families in turn."""
     return families[trial % len(families)]
 
@@ -143,7 +143,7 @@ def _scene_only(seed, trial, study, families=('fig4',)):
     return load_push_scenario(_document(rng, trial, study, families))
 
 
-def split_name(name):
+def split_name(name) -> tuple[str, float]:
     """``(condition, operator level)`` of a run name: ``C4+repair/L2`` -> ('C4+repair', 2.0);
     a name without a level is the scripted operator's (level 0)."""
     base, _, level = name.partition('/L')
@@ -164,7 +164,7 @@ def _run_of(name, scenario, c5_knots):
     return condition_from_name(preset, **switches), scenario
 
 
-def solve(job):
+def solve(job) -> dict:
     """One solve of the study, in a solve process: its row and (figure scenes) its plan."""
     settings = job['settings']
     base, level = split_name(job['condition'])
@@ -257,7 +257,7 @@ def _face_sequence(faces):
     return sequence
 
 
-def summarise(rows):
+def summarise(rows) -> dict:
     """Per condition: success rate, iteration and time statistics, a line fit of
     iterations against the box's travel, and (C5) the wall-time ratio to C4."""
     summary = {}
@@ -312,16 +312,16 @@ def summarise(rows):
     return summary
 
 
-def study_settings(manifest):
+def study_settings(manifest) -> PushSettings:
     """The PushSettings a manifest records."""
     return settings_from_mapping(manifest['settings'], PushSettings(), 'study.json settings')
 
 
-def figure_condition(conditions):
+def figure_condition(conditions) -> str:
     return 'C4' if 'C4' in conditions else conditions[0]
 
 
-def run_names(manifest):
+def run_names(manifest) -> list[str]:
     """The study's conditions as run names: ``NAME/L<level>`` per operator level when the
     study has the operator axis, level by level, else the conditions themselves."""
     levels = manifest.get('operator_levels')
@@ -330,7 +330,7 @@ def run_names(manifest):
     return [f'{name}/L{level:g}' for level in levels for name in manifest['conditions']]
 
 
-def calls(manifest):
+def calls(manifest) -> list[tuple[tuple[int, str], Call]]:
     """Every solve of the study, in study order: ``[((trial, condition), Call)]``."""
     settings = study_settings(manifest)
     conditions = run_names(manifest)
@@ -359,7 +359,7 @@ def calls(manifest):
     return work
 
 
-def record(manifest, key, outcome):
+def record(manifest, key, outcome) -> tuple[dict, dict]:
     """The row (and side records) of a finished, stopped or failed solve."""
     if outcome.ok:
         result = outcome.result
@@ -418,7 +418,7 @@ def write_outputs(directory, manifest, rows) -> None:
                              f'seed {manifest["seed"]}')
 
 
-def new_manifest(args):
+def new_manifest(args) -> dict:
     """What ``sa-experiment push`` with ``args`` is asked to run."""
     settings = load_push_settings(args.settings) if args.settings else PushSettings()
     levels = _levels(getattr(args, 'operator_levels', None))

@@ -98,7 +98,7 @@ class GraphWatcher(Node):
 
     # Questions the demo and the tests ask.
 
-    def graph_connected(self):
+    def graph_connected(self) -> bool:
         for topic, node_name in REQUIRED_SUBSCRIBERS.items():
             names = {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
             if node_name not in names:
@@ -106,7 +106,7 @@ class GraphWatcher(Node):
         return self.robot_description is not None and self.planner_values.get('stage') in (
             'ready', 'done', 'failed')
 
-    def planner_result(self):
+    def planner_result(self) -> dict | None:
         """Values of the planner's final status (done or failed) for the latest
         demonstration, or None. Statuses name their demonstration by its header stamp, so
         the repeated status of an earlier one is never taken for it."""
@@ -117,20 +117,20 @@ class GraphWatcher(Node):
                     return values
             return None
 
-    def planner_finished(self):
+    def planner_finished(self) -> bool:
         return self.planner_result() is not None
 
-    def execution_finished(self):
+    def execution_finished(self) -> bool:
         """The sim has tracked the latest arm trajectory to its end (/task/status)."""
         return self.execution_done
 
-    def latency_s(self):
+    def latency_s(self) -> float:
         """Demonstration arrival to arm trajectory arrival, s."""
         if self.arm_trajectory_time is None or self.demonstration_time is None:
             return math.nan
         return self.arm_trajectory_time - self.demonstration_time
 
-    def box_error_to_goal(self):
+    def box_error_to_goal(self) -> tuple[float, float]:
         """(position error m, |yaw error| rad) of the latest box pose to the goal."""
         if not self.box_poses:
             return math.nan, math.nan
@@ -139,7 +139,7 @@ class GraphWatcher(Node):
         yaw_error = math.atan2(math.sin(yaw - goal_yaw), math.cos(yaw - goal_yaw))
         return math.hypot(x - goal_x, y - goal_y), abs(yaw_error)
 
-    def executed_scene(self, title=''):
+    def executed_scene(self, title='') -> SceneState:
         """The ``SceneState`` of what happened: plan, demonstration, executed tool path."""
         with self._lock:
             start = self.arm_trajectory_time or 0.0

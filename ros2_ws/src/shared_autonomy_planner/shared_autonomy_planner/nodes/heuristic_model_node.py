@@ -490,7 +490,7 @@ def _set_orientation(marker, yaw):
      marker.pose.orientation.w) = q
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run_node('heuristic_model', HeuristicModelNode, args)
 
 

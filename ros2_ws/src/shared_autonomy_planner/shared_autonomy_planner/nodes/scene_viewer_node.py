@@ -209,7 +209,7 @@ class SceneViewerNode(Node):
             figure.canvas.flush_events()
 
 
-def planner_title(message, values):
+def planner_title(message, values) -> str:
     """The window title from a /planner/status entry, with no empty fields."""
     numbers = []
     if values.get('iterations', ''):
@@ -246,7 +246,7 @@ def _open_window():
     return figure, axes
 
 
-def main(args=None):
+def main(args=None) -> int:
     return run_node('scene_viewer', SceneViewerNode, args)
 
 

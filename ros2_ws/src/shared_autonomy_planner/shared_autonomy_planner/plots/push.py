@@ -17,7 +17,7 @@ FACE_COLOURS = ('tab:blue', 'tab:purple', 'tab:cyan', 'tab:olive')
 FACE_NAMES = ('face +x', 'face +y', 'face -x', 'face -y')
 
 
-def box_corners(pose, half_size):
+def box_corners(pose, half_size) -> np.ndarray:
     x, y, yaw = pose
     a, b = half_size
     local = np.array([[a, b], [-a, b], [-a, -b], [a, -b]])

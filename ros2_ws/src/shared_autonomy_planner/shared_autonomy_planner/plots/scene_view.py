@@ -59,7 +59,7 @@ class SceneState:
     detail: str = ''                        # banner's second line: reason and what to do
 
 
-def scene_geometry(scenario):
+def scene_geometry(scenario) -> SceneGeometry:
     """The ``SceneGeometry`` of a ``PushScenario``."""
     return SceneGeometry(
         box_size=tuple(scenario.box.size),
@@ -71,7 +71,7 @@ def scene_geometry(scenario):
         workspace_upper=tuple(scenario.workspace.upper))
 
 
-def box_corners(pose, size):
+def box_corners(pose, size) -> np.ndarray:
     """(4, 2) corners of a box of ``size`` at ``pose`` (x, y, yaw)."""
     x, y, yaw = pose
     half = np.asarray(size, dtype=float) / 2.0

@@ -60,7 +60,7 @@ class ArmConfig:
         object.__setattr__(self, 'home', _joint_positions('home', self.home))
 
 
-def load_arm_config(source, arm, table_xyz=(0.0, 0.0, 0.0), table_yaw=0.0):
+def load_arm_config(source, arm, table_xyz=(0.0, 0.0, 0.0), table_yaw=0.0) -> ArmConfig:
     """The ``ArmConfig`` of ``arm`` in a robot file (path or mapping); ``InputError`` if bad."""
     where = str(source) if isinstance(source, (str, Path)) else 'robot config'
     document = load_yaml_mapping(source) if isinstance(source, (str, Path)) else source

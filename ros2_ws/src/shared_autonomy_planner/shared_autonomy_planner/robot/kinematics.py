@@ -86,7 +86,7 @@ class FrameJacobian:
     linear: np.ndarray                    # (3, n) m/rad: origin velocity in root axes
     angular: np.ndarray                   # (3, n) rad/rad: angular velocity in root axes
 
-    def columns(self, joint_names):
+    def columns(self, joint_names) -> np.ndarray:
         """The (6, k) matrix [linear; angular] of the named joints, in the order given."""
         index = {name: i for i, name in enumerate(self.joint_names)}
         try:
@@ -169,16 +169,16 @@ class RobotKinematics:
         return cls(model, config, settings)
 
     @property
-    def home_positions(self):
+    def home_positions(self) -> MappingProxyType:
         """The configured home posture, every joint by name (unlisted joints at 0)."""
         return MappingProxyType({name: self.config.home.get(name, 0.0)
                                  for name in self.joint_names})
 
     @property
-    def frame_names(self):
+    def frame_names(self) -> tuple[str, ...]:
         return tuple(self._frame_names)
 
-    def joint_vector(self, q_by_name):
+    def joint_vector(self, q_by_name) -> np.ndarray:
         """Configuration vector from a mapping that names every joint exactly once."""
         if not hasattr(q_by_name, 'items'):
             raise InputError('joint positions must be a mapping of joint name to rad')
@@ -196,18 +196,18 @@ class RobotKinematics:
             q[self._q_index[name]] = value
         return q
 
-    def joint_indices(self, names):
+    def joint_indices(self, names) -> np.ndarray:
         """Indices of the named joints in a configuration vector (``joint_vector``'s order)."""
         unknown = [name for name in names if name not in self._q_index]
         if unknown:
             raise InputError(f'unknown joints: {", ".join(unknown)}')
         return np.array([self._q_index[name] for name in names], dtype=int)
 
-    def positions_by_name(self, q):
+    def positions_by_name(self, q) -> dict[str, float]:
         """Mapping joint name -> position of a configuration vector."""
         return {name: float(q[i]) for name, i in self._q_index.items()}
 
-    def fk(self, q_by_name, frames=None):
+    def fk(self, q_by_name, frames=None) -> dict[str, np.ndarray]:
         """Poses (4x4, root = world) of the named frames, or of every frame."""
         q = self.joint_vector(q_by_name)
         pin.framesForwardKinematics(self._model, self._data, q)
@@ -219,7 +219,7 @@ class RobotKinematics:
             poses[name] = self._data.oMf[self._frame_names[name]].homogeneous.copy()
         return poses
 
-    def frame_jacobian(self, frame, q_by_name):
+    def frame_jacobian(self, frame, q_by_name) -> FrameJacobian:
         """``FrameJacobian`` of ``frame`` at the configuration, columns by joint name."""
         if frame not in self._frame_names:
             raise InputError(f'no frame {frame!r} in the robot description')
@@ -230,17 +230,17 @@ class RobotKinematics:
         return FrameJacobian(self.joint_names, matrix[:3, columns].copy(),
                              matrix[3:, columns].copy())
 
-    def tool_in_table(self, q_by_name):
+    def tool_in_table(self, q_by_name) -> np.ndarray:
         """Pose (4x4) of the tool tip frame in the table frame."""
         return self.tool_in_table_from_vector(self.joint_vector(q_by_name))
 
-    def tool_in_table_from_vector(self, q):
+    def tool_in_table_from_vector(self, q) -> np.ndarray:
         """``tool_in_table`` for a configuration vector in the model's order (hot loops)."""
         pin.forwardKinematics(self._model, self._data, q)
         world_tool = pin.updateFramePlacement(self._model, self._data, self._tool_id)
         return self._table_world @ world_tool.homogeneous
 
-    def solve_tool_path(self, points_xy, times, q_start_by_name, heights=None):
+    def solve_tool_path(self, points_xy, times, q_start_by_name, heights=None) -> ToolPathSolution:
         """IK of a tool-tip path on the table, tool pointing down, warm-started along it.
 
         ``points_xy`` (N, 2) m in the table frame, ``times`` (N,) s strictly increasing,

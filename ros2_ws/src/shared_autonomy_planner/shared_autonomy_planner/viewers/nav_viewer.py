@@ -18,6 +18,7 @@ from shared_autonomy_planner.plots.nav import draw_plan, draw_world
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import (
     load_nav_scenario,
+    NavScenario,
     save_nav_scenario,
 )
 from shared_autonomy_planner.problems.navigation.settings import NavigationSettings, paper_settings
@@ -49,7 +50,7 @@ class NavViewer:
         figure.canvas.mpl_connect('key_press_event', self.on_key)
         self.redraw()
 
-    def current_scenario(self):
+    def current_scenario(self) -> NavScenario:
         return self.scenario.with_waypoints(np.array(self.waypoints).reshape(-1, 2))
 
     def on_click(self, event) -> None:
@@ -114,7 +115,7 @@ class NavViewer:
         self.figure.canvas.draw_idle()
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='sa-nav-viewer', description=__doc__.split('\n')[0])
     parser.add_argument('scenario', type=Path, help='navigation scenario YAML')
     parser.add_argument('--save', type=Path, default=None,

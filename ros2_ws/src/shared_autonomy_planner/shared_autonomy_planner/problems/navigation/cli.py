@@ -7,7 +7,7 @@ from shared_autonomy_planner.problems.navigation.settings import NavigationSetti
 from shared_autonomy_planner.problems.navigation.worlds import rrt_star_path
 
 
-def plan_to_dict(scenario, plan):
+def plan_to_dict(scenario, plan) -> dict:
     """The JSON object of one navigation plan: the documented keys and task extras."""
     stats = plan.stats
     return {
@@ -35,7 +35,7 @@ def plan_to_dict(scenario, plan):
     }
 
 
-def plan(document, options):
+def plan(document, options) -> dict:
     """Solve the navigation scenario ``document`` as ``options`` (cli.plan.PlanOptions) say."""
     if options.session is not None:
         raise InputError('--session is for pushing; navigation reads operator.waypoints')

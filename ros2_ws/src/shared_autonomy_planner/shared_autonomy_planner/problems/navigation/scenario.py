@@ -37,15 +37,15 @@ class NavScenario:
     waypoints: np.ndarray | None = None   # (W, 2) m, the operator's clicks, or None
 
     @property
-    def dt(self):
+    def dt(self) -> float:
         """Time step between knots, seconds."""
         return self.duration / (self.knots - 1)
 
     @property
-    def obstacle_count(self):
+    def obstacle_count(self) -> int:
         return int(self.radii.shape[0])
 
-    def with_waypoints(self, waypoints):
+    def with_waypoints(self, waypoints) -> 'NavScenario':
         """The same problem with other operator clicks (validated like a file's)."""
         mapping = scenario_to_mapping(self)
         mapping['operator'] = {'waypoints': np.asarray(waypoints, dtype=float).tolist()}
@@ -154,7 +154,7 @@ def _read_only(array):
     return array
 
 
-def load_nav_scenario(source):
+def load_nav_scenario(source) -> NavScenario:
     """A ``NavScenario`` from a YAML path or an already-parsed mapping."""
     if isinstance(source, (str, Path)):
         source = load_yaml_mapping(source)
@@ -181,7 +181,7 @@ def load_nav_scenario(source):
         waypoints=None if waypoints is None else _read_only(waypoints))
 
 
-def scenario_to_mapping(scenario):
+def scenario_to_mapping(scenario) -> dict:
     """The YAML mapping of ``scenario`` (the inverse of ``load_nav_scenario``)."""
     mapping = {
         'task': 'navigation',

@@ -41,7 +41,7 @@ def _push_direction(path, center):
     return normal / max(np.linalg.norm(normal), _SIDE_TOLERANCE)
 
 
-def overlap_clusters(centers, radii):
+def overlap_clusters(centers, radii) -> np.ndarray:
     """Label per circle; circles that overlap, directly or through others, share one."""
     count = len(radii)
     labels = np.arange(count)
@@ -52,7 +52,7 @@ def overlap_clusters(centers, radii):
     return labels
 
 
-def cleared_seed(states, centers, radii, margin, passes):
+def cleared_seed(states, centers, radii, margin, passes) -> np.ndarray:
     """``states`` (K, 2) with the interior knots moved out of the circles.
 
     Circles that overlap form one cluster: the seed cannot pass between them, so all of a

@@ -10,12 +10,12 @@ from shared_autonomy_planner.problems.navigation.worlds import make_world
 CONDITIONS = ('C1', 'C2', 'C3')
 
 
-def operator_rng(seed, trial):
+def operator_rng(seed, trial) -> np.random.Generator:
     """The synthetic operator's generator for one trial (independent of the world's)."""
     return np.random.default_rng([seed, trial, 7919])
 
 
-def run_trial(planner, seed, trial, conditions, solver=None):
+def run_trial(planner, seed, trial, conditions, solver=None) -> tuple[list[dict], dict]:
     """Rows (one per condition) and the world record of trial ``trial`` of study ``seed``."""
     config = planner.settings
     world = make_world(seed, trial, config.world)
@@ -45,7 +45,7 @@ def _finite_or_none(value):
     return float(value) if value is not None and np.isfinite(value) else None
 
 
-def fit_line(obstacles, iterations):
+def fit_line(obstacles, iterations) -> dict[str, float]:
     """Least-squares line iterations = m * obstacles + c, and rho, the sum of squared
     residuals; NaNs when fewer than two distinct obstacle counts."""
     x = np.asarray(obstacles, float)
@@ -58,7 +58,7 @@ def fit_line(obstacles, iterations):
     return {'m': float(m), 'c': float(c), 'rho': float(residual @ residual)}
 
 
-def summarise(rows):
+def summarise(rows) -> dict:
     """Per condition: success rate, medians, and the line fit over the successful trials."""
     summary = {}
     for name in dict.fromkeys(row['condition'] for row in rows):

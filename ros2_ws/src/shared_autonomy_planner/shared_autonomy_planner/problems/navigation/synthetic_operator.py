@@ -11,7 +11,7 @@ import numpy as np
 from shared_autonomy_planner.heuristics.clicks import resample_polyline
 
 
-def synthetic_clicks(path, lower, upper, settings, rng):
+def synthetic_clicks(path, lower, upper, settings, rng) -> np.ndarray:
     """``settings.waypoints`` noisy clicks (W, 2) along ``path`` (P, 2), start and goal out."""
     count = settings.waypoints
     if count == 0:

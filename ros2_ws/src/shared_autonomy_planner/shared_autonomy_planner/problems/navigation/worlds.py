@@ -45,7 +45,7 @@ def _obstacle(rng, settings):
             return center, radius
 
 
-def draw_world(rng, settings):
+def draw_world(rng, settings) -> dict:
     """A scenario mapping: obstacle count uniform in [min, max], centres uniform, radii
     uniform in [min_radius, max_radius] (documented in the README)."""
     count = int(rng.integers(settings.min_obstacles, settings.max_obstacles + 1))
@@ -59,7 +59,7 @@ def draw_world(rng, settings):
     }
 
 
-def rrt_star_path(scenario, settings, seed):
+def rrt_star_path(scenario, settings, seed) -> np.ndarray | None:
     """RRT* path (P, 2) from start to goal clear of every circle, or None if none found."""
     ompl_util.RNG.setSeed(int(seed) % (2 ** 31 - 1) + 1)
     space = ompl_base.RealVectorStateSpace(2)
@@ -101,7 +101,7 @@ def rrt_star_path(scenario, settings, seed):
                      for i in range(path.getStateCount())])
 
 
-def make_world(seed, trial, settings):
+def make_world(seed, trial, settings) -> World:
     """World ``trial`` of the study with ``seed``: the first draw RRT* can solve."""
     for attempt in range(MAX_ATTEMPTS):
         rng = np.random.default_rng([seed, trial, attempt])

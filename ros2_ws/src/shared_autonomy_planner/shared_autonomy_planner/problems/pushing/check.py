@@ -44,11 +44,11 @@ class CheckReport:
     failure: str | None     # the first failing item, in words
     items: tuple            # of CheckItem
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'passed': self.passed, 'failure': self.failure,
                 'items': [asdict(item) for item in self.items]}
 
-    def value(self, name):
+    def value(self, name) -> float:
         return next(item.value for item in self.items if item.name == name)
 
 
@@ -137,7 +137,8 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
     return CheckReport(passed=not failing, failure=failure, items=tuple(items))
 
 
-def integrate_interval(box_pose, start_xy, end_xy, dt, substeps, params):
+def integrate_interval(box_pose, start_xy, end_xy, dt, substeps,
+                       params) -> tuple[np.ndarray, set[int]]:
     """The box after ``dt`` s of the pusher moving straight from ``start_xy`` to ``end_xy``.
 
     ``substeps`` steps of ``push_step``, the pusher where the simulator's box world puts

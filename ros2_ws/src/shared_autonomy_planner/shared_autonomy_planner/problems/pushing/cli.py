@@ -11,10 +11,10 @@ from shared_autonomy_planner.heuristics.joystick import (
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.trajectories import ContactMode
+from shared_autonomy_planner.trajectories import ContactMode, PushTrajectory
 
 
-def load_operator_demonstration(scenario, session=None):
+def load_operator_demonstration(scenario, session=None) -> PushTrajectory | None:
     """The demonstration of ``session`` (or the scenario's operator), or None if none.
 
     A rosbag2 directory (or its .mcap / .db3 file) is replayed through the joystick
@@ -33,7 +33,7 @@ def load_operator_demonstration(scenario, session=None):
     return demonstration_from_joy_samples(read_joy_samples(path), scenario)
 
 
-def plan_to_dict(scenario, plan, condition):
+def plan_to_dict(scenario, plan, condition) -> dict:
     """The JSON object of one push plan: the documented keys and the pushing extras."""
     stats = plan.stats
     intervals = plan.knots   # PushPlan.knots counts intervals K
@@ -72,7 +72,7 @@ def plan_to_dict(scenario, plan, condition):
     }
 
 
-def plan(document, options):
+def plan(document, options) -> dict:
     """Solve the pushing scenario ``document`` as ``options`` (cli.plan.PlanOptions) say."""
     if options.paper_settings:
         raise InputError('--paper-settings: the paper gives no solver settings for pushing; '

@@ -52,7 +52,7 @@ class ContactChoice:
     kind: str
     pattern: Pattern | None = None
 
-    def treatment(self):
+    def treatment(self) -> 'FreeContacts | FixedContacts | FixedFaces | BinaryContacts':
         """A fresh treatment of this choice for one declaration."""
         if self.kind == 'free':
             return FreeContacts()
@@ -214,7 +214,8 @@ class FreeContacts:
         """Forces (K, 4, 2) of a solution."""
         return np.stack([solution[f'force_{face}'] for face in range(4)], axis=1)
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Face, mode and active force per interval: the face with the largest normal
         force (none below a floor), stick or slide from the planned slip."""
         return _strongest_contacts(box_pose, pusher_xy, velocity, forces, params)
@@ -306,7 +307,8 @@ class FixedContacts:
                 forces[k, face] = solution.at('force', k)
         return forces
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The pattern's face and mode, the force on that face."""
         face = np.array([f for f, _ in self.pattern], dtype=int)
         mode = np.array([int(m) for _, m in self.pattern], dtype=int)
@@ -373,7 +375,8 @@ class FixedFaces:
                 forces[k, face] = solution.at('force', k)
         return forces
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The fixed face, stick or slide from the planned slip, the force on the face."""
         intervals = len(self.faces)
         face = np.array(self.faces, dtype=int)
@@ -461,6 +464,7 @@ class BinaryContacts:
         """Forces (K, 4, 2) of a solution."""
         return np.stack([solution[f'force_{face}'] for face in range(4)], axis=1)
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """As the free treatment: the strongest face, stick or slide from the slip."""
         return _strongest_contacts(box_pose, pusher_xy, velocity, forces, params)

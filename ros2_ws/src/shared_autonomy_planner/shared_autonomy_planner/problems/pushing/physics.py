@@ -51,11 +51,11 @@ class PushParams:
                    mu_p=scenario.friction.pusher_box, pusher_radius=scenario.pusher.radius,
                    contact_tolerance=contact_tolerance)
 
-    def face_depth(self, face):
+    def face_depth(self, face) -> float:
         """Distance from the box centre to face ``face``, m."""
         return self.half_size[face % 2]
 
-    def face_half_width(self, face):
+    def face_half_width(self, face) -> float:
         """Half the length of face ``face``, m."""
         return self.half_size[(face + 1) % 2]
 
@@ -72,7 +72,7 @@ class PushStepResult:
     slip_velocity: float        # pusher slip along t_i relative to the box, m/s
 
 
-def limit_surface_radius(half_size, samples=400):
+def limit_surface_radius(half_size, samples=400) -> float:
     """``c = (1/A) * integral of ||r|| dA`` for uniform pressure on the box base, m.
 
     Midpoint rule on a ``samples x samples`` grid (error below 1e-6 m at box scale).
@@ -84,27 +84,27 @@ def limit_surface_radius(half_size, samples=400):
     return float(np.mean(np.hypot(grid_x, grid_y)))
 
 
-def rotation(yaw):
+def rotation(yaw) -> np.ndarray:
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
     return np.array([[cos_yaw, -sin_yaw], [sin_yaw, cos_yaw]])
 
 
-def to_box_frame(box_pose, point):
+def to_box_frame(box_pose, point) -> np.ndarray:
     """A world point (2,) in the box frame."""
     return np.array(_box_frame(_floats(box_pose), _floats(point)))
 
 
-def to_box_frame_vector(yaw, vector):
+def to_box_frame_vector(yaw, vector) -> np.ndarray:
     """A world vector (2,), such as a velocity, in the frame of a box at ``yaw``."""
     return np.array(_rotated(math.cos(yaw), -math.sin(yaw), _floats(vector)))
 
 
-def contact_point(face, face_coordinate, params):
+def contact_point(face, face_coordinate, params) -> np.ndarray:
     """Point on face ``face`` at tangential coordinate ``s`` (box frame), m."""
     return np.array(_contact_point(face, float(face_coordinate), params))
 
 
-def contact_jacobian(point):
+def contact_jacobian(point) -> np.ndarray:
     """``J_c``: body twist (vx, vy, omega) -> velocity of the box point ``point``.
 
     This and ``limit_surface_matrix`` are the model's matrices as the literature writes
@@ -113,36 +113,37 @@ def contact_jacobian(point):
     return np.array([[1.0, 0.0, -point[1]], [0.0, 1.0, point[0]]])
 
 
-def limit_surface_matrix(params):
+def limit_surface_matrix(params) -> np.ndarray:
     return np.diag([1.0, 1.0, 1.0 / params.limit_radius ** 2])
 
 
-def body_twist(face, face_coordinate, force, params):
+def body_twist(face, face_coordinate, force, params) -> np.ndarray:
     """Body twist of the box under pusher force (f_n, f_t) on a face."""
     f_n, f_t = _floats(force)
     lever = _spin_lever(face, float(face_coordinate), params)
     return np.array(_body_twist(face, lever, f_n, f_t, params))
 
 
-def slip_velocity(face, face_coordinate, velocity_box, twist_body, params):
+def slip_velocity(face, face_coordinate, velocity_box, twist_body, params) -> float:
     """Pusher velocity along ``t_i`` relative to the contact point of a box moving with
     ``twist_body`` (box frame), m/s."""
     lever = _spin_lever(face, float(face_coordinate), params)
     return _slip_velocity(face, lever, _floats(velocity_box), _floats(twist_body))
 
 
-def face_gaps(box_pose, pusher_xy, params):
+def face_gaps(box_pose, pusher_xy, params) -> tuple[np.ndarray, np.ndarray]:
     """Per face: (gap between pusher circle and face plane, tangential coordinate), m."""
     gaps, coordinates = _face_gaps(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)
     return np.array(gaps), np.array(coordinates)
 
 
-def touching_face(box_pose, pusher_xy, params):
+def touching_face(box_pose, pusher_xy, params) -> int | None:
     """The face the pusher touches (within the tolerance), or None."""
     return _touching_face(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)
 
 
-def contact_force(face, face_coordinate, velocity_box, params):
+def contact_force(face, face_coordinate, velocity_box,
+                  params) -> tuple[np.ndarray | None, ContactMode]:
     """Force (f_n, f_t) and mode for a pusher moving at ``velocity_box`` on a face.
 
     Returns ``(None, ContactMode.NONE)`` when the pusher moves away from the face.
@@ -152,12 +153,12 @@ def contact_force(face, face_coordinate, velocity_box, params):
     return (None if force is None else np.array(force)), mode
 
 
-def project_out_of_box(box_pose, pusher_xy, params):
+def project_out_of_box(box_pose, pusher_xy, params) -> np.ndarray:
     """The pusher circle moved to the nearest place where it does not overlap the box."""
     return np.array(_project_out_of_box(_floats(box_pose), _floats(pusher_xy), params))
 
 
-def push_step(box_pose, pusher_xy, pusher_velocity, dt, params):
+def push_step(box_pose, pusher_xy, pusher_velocity, dt, params) -> PushStepResult:
     """One explicit-Euler step of pusher and box over ``dt`` seconds.
 
     Contact is found from the geometry: the pusher touches a face within the tolerance

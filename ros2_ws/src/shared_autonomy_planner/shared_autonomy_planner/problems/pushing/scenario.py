@@ -26,7 +26,7 @@ class Box:
     start: tuple         # (x, y, yaw) in the table frame, m and rad
 
     @property
-    def half_size(self):
+    def half_size(self) -> np.ndarray:
         return np.array(self.size) / 2.0
 
 
@@ -61,7 +61,7 @@ class Workspace:
     lower: tuple         # (x, y), m: every pusher position stays inside
     upper: tuple         # (x, y), m
 
-    def contains(self, point, margin=0.0):
+    def contains(self, point, margin=0.0) -> bool:
         x, y = point
         return (self.lower[0] - margin <= x <= self.upper[0] + margin
                 and self.lower[1] - margin <= y <= self.upper[1] + margin)

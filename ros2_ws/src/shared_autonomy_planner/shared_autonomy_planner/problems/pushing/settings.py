@@ -134,7 +134,7 @@ class PushSettings:
 _STUDY_RANGES = ('box_start_x', 'box_start_y', 'goal_x', 'goal_y', 'gap_width')
 
 
-def load_push_settings(path):
+def load_push_settings(path) -> PushSettings:
     """Settings from a YAML file shaped like config/pushing.yaml; unknown keys are errors."""
     settings = settings_from_mapping(load_yaml_mapping(Path(path)), PushSettings(), str(path))
     for name in _STUDY_RANGES:
