@@ -54,6 +54,7 @@ class JoySession:
 
     @property
     def duration_s(self) -> float:
+        """Seconds from the first sample's bag timestamp to the last one's."""
         return (self.samples[-1].timestamp_ns - self.samples[0].timestamp_ns) * 1e-9
 
 
@@ -157,6 +158,7 @@ class BagWriter:
         self.message_counts[topic] = 0
 
     def has_topic(self, topic) -> bool:
+        """Whether the bag has a connection for topic (add_topic was called)."""
         return topic in self._connections
 
     def write(self, topic, timestamp_ns, data) -> None:
@@ -186,6 +188,7 @@ class BagWriter:
             raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
 
     def close(self) -> None:
+        """Finish the bag (metadata written); calling it again does nothing."""
         if self._writer is not None:
             writer, self._writer = self._writer, None
             writer.close()

@@ -73,7 +73,7 @@ class JoystickDevice:
         self.button_count = button_count
 
     @classmethod
-    def open(cls, path):
+    def open(cls, path) -> 'JoystickDevice':
         """Open ``path``; raise DeviceUnavailableError (absent, no permission) or DeviceError."""
         _check_file_type(path)
         try:
@@ -109,6 +109,7 @@ class JoystickDevice:
         return data
 
     def close(self) -> None:
+        """Close the device file; calling it again does nothing."""
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None

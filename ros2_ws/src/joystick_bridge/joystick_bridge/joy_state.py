@@ -65,6 +65,7 @@ class JoyState:
         self.buttons = [0] * len(self.buttons)
 
     def snapshot(self) -> tuple[tuple[float, ...], tuple[int, ...]]:
+        """(axes, buttons) as they are now, as tuples."""
         return tuple(self.axes), tuple(self.buttons)
 
     def _apply_axis(self, event):

@@ -128,6 +128,7 @@ class KeyJoyState:
 
 
 def require_terminal(fd) -> None:
+    """Raise TerminalError (one line) when fd is not a terminal."""
     if not os.isatty(fd):
         raise TerminalError('key_joy reads keys from a terminal, but its standard input is '
                             'not one (run it in its own terminal)')
@@ -149,6 +150,7 @@ def enter_cbreak(fd, signal_keys=True) -> list:
 
 
 def restore_terminal(fd, saved) -> None:
+    """Put the terminal settings saved by enter_cbreak back."""
     termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 

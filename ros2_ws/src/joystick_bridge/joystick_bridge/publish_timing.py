@@ -36,6 +36,7 @@ class PublishSchedule:
         self._last_publish = None
 
     def note_change(self, now) -> None:
+        """The state changed at now: publish within the coalesce interval."""
         if self._pending_since is None:
             self._pending_since = now
 
@@ -49,10 +50,12 @@ class PublishSchedule:
         return min(deadlines) if deadlines else None
 
     def is_due(self, now) -> bool:
+        """Whether a publication is due at now."""
         deadline = self.next_deadline()
         return deadline is not None and now >= deadline
 
     def mark_published(self, now) -> None:
+        """A publication went out at now: nothing pending, autorepeat from now."""
         self._pending_since = None
         self._last_publish = now
 

@@ -49,6 +49,7 @@ class JoystickReader:
 
     @property
     def connected(self) -> bool:
+        """Whether the device is open."""
         return self._device is not None
 
     def poll(self, max_wait) -> PollResult:

@@ -41,6 +41,7 @@ class ArmTrajectory:
 
     @property
     def end_time(self) -> float:
+        """Clock time of the trajectory's last point, s."""
         return self.start_time + float(self.times[-1])
 
 

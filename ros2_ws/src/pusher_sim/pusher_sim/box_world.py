@@ -96,6 +96,7 @@ class BoxWorld:
         return max(0.0, self.params.pusher_radius - distance)
 
     def goal_error(self) -> GoalError:
+        """How far the box is from the goal pose, and whether it is within tolerance."""
         goal = self.scenario.goal
         position = math.dist(self.box_pose[:2], goal.pose[:2])
         yaw = math.remainder(self.box_pose[2] - goal.pose[2], math.tau)

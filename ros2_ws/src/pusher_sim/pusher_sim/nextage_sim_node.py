@@ -302,6 +302,7 @@ def _check_parameters(values):
 
 
 def main(args=None) -> int:
+    """The nextage_sim executable: run the node; return the exit code."""
     return run_node('nextage_sim', NextageSimNode, args)
 
 

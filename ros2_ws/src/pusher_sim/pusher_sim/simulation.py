@@ -76,10 +76,12 @@ class NextageSimulation:
 
     @property
     def tool_in_table(self) -> np.ndarray:
+        """Pose (4x4) of the tool tip in the table frame."""
         return self._tool.copy()
 
     @property
     def trajectory(self) -> ArmTrajectory | None:
+        """The accepted arm trajectory being tracked, or None."""
         return self._reference.trajectory if self._reference is not None else None
 
     def accept(self, trajectory, now_s=None) -> None:

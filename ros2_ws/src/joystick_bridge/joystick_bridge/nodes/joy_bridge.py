@@ -79,6 +79,7 @@ class JoyBridge(Node):
         self.get_logger().info(f'reading {dev}, publishing {self._publisher.topic_name}')
 
     def destroy_node(self) -> None:
+        """Stop the reader thread, publish the released state, then destroy the node."""
         self._stop.set()
         self._thread.join(timeout=2.0)
         released = self._reader.close()
@@ -117,6 +118,7 @@ def _coalesce_interval(node, values):
 
 
 def main(args=None) -> int:
+    """The joy_bridge executable: run the node; return the exit code."""
     return run('joy_bridge', JoyBridge, args)
 
 

@@ -78,6 +78,7 @@ class JoyRecord(Node):
             f'to {self._writer.path} ({storage})')
 
     def destroy_node(self) -> None:
+        """Close the bag, then destroy the node."""
         self._close_bag()
         return super().destroy_node()
 
@@ -202,6 +203,7 @@ def _message_class(msgtype):
 
 
 def main(args=None) -> int:
+    """The joy_record executable: run the node; return the exit code."""
     return run('joy_record', JoyRecord, args)
 
 

@@ -97,6 +97,7 @@ class JoyReplay(Node):
         self._thread.start()
 
     def destroy_node(self) -> None:
+        """Stop the playback thread (saying how far it got), then destroy the node."""
         self._stop.set()
         self._thread.join(timeout=2.0)
         if not self.done.done():
@@ -192,6 +193,7 @@ class JoyReplay(Node):
 
 
 def main(args=None) -> int:
+    """The joy_replay executable: run the node; return the exit code."""
     return run('joy_replay', JoyReplay, args)
 
 

@@ -80,6 +80,7 @@ class KeyJoy(Node):
         sys.stdout.flush()
 
     def destroy_node(self) -> None:
+        """Release sticks and buttons and restore the terminal, then destroy the node."""
         self._finish()  # on a signal: released sticks and buttons, terminal restored
         return super().destroy_node()
 
@@ -157,6 +158,7 @@ def _reset_answer(name, future):
 
 
 def main(args=None) -> int:
+    """The key_joy executable: run the node; return the exit code."""
     return run('key_joy', KeyJoy, args)
 
 

@@ -48,6 +48,7 @@ def seconds(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The sa-experiment argument parser: one subcommand per study, and summarize."""
     parser = argparse.ArgumentParser(prog='sa-experiment', description=__doc__.split('\n')[0])
     studies = parser.add_subparsers(dest='study', required=True)
     for name, module_name in STUDIES.items():
@@ -102,6 +103,7 @@ def study_manifest(module, args) -> tuple[dict, Path]:
 
 
 def main(argv=None) -> int:
+    """The sa-experiment command: run, resume or summarize a study; 2 for bad input."""
     args = build_parser().parse_args(argv)
     try:
         if args.study == 'summarize':

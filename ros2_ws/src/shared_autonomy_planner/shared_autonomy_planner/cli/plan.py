@@ -42,6 +42,7 @@ class PlanOptions:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The sa-plan argument parser."""
     parser = argparse.ArgumentParser(
         prog='sa-plan', description='Solve one scenario under one condition.')
     parser.add_argument('scenario', type=Path, help='scenario YAML file')
@@ -148,6 +149,7 @@ def plan_scenario(options) -> dict:
 
 
 def summary_lines(result) -> list[str]:
+    """The lines sa-plan prints for result (without --json)."""
     keys = ('task', 'condition', 'solver', 'success', 'solver_status', 'iterations',
             'solve_time_s', 'cost')
     return [f'{key:>14}: {result.get(key)}' for key in keys] + [
@@ -158,6 +160,7 @@ def summary_lines(result) -> list[str]:
 
 
 def main(argv=None) -> int:
+    """The sa-plan command: solve one scenario; 0 on success, 1 on failure, 2 bad input."""
     args = build_parser().parse_args(argv)
     try:
         condition = condition_from_name(args.condition, seed=args.seed_kind,

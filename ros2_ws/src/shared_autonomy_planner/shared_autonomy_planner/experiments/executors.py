@@ -50,6 +50,7 @@ class Outcome:
 
     @property
     def ok(self) -> bool:
+        """Whether the call returned (it neither raised nor ran out of time)."""
         return self.error is None and not self.timed_out
 
 

@@ -34,6 +34,7 @@ RECORDED_OPTIONS = ('settings', 'paper_settings', 'solver', 'conditions')
 
 
 def add_arguments(parser) -> None:
+    """Add the navigation study's options to parser."""
     parser.add_argument('--settings', '--config', dest='settings', type=Path, default=None,
                         help='navigation settings YAML (sections as config/navigation.yaml)')
     parser.add_argument('--paper-settings', action='store_true',
@@ -54,6 +55,7 @@ def study_config(args) -> NavigationSettings:
 
 
 def parse_conditions(text) -> tuple[str, ...]:
+    """The condition names of --conditions text; InputError for others."""
     names = [name.strip().upper() for name in text.split(',') if name.strip()]
     if not names:
         raise InputError('--conditions: give at least one of C1, C2, C3')
@@ -185,6 +187,7 @@ def new_manifest(args) -> dict:
 
 
 def write_jsonl(path, items) -> None:
+    """Write items to path, one JSON object per line."""
     with open(path, 'w') as stream:
         for item in items:
             stream.write(json.dumps(item) + '\n')

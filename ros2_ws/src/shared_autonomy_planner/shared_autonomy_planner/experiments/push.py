@@ -65,6 +65,7 @@ CHANNEL_END_X = 0.58     # m
 
 
 def add_arguments(parser) -> None:
+    """Add the pushing study's options to parser."""
     parser.add_argument('--conditions', default=None,
                         help=f'comma-separated, of {", ".join(STUDY_CONDITIONS)} (default '
                         f'{DEFAULT_CONDITIONS}: 3 scenes take minutes; C1, C1+fixed and C5 '
@@ -318,6 +319,7 @@ def study_settings(manifest) -> PushSettings:
 
 
 def figure_condition(conditions) -> str:
+    """The condition whose plans are drawn: C4 when it runs, else the first."""
     return 'C4' if 'C4' in conditions else conditions[0]
 
 

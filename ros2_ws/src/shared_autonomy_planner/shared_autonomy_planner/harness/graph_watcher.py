@@ -99,6 +99,7 @@ class GraphWatcher(Node):
     # Questions the demo and the tests ask.
 
     def graph_connected(self) -> bool:
+        """Whether each node subscribes to its topic, the URDF arrived and the planner is up."""
         for topic, node_name in REQUIRED_SUBSCRIBERS.items():
             names = {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
             if node_name not in names:
@@ -118,6 +119,7 @@ class GraphWatcher(Node):
             return None
 
     def planner_finished(self) -> bool:
+        """Whether the planner reported done or failed for the latest demonstration."""
         return self.planner_result() is not None
 
     def execution_finished(self) -> bool:

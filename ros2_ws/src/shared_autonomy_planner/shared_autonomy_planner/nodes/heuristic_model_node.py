@@ -491,6 +491,7 @@ def _set_orientation(marker, yaw):
 
 
 def main(args=None) -> int:
+    """The heuristic_model executable: run the node; return the exit code."""
     return run_node('heuristic_model', HeuristicModelNode, args)
 
 

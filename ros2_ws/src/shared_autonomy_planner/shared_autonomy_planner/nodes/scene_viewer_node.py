@@ -247,6 +247,7 @@ def _open_window():
 
 
 def main(args=None) -> int:
+    """The scene_viewer executable: run the node; return the exit code."""
     return run_node('scene_viewer', SceneViewerNode, args)
 
 

@@ -18,6 +18,7 @@ FACE_NAMES = ('face +x', 'face +y', 'face -x', 'face -y')
 
 
 def box_corners(pose, half_size) -> np.ndarray:
+    """(4, 2) corners of a box of half extents half_size at pose (x, y, yaw)."""
     x, y, yaw = pose
     a, b = half_size
     local = np.array([[a, b], [-a, b], [-a, -b], [a, -b]])

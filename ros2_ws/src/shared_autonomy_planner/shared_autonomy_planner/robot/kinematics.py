@@ -149,7 +149,7 @@ class RobotKinematics:
         self._table_world = np.linalg.inv(self._world_table)
 
     @classmethod
-    def from_urdf_file(cls, path, config, settings=None):
+    def from_urdf_file(cls, path, config, settings=None) -> 'RobotKinematics':
         """Kinematics of the URDF at ``path``; ``InputError`` if it cannot be read."""
         path = Path(path)
         if not path.is_file():
@@ -157,7 +157,8 @@ class RobotKinematics:
         return cls.from_urdf_string(path.read_text(), config, settings, source=str(path))
 
     @classmethod
-    def from_urdf_string(cls, text, config, settings=None, source='URDF text'):
+    def from_urdf_string(cls, text, config, settings=None,
+                         source='URDF text') -> 'RobotKinematics':
         """Kinematics of a URDF document given as text (e.g. /robot_description)."""
         if not isinstance(text, str) or '<robot' not in text:
             raise InputError(f'{source}: not a URDF document (no <robot> element)')
@@ -176,6 +177,7 @@ class RobotKinematics:
 
     @property
     def frame_names(self) -> tuple[str, ...]:
+        """Names of every frame of the model."""
         return tuple(self._frame_names)
 
     def joint_vector(self, q_by_name) -> np.ndarray:

@@ -51,9 +51,11 @@ class NavViewer:
         self.redraw()
 
     def current_scenario(self) -> NavScenario:
+        """The scenario with the clicked waypoints."""
         return self.scenario.with_waypoints(np.array(self.waypoints).reshape(-1, 2))
 
     def on_click(self, event) -> None:
+        """Left click inside the bounds: add a waypoint and redraw."""
         if event.inaxes is not self.axis or event.button != 1 or event.xdata is None:
             return
         point = np.array([event.xdata, event.ydata])
@@ -65,6 +67,7 @@ class NavViewer:
         self.redraw()
 
     def on_key(self, event) -> None:
+        """Keys: Backspace/u undo, c clear, 1/2/3 condition, Enter solve."""
         if event.key in ('backspace', 'u') and self.waypoints:
             self.waypoints.pop()
             self.plan = None
@@ -99,6 +102,7 @@ class NavViewer:
             self.figure.savefig(self.png_path, dpi=110)
 
     def redraw(self) -> None:
+        """Draw the world, the clicks and the plan again."""
         axis = self.axis
         axis.clear()
         scenario = self.current_scenario()
@@ -116,6 +120,7 @@ class NavViewer:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The sa-nav-viewer argument parser."""
     parser = argparse.ArgumentParser(prog='sa-nav-viewer', description=__doc__.split('\n')[0])
     parser.add_argument('scenario', type=Path, help='navigation scenario YAML')
     parser.add_argument('--save', type=Path, default=None,
@@ -128,6 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """The sa-nav-viewer command: open the click window; 2 for a bad scenario."""
     args = build_parser().parse_args(argv)
     try:
         scenario = load_nav_scenario(args.scenario)

@@ -26,6 +26,7 @@ class NavCheck:
     worst_obstacle: int | None         # index of the obstacle with the least clearance
 
     def to_dict(self) -> dict:
+        """The report as a JSON-ready mapping (non-finite numbers as None)."""
         return {key: (value if not isinstance(value, float) or np.isfinite(value) else None)
                 for key, value in vars(self).items()}
 

@@ -43,6 +43,7 @@ class NavScenario:
 
     @property
     def obstacle_count(self) -> int:
+        """Number of obstacle circles."""
         return int(self.radii.shape[0])
 
     def with_waypoints(self, waypoints) -> 'NavScenario':

@@ -45,10 +45,12 @@ class CheckReport:
     items: tuple            # of CheckItem
 
     def to_dict(self) -> dict:
+        """The report as a JSON-ready mapping."""
         return {'passed': self.passed, 'failure': self.failure,
                 'items': [asdict(item) for item in self.items]}
 
     def value(self, name) -> float:
+        """The value of the check item called name."""
         return next(item.value for item in self.items if item.name == name)
 
 

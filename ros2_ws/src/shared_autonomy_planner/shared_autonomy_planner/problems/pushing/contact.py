@@ -121,13 +121,15 @@ class _SlipSplit:
         self.penalty = 0
         self.slips = []          # (k, face, slip expression)
 
-    def variables(self, builder, k, face):
+    def variables(self, builder, k, face) -> tuple[ca.SX, ca.SX]:
+        """Declare v+ and v- (non-negative) of ``face`` at stage ``k``; add them to the penalty."""
         positive = builder.variable(f'slip_pos_{face}', 1, stage=k, lower=0.0)
         negative = builder.variable(f'slip_neg_{face}', 1, stage=k, lower=0.0)
         self.penalty = self.penalty + positive + negative
         return positive, negative
 
-    def constrain(self, builder, k, face, force, slip, split, mu, relaxation):
+    def constrain(self, builder, k, face, force, slip, split, mu, relaxation) -> None:
+        """Rows slip = v+ - v- and the relaxed complementarity of v+, v- with the cone edges."""
         positive, negative = split
         builder.equality(f'slip_split_{face}', slip - positive + negative, stage=k)
         self.slips.append((k, face, slip))
@@ -135,11 +137,12 @@ class _SlipSplit:
             positive * (mu * force[0] - force[1]),
             negative * (mu * force[0] + force[1])) - relaxation, -np.inf, 0.0, stage=k)
 
-    def declare_cost(self, builder, slip_weight, dt):
+    def declare_cost(self, builder, slip_weight, dt) -> None:
+        """The slip penalty term of the cost, when any slip was split."""
         if self.slips:
             builder.cost('slip', slip_weight * self.penalty * dt)
 
-    def seed(self, problem, values):
+    def seed(self, problem, values) -> dict:
         """``values`` with each v+ and v- the positive and negative part of the slip the
         other seed values give, so that the seed satisfies the split rows."""
         if not self.slips:

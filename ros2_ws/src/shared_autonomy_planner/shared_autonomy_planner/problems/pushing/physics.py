@@ -45,7 +45,8 @@ class PushParams:
     contact_tolerance: float = 1e-3   # m: a gap this small counts as touching
 
     @classmethod
-    def from_scenario(cls, scenario, contact_tolerance=1e-3):
+    def from_scenario(cls, scenario, contact_tolerance=1e-3) -> 'PushParams':
+        """The parameters of a ``PushScenario``'s box, pusher and friction."""
         half = tuple(float(h) for h in scenario.box.half_size)
         return cls(half_size=half, limit_radius=limit_surface_radius(half),
                    mu_p=scenario.friction.pusher_box, pusher_radius=scenario.pusher.radius,
@@ -85,6 +86,7 @@ def limit_surface_radius(half_size, samples=400) -> float:
 
 
 def rotation(yaw) -> np.ndarray:
+    """The 2x2 rotation matrix of yaw (rad)."""
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
     return np.array([[cos_yaw, -sin_yaw], [sin_yaw, cos_yaw]])
 
@@ -114,6 +116,7 @@ def contact_jacobian(point) -> np.ndarray:
 
 
 def limit_surface_matrix(params) -> np.ndarray:
+    """The limit-surface matrix diag(1, 1, 1/c^2) of the box."""
     return np.diag([1.0, 1.0, 1.0 / params.limit_radius ** 2])
 
 

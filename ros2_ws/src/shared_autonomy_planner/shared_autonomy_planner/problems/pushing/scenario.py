@@ -27,6 +27,7 @@ class Box:
 
     @property
     def half_size(self) -> np.ndarray:
+        """(a, b): half the box's size along its x and y, m."""
         return np.array(self.size) / 2.0
 
 
@@ -62,6 +63,7 @@ class Workspace:
     upper: tuple         # (x, y), m
 
     def contains(self, point, margin=0.0) -> bool:
+        """Whether point (x, y) is inside the workspace grown by margin, m."""
         x, y = point
         return (self.lower[0] - margin <= x <= self.upper[0] + margin
                 and self.lower[1] - margin <= y <= self.upper[1] + margin)
