@@ -53,11 +53,12 @@ class JoySession:
     recovered: str = ''  # one line when the bag was damaged and its remains were read
 
     @property
-    def duration_s(self):
+    def duration_s(self) -> float:
+        """Seconds from the first sample's bag timestamp to the last one's."""
         return (self.samples[-1].timestamp_ns - self.samples[0].timestamp_ns) * 1e-9
 
 
-def read_joy_session(path, topic=''):
+def read_joy_session(path, topic='') -> JoySession:
     """Read the Joy topic ``topic`` (default: the only Joy topic) of the bag at ``path``.
 
     Raises BagError with one line for a missing path, something that is not a bag, a
@@ -98,7 +99,7 @@ def read_joy_session(path, topic=''):
     return JoySession(str(path), chosen, tuple(samples))
 
 
-def serialize_joy(sample):
+def serialize_joy(sample) -> bytes:
     """CDR bytes of a sensor_msgs/msg/Joy holding ``sample`` (for writing bags)."""
     joy_class = TYPESTORE.types[JOY_TYPE]
     header_class = TYPESTORE.types['std_msgs/msg/Header']
@@ -142,7 +143,7 @@ class BagWriter:
         self._connections = {}
         self.message_counts = {}  # topic -> messages written
 
-    def add_topic(self, topic, msgtype, offered_qos_profiles=()):
+    def add_topic(self, topic, msgtype, offered_qos_profiles=()) -> None:
         """Register a topic of a type the Jazzy type store knows; BagError otherwise.
 
         ``offered_qos_profiles``: its publishers' entries (``qos_profile_entry``), stored
@@ -156,10 +157,11 @@ class BagWriter:
             offered_qos_profiles=parse_qos(list(offered_qos_profiles)))
         self.message_counts[topic] = 0
 
-    def has_topic(self, topic):
+    def has_topic(self, topic) -> bool:
+        """Whether the bag has a connection for topic (add_topic was called)."""
         return topic in self._connections
 
-    def write(self, topic, timestamp_ns, data):
+    def write(self, topic, timestamp_ns, data) -> None:
         """Append one CDR-serialised message received at ``timestamp_ns``."""
         try:
             self._writer.write(self._connections[topic], timestamp_ns, data)
@@ -167,7 +169,7 @@ class BagWriter:
             raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
         self.message_counts[topic] += 1
 
-    def flush(self):
+    def flush(self) -> None:
         """Put every message written so far on the disk; BagError (one line) if it fails."""
         if self._writer is None:
             return
@@ -185,12 +187,13 @@ class BagWriter:
         except Exception as error:  # noqa: BLE001 - sqlite3 raises its own error types
             raise BagError(f'bag {self.path}: {_storage_error(error)}') from None
 
-    def close(self):
+    def close(self) -> None:
+        """Finish the bag (metadata written); calling it again does nothing."""
         if self._writer is not None:
             writer, self._writer = self._writer, None
             writer.close()
 
-    def abandon(self):
+    def abandon(self) -> None:
         """Stop writing without finalising (after a write error): what was flushed stays."""
         if self._writer is not None:
             writer, self._writer = self._writer, None

@@ -29,7 +29,7 @@ class DeviceDisconnectedError(Exception):
     """The open device stopped delivering events (unplugged, or the FIFO writer closed)."""
 
 
-def check_joystick_path(path):
+def check_joystick_path(path) -> None:
     """Raise DeviceError when ``path`` exists and is not a joystick; absent paths pass.
 
     A character device is opened once to ask the driver (a device that cannot be opened
@@ -73,7 +73,7 @@ class JoystickDevice:
         self.button_count = button_count
 
     @classmethod
-    def open(cls, path):
+    def open(cls, path) -> 'JoystickDevice':
         """Open ``path``; raise DeviceUnavailableError (absent, no permission) or DeviceError."""
         _check_file_type(path)
         try:
@@ -94,7 +94,7 @@ class JoystickDevice:
                 '(JSIOCGVERSION); use a /dev/input/js* device') from None
         return cls(path, fd, name, axes, buttons)
 
-    def read(self):
+    def read(self) -> bytes:
         """Bytes available now (b'' when none); raise DeviceDisconnectedError when it is gone."""
         try:
             data = os.read(self.fd, _READ_SIZE)
@@ -108,7 +108,8 @@ class JoystickDevice:
             raise DeviceDisconnectedError('end of file')
         return data
 
-    def close(self):
+    def close(self) -> None:
+        """Close the device file; calling it again does nothing."""
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None

@@ -68,7 +68,7 @@ class KeyJoySettings:
             raise ParameterError(f'end_hold must be in (0, 5] s, got {self.end_hold}')
 
 
-def decode_keys(data):
+def decode_keys(data) -> list[str]:
     """Key names in a chunk read from a terminal: characters, arrow keys as 'up' etc."""
     text = data.decode(errors='replace')
     keys = []
@@ -92,7 +92,7 @@ class KeyJoyState:
         self.trigger = False
         self._end_until = None
 
-    def press(self, key, now):
+    def press(self, key, now) -> bool:
         """Apply one key; return whether it is bound."""
         if key in AXIS_KEYS:
             axis, direction = AXIS_KEYS[key]
@@ -115,7 +115,7 @@ class KeyJoyState:
             return False
         return True
 
-    def snapshot(self, now):
+    def snapshot(self, now) -> tuple[tuple[float, ...], tuple[int, ...]]:
         """(axes, buttons) at ``now``; a key not repeated in time counts as released."""
         axes = [0.0] * AXIS_COUNT
         for axis, (direction, pressed, hold) in self._held.items():
@@ -127,13 +127,14 @@ class KeyJoyState:
         return tuple(axes), tuple(buttons)
 
 
-def require_terminal(fd):
+def require_terminal(fd) -> None:
+    """Raise TerminalError (one line) when fd is not a terminal."""
     if not os.isatty(fd):
         raise TerminalError('key_joy reads keys from a terminal, but its standard input is '
                             'not one (run it in its own terminal)')
 
 
-def enter_cbreak(fd, signal_keys=True):
+def enter_cbreak(fd, signal_keys=True) -> list:
     """Keys arrive one by one without echo; return the settings to restore.
 
     With ``signal_keys`` false, Ctrl-C and Ctrl-Z arrive as keys instead of signals.
@@ -148,11 +149,12 @@ def enter_cbreak(fd, signal_keys=True):
     return saved
 
 
-def restore_terminal(fd, saved):
+def restore_terminal(fd, saved) -> None:
+    """Put the terminal settings saved by enter_cbreak back."""
     termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 
-def read_available(fd):
+def read_available(fd) -> bytes:
     """Bytes the terminal has ready now, without waiting (b'' when none)."""
     ready, _, _ = select.select([fd], [], [], 0.0)
     if not ready:

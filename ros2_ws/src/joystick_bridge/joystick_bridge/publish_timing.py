@@ -35,11 +35,12 @@ class PublishSchedule:
         self._pending_since = None
         self._last_publish = None
 
-    def note_change(self, now):
+    def note_change(self, now) -> None:
+        """The state changed at now: publish within the coalesce interval."""
         if self._pending_since is None:
             self._pending_since = now
 
-    def next_deadline(self):
+    def next_deadline(self) -> float | None:
         """Time of the next publication, or None when nothing is due ever."""
         deadlines = []
         if self._pending_since is not None:
@@ -48,15 +49,17 @@ class PublishSchedule:
             deadlines.append(self._last_publish + 1.0 / self.settings.autorepeat_rate)
         return min(deadlines) if deadlines else None
 
-    def is_due(self, now):
+    def is_due(self, now) -> bool:
+        """Whether a publication is due at now."""
         deadline = self.next_deadline()
         return deadline is not None and now >= deadline
 
-    def mark_published(self, now):
+    def mark_published(self, now) -> None:
+        """A publication went out at now: nothing pending, autorepeat from now."""
         self._pending_since = None
         self._last_publish = now
 
-    def reset(self):
+    def reset(self) -> None:
         """Nothing pending and no autorepeat until the next publication (device lost)."""
         self._pending_since = None
         self._last_publish = None

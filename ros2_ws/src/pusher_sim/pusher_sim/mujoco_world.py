@@ -59,7 +59,7 @@ class MujocoSettings:
     gravity: float = 9.81                  # m/s^2
 
 
-def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()):
+def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()) -> str:
     """MJCF text of the table, the box of ``scenario`` and the tool."""
     length, width = (float(value) for value in scenario.box.size)
     height = float(scenario.box.height)
@@ -136,7 +136,7 @@ class MujocoBoxWorld(BoxWorld):
         self._settle()
         self._last_tool = None
 
-    def place(self, pose):
+    def place(self, pose) -> None:
         """Put the box at ``pose`` (x, y, yaw) at rest on the table: a reset or a kick."""
         self._set_box(pose, self._rest_z)
         self.box_pose = self._planar_pose()
@@ -150,7 +150,7 @@ class MujocoBoxWorld(BoxWorld):
         self._rest_z = float(self.data.qpos[2])
         self.place(self._planar_pose())
 
-    def step(self, tool_xyz, dt):
+    def step(self, tool_xyz, dt) -> BoxStep:
         """Advance ``dt`` s with the tool tip moving in a straight line to ``tool_xyz``."""
         tool_xyz = np.asarray(tool_xyz, dtype=float)
         previous = self._last_tool if self._last_tool is not None else tool_xyz

@@ -301,7 +301,8 @@ def _check_parameters(values):
                          f'{values["physics"]!r}')
 
 
-def main(args=None):
+def main(args=None) -> int:
+    """The nextage_sim executable: run the node; return the exit code."""
     return run_node('nextage_sim', NextageSimNode, args)
 
 

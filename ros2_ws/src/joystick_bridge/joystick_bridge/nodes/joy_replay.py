@@ -96,7 +96,8 @@ class JoyReplay(Node):
         self._thread = threading.Thread(target=self._play, name='joy_replay', daemon=True)
         self._thread.start()
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
+        """Stop the playback thread (saying how far it got), then destroy the node."""
         self._stop.set()
         self._thread.join(timeout=2.0)
         if not self.done.done():
@@ -191,7 +192,8 @@ class JoyReplay(Node):
         return message
 
 
-def main(args=None):
+def main(args=None) -> int:
+    """The joy_replay executable: run the node; return the exit code."""
     return run('joy_replay', JoyReplay, args)
 
 

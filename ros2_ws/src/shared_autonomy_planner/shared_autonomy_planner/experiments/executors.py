@@ -50,6 +50,7 @@ class Outcome:
 
     @property
     def ok(self) -> bool:
+        """Whether the call returned (it neither raised nor ran out of time)."""
         return self.error is None and not self.timed_out
 
 
@@ -250,7 +251,8 @@ class DaskExecutor:
             self._cluster.close()
 
 
-def make_executor(name: str, jobs: int = 1, scheduler: str | None = None, log=None):
+def make_executor(name: str, jobs: int = 1, scheduler: str | None = None,
+                  log=None) -> LocalExecutor | DaskExecutor:
     """The executor ``name`` ('local' or 'dask'); ``scheduler`` only with 'dask'."""
     if name == 'local':
         if scheduler:

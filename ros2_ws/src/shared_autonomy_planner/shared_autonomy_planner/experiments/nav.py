@@ -33,7 +33,8 @@ from shared_autonomy_planner.problems.navigation.worlds import make_world
 RECORDED_OPTIONS = ('settings', 'paper_settings', 'solver', 'conditions')
 
 
-def add_arguments(parser):
+def add_arguments(parser) -> None:
+    """Add the navigation study's options to parser."""
     parser.add_argument('--settings', '--config', dest='settings', type=Path, default=None,
                         help='navigation settings YAML (sections as config/navigation.yaml)')
     parser.add_argument('--paper-settings', action='store_true',
@@ -45,7 +46,7 @@ def add_arguments(parser):
     parser.add_argument('--no-plot', action='store_true', help='skip the figure')
 
 
-def study_config(args):
+def study_config(args) -> NavigationSettings:
     """The configuration an invocation asks for."""
     base = paper_settings() if args.paper_settings else NavigationSettings()
     if args.settings is not None:
@@ -53,7 +54,8 @@ def study_config(args):
     return base
 
 
-def parse_conditions(text):
+def parse_conditions(text) -> tuple[str, ...]:
+    """The condition names of --conditions text; InputError for others."""
     names = [name.strip().upper() for name in text.split(',') if name.strip()]
     if not names:
         raise InputError('--conditions: give at least one of C1, C2, C3')
@@ -81,7 +83,7 @@ def _world(seed, trial, config):
     return scenario, record
 
 
-def solve(job):
+def solve(job) -> dict:
     """One solve of the study, in a solve process: its row and its trial's world record."""
     config = job['settings']
     scenario, record = _world(job['seed'], job['trial'], config)
@@ -117,7 +119,7 @@ def _row(job, obstacles):
             'corridor_refined': None, 'retried_cold': None, 'min_segment_clearance': None}
 
 
-def manifest_config(manifest):
+def manifest_config(manifest) -> NavigationSettings:
     """The NavigationSettings a manifest records."""
     return navigation_settings_from_mapping(manifest['settings'], where='study.json settings')
 
@@ -133,7 +135,7 @@ def _jobs(manifest, config):
                    'time_limit_s': float(limit)}
 
 
-def calls(manifest):
+def calls(manifest) -> list[tuple[tuple[int, str], Call]]:
     """Every solve of the study, in study order: ``[((trial, condition), Call)]``."""
     config = manifest_config(manifest)
     return [((job['trial'], job['condition']),
@@ -141,7 +143,7 @@ def calls(manifest):
             for job in _jobs(manifest, config)]
 
 
-def record(manifest, key, outcome):
+def record(manifest, key, outcome) -> tuple[dict, dict]:
     """The row (and world record) of a finished, stopped or failed solve."""
     if outcome.ok:
         return outcome.result['row'], {'worlds.jsonl': outcome.result['world']}
@@ -154,7 +156,7 @@ def record(manifest, key, outcome):
     return row, {'worlds.jsonl': world}
 
 
-def write_outputs(directory, manifest, rows):
+def write_outputs(directory, manifest, rows) -> None:
     """worlds.jsonl (one per trial, in order), summary.json and the figure."""
     directory = Path(directory)
     worlds = {}
@@ -174,7 +176,7 @@ def write_outputs(directory, manifest, rows):
         plot_iterations_figure(rows, summary['conditions'], directory / 'fig3_iterations.png')
 
 
-def new_manifest(args):
+def new_manifest(args) -> dict:
     """What ``sa-experiment nav`` with ``args`` is asked to run."""
     config = study_config(args)
     conditions = parse_conditions(args.conditions or ','.join(CONDITIONS))
@@ -184,14 +186,15 @@ def new_manifest(args):
             'time_limit_s': args.time_limit, 'settings': navigation_settings_to_mapping(config)}
 
 
-def write_jsonl(path, items):
+def write_jsonl(path, items) -> None:
+    """Write items to path, one JSON object per line."""
     with open(path, 'w') as stream:
         for item in items:
             stream.write(json.dumps(item) + '\n')
 
 
 def run_study(config, seed, trials, conditions, solver=None, jobs=1, progress=True,
-              time_limit_s=None):
+              time_limit_s=None) -> tuple[list[dict], list[dict]]:
     """Rows and world records of ``trials`` trials, in study order (no files written)."""
     from tqdm import tqdm
 

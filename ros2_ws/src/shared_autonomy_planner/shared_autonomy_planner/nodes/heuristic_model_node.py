@@ -490,7 +490,8 @@ def _set_orientation(marker, yaw):
      marker.pose.orientation.w) = q
 
 
-def main(args=None):
+def main(args=None) -> int:
+    """The heuristic_model executable: run the node; return the exit code."""
     return run_node('heuristic_model', HeuristicModelNode, args)
 
 

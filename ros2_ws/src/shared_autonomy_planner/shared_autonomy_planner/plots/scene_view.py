@@ -59,7 +59,7 @@ class SceneState:
     detail: str = ''                        # banner's second line: reason and what to do
 
 
-def scene_geometry(scenario):
+def scene_geometry(scenario) -> SceneGeometry:
     """The ``SceneGeometry`` of a ``PushScenario``."""
     return SceneGeometry(
         box_size=tuple(scenario.box.size),
@@ -71,7 +71,7 @@ def scene_geometry(scenario):
         workspace_upper=tuple(scenario.workspace.upper))
 
 
-def box_corners(pose, size):
+def box_corners(pose, size) -> np.ndarray:
     """(4, 2) corners of a box of ``size`` at ``pose`` (x, y, yaw)."""
     x, y, yaw = pose
     half = np.asarray(size, dtype=float) / 2.0
@@ -81,7 +81,7 @@ def box_corners(pose, size):
     return local @ rotation.T + np.array([x, y])
 
 
-def draw_scene(axes, geometry, state):
+def draw_scene(axes, geometry, state) -> None:
     """Draw the scene on ``axes`` (cleared first)."""
     axes.clear()
     axes.set_aspect('equal')
@@ -115,7 +115,7 @@ def draw_scene(axes, geometry, state):
         _draw_banner(axes, state)
 
 
-def render_scene_png(path, geometry, state, size_inches=(9.5, 6.5), dpi=110):
+def render_scene_png(path, geometry, state, size_inches=(9.5, 6.5), dpi=110) -> None:
     """Write the scene to a PNG file at ``path`` without any window system."""
     figure = Figure(figsize=size_inches)
     FigureCanvasAgg(figure)

@@ -18,6 +18,7 @@ from shared_autonomy_planner.plots.nav import draw_plan, draw_world
 from shared_autonomy_planner.problems.navigation.planner import NavigationPlanner
 from shared_autonomy_planner.problems.navigation.scenario import (
     load_nav_scenario,
+    NavScenario,
     save_nav_scenario,
 )
 from shared_autonomy_planner.problems.navigation.settings import NavigationSettings, paper_settings
@@ -49,10 +50,12 @@ class NavViewer:
         figure.canvas.mpl_connect('key_press_event', self.on_key)
         self.redraw()
 
-    def current_scenario(self):
+    def current_scenario(self) -> NavScenario:
+        """The scenario with the clicked waypoints."""
         return self.scenario.with_waypoints(np.array(self.waypoints).reshape(-1, 2))
 
-    def on_click(self, event):
+    def on_click(self, event) -> None:
+        """Left click inside the bounds: add a waypoint and redraw."""
         if event.inaxes is not self.axis or event.button != 1 or event.xdata is None:
             return
         point = np.array([event.xdata, event.ydata])
@@ -63,7 +66,8 @@ class NavViewer:
         self.message = f'{len(self.waypoints)} waypoints'
         self.redraw()
 
-    def on_key(self, event):
+    def on_key(self, event) -> None:
+        """Keys: Backspace/u undo, c clear, 1/2/3 condition, Enter solve."""
         if event.key in ('backspace', 'u') and self.waypoints:
             self.waypoints.pop()
             self.plan = None
@@ -81,7 +85,7 @@ class NavViewer:
             return
         self.redraw()
 
-    def solve(self):
+    def solve(self) -> None:
         """Plan the current clicks, save them into the scenario file, and the PNG if asked."""
         scenario = self.current_scenario()
         if self.rrt_path is None:
@@ -97,7 +101,8 @@ class NavViewer:
         if self.png_path is not None:
             self.figure.savefig(self.png_path, dpi=110)
 
-    def redraw(self):
+    def redraw(self) -> None:
+        """Draw the world, the clicks and the plan again."""
         axis = self.axis
         axis.clear()
         scenario = self.current_scenario()
@@ -114,7 +119,8 @@ class NavViewer:
         self.figure.canvas.draw_idle()
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
+    """The sa-nav-viewer argument parser."""
     parser = argparse.ArgumentParser(prog='sa-nav-viewer', description=__doc__.split('\n')[0])
     parser.add_argument('scenario', type=Path, help='navigation scenario YAML')
     parser.add_argument('--save', type=Path, default=None,
@@ -126,7 +132,8 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv=None) -> int:
+    """The sa-nav-viewer command: open the click window; 2 for a bad scenario."""
     args = build_parser().parse_args(argv)
     try:
         scenario = load_nav_scenario(args.scenario)

@@ -52,7 +52,7 @@ class ContactChoice:
     kind: str
     pattern: Pattern | None = None
 
-    def treatment(self):
+    def treatment(self) -> 'FreeContacts | FixedContacts | FixedFaces | BinaryContacts':
         """A fresh treatment of this choice for one declaration."""
         if self.kind == 'free':
             return FreeContacts()
@@ -121,13 +121,15 @@ class _SlipSplit:
         self.penalty = 0
         self.slips = []          # (k, face, slip expression)
 
-    def variables(self, builder, k, face):
+    def variables(self, builder, k, face) -> tuple[ca.SX, ca.SX]:
+        """Declare v+ and v- (non-negative) of ``face`` at stage ``k``; add them to the penalty."""
         positive = builder.variable(f'slip_pos_{face}', 1, stage=k, lower=0.0)
         negative = builder.variable(f'slip_neg_{face}', 1, stage=k, lower=0.0)
         self.penalty = self.penalty + positive + negative
         return positive, negative
 
-    def constrain(self, builder, k, face, force, slip, split, mu, relaxation):
+    def constrain(self, builder, k, face, force, slip, split, mu, relaxation) -> None:
+        """Rows slip = v+ - v- and the relaxed complementarity of v+, v- with the cone edges."""
         positive, negative = split
         builder.equality(f'slip_split_{face}', slip - positive + negative, stage=k)
         self.slips.append((k, face, slip))
@@ -135,11 +137,12 @@ class _SlipSplit:
             positive * (mu * force[0] - force[1]),
             negative * (mu * force[0] + force[1])) - relaxation, -np.inf, 0.0, stage=k)
 
-    def declare_cost(self, builder, slip_weight, dt):
+    def declare_cost(self, builder, slip_weight, dt) -> None:
+        """The slip penalty term of the cost, when any slip was split."""
         if self.slips:
             builder.cost('slip', slip_weight * self.penalty * dt)
 
-    def seed(self, problem, values):
+    def seed(self, problem, values) -> dict:
         """``values`` with each v+ and v- the positive and negative part of the slip the
         other seed values give, so that the seed satisfies the split rows."""
         if not self.slips:
@@ -214,7 +217,8 @@ class FreeContacts:
         """Forces (K, 4, 2) of a solution."""
         return np.stack([solution[f'force_{face}'] for face in range(4)], axis=1)
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Face, mode and active force per interval: the face with the largest normal
         force (none below a floor), stick or slide from the planned slip."""
         return _strongest_contacts(box_pose, pusher_xy, velocity, forces, params)
@@ -306,7 +310,8 @@ class FixedContacts:
                 forces[k, face] = solution.at('force', k)
         return forces
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The pattern's face and mode, the force on that face."""
         face = np.array([f for f, _ in self.pattern], dtype=int)
         mode = np.array([int(m) for _, m in self.pattern], dtype=int)
@@ -373,7 +378,8 @@ class FixedFaces:
                 forces[k, face] = solution.at('force', k)
         return forces
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The fixed face, stick or slide from the planned slip, the force on the face."""
         intervals = len(self.faces)
         face = np.array(self.faces, dtype=int)
@@ -461,6 +467,7 @@ class BinaryContacts:
         """Forces (K, 4, 2) of a solution."""
         return np.stack([solution[f'force_{face}'] for face in range(4)], axis=1)
 
-    def contacts(self, box_pose, pusher_xy, velocity, forces, params):
+    def contacts(self, box_pose, pusher_xy, velocity, forces,
+                 params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """As the free treatment: the strongest face, stick or slide from the slip."""
         return _strongest_contacts(box_pose, pusher_xy, velocity, forces, params)

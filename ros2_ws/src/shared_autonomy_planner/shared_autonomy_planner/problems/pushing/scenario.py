@@ -26,7 +26,8 @@ class Box:
     start: tuple         # (x, y, yaw) in the table frame, m and rad
 
     @property
-    def half_size(self):
+    def half_size(self) -> np.ndarray:
+        """(a, b): half the box's size along its x and y, m."""
         return np.array(self.size) / 2.0
 
 
@@ -61,7 +62,8 @@ class Workspace:
     lower: tuple         # (x, y), m: every pusher position stays inside
     upper: tuple         # (x, y), m
 
-    def contains(self, point, margin=0.0):
+    def contains(self, point, margin=0.0) -> bool:
+        """Whether point (x, y) is inside the workspace grown by margin, m."""
         x, y = point
         return (self.lower[0] - margin <= x <= self.upper[0] + margin
                 and self.lower[1] - margin <= y <= self.upper[1] + margin)
