@@ -9,7 +9,8 @@ happening. Before each replay after the first it resets the world and the model
 every replay is then the same push from the scenario's start.
 Every ``--sample`` s it reads VmRSS of each node from /proc. It reports, per
 node, RSS after the warm-up, at the end, the peak, and the least-squares growth rate over
-the samples after the warm-up (kB/min, MB/h). Prints a table, writes
+the samples after the warm-up (kB/min, MB/h) and over the second half of the run alone.
+Prints a table, writes
 bench/results/soak.json.
 
     python bench/soak.py [--minutes 30] [--sample 10] [--warmup 120] [--replay-every 300]
@@ -175,11 +176,15 @@ def main(argv=None):
     for name, series in samples.items():
         after = [kb for t, kb in series if t >= arguments.warmup and kb is not None]
         slope = growth(series, arguments.warmup)
+        half = growth(series, (arguments.warmup + arguments.minutes * 60.0) / 2.0)
         rows[name] = {'rss_after_warmup_kb': after[0] if after else None,
                       'rss_end_kb': after[-1] if after else None,
                       'rss_peak_kb': max(after) if after else None,
                       'growth_kb_per_min': round(slope, 2),
                       'growth_mb_per_h': round(slope * 60.0 / 1024.0, 3),
+                      # the same fit over the second half of the run: a growth that
+                      # stops (allocator pools filling at the first plans) shows here
+                      'second_half_growth_kb_per_min': round(half, 2),
                       'exit_code': codes.get(name)}
     print(f'\n{"node":<16} {"after warm-up":>14} {"end":>10} {"peak":>10} '
           f'{"kB/min":>8} {"MB/h":>7}')

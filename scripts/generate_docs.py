@@ -158,8 +158,12 @@ def _mujoco_rate(results: dict) -> str:
 
 
 def _soak(results: dict) -> str:
-    return ', '.join(f"{name} {node['growth_mb_per_h']:.2f} MB/h"
-                     for name, node in results['nodes'].items())
+    def rate(node: dict) -> str:
+        whole = f"{node['growth_mb_per_h']:.2f} MB/h"
+        if 'second_half_growth_kb_per_min' not in node:
+            return whole
+        return f"{whole} ({node['second_half_growth_kb_per_min'] * 60 / 1024:.2f} in the 2nd half)"
+    return ', '.join(f'{name} {rate(node)}' for name, node in results['nodes'].items())
 
 
 def _crash_loss(results: dict) -> str:
