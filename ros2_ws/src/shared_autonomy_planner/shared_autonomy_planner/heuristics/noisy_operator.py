@@ -51,7 +51,7 @@ class NoisyOperator(ScriptedOperator):
     every mistake made, once ``record()`` has run.
     """
 
-    early_distance = 0.03   # m from the face at which an early trigger is pressed
+    capture_limit_s = 3.0   # s of trigger held to capture a face before pushing anyway
 
     def __init__(self, scenario, level=1.0, mapping=None, profile=None, seed=0,
                  forced=None):
@@ -88,71 +88,46 @@ class NoisyOperator(ScriptedOperator):
         self.mistakes = []
         return super().record()
 
-    def _script(self, heuristic):
-        """Generator of (stick xy, trigger, end); receives the time."""
-        t = yield np.zeros(2), 0, 0
-        segments = self.plan_segments()
-        for index, segment in enumerate(segments):
-            last = index == len(segments) - 1
-            if index == 0 and self._chance('wrong face first', t):
-                wrong = (segment.face + int(self.rng.choice((1, 3)))) % 4
-                t = yield from self._go_round(heuristic, wrong, t)
-                t = yield from self._wait(t, self._delay(), 0)
-                t = yield from self._capture(heuristic, wrong, t)
-                t = yield from self._wait(t, self.rng.uniform(0.3, 0.7), 1)
-                t = yield from self._wait(t, 0.2, 0, keep=self._away(heuristic, wrong))
-            early = self._chance('early contact', t)
-            t = yield from self._go_round(heuristic, segment.face, t, early=early)
-            if not early:
-                t = yield from self._wait(t, self._delay(), 0)
-            t = yield from self._capture(heuristic, segment.face, t)
-            short = last and self._chance('stopping short', t)
-            fraction = self.rng.uniform(0.55, 0.85) if short else 1.0
-            slip_at = self.rng.uniform(0.3, 0.7) if self._chance('slip', t) else None
-            start_box = heuristic.box_pose[:2].copy()
-            length = float(np.linalg.norm(np.array(segment.target_xy) - start_box))
-            while not self._pushed(heuristic, segment, fraction, length):
-                progress = float(np.linalg.norm(heuristic.box_pose[:2] - start_box)) / max(
-                    length, 1e-9)
-                if slip_at is not None and progress >= slip_at:
-                    slip_at = None
-                    command = self._push_command(heuristic, segment)
-                    t = yield from self._wait(t, self.rng.uniform(0.1, 0.3), 0, keep=command)
-                    t = yield from self._capture(heuristic, segment.face, t)
-                    continue
-                t = yield self._push_command(heuristic, segment), 1, 0
-                if heuristic.held_face is None:
-                    break
-            if not last and self._chance('late release', t):
-                t = yield from self._overshoot(heuristic, segment, t,
-                                               self.rng.uniform(0.2, 0.5))
-            t = yield from self._wait(t, self._delay(), 1, keep=self._push_command(
-                heuristic, segment) * 0.5)
-            t = yield from self._wait(t, 0.2, 0, keep=self._away(heuristic, segment.face))
-        t = yield from self._wait(t, self._delay(), 0)
-        while True:
-            t = yield np.zeros(2), 0, 1
+    def _before_push(self, heuristic, segment, index, t):
+        """Wrong face first: before the first push, by chance, a neighbouring face is
+        pushed briefly (0.3 to 0.7 s held still) and left."""
+        if index == 0 and self._chance('wrong face first', t):
+            wrong = (segment.face + int(self.rng.choice((1, 3)))) % 4
+            t = yield from self._go_round(heuristic, wrong, t)
+            t = yield from self._wait(t, self._delay(), 0)
+            t = yield from self._capture(heuristic, wrong, t)
+            t = yield from self._wait(t, self.rng.uniform(0.3, 0.7), 1)
+            t = yield from self._wait(t, 0.2, 0, keep=self._away(heuristic, wrong))
+        return t
 
-    def _go_round(self, heuristic, face, t, early=False):
-        """Round the box to ``face`` (a brush at a corner by chance); with ``early`` the
-        trigger goes on ``early_distance`` from the face."""
-        brush = self._chance('brush', t)
-        waypoints = self._route_to_face(heuristic, face)
-        # a brush halfway along a side of the box: the side face of a route round two
-        # corners, else the face the route leaves
-        brush_at = (1 if len(waypoints) >= 4 else 0) if brush else None
-        for number, waypoint in enumerate(waypoints):
-            final = number == len(waypoints) - 1
-            while not self._arrived(heuristic, waypoint()):
-                if early and final and float(np.linalg.norm(
-                        heuristic.pusher_xy - waypoint())) < self.early_distance:
-                    return t
-                t = yield self._toward(heuristic.pusher_xy, waypoint()), int(
-                    early and final and self._near(heuristic, face)), 0
-            if brush_at is not None and number == brush_at and not final:
-                brush_at = None
+    def _presses_early(self, t) -> bool:
+        """Early contact, by chance."""
+        return self._chance('early contact', t)
+
+    def _between_waypoints(self, heuristic, waypoints, t):
+        """A brush, by chance, halfway along a side of the box: the side face of a route
+        round two corners, else the face the route leaves."""
+        brush_at = (1 if len(waypoints) >= 4 else 0) if self._chance('brush', t) else None
+
+        def brush(number, t):
+            if number == brush_at:
                 t = yield from self._brush(heuristic, waypoints[number + 1], t,
                                            self.rng.uniform(0.1, 0.25))
+            return t
+        return brush
+
+    def _push_flaws(self, last, t) -> tuple:
+        """Stopping short (the last push only, at 55 to 85 % of its length) and a slip
+        (at 30 to 70 % of the push), each by chance."""
+        short = last and self._chance('stopping short', t)
+        fraction = self.rng.uniform(0.55, 0.85) if short else 1.0
+        slip_at = self.rng.uniform(0.3, 0.7) if self._chance('slip', t) else None
+        return fraction, slip_at
+
+    def _after_push(self, heuristic, segment, last, t):
+        """Late release, by chance (not on the last push): 0.2 to 0.5 s past the target."""
+        if not last and self._chance('late release', t):
+            t = yield from self._overshoot(heuristic, segment, t, self.rng.uniform(0.2, 0.5))
         return t
 
     def _brush(self, heuristic, next_waypoint, t, duration):
@@ -167,23 +142,6 @@ class NoisyOperator(ScriptedOperator):
             t = yield from self._wait(t, 0.15, 0, keep=self._away(heuristic, held))
         return t
 
-    def _near(self, heuristic, face):
-        distance = float(np.linalg.norm(heuristic.pusher_xy - self._face_point(
-            heuristic, face, 0.0)))
-        return distance < self.early_distance
-
-    def _capture(self, heuristic, face, t):
-        """Trigger held until the pusher holds a face, closing in on ``face`` if needed."""
-        for _ in range(int(3.0 * self.mapping.rate_hz)):
-            t = yield np.zeros(2), 1, 0
-            if heuristic.held_face is not None:
-                break
-            t = yield self._toward(heuristic.pusher_xy,
-                                   self._face_point(heuristic, face, 0.0)), 1, 0
-            if heuristic.held_face is not None:
-                break
-        return t
-
     def _overshoot(self, heuristic, segment, t, duration):
         """Push on along the face's inward normal for ``duration`` past the target."""
         end = t + duration
@@ -191,13 +149,6 @@ class NoisyOperator(ScriptedOperator):
             inward = -rotation(heuristic.box_pose[2]) @ FACE_NORMALS[segment.face]
             t = yield inward * self.profile.speed_fraction, 1, 0
         return t
-
-    def _pushed(self, heuristic, segment, fraction, length):
-        if fraction >= 1.0:
-            return self._push_done(heuristic, segment)
-        inward = -rotation(heuristic.box_pose[2]) @ FACE_NORMALS[segment.face]
-        remaining = float((np.array(segment.target_xy) - heuristic.box_pose[:2]) @ inward)
-        return remaining <= (1.0 - fraction) * length
 
 
 def operator_for(scenario, level, seed) -> ScriptedOperator:

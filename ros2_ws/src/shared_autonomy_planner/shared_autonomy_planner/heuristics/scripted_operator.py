@@ -85,29 +85,135 @@ class ScriptedOperator:
         return max(0.05, self.rng.normal(self.profile.reaction_delay_s,
                                          self.profile.reaction_jitter_s))
 
+    # how close to the face (m) an early trigger goes on (``_go_round`` with ``early``)
+    early_distance = 0.03
+    # how long (s) the trigger is held to capture a face before pushing anyway; None:
+    # until the pusher holds it
+    capture_limit_s = None
+
     def _script(self, heuristic):
-        """Generator of (stick xy in axis units, trigger, end); receives the time."""
+        """Generator of (stick xy in axis units, trigger, end); receives the time.
+
+        The one loop of every operator: per push, ``_before_push``, the route round the
+        box to its face (``_go_round``), the press (``_capture``), the push (``_push``),
+        ``_after_push``, then the release and a step away. The hooks
+        (``_before_push``, ``_presses_early``, ``_between_waypoints``, ``_push_flaws``,
+        ``_after_push``) are where a person's mistakes go in; here they make none.
+        """
         t = yield np.zeros(2), 0, 0
-        for segment in self.plan_segments():
-            for waypoint in self._route_to_face(heuristic, segment.face):
-                while not self._arrived(heuristic, waypoint()):
-                    t = yield self._toward(heuristic.pusher_xy, waypoint()), 0, 0
-            t = yield from self._wait(t, self._delay(), 0)
-            while heuristic.held_face is None:   # pressed: snap onto the face
-                t = yield np.zeros(2), 1, 0
-                if heuristic.held_face is None:  # not captured: close in on the face
-                    t = yield self._toward(heuristic.pusher_xy,
-                                           self._face_point(heuristic, segment.face, 0.0)), 1, 0
-            while not self._push_done(heuristic, segment):
-                t = yield self._push_command(heuristic, segment), 1, 0
-                if heuristic.held_face is None:
-                    break
+        segments = self.plan_segments()
+        for index, segment in enumerate(segments):
+            last = index == len(segments) - 1
+            t = yield from self._before_push(heuristic, segment, index, t)
+            early = self._presses_early(t)
+            t = yield from self._go_round(heuristic, segment.face, t, early=early)
+            if not early:
+                t = yield from self._wait(t, self._delay(), 0)
+            t = yield from self._capture(heuristic, segment.face, t)
+            t = yield from self._push(heuristic, segment, last, t)
+            t = yield from self._after_push(heuristic, segment, last, t)
             t = yield from self._wait(t, self._delay(), 1, keep=self._push_command(
                 heuristic, segment) * 0.5)
             t = yield from self._wait(t, 0.2, 0, keep=self._away(heuristic, segment.face))
         t = yield from self._wait(t, self._delay(), 0)
         while True:
             t = yield np.zeros(2), 0, 1
+
+    def _before_push(self, heuristic, segment, index, t):
+        """Hook: stick commands before the route to push ``index``'s face (none here)."""
+        yield from ()
+        return t
+
+    def _presses_early(self, t) -> bool:
+        """Hook: whether the next press comes while still moving in on the face (never)."""
+        return False
+
+    def _between_waypoints(self, heuristic, waypoints, t):
+        """Hook: a generator function ``(number, t)`` run after reaching each waypoint but
+        the last of a route round the box (it does nothing here)."""
+        def nothing(number, t):
+            yield from ()
+            return t
+        return nothing
+
+    def _push_flaws(self, last, t) -> tuple:
+        """Hook: ``(fraction, slip_at)`` of the next push: it ends at ``fraction`` of its
+        length and lets go once at ``slip_at`` of it (None: never). Here (1.0, None)."""
+        return 1.0, None
+
+    def _after_push(self, heuristic, segment, last, t):
+        """Hook: stick commands after a push, before its release (none here)."""
+        yield from ()
+        return t
+
+    def _go_round(self, heuristic, face, t, early=False):
+        """Round the box to ``face`` along ``_route_to_face``; with ``early`` the trigger
+        goes on ``early_distance`` from the face, where the route ends."""
+        waypoints = self._route_to_face(heuristic, face)
+        between = self._between_waypoints(heuristic, waypoints, t)
+        for number, waypoint in enumerate(waypoints):
+            final = number == len(waypoints) - 1
+            while not self._arrived(heuristic, waypoint()):
+                if early and final and float(np.linalg.norm(
+                        heuristic.pusher_xy - waypoint())) < self.early_distance:
+                    return t
+                t = yield self._toward(heuristic.pusher_xy, waypoint()), int(
+                    early and final and self._near(heuristic, face)), 0
+            if not final:
+                t = yield from between(number, t)
+        return t
+
+    def _near(self, heuristic, face):
+        distance = float(np.linalg.norm(heuristic.pusher_xy - self._face_point(
+            heuristic, face, 0.0)))
+        return distance < self.early_distance
+
+    def _capture(self, heuristic, face, t):
+        """Trigger held until the pusher holds a face, closing in on ``face`` while it
+        does not (for at most ``capture_limit_s``)."""
+        tries = None if self.capture_limit_s is None else int(
+            self.capture_limit_s * self.mapping.rate_hz)
+        while tries is None or tries > 0:
+            tries = None if tries is None else tries - 1
+            t = yield np.zeros(2), 1, 0
+            if heuristic.held_face is not None:
+                break
+            t = yield self._toward(heuristic.pusher_xy,
+                                   self._face_point(heuristic, face, 0.0)), 1, 0
+            if heuristic.held_face is not None:
+                break
+        return t
+
+    def _push(self, heuristic, segment, last, t):
+        """Push ``segment`` until done or the pusher loses the face; ``_push_flaws`` may
+        end it short or let go once in the middle (``_slip``)."""
+        fraction, slip_at = self._push_flaws(last, t)
+        start_box = heuristic.box_pose[:2].copy()
+        length = float(np.linalg.norm(np.array(segment.target_xy) - start_box))
+        while not self._pushed(heuristic, segment, fraction, length):
+            progress = float(np.linalg.norm(heuristic.box_pose[:2] - start_box)) / max(
+                length, 1e-9)
+            if slip_at is not None and progress >= slip_at:
+                slip_at = None
+                t = yield from self._slip(heuristic, segment, t)
+                continue
+            t = yield self._push_command(heuristic, segment), 1, 0
+            if heuristic.held_face is None:
+                break
+        return t
+
+    def _slip(self, heuristic, segment, t):
+        """The trigger let go for 0.1 to 0.3 s mid-push, then pressed again."""
+        command = self._push_command(heuristic, segment)
+        t = yield from self._wait(t, self.rng.uniform(0.1, 0.3), 0, keep=command)
+        return (yield from self._capture(heuristic, segment.face, t))
+
+    def _pushed(self, heuristic, segment, fraction, length):
+        if fraction >= 1.0:
+            return self._push_done(heuristic, segment)
+        inward = -rotation(heuristic.box_pose[2]) @ FACE_NORMALS[segment.face]
+        remaining = float((np.array(segment.target_xy) - heuristic.box_pose[:2]) @ inward)
+        return remaining <= (1.0 - fraction) * length
 
     def _wait(self, t, duration, trigger, keep=None):
         end = t + duration
