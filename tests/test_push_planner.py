@@ -28,7 +28,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     PushParams,
     rotation,
 )
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import _goal_blended, plan_push
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     CheckSettings,
@@ -36,7 +36,7 @@ from shared_autonomy_planner.problems.pushing.settings import (
     PushSettings,
     TimeLimitSettings,
 )
-from shared_autonomy_planner.trajectories import NO_FACE
+from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 REPO = Path(__file__).resolve().parents[1]
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
@@ -107,6 +107,65 @@ def test_c4_fixes_the_human_faces_and_gives_a_checked_plan(c4_plan, demonstratio
     lower, upper = fig4_short.workspace.lower, fig4_short.workspace.upper
     assert np.all(c4_plan.trajectory.pusher_xy >= np.array(lower) - 1e-6)
     assert np.all(c4_plan.trajectory.pusher_xy <= np.array(upper) + 1e-6)
+
+
+def _pushed_with_a_turn(scenario, final_yaw, knots=21):
+    """A push of STRAIGHT's box 5 cm along +x on its -x face (face 2) whose yaw drifts
+    linearly to ``final_yaw``; the pusher stays on the face's middle."""
+    params = PushParams.from_scenario(scenario)
+    fractions = np.linspace(0.0, 1.0, knots)
+    box = np.column_stack([0.40 + 0.05 * fractions, np.zeros(knots), final_yaw * fractions])
+    depth = params.face_depth(2) + params.pusher_radius
+    pusher = np.array([box[k, :2] + rotation(box[k, 2]) @ np.array([-depth, 0.0])
+                       for k in range(knots)])
+    times = np.linspace(0.0, 2.0, knots)
+    velocity = np.zeros((knots, 2))
+    velocity[:-1] = np.diff(pusher, axis=0) / np.diff(times)[:, None]
+    face = np.full(knots, 2)
+    face[-1] = NO_FACE
+    mode = np.full(knots, int(ContactMode.STICK))
+    mode[-1] = int(ContactMode.NONE)
+    trajectory = PushTrajectory(times=times, pusher_xy=pusher, box_pose=box,
+                                pusher_velocity=velocity, face=face, mode=mode)
+    return trajectory, params
+
+
+def test_the_seed_takes_the_pusher_with_the_box_when_it_spreads_the_yaw_miss():
+    scenario = load_push_scenario(STRAIGHT)
+    settings = PushSettings()
+    reference, params = _pushed_with_a_turn(scenario, final_yaw=-0.8)
+    seed = _goal_blended(reference, scenario, settings)
+    reach = settings.problem.goal_fraction * scenario.goal.yaw_tolerance
+    assert abs(seed.box_pose[-1, 2] - scenario.goal.pose[2]) == pytest.approx(reach)
+    # the pusher keeps its place on the face at every knot while the box turns back
+    for k in range(len(seed.times) - 1):
+        gaps, coordinates = face_gaps(seed.box_pose[k], seed.pusher_xy[k], params)
+        assert abs(gaps[2]) < 1e-9 and abs(coordinates[2]) < 1e-9, k
+    # shifted by the position miss alone (rigid_goal_blend false, the seed before) it
+    # leaves the face by centimetres
+    shifted = _goal_blended(reference, scenario, replace(
+        settings, problem=replace(settings.problem, rigid_goal_blend=False)))
+    np.testing.assert_array_equal(shifted.box_pose, seed.box_pose)
+    ramp = np.linspace(0.0, 1.0, len(seed.times))[:, None]
+    np.testing.assert_array_equal(shifted.pusher_xy, reference.pusher_xy + ramp * (
+        seed.box_pose[-1, :2] - reference.box_pose[-1, :2]))
+    _, coordinates = face_gaps(shifted.box_pose[-2], shifted.pusher_xy[-2], params)
+    assert abs(coordinates[2]) > 0.02
+    np.testing.assert_allclose(seed.pusher_velocity[:-1],
+                               np.diff(seed.pusher_xy, axis=0) / np.diff(seed.times)[:, None])
+
+
+def test_the_seed_without_a_yaw_miss_is_the_plain_shift_bit_for_bit():
+    scenario = load_push_scenario(STRAIGHT)
+    settings = PushSettings()
+    reference, _ = _pushed_with_a_turn(scenario, final_yaw=0.01)
+    seed = _goal_blended(reference, scenario, settings)
+    miss = seed.box_pose[-1] - reference.box_pose[-1]
+    assert miss[2] == 0.0 and np.linalg.norm(miss[:2]) > 0.005
+    ramp = np.linspace(0.0, 1.0, len(seed.times))[:, None]
+    np.testing.assert_array_equal(seed.pusher_xy, np.clip(
+        reference.pusher_xy + ramp * miss[:2], scenario.workspace.lower,
+        scenario.workspace.upper))
 
 
 def test_the_check_rejects_a_plan_whose_box_does_not_follow_the_pusher(c4_plan, fig4_short):

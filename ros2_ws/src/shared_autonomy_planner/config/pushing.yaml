@@ -13,6 +13,7 @@ problem:
   wall_reselect_distance: 0.005  # m: a circle left out comes this close: solve again, warm
   wall_reselections: 2           # at most this many extra solves for that
   goal_fraction: 0.7             # the NLP's goal box is this fraction of the goal tolerance
+  rigid_goal_blend: true         # human seed: the goal miss turns the pusher with the box
   superellipse_exponent: 16      # smooth outline of the box for clearance rows
   max_normal_force: 0.5          # bound on f_n (model units, m/s); big-M of C5
 homotopy:

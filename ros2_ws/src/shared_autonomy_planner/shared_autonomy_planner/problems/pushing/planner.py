@@ -278,8 +278,13 @@ def _goal_blended(reference, scenario, settings):
     """The human seed with its final miss of the goal box spread over the whole motion.
 
     The demonstration seldom ends inside the goal box; clipping only its last knot into
-    the box would leave one large dynamics defect. Shifting knot k by k/K of the miss
-    (box and pusher together) keeps every defect small.
+    the box would leave one large dynamics defect. Moving knot k by k/K of the miss
+    keeps every defect small. With ``settings.problem.rigid_goal_blend`` the move is
+    rigid: the pusher goes with the box, turned about the box's centre by the same
+    fraction of the yaw miss, so that it keeps its place on the box's faces (shifted by
+    the position miss only, a pusher in contact leaves its face by about ``depth * yaw``
+    as the box turns: tens of millimetres on a keyboard demonstration that ends 1 rad
+    off; docs/repair.md). With no yaw miss both are the same, bit for bit.
     """
     fraction = settings.problem.goal_fraction
     goal = np.array(scenario.goal.pose)
@@ -287,10 +292,17 @@ def _goal_blended(reference, scenario, settings):
                                 + [scenario.goal.yaw_tolerance])
     final = reference.box_pose[-1]
     miss = np.clip(final, goal - reach, goal + reach) - final
-    ramp = np.linspace(0.0, 1.0, len(reference.times))[:, None]
-    box = reference.box_pose + ramp * miss
-    pusher = np.clip(reference.pusher_xy + ramp * miss[:2], scenario.workspace.lower,
-                     scenario.workspace.upper)
+    ramp = np.linspace(0.0, 1.0, len(reference.times))
+    box = reference.box_pose + ramp[:, None] * miss
+    # the pusher about the box centre, turned by ramp * yaw miss; the change of its offset
+    # is exactly zero where the turn is zero (then this is the plain shift, bit for bit)
+    offset = reference.pusher_xy - reference.box_pose[:, :2]
+    turn = ramp * miss[2] if settings.problem.rigid_goal_blend else np.zeros_like(ramp)
+    cos, sin = np.cos(turn), np.sin(turn)
+    turned = np.column_stack([cos * offset[:, 0] - sin * offset[:, 1],
+                              sin * offset[:, 0] + cos * offset[:, 1]])
+    pusher = np.clip(reference.pusher_xy + ramp[:, None] * miss[:2] + (turned - offset),
+                     scenario.workspace.lower, scenario.workspace.upper)
     velocity = np.zeros_like(reference.pusher_velocity)
     velocity[:-1] = np.diff(pusher, axis=0) / np.diff(reference.times)[:, None]
     return replace(reference, pusher_xy=pusher, box_pose=box, pusher_velocity=velocity)

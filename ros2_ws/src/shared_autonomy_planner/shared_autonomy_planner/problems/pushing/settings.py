@@ -32,6 +32,8 @@ class ProblemSettings:
     wall_reselect_distance: float = 0.005  # m: a circle left out this close: solve again
     wall_reselections: int = 2         # at most this many extra solves for that
     goal_fraction: float = 0.7         # the NLP's goal box is this fraction of the tolerance
+    rigid_goal_blend: bool = True      # the human seed's goal miss moves the pusher with the
+    #                                    box, turned with it (false: shifted only; repair.md)
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
     max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
 
