@@ -12,10 +12,13 @@ the plan.
 
 Prints a table and writes bench/results/repair.json. ``--only NAME ...`` limits the
 sessions, ``--time-limit S`` stops starting new ones after S seconds, ``--out FILE``
-writes elsewhere (a run on a few sessions beside the full one).
+writes elsewhere (a run on a few sessions beside the full one). ``--shift-seed`` plans
+with ``problem.rigid_goal_blend`` false: the human seed as it was before the goal miss
+moved the pusher with the box (docs/repair.md), for a before / after comparison.
 """
 
 import argparse
+from dataclasses import replace
 import json
 from pathlib import Path
 import sys
@@ -32,9 +35,13 @@ from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.problems.pushing.cli import (  # noqa: E402
     load_operator_demonstration,
 )
-from shared_autonomy_planner.problems.pushing.planner import plan_push  # noqa: E402
+from shared_autonomy_planner.problems.pushing.planner import (  # noqa: E402
+    plan_push,
+    PushPlanner,
+)
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair  # noqa: E402
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
+from shared_autonomy_planner.problems.pushing.settings import PushSettings  # noqa: E402
 
 
 def sessions(only):
@@ -45,18 +52,29 @@ def sessions(only):
         yield path, note
 
 
-def run_one(path, note):
+def settings_of(shift_seed) -> PushSettings:
+    """The planner's settings: the defaults, or with the goal miss shifted only."""
+    settings = PushSettings()
+    if shift_seed:
+        settings = replace(settings, problem=replace(settings.problem, rigid_goal_blend=False))
+    return settings
+
+
+def run_one(path, note, settings):
+    """Plan one session with the ladder (and plain C4 when the ladder's first attempt is
+    not it); the row of the JSON."""
     scenario = load_push_scenario(REPO_ROOT / note['scenario'])
     demonstration = load_operator_demonstration(scenario, path)
     started = time.perf_counter()
-    result = plan_with_repair(scenario, demonstration)
+    result = plan_with_repair(scenario, demonstration, planner=PushPlanner(settings))
     wall = time.perf_counter() - started
     first = result.attempts[0]
     if first.step == 'as demonstrated':
         plain = {'success': first.success, 'iterations': first.iterations,
                  'failure_reason': first.failure_reason}
     else:
-        plan = plan_push(scenario, demonstration, condition_from_name('C4'))
+        plan = plan_push(scenario, demonstration, condition_from_name('C4'),
+                         settings=settings)
         plain = {'success': plan.success, 'iterations': plan.stats.iterations,
                  'failure_reason': plan.failure_reason}
     return {
@@ -77,6 +95,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--only', nargs='*', default=None)
     parser.add_argument('--time-limit', type=float, default=None)
+    parser.add_argument('--shift-seed', action='store_true',
+                        help='the human seed before the rigid goal blend (comparison)')
     parser.add_argument('--out', type=Path, default=RESULTS,
                         help='JSON to write (default bench/results/repair.json)')
     arguments = parser.parse_args()
@@ -86,7 +106,7 @@ def main():
         if arguments.time_limit and time.monotonic() - started > arguments.time_limit:
             print(f'time limit: {path.name} and later not run', file=sys.stderr)
             break
-        row = run_one(path, note)
+        row = run_one(path, note, settings_of(arguments.shift_seed))
         rows.append(row)
         print(f'{row["session"]:20s} no repair {str(row["c4_no_repair"]["success"]):5s} '
               f'repair {str(row["c4_repair"]["success"]):5s} '
@@ -121,7 +141,9 @@ def main():
     out.write_text(json.dumps({
         'benchmark': 'C4 repair ladder on imperfect demonstrations',
         'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
-        'machine': machine_description(), 'summary': summary, 'sessions': rows},
+        'machine': machine_description(),
+        'seed': 'goal miss shifted only' if arguments.shift_seed else 'rigid goal blend',
+        'summary': summary, 'sessions': rows},
         indent=2) + '\n')
     print(f'written to {out}')
     return 0
