@@ -82,16 +82,6 @@ class JoyRecorder:
         return [(stamp - first, axes, buttons) for stamp, axes, buttons in samples]
 
 
-def type_keys(terminal, events):
-    """Write ``(t, key)`` events into the terminal at their times (from now)."""
-    start = time.monotonic()
-    for t, key in events:
-        delay = start + t - time.monotonic()
-        if delay > 0.0:
-            time.sleep(delay)
-        terminal.type(KEY_BYTES.get(key, key.encode()))
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--out', type=Path, default=PACKAGE_SESSIONS,
@@ -123,7 +113,7 @@ def record_one(name, out, terminal, recorder):
     time.sleep(1.0)
     recorder.start()
     time.sleep(0.3)
-    type_keys(terminal, events)
+    terminal.type_at_times([(t, KEY_BYTES.get(key, key.encode())) for t, key in events])
     time.sleep(1.2)                  # the end press is held, then released
     samples = recorder.stop()
     path = out / name

@@ -58,15 +58,6 @@ def typed_keys(holds, rng):
     return events
 
 
-def type_at_times(terminal, events):
-    start = time.monotonic()
-    for t, data in events:
-        delay = start + t - time.monotonic()
-        if delay > 0.0:
-            time.sleep(delay)
-        terminal.type(data)
-
-
 @pytest.mark.timeout(2400)
 def test_the_readme_quick_start_typed_into_key_joy_is_planned_and_executed(
         ros_context, tmp_path, child_env):
@@ -114,7 +105,7 @@ def test_the_readme_quick_start_typed_into_key_joy_is_planned_and_executed(
         with KeyJoyTerminal(lambda message: None, node_name='quick_start_keys') as terminal:
             assert terminal.wait_for_joy(60.0), 'no /joy from key_joy'
             watcher.reset_run()
-            type_at_times(terminal, events)
+            terminal.type_at_times(events)
             wait(lambda: watcher.demonstration is not None, 120.0, 'the demonstration')
         wait(watcher.planner_finished, 1500.0, "the planner's answer")
         status = watcher.planner_result()

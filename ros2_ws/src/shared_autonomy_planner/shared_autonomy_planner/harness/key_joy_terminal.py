@@ -85,6 +85,15 @@ class KeyJoyTerminal:
         os.write(self.master, data)
         return time.monotonic()
 
+    def type_at_times(self, events) -> None:
+        """Write each ``(t, data)`` of ``events`` (bytes, ``t`` s from now) at its time."""
+        start = time.monotonic()
+        for t, data in events:
+            delay = start + t - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            self.type(data)
+
     def __exit__(self, *exc_info) -> None:
         """Stop key_joy with SIGINT (as Ctrl-C does), then the listener, then close the pty."""
         self.process.send_signal(signal.SIGINT)
