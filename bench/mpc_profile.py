@@ -9,8 +9,12 @@ on: what the loop sees when the world does what the model says; from the referen
 the cold solve failed, as the loop does). Per variant: wall and
 CPU time of ``PushMpc.solve`` (p50/p95/p99), iterations, failures, and where the time went
 (CasADi's function evaluations: Hessian, constraint Jacobian, constraints, objective and
-gradient; the solver's own linear algebra is the rest of the solver call; Python around
-the call: parameter packing, bounds, seed, unpacking).
+gradient; the solver's own linear algebra is the rest of the solver call, for rti the QP
+solver's and the SQP's own work; Python around the call: parameter packing, bounds, seed,
+unpacking). For the ``rti`` variants also how far their horizon is from the fatrop
+full solve of the same horizon (box position and pusher, largest over the knots, for the
+horizons both accepted) and how many cycles the SQP steps did not settle (the SQP went on
+to convergence).
 
 Run from the repository root with env.sh sourced:
 
@@ -50,14 +54,19 @@ SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 RESULTS = REPO / 'bench' / 'results' / 'mpc_profile.json'
 # (name, MpcSettings fields) measured in this order; each against the same horizons
 VARIANTS = (
-    ('previous (tol 1e-5, 10 intervals, 8 wall slots)', {'tol': 1e-5}),
-    ('tol 1e-4 (the default)', {}),
-    ('tol 1e-4, max_iter 30', {'max_iter': 30}),
-    ('tol 1e-4, 8 intervals', {'intervals': 8}),
-    ('tol 1e-4, 4 wall slots', {'wall_slots': 4}),
+    ('fatrop (the previous default: tol 1e-4, 10 intervals, 8 wall slots)',
+     {'solver': 'fatrop'}),
+    ('fatrop, 8 intervals', {'solver': 'fatrop', 'intervals': 8}),
+    ('rti, 1 SQP step', {'solver': 'rti', 'sqp_steps': 1}),
+    ('rti, 2 SQP steps (the default)', {'solver': 'rti'}),
+    ('rti, 3 SQP steps', {'solver': 'rti', 'sqp_steps': 3}),
     ('IPOPT, tol 1e-4', {'solver': 'ipopt'}),
 )
-_EVALUATIONS = ('nlp_hess_l', 'nlp_jac_g', 'nlp_g', 'nlp_f', 'nlp_grad_f')
+REFERENCE_VARIANT = VARIANTS[0][0]   # the full solve the rti horizons are compared with
+# CasADi's evaluations (sqpmethod: nlp_jac_fg is the constraint Jacobian and the gradient,
+# nlp_fg the constraints and the objective of its line search)
+_EVALUATIONS = ('nlp_hess_l', 'nlp_jac_g', 'nlp_g', 'nlp_f', 'nlp_grad_f', 'nlp_jac_fg',
+                'nlp_fg')
 
 
 def _figures(values):
@@ -65,13 +74,16 @@ def _figures(values):
             'p99': percentile(values, 99)}
 
 
-def measure(scenario, trajectory, samples, fields):
-    """Cold and warm solves of ``samples`` with ``MpcSettings(**fields)`` (no fallback)."""
+def measure(scenario, trajectory, samples, fields, reference=None):
+    """Cold and warm solves of ``samples`` with ``MpcSettings(**fields)`` (no fallback);
+    ``reference``: the solutions of the full-solve variant (``{seed: [solution]}``) to
+    compare the horizons with."""
     tracker = PushTracker(scenario, mpc_settings=MpcSettings(fallback_solver='', **fields))
     mpc = tracker.mpc
-    out = {'build_s': mpc.build_time_s}
+    out = {'build_s': mpc.build_time_s, 'solutions': {}}
     for seed in ('cold', 'warm'):
         walls, cpus, iterations, failures = [], [], [], 0
+        solutions, box_gaps, pusher_gaps, continued = [], [], [], 0
         split = dict.fromkeys(_EVALUATIONS, 0.0)
         solver_total, python_total = 0.0, 0.0
         for progress, box, pusher in samples:
@@ -92,16 +104,29 @@ def measure(scenario, trajectory, samples, fields):
             cpus.append(cpu)
             iterations.append(solution.stats.iterations)
             failures += not solution.stats.converged
+            solutions.append(solution)
+            continued += mpc.settings.solver == 'rti' and \
+                mpc.last_solver_stats().get('iter_count', 0) > mpc.settings.sqp_steps
             stats = mpc.last_solver_stats()
             for name in _EVALUATIONS:
                 split[name] += stats.get(f't_wall_{name}', 0.0)
             solver_total += solution.stats.solve_time_s
             python_total += wall - solution.stats.solve_time_s
+            full = reference[seed][len(solutions) - 1] if reference else None
+            if full is not None and full.stats.converged and solution.stats.converged:
+                box_gaps.append(float(np.max(np.linalg.norm(
+                    solution.box_pose[:, :2] - full.box_pose[:, :2], axis=1))))
+                pusher_gaps.append(float(np.max(np.linalg.norm(
+                    solution.pusher_xy - full.pusher_xy, axis=1))))
         total = sum(walls)
         evaluation = sum(split.values())
+        out['solutions'][seed] = solutions
         out[seed] = {
             'wall_s': _figures(walls), 'cpu_s': _figures(cpus),
             'iterations': _figures(iterations), 'failed': failures, 'samples': len(walls),
+            'continued_to_convergence': int(continued),
+            'from_full_solve_m': {'box': _figures(box_gaps), 'pusher': _figures(pusher_gaps),
+                                  'compared': len(box_gaps)} if box_gaps else None,
             'share': {**{name: value / total for name, value in split.items()},
                       'solver_linear_algebra': (solver_total - evaluation) / total,
                       'python_around_the_call': python_total / total}}
@@ -135,22 +160,36 @@ def main(argv=None):
                         trajectory.box_pose[index] + rng.normal(0.0, [0.003, 0.003, 0.02]),
                         trajectory.pusher_xy[index]))
     results = {}
-    print('| variant | seed | wall p50 / p95 / p99 ms | CPU p50 / p95 ms | iterations p50 / '
-          'p95 | failed | Hessian / Jacobian / rest of evaluations / solver / Python |')
-    print('|---|---|---|---|---|---|---|')
+    full_solutions = None
+    print('| variant | seed | wall p50 / p95 / p99 ms | CPU p50 / p95 / p99 ms | iterations '
+          'p50 / p95 | failed | continued | from full solve, box ; pusher p50 / p99 mm | '
+          'Hessian / Jacobian / rest of evaluations / solver / Python |')
+    print('|---|---|---|---|---|---|---|---|---|')
     for name, fields in VARIANTS:
-        figures = measure(scenario, trajectory, samples, fields)
+        figures = measure(scenario, trajectory, samples, fields,
+                          None if name == REFERENCE_VARIANT else full_solutions)
+        solutions = figures.pop('solutions')
+        if name == REFERENCE_VARIANT:
+            full_solutions = solutions
         results[name] = {'settings': fields, **figures}
         for seed in ('cold', 'warm'):
             row = figures[seed]
             share = row['share']
-            rest = share['nlp_g'] + share['nlp_f'] + share['nlp_grad_f']
+            jacobian = share['nlp_jac_g'] + share['nlp_jac_fg']
+            rest = share['nlp_g'] + share['nlp_f'] + share['nlp_grad_f'] + share['nlp_fg']
+            gaps = row['from_full_solve_m']
+            gap_text = '-' if not gaps else (
+                f"{1000 * gaps['box']['p50']:.2f} / {1000 * max(gaps['box']['p99'], 0):.1f}"
+                f" ; {1000 * gaps['pusher']['p50']:.2f} / "
+                f"{1000 * gaps['pusher']['p99']:.1f}")
             print(f"| {name} | {seed} | {1000 * row['wall_s']['p50']:.1f} / "
                   f"{1000 * row['wall_s']['p95']:.1f} / {1000 * row['wall_s']['p99']:.1f} | "
-                  f"{1000 * row['cpu_s']['p50']:.1f} / {1000 * row['cpu_s']['p95']:.1f} | "
+                  f"{1000 * row['cpu_s']['p50']:.1f} / {1000 * row['cpu_s']['p95']:.1f} / "
+                  f"{1000 * row['cpu_s']['p99']:.1f} | "
                   f"{row['iterations']['p50']:.0f} / {row['iterations']['p95']:.0f} | "
-                  f"{row['failed']}/{row['samples']} | {100 * share['nlp_hess_l']:.0f} / "
-                  f"{100 * share['nlp_jac_g']:.0f} / {100 * rest:.0f} / "
+                  f"{row['failed']}/{row['samples']} | {row['continued_to_convergence']} | "
+                  f"{gap_text} | {100 * share['nlp_hess_l']:.0f} / "
+                  f"{100 * jacobian:.0f} / {100 * rest:.0f} / "
                   f"{100 * share['solver_linear_algebra']:.0f} / "
                   f"{100 * share['python_around_the_call']:.0f} % |", flush=True)
     options.output.parent.mkdir(parents=True, exist_ok=True)

@@ -20,6 +20,12 @@ Otherwise (implicit dynamics, or path rows that read the next state) the stage i
 a control copy ``z_k`` of ``x_{k+1}`` is added, the gap rows become ``x_{k+1} - z_k = 0``
 and every row and cost term of stage ``k`` reads ``z_k`` in place of ``x_{k+1}``. The
 declaration is the same for every solver; only the built layout differs.
+
+CasADi's ``sqpmethod`` with the ``hpipm`` QP solver takes the same stage-wise layout (its
+stage sizes go to the QP solver), and ``SolverChoice.hessian = 'objective'`` gives a solver
+that takes a Hessian function (sqpmethod, IPOPT) the objective's Hessian alone, without the
+constraints' curvature: the Gauss-Newton Hessian of a least-squares cost, which the
+real-time-iteration MPC uses (docs/decisions/0018).
 """
 
 from collections.abc import Callable, Mapping
@@ -39,6 +45,9 @@ from shared_autonomy_planner.solvers.stats import (
 ORDERINGS = ('declaration', 'stagewise')
 ROLES = ('state', 'control')
 STAGEWISE_PLUGINS = ('fatrop',)   # plugins that need the stage-wise layout
+HESSIANS = ('exact', 'objective')
+_HESSIAN_PLUGINS = ('sqpmethod', 'ipopt')   # plugins that take a Hessian function
+_STAGEWISE_QPS = ('hpipm',)       # sqpmethod QP solvers that take the stage sizes
 
 
 class ProblemError(InputError):
@@ -56,6 +65,9 @@ class SolverChoice:
     (fatrop needs ``'stagewise'``; ``None`` picks it for fatrop and declaration order for
     the rest). ``objective_scale`` multiplies the objective the plugin sees (for plugins
     without a scaling option of their own, e.g. fatrop); costs are reported unscaled.
+    ``hessian``: ``'exact'`` (the plugin's own Lagrangian Hessian) or ``'objective'`` (the
+    objective's Hessian only, for sqpmethod and IPOPT: Gauss-Newton for a least-squares
+    cost). sqpmethod with ``qpsol: 'hpipm'`` needs the ``'stagewise'`` ordering.
     """
 
     plugin: str = 'ipopt'
@@ -63,18 +75,34 @@ class SolverChoice:
     starts: Mapping = field(default_factory=dict)
     ordering: str | None = None
     objective_scale: float = 1.0
+    hessian: str = 'exact'
+
+    def __post_init__(self):
+        if self.hessian not in HESSIANS:
+            raise ProblemError(f'hessian must be one of {", ".join(HESSIANS)}, '
+                               f'got {self.hessian!r}')
+        if self.hessian != 'exact' and self.plugin not in _HESSIAN_PLUGINS:
+            raise ProblemError(f'{self.plugin} takes no Hessian function; hessian '
+                               f'{self.hessian!r} needs one of {", ".join(_HESSIAN_PLUGINS)}')
 
     def resolved_ordering(self) -> str:
         """The ordering this choice builds with."""
         if self.ordering is None:
-            return 'stagewise' if self.plugin in STAGEWISE_PLUGINS else 'declaration'
+            return 'stagewise' if self.plugin in STAGEWISE_PLUGINS or self._stagewise_qp() \
+                else 'declaration'
         if self.ordering not in ORDERINGS:
             raise ProblemError(f'ordering must be one of {", ".join(ORDERINGS)}, '
                                f'got {self.ordering!r}')
         if self.plugin in STAGEWISE_PLUGINS and self.ordering != 'stagewise':
             raise ProblemError(f'{self.plugin} needs the stagewise ordering, '
                                f'got {self.ordering!r}')
+        if self._stagewise_qp() and self.ordering != 'stagewise':
+            raise ProblemError(f'sqpmethod with {self.options.get("qpsol")} needs the '
+                               f'stagewise ordering, got {self.ordering!r}')
         return self.ordering
+
+    def _stagewise_qp(self) -> bool:
+        return self.plugin == 'sqpmethod' and self.options.get('qpsol') in _STAGEWISE_QPS
 
 
 @dataclass(frozen=True)
@@ -98,6 +126,7 @@ class Solution:
     stages: Mapping[str, tuple[int, ...]]
     stats: SolverStats
     multipliers: Multipliers
+    violation: float = 0.0     # largest bound or row violation at the returned point
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The value of variable ``name``."""
@@ -484,13 +513,37 @@ class BuiltProblem:
                 raise ProblemError(f'{self.name}: unknown start profile {start!r}; known: '
                                    f'{", ".join(["cold", *self.choice.starts])}')
             options = _merged(self.choice.options, self.choice.starts.get(start, {}))
-            options = _merged(options, self._layout.structure)
+            options = _merged(options, self._structure_options())
+            if self.choice.hessian == 'objective':
+                options['hess_lag'] = self._objective_hessian()
             options = _merged(options, _wall_time_options(self.choice.plugin, time_limit_s))
             if any(self._discrete):
                 options['discrete'] = self._discrete
             self._solvers[key] = ca.nlpsol(f'{self.name}_{start}', self.choice.plugin,
                                            self._nlp, options)
         return self._solvers[key]
+
+    def _structure_options(self) -> dict:
+        """The stage-wise structure as the plugin (or its QP solver) takes it."""
+        structure = self._layout.structure
+        if not structure:
+            return {}
+        if self.choice._stagewise_qp():
+            return {'qpsol_options': {key: structure[key] for key in ('N', 'nx', 'nu', 'ng')}}
+        if self.choice.plugin in STAGEWISE_PLUGINS:
+            return structure
+        return {}
+
+    def _objective_hessian(self) -> ca.Function:
+        """The Lagrangian Hessian function with the constraints' curvature left out:
+        ``lam_f`` times the objective's Hessian (CasADi's ``nlp_hess_l`` signature)."""
+        x, p = self._nlp['x'], self._nlp['p']
+        lam_f = ca.SX.sym('lam_f')
+        lam_g = ca.SX.sym('lam_g', self._nlp['g'].numel())
+        hessian = ca.hessian(self._nlp['f'], x)[0]
+        return ca.Function(f'{self.name}_hess_objective', [x, p, lam_f, lam_g],
+                           [lam_f * hessian], ['x', 'p', 'lam_f', 'lam_g'],
+                           ['hess_gamma_x_x'])
 
     # --- values in and out ------------------------------------------------------------
 
@@ -642,8 +695,15 @@ class BuiltProblem:
         stats = stats_from_casadi(self.choice.plugin, readable_status(self._last_stats),
                                   float(result['f']) / self.choice.objective_scale, elapsed)
         flat = np.array(result['x']).ravel()
+        rows = np.array(result['g']).ravel()
+        violation = max(np.max(lower - flat, initial=0.0), np.max(flat - upper, initial=0.0),
+                        np.max(row_lower - rows, initial=0.0),
+                        np.max(rows - row_upper, initial=0.0))
+        if not np.isfinite(violation):
+            violation = np.inf
         return Solution(values=self.unflat(flat),
                         stages={name: tuple(s) for name, s in self._stages.items()},
                         stats=stats,
                         multipliers=Multipliers(np.array(result['lam_x']).ravel(),
-                                                np.array(result['lam_g']).ravel(), id(self)))
+                                                np.array(result['lam_g']).ravel(), id(self)),
+                        violation=float(violation))

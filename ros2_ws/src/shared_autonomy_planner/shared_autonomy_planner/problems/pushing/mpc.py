@@ -23,6 +23,15 @@ inside the workspace (bounds), the pusher outside the box on free knots, pusher 
 clear of the ``slots`` nearest wall circles (the same circles at every knot of a
 horizon). Variables and rows are in stage order (x_0, u_0, x_1, ..., x_N; per stage the
 dynamics rows first): fatrop's manual structure; IPOPT solves the same problem.
+
+Solvers (``MpcSettings.solver``): ``rti``, the default, runs real-time iterations: a few
+SQP steps (``sqp_steps``) per cycle from the previous solution shifted by one step, each a
+stage-wise QP (hpipm) with the Gauss-Newton Hessian of the least-squares cost (the
+constraints' curvature left out: the costs are squares of linear terms, so that Hessian is
+a constant), as acados' RTI does. A cycle is accepted when the iterate violates no row by
+more than ``rti_violation``; otherwise the SQP goes on to convergence (``tol``,
+``max_iter``), then the fallback solver. ``fatrop`` (interior point, exact Hessian) and
+``ipopt`` solve every horizon to convergence (docs/decisions/0015, 0018).
 """
 
 from dataclasses import dataclass, replace
@@ -39,7 +48,7 @@ from shared_autonomy_planner.problems.pushing.scenario import box_circle_distanc
 from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
 from shared_autonomy_planner.trajectories import ContactMode
 
-MPC_SOLVERS = ('fatrop', 'ipopt')
+MPC_SOLVERS = ('rti', 'fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _NX, _NU = 5, 4
 _INACTIVE = 100.0                    # bound of an inactive row (m, m^2, m/s, model force)
@@ -50,7 +59,7 @@ class MpcSettings:
     """The receding-horizon problem: horizon, weights, bands and solver."""
 
     intervals: int = 10               # N: intervals of the horizon (the reference's dt each)
-    solver: str = 'fatrop'            # 'fatrop' (stage-wise) or 'ipopt'
+    solver: str = 'rti'               # 'rti' (SQP steps), 'fatrop' (stage-wise) or 'ipopt'
     wall_slots: int = 8               # wall circles per horizon (the nearest ones)
     box_weight: float = 400.0         # on ||q_xy - q_ref||^2 per knot, 1/m^2
     yaw_weight: float = 10.0          # on (yaw - yaw_ref)^2 per knot, 1/rad^2
@@ -68,6 +77,8 @@ class MpcSettings:
     fallback_solver: str = 'ipopt'    # solves a cycle the first solver failed; '' none
     tol: float = 1e-4                 # solver tolerance (docs/decisions/0015)
     max_iter: int = 60                # solver iterations; more: the cycle failed
+    sqp_steps: int = 2                # rti: SQP steps of a cycle
+    rti_violation: float = 5e-4       # rti: largest row violation of an accepted cycle
 
     def __post_init__(self):
         if isinstance(self.intervals, bool) or not isinstance(self.intervals, int) or \
@@ -82,6 +93,12 @@ class MpcSettings:
                              f'{", ".join(MPC_SOLVERS)}, got {self.fallback_solver!r}')
         if self.wall_slots < 0 or self.max_iter < 1:
             raise InputError('mpc wall_slots must be >= 0 and max_iter >= 1')
+        if isinstance(self.sqp_steps, bool) or not isinstance(self.sqp_steps, int) or \
+                not 1 <= self.sqp_steps <= self.max_iter:
+            raise InputError(f'mpc sqp_steps must be an integer in [1, max_iter], '
+                             f'got {self.sqp_steps!r}')
+        if not (math.isfinite(self.rti_violation) and self.rti_violation > 0.0):
+            raise InputError(f'mpc rti_violation must be positive, got {self.rti_violation!r}')
 
 
 @dataclass(frozen=True)
@@ -239,21 +256,30 @@ class PushMpc:
                              stage=j)
         self._last_problem = None
         self._problem = builder.build(self._choice(settings.solver))
-        self._problem.prepare_solver()
         self._fallback = None
         if settings.fallback_solver and settings.fallback_solver != settings.solver:
             self._fallback = builder.build(self._choice(settings.fallback_solver))
-            self._fallback.prepare_solver()
+        self.prepare()
 
     def prepare(self) -> None:
         """Create the solvers ``solve`` runs (the first solver's and the fallback's) now,
         so that the first cycle does not pay for them."""
         self._problem.prepare_solver()
+        if self.settings.solver == 'rti':
+            self._problem.prepare_solver('converge')
         if self._fallback is not None:
             self._fallback.prepare_solver()
 
     def _choice(self, plugin):
         settings = self.settings
+        if plugin == 'rti':
+            quiet = {'print_time': False, 'error_on_fail': False}
+            options = {**quiet, 'print_header': False, 'print_iteration': False,
+                       'print_status': False, 'qpsol': 'hpipm',
+                       'qpsol_options': quiet, 'max_iter': settings.sqp_steps,
+                       'tol_pr': settings.tol, 'tol_du': settings.tol}
+            return SolverChoice('sqpmethod', options, hessian='objective',
+                                starts={'converge': {'max_iter': settings.max_iter}})
         options = {'print_level': 0, 'tol': settings.tol, 'max_iter': settings.max_iter,
                    'mu_init': 1e-3, 'bound_push': 1e-6, 'bound_frac': 1e-6}
         if plugin == 'ipopt':
@@ -279,30 +305,51 @@ class PushMpc:
         schedule = reference.schedule
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
-        # a failed warm solve is tried again from the reference, then by the fallback
-        attempts = [(self._problem, warm)]
-        if warm is not None:
-            attempts.append((self._problem, None))
+        rti = self.settings.solver == 'rti'
+        # rti: the SQP steps, then the SQP on to convergence from where they ended; the
+        # others: a failed warm solve is tried again from the reference; then the fallback
+        attempts = [(self._problem, 'cold')]
+        if rti:
+            attempts.append((self._problem, 'converge'))
+        elif warm is not None:
+            attempts.append((self._problem, 'reference'))
         if self._fallback is not None:
-            attempts.append((self._fallback, None))
-        elapsed, solution, status = 0.0, None, ''
-        for problem, seed in attempts:
+            attempts.append((self._fallback, 'reference'))
+        elapsed, solution, status, seed = 0.0, None, '', warm
+        for problem, start in attempts:
             self._last_problem = problem
+            if start == 'reference':
+                seed = None
             started = time.perf_counter()
             try:
                 solution = problem.solve(parameters, self._guess(measured, reference, seed),
+                                         warm_start='cold' if start == 'reference' else start,
                                          clip_seed=True, constraint_bounds=bounds)
             except RuntimeError as error:   # CasADi: an evaluation failed (NaN, inf)
                 elapsed += time.perf_counter() - started
                 status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
                 continue
             elapsed += solution.stats.solve_time_s
+            if problem is self._problem and rti:
+                solution = self._judged_rti(solution)
+                seed = self._unpack(solution, solution.stats, reference.dt, schedule)
             if solution.stats.converged:
                 break
         if solution is None:
             raise SolveError(f'mpc: {status}')
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
+
+    def _judged_rti(self, solution):
+        """An rti solve's solution, accepted (``converged``) when the SQP converged or its
+        iterate violates no row by more than ``rti_violation``; named ``rti``."""
+        stats = solution.stats
+        accepted = stats.converged or solution.violation <= self.settings.rti_violation
+        accepted = accepted and math.isfinite(stats.cost)
+        status = f'{stats.status}, {stats.iterations} SQP steps, largest violation ' \
+                 f'{solution.violation:.1e}'
+        return replace(solution, stats=replace(stats, solver='rti', converged=accepted,
+                                               status=status))
 
     def last_solver_stats(self) -> dict:
         """CasADi's statistics of the last solver call (BuiltProblem.last_solver_stats)."""
