@@ -92,6 +92,46 @@ def test_prepare_creates_the_solver_and_the_last_stats_say_how_the_solve_went():
     assert rows is built.constraint_indices('goal') and not rows.flags.writeable
 
 
+def _violation(solution):
+    """The largest violation of _declare(False)'s rows at ``solution``, by hand."""
+    x, u, dt = solution['x'][:, 0], solution['u'][:, 0], PARAMETERS['dt']
+    dynamics = x[1:] - x[:-1] - dt * (u - np.sin(x[:-1]))
+    goal = max(abs(x[-1] - PARAMETERS['goal']) - 1e-3, 0.0)
+    bounds = np.maximum(np.abs(u) - 2.0, 0.0)
+    return max(np.max(np.abs(dynamics)), abs(x[0] - PARAMETERS['start']), goal,
+               np.max(bounds))
+
+
+@pytest.mark.parametrize('implicit', [False, True])
+def test_sqp_with_hpipm_and_the_objective_hessian_reaches_ipopts_point(implicit):
+    builder = _declare(implicit)
+    ipopt = builder.build(SolverChoice('ipopt', {'print_time': False,
+                                                 'ipopt': {'print_level': 0, 'sb': 'yes'}}))
+    quiet = {'print_time': False, 'error_on_fail': False}
+    sqp = builder.build(SolverChoice(
+        'sqpmethod', {**quiet, 'qpsol': 'hpipm', 'qpsol_options': quiet, 'max_iter': 50,
+                      'print_header': False, 'print_iteration': False,
+                      'print_status': False, 'tol_pr': 1e-9, 'tol_du': 1e-9},
+        hessian='objective', starts={'one_step': {'max_iter': 1}}))
+    assert sqp.choice.resolved_ordering() == 'stagewise'
+    first = ipopt.solve(PARAMETERS, _seed())
+    second = sqp.solve(PARAMETERS, _seed())
+    assert first.stats.converged and second.stats.converged, second.stats.status
+    np.testing.assert_allclose(first['x'], second['x'], atol=1e-5)
+    np.testing.assert_allclose(first['u'], second['u'], atol=1e-5)
+    # the dynamics' curvature (the sine) is left out of the Hessian: more than the one or
+    # two steps that an exact Hessian takes from this seed, fewer than a first-order method
+    assert 2 < second.stats.iterations < 50
+    assert second.violation < 1e-8
+    # one step from a seed far off: the violation the solution reports is the rows' own
+    if not implicit:
+        step = sqp.solve(PARAMETERS, {'x': np.zeros((STAGES + 1, 1)),
+                                      'u': np.full((STAGES, 1), 2.0)}, warm_start='one_step')
+        assert not step.stats.converged and step.stats.iterations == 1
+        assert step.violation == pytest.approx(_violation(step), rel=1e-6, abs=1e-12)
+        assert step.violation > 1e-4
+
+
 def test_bad_inputs_raise_one_line_problem_errors():
     built = _declare(False).build()
     with pytest.raises(ProblemError, match="parameter 'goal' is missing"):
@@ -108,6 +148,13 @@ def test_bad_inputs_raise_one_line_problem_errors():
         built.solve(PARAMETERS, _seed(), warm_start='warm')
     with pytest.raises(ProblemError, match='fatrop needs the stagewise ordering'):
         _declare(False).build(SolverChoice('fatrop', ordering='declaration'))
+    with pytest.raises(ProblemError, match='fatrop takes no Hessian function'):
+        SolverChoice('fatrop', hessian='objective')
+    with pytest.raises(ProblemError, match='hessian must be one of exact, objective'):
+        SolverChoice('ipopt', hessian='gauss')
+    with pytest.raises(ProblemError, match='sqpmethod with hpipm needs the stagewise'):
+        _declare(False).build(SolverChoice('sqpmethod', {'qpsol': 'hpipm'},
+                                           ordering='declaration'))
 
 
 def test_the_stagewise_ordering_rejects_unstaged_or_cross_stage_declarations():

@@ -71,6 +71,41 @@ def test_fatrop_and_ipopt_solve_the_same_horizon_to_the_same_point(scenario, ref
     assert fatrop.box_pose[-1, 0] - fatrop.box_pose[0, 0] > 0.01
 
 
+def test_rti_steps_reach_the_full_solves_horizon(scenario, reference):
+    # two cycles, the second warm-started from the first shifted by one interval and
+    # measured where the first predicted: the rti horizon (SQP steps, Gauss-Newton) and
+    # fatrop's full solve (exact Hessian, to convergence) of the same horizons agree
+    trackers = {solver: PushTracker(scenario, mpc_settings=MpcSettings(solver=solver,
+                                                                       intervals=8))
+                for solver in ('rti', 'fatrop')}
+    cycles = {}
+    for solver, tracker in trackers.items():
+        tracker.start(reference)
+        first = tracker.cycle(0.0, reference.box_pose[1], reference.pusher_xy[1])
+        assert first.ok, first.reason
+        cycles[solver] = [first]
+    box, pusher = cycles['fatrop'][0].solution.box_pose[1], \
+        cycles['fatrop'][0].solution.pusher_xy[1]
+    for solver, tracker in trackers.items():
+        second = tracker.cycle(cycles['fatrop'][0].solution.dt, box, pusher)
+        assert second.ok, second.reason
+        cycles[solver].append(second)
+    steps = trackers['rti'].mpc.settings.sqp_steps
+    for first_or_second in (0, 1):
+        rti = cycles['rti'][first_or_second].solution
+        full = cycles['fatrop'][first_or_second].solution
+        assert rti.stats.solver == 'rti' and rti.stats.converged, rti.stats.status
+        # both stop at tolerance 1e-4 where the cost is flat along the pusher: within
+        # the model's 1 mm contact band of each other
+        np.testing.assert_allclose(rti.pusher_xy, full.pusher_xy, atol=1e-3)
+        np.testing.assert_allclose(rti.box_pose[:, :2], full.box_pose[:, :2], atol=5e-4)
+        np.testing.assert_allclose(rti.box_pose[:, 2], full.box_pose[:, 2], atol=5e-3)
+    # warm-started, the SQP steps alone were enough
+    assert cycles['rti'][1].solution.stats.iterations <= steps
+    assert f'{cycles["rti"][1].solution.stats.iterations} SQP steps' in \
+        cycles['rti'][1].solution.stats.status
+
+
 def test_the_horizon_predicts_what_the_model_world_does(scenario, reference):
     tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
     tracker.start(reference)
@@ -147,6 +182,10 @@ def test_bad_horizon_settings_are_one_line_errors(scenario):
         MpcSettings(intervals=1)
     with pytest.raises(InputError, match='solver'):
         MpcSettings(solver='bonmin')
+    with pytest.raises(InputError, match='sqp_steps'):
+        MpcSettings(sqp_steps=0)
+    with pytest.raises(InputError, match='rti_violation'):
+        MpcSettings(rti_violation=float('nan'))
     params = PushParams.from_scenario(scenario)
     mpc = PushMpc(params, scenario, MpcSettings(intervals=4, wall_slots=2))
     with pytest.raises(InputError, match='intervals'):
