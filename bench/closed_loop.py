@@ -9,15 +9,16 @@ executed open loop and tracked closed loop (``problems.pushing.tracking.PushTrac
 The world is the simulator's box world with the grid world's pose sensor (noise, delay),
 kicks and centre of mass (``SimWorld``); the tool tip is put where the pusher path says
 at the arm's pushing height (no arm: no IK, no joint-speed limits, no approach from
-above). Then the receding-horizon problem is solved with fatrop and with IPOPT on the
-same horizons (plan knots with the box a few mm off), for the solve-time percentiles and
-ratio.
+above). ``--solver`` is the loop's MPC solver (rti, the default, fatrop or ipopt). Then the
+receding-horizon problem is solved with rti, fatrop and IPOPT on the same horizons (plan
+knots with the box a few mm off, seeded from the reference), for the solve-time
+percentiles and ratios.
 
 Run from the repository root with env.sh sourced:
 
     python bench/closed_loop.py [--sessions fig4_a fig4_b] [--conditions C4 C2]
                                 [--physics model mujoco] [--rate 10] [--jobs 2]
-                                [--intervals 10] [--output FILE]
+                                [--intervals 10] [--solver rti] [--output FILE]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
 
 The defaults run the whole grid. The JSON says which part a run covered.
@@ -54,7 +55,10 @@ from shared_autonomy_planner.problems.pushing.closed_loop import (  # noqa: E402
     run_closed_loop,
     run_open_loop,
 )
-from shared_autonomy_planner.problems.pushing.mpc import MpcSettings  # noqa: E402
+from shared_autonomy_planner.problems.pushing.mpc import (  # noqa: E402
+    MPC_SOLVERS,
+    MpcSettings,
+)
 from shared_autonomy_planner.problems.pushing.planner import plan_push  # noqa: E402
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
 from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
@@ -134,11 +138,11 @@ def tool_height() -> float:
 
 
 def solve_times(scenario, samples, intervals):
-    """fatrop and IPOPT on the same horizons (seeded from the reference, no fallback)."""
+    """Every MPC solver on the same horizons (seeded from the reference, no fallback)."""
     times = {}
     if not samples:
         return times
-    for solver in ('fatrop', 'ipopt'):
+    for solver in MPC_SOLVERS:
         tracker = PushTracker(scenario, mpc_settings=MpcSettings(
             solver=solver, fallback_solver='', intervals=intervals))
         values, iterations, failures = [], [], 0
@@ -161,12 +165,12 @@ _trackers = {}   # per worker process: one built PushTracker serves every world
 
 def run_task(task):
     """Open and closed loop of one plan in one world of the grid under one physics."""
-    session, condition, physics, trajectory, world_name, rate, intervals = task
+    session, condition, physics, trajectory, world_name, rate, intervals, solver = task
     scenario = load_push_scenario(SCENARIO)
-    if intervals not in _trackers:
-        _trackers[intervals] = PushTracker(scenario,
-                                           mpc_settings=MpcSettings(intervals=intervals))
-    tracker = _trackers[intervals]
+    if (intervals, solver) not in _trackers:
+        _trackers[(intervals, solver)] = PushTracker(
+            scenario, mpc_settings=MpcSettings(intervals=intervals, solver=solver))
+    tracker = _trackers[(intervals, solver)]
     grid_world = next(w for w in robustness_worlds(scenario) if w.name == world_name)
     world, height = grid_world.world, tool_height()
     opened = run_open_loop(SimWorld(scenario, world, physics, height), trajectory)
@@ -252,6 +256,8 @@ def main(argv=None):
     parser.add_argument('--jobs', type=int, default=1)
     parser.add_argument('--intervals', type=int, default=MpcSettings().intervals,
                         help='MPC horizon intervals')
+    parser.add_argument('--solver', default=MpcSettings().solver,
+                        help=f'MPC solver of the loop: {", ".join(MPC_SOLVERS)}')
     parser.add_argument('--output', type=Path, default=RESULTS)
     parser.add_argument('--rows', type=Path, default=None,
                         help='summarise the rows of an earlier run (its .partial.jsonl, '
@@ -262,7 +268,7 @@ def main(argv=None):
         print('closed_loop: --rate must be positive and --jobs >= 1', file=sys.stderr)
         return 2
     try:
-        MpcSettings(intervals=options.intervals)
+        MpcSettings(intervals=options.intervals, solver=options.solver)
     except InputError as error:
         print(f'closed_loop: {error}', file=sys.stderr)
         return 2
@@ -288,7 +294,7 @@ def main(argv=None):
                 continue
             for physics in options.physics:
                 tasks += [(session, name, physics, plan.trajectory, world, options.rate,
-                           options.intervals)
+                           options.intervals, options.solver)
                           for world in (options.worlds or known)]
             # horizons near the plan, with the box a few mm off, for the solver comparison
             for _ in range(options.solve_samples):
@@ -326,6 +332,9 @@ def main(argv=None):
     ratios = {f'p{q}': solves['fatrop'][f'p{q}_s'] / solves['ipopt'][f'p{q}_s']
               for q in (50, 95, 99)} if solves else {}
     print('fatrop/IPOPT ratio ' + ', '.join(f'{k} {v:.2f}' for k, v in ratios.items()))
+    rti_ratios = {f'p{q}': solves['rti'][f'p{q}_s'] / solves['fatrop'][f'p{q}_s']
+                  for q in (50, 95, 99)} if solves else {}
+    print('rti/fatrop ratio ' + ', '.join(f'{k} {v:.2f}' for k, v in rti_ratios.items()))
     all_times = [t for row in rows for t in row['solve_times_s']]
     options.output.parent.mkdir(parents=True, exist_ok=True)
     options.output.write_text(json.dumps({
@@ -336,7 +345,7 @@ def main(argv=None):
         'covers': covered(rows, known),
         'summarised_from': str(options.rows) if options.rows else None,
         'plans': plans, 'rate_hz': options.rate,
-        'mpc': MpcSettings(intervals=options.intervals).__dict__,
+        'mpc': MpcSettings(intervals=options.intervals, solver=options.solver).__dict__,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
                  'the pushing height, no arm',
         'rows': [{k: v for k, v in row.items() if k != 'solve_times_s'} for row in rows],
@@ -345,7 +354,7 @@ def main(argv=None):
         'loop_solve_p50_s': percentile(all_times, 50),
         'loop_solve_p95_s': percentile(all_times, 95),
         'loop_solve_p99_s': percentile(all_times, 99),
-        'solve_times': solves, 'fatrop_ipopt_ratio': ratios,
+        'solve_times': solves, 'fatrop_ipopt_ratio': ratios, 'rti_fatrop_ratio': rti_ratios,
         'fatrop_ipopt_p50_ratio': ratios.get('p50')}, indent=1, default=str))
     return 0
 

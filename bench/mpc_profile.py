@@ -13,8 +13,8 @@ gradient; the solver's own linear algebra is the rest of the solver call, for rt
 solver's and the SQP's own work; Python around the call: parameter packing, bounds, seed,
 unpacking). For the ``rti`` variants also how far their horizon is from the fatrop
 full solve of the same horizon (box position and pusher, largest over the knots, for the
-horizons both accepted) and how many cycles the SQP steps did not settle (the SQP went on
-to convergence).
+horizons both accepted, same intervals) and how many cycles the SQP steps did not settle
+(the SQP went on to convergence).
 
 Run from the repository root with env.sh sourced:
 
@@ -113,7 +113,8 @@ def measure(scenario, trajectory, samples, fields, reference=None):
             solver_total += solution.stats.solve_time_s
             python_total += wall - solution.stats.solve_time_s
             full = reference[seed][len(solutions) - 1] if reference else None
-            if full is not None and full.stats.converged and solution.stats.converged:
+            if full is not None and full.stats.converged and solution.stats.converged \
+                    and full.box_pose.shape == solution.box_pose.shape:
                 box_gaps.append(float(np.max(np.linalg.norm(
                     solution.box_pose[:, :2] - full.box_pose[:, :2], axis=1))))
                 pusher_gaps.append(float(np.max(np.linalg.norm(

@@ -190,7 +190,8 @@ def _closed_loop(results: dict) -> str:
 
 
 def _mpc_profile(results: dict) -> str:
-    chosen = results['variants']['tol 1e-4 (the default)']['warm']
+    chosen = next(variant for name, variant in results['variants'].items()
+                  if '(the default)' in name)['warm']
     return (f"warm CPU p50 / p95 {_ms(chosen['cpu_s']['p50'])} / "
             f"{_ms(chosen['cpu_s']['p95'])}, wall p95 {_ms(chosen['wall_s']['p95'])} "
             f"(load {results['machine']['load_average_1min']:.0f})")
@@ -235,7 +236,7 @@ RESULT_ROWS = (
               '>= 95 %, median <= 40'),
     ResultRow('closed loop (MPC, 10 Hz) vs open loop in changed worlds, reached',
               'closed_loop.json', _closed_loop, '>= 95 %; p95 <= 20 ms'),
-    ResultRow('MPC horizon solve (fatrop, fig4_a C4 horizons, warm start)', 'mpc_profile.json',
+    ResultRow('MPC horizon solve (rti, fig4_a C4 horizons, warm start)', 'mpc_profile.json',
               _mpc_profile, 'p95 <= 20 ms'),
     ResultRow('key_joy: stop after releasing a held key, median', 'key_joy.json', _key_joy,
               'no 0.6 s overshoot'),

@@ -93,7 +93,8 @@ PARAMETERS = {
     'mpc_rate': (25.0, 'Hz of the closed loop (execution mpc)'),
     'mpc_intervals': (MpcSettings.intervals, 'intervals of the receding horizon (of the '
                                              "plan's dt each)"),
-    'mpc_solver': (MpcSettings.solver, 'fatrop (stage-wise) or ipopt'),
+    'mpc_solver': (MpcSettings.solver, 'rti (a few SQP steps a cycle), fatrop (stage-wise '
+                                       'interior point) or ipopt'),
     'mpc_max_failed': (5, 'late or failed cycles in a row that stop the arm'),
 }
 EXECUTIONS = ('open_loop', 'mpc')

@@ -29,9 +29,13 @@ SQP steps (``sqp_steps``) per cycle from the previous solution shifted by one st
 stage-wise QP (hpipm) with the Gauss-Newton Hessian of the least-squares cost (the
 constraints' curvature left out: the costs are squares of linear terms, so that Hessian is
 a constant), as acados' RTI does. A cycle is accepted when the iterate violates no row by
-more than ``rti_violation``; otherwise the SQP goes on to convergence (``tol``,
-``max_iter``), then the fallback solver. ``fatrop`` (interior point, exact Hessian) and
-``ipopt`` solve every horizon to convergence (docs/decisions/0015, 0018).
+more than ``rti_violation`` and its cost is at most ``rti_cost_growth`` times the previous
+cycle's (plus ``rti_cost_floor``): from a shifted seed the steps can settle on a poor local
+point at a contact change (the pusher held beside the box while the reference pushes),
+whose cost then grows cycle after cycle. A cycle not accepted is solved by fatrop (from
+the same seed, then from the reference), then by the fallback solver. ``fatrop``
+(interior point, exact Hessian) and ``ipopt`` solve every horizon to convergence
+(docs/decisions/0015, 0018).
 """
 
 from dataclasses import dataclass, replace
@@ -79,6 +83,8 @@ class MpcSettings:
     max_iter: int = 60                # solver iterations; more: the cycle failed
     sqp_steps: int = 2                # rti: SQP steps of a cycle
     rti_violation: float = 5e-4       # rti: largest row violation of an accepted cycle
+    rti_cost_growth: float = 2.0      # rti: largest cost of an accepted cycle, times the
+    rti_cost_floor: float = 0.05      # previous cycle's cost, plus this floor
 
     def __post_init__(self):
         if isinstance(self.intervals, bool) or not isinstance(self.intervals, int) or \
@@ -99,6 +105,9 @@ class MpcSettings:
                              f'got {self.sqp_steps!r}')
         if not (math.isfinite(self.rti_violation) and self.rti_violation > 0.0):
             raise InputError(f'mpc rti_violation must be positive, got {self.rti_violation!r}')
+        if not (math.isfinite(self.rti_cost_growth) and self.rti_cost_growth >= 1.0
+                and math.isfinite(self.rti_cost_floor) and self.rti_cost_floor >= 0.0):
+            raise InputError('mpc rti_cost_growth must be >= 1 and rti_cost_floor >= 0')
 
 
 @dataclass(frozen=True)
@@ -256,8 +265,12 @@ class PushMpc:
                              stage=j)
         self._last_problem = None
         self._problem = builder.build(self._choice(settings.solver))
+        # rti: the full solve of the cycles the SQP steps do not settle
+        self._full = builder.build(self._choice('fatrop')) if settings.solver == 'rti' \
+            else None
         self._fallback = None
-        if settings.fallback_solver and settings.fallback_solver != settings.solver:
+        if settings.fallback_solver and settings.fallback_solver != settings.solver and \
+                not (self._full is not None and settings.fallback_solver == 'fatrop'):
             self._fallback = builder.build(self._choice(settings.fallback_solver))
         self.prepare()
 
@@ -265,8 +278,8 @@ class PushMpc:
         """Create the solvers ``solve`` runs (the first solver's and the fallback's) now,
         so that the first cycle does not pay for them."""
         self._problem.prepare_solver()
-        if self.settings.solver == 'rti':
-            self._problem.prepare_solver('converge')
+        if self._full is not None:
+            self._full.prepare_solver()
         if self._fallback is not None:
             self._fallback.prepare_solver()
 
@@ -276,10 +289,10 @@ class PushMpc:
             quiet = {'print_time': False, 'error_on_fail': False}
             options = {**quiet, 'print_header': False, 'print_iteration': False,
                        'print_status': False, 'qpsol': 'hpipm',
-                       'qpsol_options': quiet, 'max_iter': settings.sqp_steps,
-                       'tol_pr': settings.tol, 'tol_du': settings.tol}
-            return SolverChoice('sqpmethod', options, hessian='objective',
-                                starts={'converge': {'max_iter': settings.max_iter}})
+                       'qpsol_options': {**quiet, 'hpipm': {'mode': 'speed_abs'}},
+                       'max_iter': settings.sqp_steps, 'tol_pr': settings.tol,
+                       'tol_du': settings.tol}
+            return SolverChoice('sqpmethod', options, hessian='objective')
         options = {'print_level': 0, 'tol': settings.tol, 'max_iter': settings.max_iter,
                    'mu_init': 1e-3, 'bound_push': 1e-6, 'bound_frac': 1e-6}
         if plugin == 'ipopt':
@@ -306,24 +319,22 @@ class PushMpc:
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
         rti = self.settings.solver == 'rti'
-        # rti: the SQP steps, then the SQP on to convergence from where they ended; the
-        # others: a failed warm solve is tried again from the reference; then the fallback
-        attempts = [(self._problem, 'cold')]
+        # rti: the SQP steps, then fatrop from the same seed; the others: the solver from
+        # the seed; then from the reference (when there was a seed); then the fallback
+        attempts = [(self._problem, warm)]
+        full = self._full if rti else self._problem
         if rti:
-            attempts.append((self._problem, 'converge'))
-        elif warm is not None:
-            attempts.append((self._problem, 'reference'))
+            attempts.append((full, None))
+        if warm is not None:
+            attempts.append((full, warm) if rti else (full, None))
         if self._fallback is not None:
-            attempts.append((self._fallback, 'reference'))
-        elapsed, solution, status, seed = 0.0, None, '', warm
-        for problem, start in attempts:
+            attempts.append((self._fallback, None))
+        elapsed, solution, status = 0.0, None, ''
+        for problem, seed in attempts:
             self._last_problem = problem
-            if start == 'reference':
-                seed = None
             started = time.perf_counter()
             try:
                 solution = problem.solve(parameters, self._guess(measured, reference, seed),
-                                         warm_start='cold' if start == 'reference' else start,
                                          clip_seed=True, constraint_bounds=bounds)
             except RuntimeError as error:   # CasADi: an evaluation failed (NaN, inf)
                 elapsed += time.perf_counter() - started
@@ -331,8 +342,7 @@ class PushMpc:
                 continue
             elapsed += solution.stats.solve_time_s
             if problem is self._problem and rti:
-                solution = self._judged_rti(solution)
-                seed = self._unpack(solution, solution.stats, reference.dt, schedule)
+                solution = self._judged_rti(solution, warm)
             if solution.stats.converged:
                 break
         if solution is None:
@@ -340,14 +350,20 @@ class PushMpc:
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
 
-    def _judged_rti(self, solution):
-        """An rti solve's solution, accepted (``converged``) when the SQP converged or its
-        iterate violates no row by more than ``rti_violation``; named ``rti``."""
-        stats = solution.stats
-        accepted = stats.converged or solution.violation <= self.settings.rti_violation
+    def _judged_rti(self, solution, warm):
+        """An rti solve's solution, named ``rti``, accepted (``converged``) when the SQP
+        converged or its iterate violates no row by more than ``rti_violation``, and its
+        cost has not grown past ``rti_cost_growth`` times the previous cycle's (``warm``)
+        plus ``rti_cost_floor``."""
+        stats, settings = solution.stats, self.settings
+        accepted = stats.converged or solution.violation <= settings.rti_violation
         accepted = accepted and math.isfinite(stats.cost)
         status = f'{stats.status}, {stats.iterations} SQP steps, largest violation ' \
                  f'{solution.violation:.1e}'
+        if warm is not None and math.isfinite(warm.stats.cost) and stats.cost > \
+                settings.rti_cost_growth * warm.stats.cost + settings.rti_cost_floor:
+            accepted = False
+            status += f', cost {stats.cost:.3g} grew from {warm.stats.cost:.3g}'
         return replace(solution, stats=replace(stats, solver='rti', converged=accepted,
                                                status=status))
 
