@@ -13,8 +13,8 @@ gradient; the solver's own linear algebra is the rest of the solver call, for rt
 solver's and the SQP's own work; Python around the call: parameter packing, bounds, seed,
 unpacking). For the ``rti`` variants also how far their horizon is from the fatrop
 full solve of the same horizon (box position and pusher, largest over the knots, for the
-horizons both accepted, same intervals) and how many cycles the SQP steps did not settle
-(the SQP went on to convergence).
+horizons both accepted, same intervals) and how many cycles ended with a solver call of
+more than ``sqp_steps`` iterations ("continued": for rti, the cycles it handed to fatrop).
 
 Run from the repository root with env.sh sourced:
 
