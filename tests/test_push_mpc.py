@@ -1,5 +1,7 @@
 """Closed-loop pushing: the receding-horizon problem, the tracker and the ROS-free loop."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from straight_push import STRAIGHT, straight_reference
@@ -104,6 +106,25 @@ def test_rti_steps_reach_the_full_solves_horizon(scenario, reference):
     assert cycles['rti'][1].solution.stats.iterations <= steps
     assert f'{cycles["rti"][1].solution.stats.iterations} SQP steps' in \
         cycles['rti'][1].solution.stats.status
+
+
+def test_an_rti_cycle_whose_cost_grew_is_solved_by_fatrop(scenario, reference):
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8,
+                                                             rti_cost_floor=0.0))
+    tracker.start(reference)
+    first = tracker.cycle(0.0, reference.box_pose[1], reference.pusher_xy[1]).solution
+    box, pusher = first.box_pose[1], first.pusher_xy[1]
+    tracker.start(reference, 1.0)
+    horizon = tracker.horizon_reference(box, pusher)
+    warm = first.shifted(1.0)
+    kept = tracker.mpc.solve(box, pusher, horizon, warm=warm)
+    assert kept.stats.solver == 'rti' and kept.stats.converged, kept.stats.status
+    assert 0.0 < kept.stats.cost <= 2.0 * warm.stats.cost
+    # the same cycle after a previous one that cost nothing: its cost grew, fatrop solves it
+    grown = tracker.mpc.solve(box, pusher, horizon,
+                              warm=replace(warm, stats=replace(warm.stats, cost=0.0)))
+    assert grown.stats.solver == 'fatrop' and grown.stats.converged, grown.stats.status
+    np.testing.assert_allclose(grown.box_pose[:, :2], kept.box_pose[:, :2], atol=5e-4)
 
 
 def test_the_horizon_predicts_what_the_model_world_does(scenario, reference):
