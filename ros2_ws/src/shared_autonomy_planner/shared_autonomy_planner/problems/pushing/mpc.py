@@ -33,7 +33,8 @@ more than ``rti_violation`` and its cost is at most ``rti_cost_growth`` times th
 cycle's (plus ``rti_cost_floor``): from a shifted seed the steps can settle on a poor local
 point at a contact change (the pusher held beside the box while the reference pushes),
 whose cost then grows cycle after cycle. A cycle not accepted is solved by fatrop (from
-the same seed, then from the reference), then by the fallback solver. ``fatrop``
+the reference, which holds the way round the box, then from the shifted seed), then by
+the fallback solver. ``fatrop``
 (interior point, exact Hessian) and ``ipopt`` solve every horizon to convergence
 (docs/decisions/0015, 0018).
 """
@@ -319,8 +320,9 @@ class PushMpc:
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
         rti = self.settings.solver == 'rti'
-        # rti: the SQP steps, then fatrop from the same seed; the others: the solver from
-        # the seed; then from the reference (when there was a seed); then the fallback
+        # rti: the SQP steps from the seed, then fatrop from the reference, then from the
+        # seed; the others: the solver from the seed, then from the reference (when there
+        # was a seed); then the fallback
         attempts = [(self._problem, warm)]
         full = self._full if rti else self._problem
         if rti:
