@@ -23,6 +23,20 @@ inside the workspace (bounds), the pusher outside the box on free knots, pusher 
 clear of the ``slots`` nearest wall circles (the same circles at every knot of a
 horizon). Variables and rows are in stage order (x_0, u_0, x_1, ..., x_N; per stage the
 dynamics rows first): fatrop's manual structure; IPOPT solves the same problem.
+
+Solvers (``MpcSettings.solver``): ``rti``, the default, runs real-time iterations: a few
+SQP steps (``sqp_steps``) per cycle from the previous solution shifted by one step, each a
+stage-wise QP (hpipm) with the Gauss-Newton Hessian of the least-squares cost (the
+constraints' curvature left out: the costs are squares of linear terms, so that Hessian is
+a constant), as acados' RTI does. A cycle is accepted when the iterate violates no row by
+more than ``rti_violation`` and its cost is at most ``rti_cost_growth`` times the previous
+cycle's (plus ``rti_cost_floor``): from a shifted seed the steps can settle on a poor local
+point at a contact change (the pusher held beside the box while the reference pushes),
+whose cost then grows cycle after cycle. A cycle not accepted is solved by fatrop (from
+the reference, which holds the way round the box, then from the shifted seed), then by
+the fallback solver. ``fatrop``
+(interior point, exact Hessian) and ``ipopt`` solve every horizon to convergence
+(docs/decisions/0015, 0018).
 """
 
 from dataclasses import dataclass, replace
@@ -39,7 +53,7 @@ from shared_autonomy_planner.problems.pushing.scenario import box_circle_distanc
 from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
 from shared_autonomy_planner.trajectories import ContactMode
 
-MPC_SOLVERS = ('fatrop', 'ipopt')
+MPC_SOLVERS = ('rti', 'fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _NX, _NU = 5, 4
 _INACTIVE = 100.0                    # bound of an inactive row (m, m^2, m/s, model force)
@@ -50,7 +64,7 @@ class MpcSettings:
     """The receding-horizon problem: horizon, weights, bands and solver."""
 
     intervals: int = 10               # N: intervals of the horizon (the reference's dt each)
-    solver: str = 'fatrop'            # 'fatrop' (stage-wise) or 'ipopt'
+    solver: str = 'rti'               # 'rti' (SQP steps), 'fatrop' (stage-wise) or 'ipopt'
     wall_slots: int = 8               # wall circles per horizon (the nearest ones)
     box_weight: float = 400.0         # on ||q_xy - q_ref||^2 per knot, 1/m^2
     yaw_weight: float = 10.0          # on (yaw - yaw_ref)^2 per knot, 1/rad^2
@@ -68,6 +82,10 @@ class MpcSettings:
     fallback_solver: str = 'ipopt'    # solves a cycle the first solver failed; '' none
     tol: float = 1e-4                 # solver tolerance (docs/decisions/0015)
     max_iter: int = 60                # solver iterations; more: the cycle failed
+    sqp_steps: int = 2                # rti: SQP steps of a cycle
+    rti_violation: float = 5e-4       # rti: largest row violation of an accepted cycle
+    rti_cost_growth: float = 2.0      # rti: largest cost of an accepted cycle, times the
+    rti_cost_floor: float = 0.05      # previous cycle's cost, plus this floor
 
     def __post_init__(self):
         if isinstance(self.intervals, bool) or not isinstance(self.intervals, int) or \
@@ -82,6 +100,15 @@ class MpcSettings:
                              f'{", ".join(MPC_SOLVERS)}, got {self.fallback_solver!r}')
         if self.wall_slots < 0 or self.max_iter < 1:
             raise InputError('mpc wall_slots must be >= 0 and max_iter >= 1')
+        if isinstance(self.sqp_steps, bool) or not isinstance(self.sqp_steps, int) or \
+                not 1 <= self.sqp_steps <= self.max_iter:
+            raise InputError(f'mpc sqp_steps must be an integer in [1, max_iter], '
+                             f'got {self.sqp_steps!r}')
+        if not (math.isfinite(self.rti_violation) and self.rti_violation > 0.0):
+            raise InputError(f'mpc rti_violation must be positive, got {self.rti_violation!r}')
+        if not (math.isfinite(self.rti_cost_growth) and self.rti_cost_growth >= 1.0
+                and math.isfinite(self.rti_cost_floor) and self.rti_cost_floor >= 0.0):
+            raise InputError('mpc rti_cost_growth must be >= 1 and rti_cost_floor >= 0')
 
 
 @dataclass(frozen=True)
@@ -239,21 +266,34 @@ class PushMpc:
                              stage=j)
         self._last_problem = None
         self._problem = builder.build(self._choice(settings.solver))
-        self._problem.prepare_solver()
+        # rti: the full solve of the cycles the SQP steps do not settle
+        self._full = builder.build(self._choice('fatrop')) if settings.solver == 'rti' \
+            else None
         self._fallback = None
-        if settings.fallback_solver and settings.fallback_solver != settings.solver:
+        if settings.fallback_solver and settings.fallback_solver != settings.solver and \
+                not (self._full is not None and settings.fallback_solver == 'fatrop'):
             self._fallback = builder.build(self._choice(settings.fallback_solver))
-            self._fallback.prepare_solver()
+        self.prepare()
 
     def prepare(self) -> None:
         """Create the solvers ``solve`` runs (the first solver's and the fallback's) now,
         so that the first cycle does not pay for them."""
         self._problem.prepare_solver()
+        if self._full is not None:
+            self._full.prepare_solver()
         if self._fallback is not None:
             self._fallback.prepare_solver()
 
     def _choice(self, plugin):
         settings = self.settings
+        if plugin == 'rti':
+            quiet = {'print_time': False, 'error_on_fail': False}
+            options = {**quiet, 'print_header': False, 'print_iteration': False,
+                       'print_status': False, 'qpsol': 'hpipm',
+                       'qpsol_options': {**quiet, 'hpipm': {'mode': 'speed_abs'}},
+                       'max_iter': settings.sqp_steps, 'tol_pr': settings.tol,
+                       'tol_du': settings.tol}
+            return SolverChoice('sqpmethod', options, hessian='objective')
         options = {'print_level': 0, 'tol': settings.tol, 'max_iter': settings.max_iter,
                    'mu_init': 1e-3, 'bound_push': 1e-6, 'bound_frac': 1e-6}
         if plugin == 'ipopt':
@@ -279,10 +319,16 @@ class PushMpc:
         schedule = reference.schedule
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
-        # a failed warm solve is tried again from the reference, then by the fallback
+        rti = self.settings.solver == 'rti'
+        # rti: the SQP steps from the seed, then fatrop from the reference, then from the
+        # seed; the others: the solver from the seed, then from the reference (when there
+        # was a seed); then the fallback
         attempts = [(self._problem, warm)]
+        full = self._full if rti else self._problem
+        if rti:
+            attempts.append((full, None))
         if warm is not None:
-            attempts.append((self._problem, None))
+            attempts.append((full, warm) if rti else (full, None))
         if self._fallback is not None:
             attempts.append((self._fallback, None))
         elapsed, solution, status = 0.0, None, ''
@@ -297,12 +343,31 @@ class PushMpc:
                 status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
                 continue
             elapsed += solution.stats.solve_time_s
+            if problem is self._problem and rti:
+                solution = self._judged_rti(solution, warm)
             if solution.stats.converged:
                 break
         if solution is None:
             raise SolveError(f'mpc: {status}')
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
+
+    def _judged_rti(self, solution, warm):
+        """An rti solve's solution, named ``rti``, accepted (``converged``) when the SQP
+        converged or its iterate violates no row by more than ``rti_violation``, and its
+        cost has not grown past ``rti_cost_growth`` times the previous cycle's (``warm``)
+        plus ``rti_cost_floor``."""
+        stats, settings = solution.stats, self.settings
+        accepted = stats.converged or solution.violation <= settings.rti_violation
+        accepted = accepted and math.isfinite(stats.cost)
+        status = f'{stats.status}, {stats.iterations} SQP steps, largest violation ' \
+                 f'{solution.violation:.1e}'
+        if warm is not None and math.isfinite(warm.stats.cost) and stats.cost > \
+                settings.rti_cost_growth * warm.stats.cost + settings.rti_cost_floor:
+            accepted = False
+            status += f', cost {stats.cost:.3g} grew from {warm.stats.cost:.3g}'
+        return replace(solution, stats=replace(stats, solver='rti', converged=accepted,
+                                               status=status))
 
     def last_solver_stats(self) -> dict:
         """CasADi's statistics of the last solver call (BuiltProblem.last_solver_stats)."""
