@@ -54,11 +54,11 @@ SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 RESULTS = REPO / 'bench' / 'results' / 'mpc_profile.json'
 # (name, MpcSettings fields) measured in this order; each against the same horizons
 VARIANTS = (
-    ('fatrop (the previous default: tol 1e-4, 10 intervals, 8 wall slots)',
+    ('fatrop, tol 1e-4, 10 intervals, 8 wall slots (the default)',
      {'solver': 'fatrop'}),
     ('fatrop, 8 intervals', {'solver': 'fatrop', 'intervals': 8}),
     ('rti, 1 SQP step', {'solver': 'rti', 'sqp_steps': 1}),
-    ('rti, 2 SQP steps (the default)', {'solver': 'rti'}),
+    ('rti, 2 SQP steps', {'solver': 'rti'}),
     ('rti, 3 SQP steps', {'solver': 'rti', 'sqp_steps': 3}),
     ('IPOPT, tol 1e-4', {'solver': 'ipopt'}),
 )

@@ -109,7 +109,7 @@ def test_rti_steps_reach_the_full_solves_horizon(scenario, reference):
 
 
 def test_an_rti_cycle_whose_cost_grew_is_solved_by_fatrop(scenario, reference):
-    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8,
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8, solver='rti',
                                                              rti_cost_floor=0.0))
     tracker.start(reference)
     first = tracker.cycle(0.0, reference.box_pose[1], reference.pusher_xy[1]).solution

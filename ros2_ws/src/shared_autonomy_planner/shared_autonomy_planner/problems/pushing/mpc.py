@@ -64,7 +64,7 @@ class MpcSettings:
     """The receding-horizon problem: horizon, weights, bands and solver."""
 
     intervals: int = 10               # N: intervals of the horizon (the reference's dt each)
-    solver: str = 'rti'               # 'rti' (SQP steps), 'fatrop' (stage-wise) or 'ipopt'
+    solver: str = 'fatrop'            # 'fatrop' (stage-wise), 'rti' (SQP steps) or 'ipopt'
     wall_slots: int = 8               # wall circles per horizon (the nearest ones)
     box_weight: float = 400.0         # on ||q_xy - q_ref||^2 per knot, 1/m^2
     yaw_weight: float = 10.0          # on (yaw - yaw_ref)^2 per knot, 1/rad^2
