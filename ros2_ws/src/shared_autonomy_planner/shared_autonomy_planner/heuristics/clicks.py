@@ -19,7 +19,7 @@ class ClickHeuristic:
     controls: np.ndarray   # (K-1, 2) m/s, u_H = (x_H[k+1] - x_H[k]) / dt
 
 
-def resample_polyline(points, knots):
+def resample_polyline(points, knots) -> np.ndarray:
     """``knots`` points equally spaced by arc length along the polyline ``points`` (P, 2)."""
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
@@ -35,7 +35,7 @@ def resample_polyline(points, knots):
                             np.interp(targets, arc, points[:, 1])])
 
 
-def heuristic_from_clicks(start, waypoints, goal, knots, dt):
+def heuristic_from_clicks(start, waypoints, goal, knots, dt) -> 'ClickHeuristic':
     """``ClickHeuristic`` of the polyline start -> waypoints (W, 2) -> goal."""
     if dt <= 0:
         raise InputError(f'clicks heuristic: dt must be positive, got {dt}')

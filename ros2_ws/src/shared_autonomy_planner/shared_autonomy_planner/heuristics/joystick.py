@@ -66,11 +66,11 @@ class JoyMapping:
             raise SessionError('joystick axis and button indices must not be negative')
 
     @property
-    def min_axes(self):
+    def min_axes(self) -> int:
         return max(self.axis_x, self.axis_y) + 1
 
     @property
-    def min_buttons(self):
+    def min_buttons(self) -> int:
         return max(self.trigger_button, self.end_button) + 1
 
 
@@ -96,18 +96,18 @@ class JoystickHeuristic:
         self._rows = []
 
     @property
-    def held_face(self):
+    def held_face(self) -> int | None:
         """The face the pusher holds contact with, or None."""
         return self._held_face
 
-    def forked(self):
+    def forked(self) -> 'JoystickHeuristic':
         """A copy that can be stepped on (a live preview running ahead) leaving this one be."""
         fork = copy.copy(self)
         fork.box_pose, fork.pusher_xy = self.box_pose.copy(), self.pusher_xy.copy()
         fork._rows = list(self._rows)
         return fork
 
-    def step(self, axes, buttons, t):
+    def step(self, axes, buttons, t) -> None:
         """Advance from the previous update to time ``t`` (s) with these /joy values."""
         if self.finished:
             return
@@ -402,7 +402,7 @@ def _recovered_joy_samples(bag_path, storage_file, topic, why, report):
 
 
 def write_joy_session(bag_path, samples, start_ns=1_700_000_000_000_000_000,
-                      storage='mcap'):
+                      storage='mcap') -> None:
     """Write ``(t_seconds, axes, buttons)`` samples as a rosbag2 of /joy, as joy_record does.
 
     Messages are stamped (header and bag time) at ``start_ns + t``, frame_id "joy".

@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.errors import InputError
+from shared_autonomy_planner.heuristics.joystick import JoystickHeuristic
 from shared_autonomy_planner.heuristics.scripted_operator import (
     OperatorProfile,
     ScriptedOperator,
@@ -83,7 +84,7 @@ class NoisyOperator(ScriptedOperator):
             self.mistakes.append((round(float(t), 2), kind))
         return happens
 
-    def record(self):
+    def record(self) -> tuple[list, JoystickHeuristic]:
         """Run the closed loop once: ``(samples, heuristic)``, as ``ScriptedOperator``."""
         self.mistakes = []
         return super().record()

@@ -47,7 +47,7 @@ class ScriptedOperator:
         self.profile = profile or OperatorProfile()
         self.rng = np.random.default_rng(seed)
 
-    def record(self):
+    def record(self) -> tuple[list, JoystickHeuristic]:
         """Run the closed loop once: ``(samples, heuristic)``; samples at the mapping rate.
 
         ``samples`` are ``(t_seconds, axes, buttons)`` as a joystick would publish them;
@@ -221,7 +221,7 @@ class ScriptedOperator:
             t = yield (np.zeros(2) if keep is None else keep), trigger, 0
         return t
 
-    def plan_segments(self):
+    def plan_segments(self) -> list['PushSegment']:
         """The pushes: one per axis of the box with a displacement, in a wall-clear order."""
         start = np.array(self.scenario.box.start)
         goal = np.array(self.scenario.goal.pose)

@@ -141,7 +141,7 @@ class MpcSolution:
     stats: object              # solvers.stats.SolverStats
     dt: float
 
-    def shifted(self, steps):
+    def shifted(self, steps) -> 'MpcSolution':
         """This solution ``steps`` intervals later (fractional; the end is held)."""
         knots = len(self.box_pose)
         at = np.clip(np.arange(knots) + steps, 0.0, knots - 1.0)
@@ -302,7 +302,7 @@ class PushMpc:
 
     # --- solving ----------------------------------------------------------------------
 
-    def solve(self, box_pose, pusher_xy, reference, warm=None):
+    def solve(self, box_pose, pusher_xy, reference, warm=None) -> MpcSolution:
         """Solve one horizon from the measured ``box_pose`` and ``pusher_xy``.
 
         ``reference`` is a ``HorizonReference``; ``warm`` a previous ``MpcSolution``
@@ -473,6 +473,6 @@ class PushMpc:
                            stats=stats, dt=float(dt))
 
 
-def wrapped(angle):
+def wrapped(angle) -> float:
     """An angle in [-pi, pi)."""
     return math.remainder(float(angle), math.tau)

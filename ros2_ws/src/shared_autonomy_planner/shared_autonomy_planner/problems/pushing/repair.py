@@ -130,7 +130,7 @@ class RepairResult:
         return (f'{problems + "; " if problems else ""}no plan; tried {tried}')
 
 
-def contacts_of(pattern):
+def contacts_of(pattern) -> list[tuple[int, int, int]]:
     """Contacts of a pattern: (first interval, end interval exclusive, face)."""
     runs, start = [], None
     for k, (face, _) in enumerate(list(pattern) + [(NO_FACE, ContactMode.NONE)]):
@@ -142,7 +142,7 @@ def contacts_of(pattern):
     return runs
 
 
-def pattern_of(contacts, intervals, mode=ContactMode.STICK, modes=None):
+def pattern_of(contacts, intervals, mode=ContactMode.STICK, modes=None) -> tuple:
     """A pattern of ``intervals`` (face, ContactMode) with these contacts (``modes`` per
     interval kept where given, else ``mode``); a face change gets a free interval in
     between. Under ``free_slip`` only the faces count: the ladder's label is STICK."""
@@ -161,13 +161,13 @@ def pattern_of(contacts, intervals, mode=ContactMode.STICK, modes=None):
     return tuple(pattern)
 
 
-def describe(contacts):
+def describe(contacts) -> str:
     """Contacts as text: 'face +y knots 3-20, face -x knots 31-52'."""
     return ', '.join(f'face {FACE_NAMES[face]} knots {start}-{end}'
                      for start, end, face in contacts) or 'no contact'
 
 
-def demonstration_problems(scenario, demonstration, pattern):
+def demonstration_problems(scenario, demonstration, pattern) -> tuple[str, ...]:
     """What is wrong with a demonstration, as short phrases (empty: nothing seen)."""
     problems = []
     runs = contacts_of(pattern)
@@ -302,7 +302,7 @@ def _ladder(scenario, demonstration, base, runs, knots, repair, settings):
             pattern_of(replanned, knots)
 
 
-def cleaned_pattern(base, repair_settings=None):
+def cleaned_pattern(base, repair_settings=None) -> tuple | None:
     """The pre-solve clean-up of z_H ``base``: same-face gaps of at most ``short_knots``
     closed and contacts shorter than that dropped (``_cleaned``). Returns ``(pattern with
     the demonstrated stick/slide kept, pattern for free slip, what changed)``, or None
