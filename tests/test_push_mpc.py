@@ -163,3 +163,58 @@ def replace_intervals(scenario, mpc):
                             pusher_xy=np.zeros((n + 1, 2)), pusher_velocity=np.zeros((n, 2)),
                             schedule=Schedule(-np.ones(n, dtype=int), np.zeros(n, dtype=int)),
                             goal=np.array(scenario.goal.pose))
+
+
+def test_a_larger_box_is_pushed_on_its_real_face(scenario, reference):
+    # the real box is 9 mm larger than the model's and 1 cm off: the pusher meets its face
+    # 4.5 mm before the model's face and pushes it from there. Open loop misses; closed
+    # loop learns the face outside the model's and reaches the goal; without that the
+    # contact is "lost" at every re-plan until the re-plans run out
+    spec = WorldSpec(box_size=(0.099, 0.099), box_offset=(0.0, 0.01, 0.0))
+    open_loop = run_open_loop(PushWorld(scenario, spec), reference)
+    assert not open_loop.reached
+    tracker = PushTracker(scenario)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+    outside = [event for event in result.events if event.kind == 'face_outside']
+    assert outside and outside[0].replan == 'face_shift'
+    # the -x face (2) is pushed; the offset is the 4.5 mm plus the model's contact band
+    assert 0.0045 <= tracker.face_offsets[2] <= 0.0065
+    assert not any(event.kind == 'lost_contact' for event in result.events)
+    blind = PushTracker(scenario, tracking=TrackingSettings(outside_min_m=1.0, max_replans=2))
+    missed = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
+    assert not missed.reached
+    assert [event.kind for event in missed.events].count('lost_contact') >= 2
+
+
+def test_a_stalled_box_gives_a_stall_event(scenario, reference):
+    # a 9 mm smaller box, and the pusher never taken to be inside the model's box: it
+    # waits on the model's face 4.5 mm from the real one, the box does not move and the
+    # progress holds. The stall event moves the model's face inwards until it pushes
+    spec = WorldSpec(box_size=(0.081, 0.081))
+    tracker = PushTracker(scenario, tracking=TrackingSettings(max_face_shift_m=1e-9))
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    stalls = [event for event in result.events if event.kind == 'stalled']
+    assert stalls, result.events
+    assert stalls[0].replan == 'face_shift' and 'progress' in stalls[0].detail
+    assert tracker.face_offsets[2] < 0.0
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_pose_noise_fires_no_event_on_the_nominal_world(scenario, reference, seed):
+    # 2 mm and 0.02 rad of noise on the measured pose (the grid's pose_noise): no event
+    # fires and the push reaches the goal
+    spec = WorldSpec(noise_position_m=0.002, noise_yaw_rad=0.02, seed=seed)
+    tracker = PushTracker(scenario)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+    assert result.events == []
+    assert 0.0005 < tracker.noise_m < 0.004   # the estimate sees the noise
+    if seed == 1:
+        # an event on one measurement and bounds blind to the noise: single noisy poses
+        # fire events on the same world
+        blind = PushTracker(scenario, tracking=TrackingSettings(event_cycles=1,
+                                                                noise_factor=0.0))
+        noisy = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
+        assert noisy.events

@@ -453,7 +453,7 @@ class PlannerNode(Node):
             loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
             solve_p50_s=percentile(times, 50), solve_p95_s=percentile(times, 95),
             late_cycles=late, failed_cycles=record.failed_cycles,
-            replan_events=len(record.events),
+            replan_events=record.replans,
             events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}): {e.replan}'
                              for e in record.events),
             tracking_error_m=cycle.tracking_error_m if cycle is not None else

@@ -10,11 +10,19 @@ and, at every control cycle, from the measured box pose and pusher position:
 2. cuts the horizon's reference and contact schedule from the reference at ``s`` (not at
    the clock), the last interval repeated past the plan's end, the goal as terminal cost;
 3. checks the events: *lost contact* (the schedule says the pusher is on a face now and it
-   is more than ``lost_contact_m`` off it, or off the face's ends) and *tracking error*
+   is more than ``lost_contact_m`` off it, or off the face's ends), *tracking error*
    (the box more than ``tracking_position_m`` or ``tracking_yaw_rad`` from the reference
-   at ``s``); either re-plans the rest of the push from the measured state: C4 with the
+   at ``s``) and *stalled* (in a scheduled contact, the pusher on the face and the
+   progress not advancing ``stall_knots`` in ``stall_s``); a condition must hold in
+   ``event_cycles`` cycles in a row (one noisy measurement is not an event). Lost contact
+   and tracking error re-plan the rest of the push from the measured state: C4 with the
    remaining modes of the reference after a free re-approach of ``reapproach_knots``
-   intervals, C2 from the same remaining motion when C4 fails;
+   intervals, C2 from the same remaining motion when C4 fails. A stall first moves the
+   model's face inwards by ``stall_shift_step_m`` (a real face nearer the centre than the
+   model's, up to ``max_stall_shift_m``), then re-plans. A pusher that moves into the
+   scheduled face while its gap to the model's face stays the same (``face_outside``:
+   it pushes a real face outside the model's) moves the model's face outwards by that
+   gap. These face offsets are the box's, kept for the rest of the push;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
    solution shifted by the time elapsed since it.
 """
@@ -55,18 +63,40 @@ class TrackingSettings:
     reapproach_knots: int = 8          # free intervals of a re-plan's re-approach
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
-    max_replans: int = 4               # per push; more: the push failed
+    max_replans: int = 6               # per push; more: the push failed
+    event_cycles: int = 3              # cycles in a row a condition holds: an event
+    stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
+    stall_knots: float = 0.5           # knots of progress that count as advancing
+    stall_shift_step_m: float = 0.002  # m the model's face moves inwards at a stall
+    stall_end_m: float = 0.001         # m nearer the goal in stall_s past the reference's end
+    max_stall_shift_m: float = 0.0     # m inwards at most; a stall beyond re-plans (0: a
+    #                                   stall re-plans at once, docs/decisions/0019)
+    outside_cycles: int = 3            # cycles of a pusher pushing at a constant gap
+    outside_min_m: float = 0.003       # m: a gap at least this large, and
+    outside_spread_m: float = 0.0015   # m: spread at most this much over those cycles,
+    outside_travel_m: float = 0.002    # m: while the pusher moved this far into the face
+    noise_window: int = 10             # measured box positions the noise is estimated from
+    noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
     replan_conditions: tuple = ('C4', 'C2')
 
     def __post_init__(self):
         for name in ('lost_contact_m', 'touch_m', 'tracking_position_m', 'tracking_yaw_rad',
-                     'progress_window', 'progress_resolution', 'max_face_shift_m'):
+                     'progress_window', 'progress_resolution', 'max_face_shift_m', 'stall_s',
+                     'stall_knots', 'stall_shift_step_m', 'stall_end_m',
+                     'outside_min_m', 'outside_spread_m', 'outside_travel_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise InputError(f'{name} must be a positive number, got {value}')
         if self.reapproach_knots < 1 or self.max_replans < 0:
             raise InputError('reapproach_knots must be >= 1 and max_replans >= 0')
+        for name in ('noise_factor', 'max_stall_shift_m'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0.0:
+                raise InputError(f'{name} must be a number >= 0, got {value}')
+        if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3:
+            raise InputError('event_cycles must be >= 1, outside_cycles >= 2 and '
+                             'noise_window >= 3')
 
 
 @dataclass(frozen=True)
@@ -74,9 +104,9 @@ class TrackingEvent:
     """One event of the loop: what happened, when, and what the re-plan did."""
 
     time_s: float
-    kind: str                  # 'lost_contact' | 'tracking_error'
+    kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' | 'face_outside'
     detail: str
-    replan: str                # 'C4' | 'C2' | 'failed'
+    replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan)
     replan_time_s: float
 
 
@@ -103,6 +133,11 @@ class TrackerRecord:
     events: list = field(default_factory=list)
     max_tracking_error_m: float = 0.0
 
+    @property
+    def replans(self) -> int:
+        """Events that planned the rest of the push again (a face shift does not)."""
+        return sum(event.replan != 'face_shift' for event in self.events)
+
 
 class PushTracker:
     """Receding-horizon tracking of one reference push in a scenario."""
@@ -124,6 +159,11 @@ class PushTracker:
         self._previous = None          # (solution, time it was solved at)
         self._end = 0
         self._intervals, self._dt = 0, 0.0
+        self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
+        self._streak = (None, 0)       # the event condition of the last cycles, how many
+        self._stall_anchor = None      # (time, progress) the stall clock runs from
+        self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
+        self._measured = []            # the last measured box positions (noise estimate)
 
     @property
     def reference(self):
@@ -133,9 +173,33 @@ class PushTracker:
     def progress(self):
         return self._progress
 
-    def start(self, plan, progress=0.0):
+    @property
+    def face_offsets(self) -> np.ndarray:
+        """Per face, the m the real face was found outside the model's (negative: inside),
+        learned in this push."""
+        return self._offsets.copy()
+
+    def start(self, plan, progress=0.0) -> None:
         """Track ``plan`` (a ``PushTrajectory`` on a uniform grid, e.g. a successful
-        ``PushPlan.trajectory``) from knot ``progress`` (fractional)."""
+        ``PushPlan.trajectory``) from knot ``progress`` (fractional): a new push, whose
+        face offsets are learned anew."""
+        self._follow(plan, progress)
+        self._offsets = np.zeros(4)
+        self._measured = []
+
+    @property
+    def noise_m(self) -> float:
+        """The measured box position's noise (m, standard deviation) estimated from the
+        last ``noise_window`` measurements: the RMS of their second differences over
+        sqrt(6), which a box moving smoothly keeps near zero and white noise of
+        standard deviation sigma makes sigma."""
+        if len(self._measured) < 3:
+            return 0.0
+        second = np.diff(np.asarray(self._measured), n=2, axis=0)
+        return float(np.sqrt(np.mean(np.sum(second ** 2, axis=1)) / 2.0 / 6.0))
+
+    def _follow(self, plan, progress=0.0):
+        """Track ``plan`` from ``progress``; the face offsets learned so far are kept."""
         if not isinstance(plan, PushTrajectory):
             raise InputError(f'tracking needs a PushTrajectory, got {type(plan).__name__}')
         intervals = len(plan.times) - 1
@@ -146,6 +210,9 @@ class PushTracker:
         self._dt = float(plan.times[1] - plan.times[0])
         self._progress = float(progress)
         self._previous = None
+        self._streak = (None, 0)
+        self._stall_anchor = None
+        self._contact_history = []
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
         contacts = np.flatnonzero(np.asarray(plan.face[:intervals]) >= 0)
@@ -161,30 +228,39 @@ class PushTracker:
         return distance <= share * goal.position_tolerance and \
             yaw <= share * goal.yaw_tolerance
 
-    def face_shift(self, box_pose, pusher_xy):
-        """The shift (world frame, m) that puts a pusher found inside the model's box on
-        the face the reference pushes now back onto that face, or zeros.
+    def _contact_face(self):
+        """The face the reference pushes at the progress, or -1 (free, or done)."""
+        face = int(self._reference.face[self._interval(self._progress)])
+        return -1 if self._progress >= self._end else face
+
+    def face_shift(self, box_pose, pusher_xy) -> np.ndarray:
+        """The shift (world frame, m) from the measured pusher to the pusher the model
+        sees on the face the reference pushes now, or zeros.
 
         A pusher cannot be inside the real box: when it is found up to
         ``max_face_shift_m`` inside the model's box, within the face's ends, the real face
         is nearer the centre than the model's (a smaller box, a box measured off). The
         loop then solves from the pusher moved out by that depth, onto the model's face,
         and moves the horizon's pusher path back by the same shift, so it pushes the real
-        face instead of backing out of a box that is not there.
+        face instead of backing out of a box that is not there. The face offsets learned
+        in this push (a stall: inwards; ``face_outside``: outwards, a larger box) shift
+        the pusher the same way, the deeper of the two inwards.
         """
-        plan = self._reference
-        interval = self._interval(self._progress)
-        face = int(plan.face[interval])
-        if face < 0 or self._progress >= self._end:
+        face = self._contact_face()
+        if face < 0:
             return np.zeros(2)
         gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        if abs(coordinates[face]) > self.params.face_half_width(face):
+            return np.zeros(2)
+        offset = float(self._offsets[face])
         depth = -float(gaps[face])
-        if not 0.0 < depth <= self.tracking.max_face_shift_m or \
-                abs(coordinates[face]) > self.params.face_half_width(face):
+        if 0.0 < depth <= self.tracking.max_face_shift_m:
+            offset = min(offset, -depth)
+        if offset == 0.0:
             return np.zeros(2)
         yaw = float(box_pose[2])
         rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-        return depth * (rotation @ FACE_NORMALS[face])
+        return -offset * (rotation @ FACE_NORMALS[face])
 
     def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None):
         """One control cycle at clock ``now_s`` from the measured box and pusher.
@@ -199,8 +275,12 @@ class PushTracker:
         if self.at_goal(box_pose):
             return CycleResult(ok=True, at_goal=True, progress=self._progress, solution=None,
                                tracking_error_m=0.0, event=None)
+        self._measured = (self._measured + [box_pose[:2].copy()])[-self.tracking.noise_window:]
+        learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
         shift = self.face_shift(box_pose, pusher_xy)
         result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, before_replan)
+        if learned is not None and result.event is None:
+            result = replace(result, event=learned)
         if result.solution is not None and np.any(shift):
             solution = result.solution
             result = replace(result, solution=replace(solution,
@@ -214,6 +294,16 @@ class PushTracker:
         self.record.max_tracking_error_m = max(self.record.max_tracking_error_m, error_m)
         event = None
         kind, detail = self._event(box_pose, pusher_xy, error_m, error_yaw)
+        kind, detail = self._persistent(kind, detail)
+        if kind is None:
+            kind, detail = self._stall(now_s, box_pose, pusher_xy)
+        if kind == 'stalled' and self._contact_face() >= 0 and self._shift_inwards():
+            event = TrackingEvent(time_s=float(now_s), kind=kind,
+                                  detail=f'{detail}; face moved inwards to '
+                                         f'{-1000 * self._offsets[self._contact_face()]:.0f}'
+                                         ' mm', replan='face_shift', replan_time_s=0.0)
+            self.record.events.append(event)
+            kind = None   # the shifted face is used from the next cycle on
         if kind is not None and replan:
             if before_replan is not None:
                 before_replan()
@@ -317,8 +407,11 @@ class PushTracker:
     # --- events -----------------------------------------------------------------------
 
     def _event(self, box_pose, pusher_xy, error_m, error_yaw):
+        """The event condition of this cycle, (kind, detail) or (None, ''); the position
+        bounds are widened by ``noise_factor`` times the measured noise."""
         tracking = self.tracking
-        if error_m > tracking.tracking_position_m:
+        noise = tracking.noise_factor * self.noise_m
+        if error_m > tracking.tracking_position_m + noise:
             return 'tracking_error', f'box {1000 * error_m:.0f} mm from the reference'
         if error_yaw > tracking.tracking_yaw_rad:
             return 'tracking_error', f'box yaw {error_yaw:.2f} rad from the reference'
@@ -332,10 +425,109 @@ class PushTracker:
             return None, ''
         gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
         off_face = abs(coordinates[face]) > self.params.face_half_width(face)
-        if abs(gaps[face]) > tracking.lost_contact_m or off_face:
+        if abs(gaps[face]) > tracking.lost_contact_m + noise or off_face:
             where = 'off the face' if off_face else f'{1000 * gaps[face]:.0f} mm off the face'
             return 'lost_contact', f'pusher {where} {face}'
         return None, ''
+
+    def _persistent(self, kind, detail):
+        """``kind`` once the same condition held in ``event_cycles`` cycles in a row."""
+        last, count = self._streak
+        count = count + 1 if kind is not None and kind == last else int(kind is not None)
+        self._streak = (kind, count)
+        if kind is None or count < self.tracking.event_cycles:
+            return None, ''
+        self._streak = (None, 0)
+        return kind, detail
+
+    def _stall(self, now_s, box_pose, pusher_xy):
+        """('stalled', detail) when, in a scheduled contact with the pusher on the face, the
+        progress has not advanced ``stall_knots`` for ``stall_s``."""
+        tracking = self.tracking
+        face = self._contact_face()
+        anchor = self._stall_anchor
+        if self._progress >= self._end - 1e-9:
+            return self._stall_at_end(now_s, box_pose)
+        on_face = False
+        if face >= 0:
+            gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+            on_face = abs(gaps[face]) <= tracking.lost_contact_m and \
+                abs(coordinates[face]) <= self.params.face_half_width(face)
+        if not on_face or anchor is None or len(anchor) != 2 or \
+                self._progress - anchor[1] >= tracking.stall_knots:
+            self._stall_anchor = (float(now_s), self._progress) if on_face else None
+            return None, ''
+        if now_s - anchor[0] < tracking.stall_s:
+            return None, ''
+        self._stall_anchor = (float(now_s), self._progress)
+        return 'stalled', (f'progress {self._progress - anchor[1]:.2f} knots in '
+                           f'{now_s - anchor[0]:.1f} s on face {face}')
+
+    def _stall_at_end(self, now_s, box_pose):
+        """('stalled', detail) when, past the reference's end (its last contact pushed on
+        towards the goal), the box has not come ``stall_end_m`` nearer the goal in
+        ``stall_s``."""
+        distance = math.dist(box_pose[:2], self.scenario.goal.pose[:2])
+        anchor = self._stall_anchor
+        if anchor is None or len(anchor) != 3 or \
+                anchor[2] - distance >= self.tracking.stall_end_m:
+            self._stall_anchor = (float(now_s), self._progress, distance)
+            return None, ''
+        if now_s - anchor[0] < self.tracking.stall_s:
+            return None, ''
+        self._stall_anchor = None
+        return 'stalled', (f"past the reference's end, the box {1000 * distance:.0f} mm "
+                           f'from the goal, {1000 * (anchor[2] - distance):.1f} mm nearer in '
+                           f'{now_s - anchor[0]:.1f} s')
+
+    def _shift_inwards(self):
+        """Move the model's current face ``stall_shift_step_m`` inwards, if it is not
+        ``max_stall_shift_m`` in yet; whether it moved."""
+        tracking, face = self.tracking, self._contact_face()
+        offset = min(float(self._offsets[face]), 0.0) - tracking.stall_shift_step_m
+        if offset < -tracking.max_stall_shift_m - 1e-12:
+            return False
+        self._offsets[face] = offset
+        return True
+
+    def _learn_outside_face(self, now_s, box_pose, pusher_xy):
+        """A ``face_outside`` event (and the face's offset) when the pusher has moved into
+        the scheduled face over the last ``outside_cycles`` cycles while its gap to the
+        model's face stayed the same and larger than the offset known: it pushes a real
+        face outside the model's (a larger box). None otherwise."""
+        tracking = self.tracking
+        face = self._contact_face() if self._reference is not None else -1
+        if face < 0:
+            self._contact_history = []
+            return None
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        yaw = float(box_pose[2])
+        rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        inwards = -(rotation @ FACE_NORMALS[face])
+        history = [entry for entry in self._contact_history if entry[0] == face]
+        history.append((face, float(gaps[face]), float(coordinates[face]),
+                        float(np.dot(inwards, pusher_xy))))
+        self._contact_history = history = history[-tracking.outside_cycles:]
+        if len(history) < tracking.outside_cycles:
+            return None
+        found = np.array([entry[1] for entry in history])
+        travel = history[-1][3] - history[0][3]
+        within = all(abs(entry[2]) <= self.params.face_half_width(face) for entry in history)
+        residual = found - self._offsets[face]
+        # a noisy pose can look like a constant gap: the gap must stand 3 noise levels
+        # above the minimum
+        if not within or travel < tracking.outside_travel_m or \
+                np.ptp(found) > tracking.outside_spread_m or \
+                np.min(residual) < tracking.outside_min_m + 3.0 * self.noise_m or \
+                np.max(found) > tracking.max_face_shift_m:
+            return None
+        self._offsets[face] = float(np.mean(found))
+        self._contact_history = []
+        event = TrackingEvent(time_s=float(now_s), kind='face_outside',
+                              detail=f'pusher pushes {1000 * np.mean(found):.1f} mm outside '
+                                     f'face {face}', replan='face_shift', replan_time_s=0.0)
+        self.record.events.append(event)
+        return event
 
     def _replan(self, now_s, kind, detail, box_pose, pusher_xy):
         """Re-plan the rest of the push from the measured state; the new plan is tracked."""
@@ -350,7 +542,7 @@ class PushTracker:
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
         outcome = 'failed'
-        if len(self.record.events) < self.tracking.max_replans:
+        if self.record.replans < self.tracking.max_replans:
             for name in self.tracking.replan_conditions:
                 try:
                     plan = plan_push(scenario, remaining, condition_from_name(name),
@@ -358,7 +550,7 @@ class PushTracker:
                 except (InputError, SolveError, RuntimeError):
                     continue   # CasADi raises RuntimeError when an evaluation fails
                 if plan.success:
-                    self.start(plan.trajectory)
+                    self._follow(plan.trajectory)   # the box's face offsets stay
                     outcome = name
                     break
         event = TrackingEvent(time_s=float(now_s), kind=kind, detail=detail, replan=outcome,
