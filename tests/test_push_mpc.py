@@ -188,17 +188,30 @@ def test_a_larger_box_is_pushed_on_its_real_face(scenario, reference):
 
 
 def test_a_stalled_box_gives_a_stall_event(scenario, reference):
-    # a 9 mm smaller box, and the pusher never taken to be inside the model's box: it
-    # waits on the model's face 4.5 mm from the real one, the box does not move and the
-    # progress holds. The stall event moves the model's face inwards until it pushes
-    spec = WorldSpec(box_size=(0.081, 0.081))
-    tracker = PushTracker(scenario, tracking=TrackingSettings(max_face_shift_m=1e-9))
-    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
-    stalls = [event for event in result.events if event.kind == 'stalled']
-    assert stalls, result.events
-    assert stalls[0].replan == 'face_shift' and 'progress' in stalls[0].detail
-    assert tracker.face_offsets[2] < 0.0
-    assert result.reached, (result.failure, result.position_error_m, result.events)
+    # in the middle of the contact the box does not move although the pusher is on its
+    # face: the progress holds (by design), so no tracking error; after stall_s the
+    # stall event re-plans the rest of the push from where the box is
+    box, pusher = reference.box_pose[4], reference.pusher_xy[4]
+    tracker = PushTracker(scenario)
+    tracker.start(reference, 4.0)
+    settings = tracker.tracking
+    event, now = None, 0.0
+    while event is None and now < 3.0:
+        cycle = tracker.cycle(now, box, pusher)
+        event, now = cycle.event, now + 0.1
+    assert event is not None and event.kind == 'stalled', event
+    assert event.time_s >= settings.stall_s and 'progress' in event.detail
+    assert event.replan in ('C4', 'C2') and cycle.ok, cycle.reason
+    np.testing.assert_allclose(tracker.reference.box_pose[0], box, atol=1e-6)
+    # with inward face shifts allowed, the stall first moves the model's face inwards
+    shifting = PushTracker(scenario, tracking=TrackingSettings(max_stall_shift_m=0.004),
+                           mpc=tracker.mpc)
+    shifting.start(reference, 4.0)
+    events = [shifting.cycle(0.1 * step, box, pusher, replan=True).event
+              for step in range(13)]
+    shifts = [event for event in events if event is not None]
+    assert [event.replan for event in shifts] == ['face_shift']
+    assert shifting.face_offsets[2] == pytest.approx(-0.002)
 
 
 @pytest.mark.parametrize('seed', [1, 2])
