@@ -447,7 +447,7 @@ class PlannerNode(Node):
             self.get_logger().warning(f'closed loop stopped: {reason}')
         elif stage == 'done':
             self.get_logger().info(f'closed loop: {message} after {cycles} cycles, '
-                                   f'{len(record.events)} re-plans')
+                                   f'{record.replans} re-plans, {len(record.events)} events')
         self._publish_status(
             ok, message, stage=stage, execution=self._execution,
             loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
