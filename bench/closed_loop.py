@@ -185,6 +185,7 @@ def run_task(task):
            'mpc_yaw_rad': closed.yaw_error_rad, 'mpc_failure': closed.failure,
            'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}' for e in closed.events],
            'replan_time_s': [e.replan_time_s for e in closed.events],
+           'replan_built': [e.built for e in closed.events],
            'duration_s': closed.duration_s,
            'cycles': len(times), 'failed_cycles': closed.failed_cycles,
            'fallback_cycles': closed.fallback_cycles,

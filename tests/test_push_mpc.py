@@ -184,7 +184,10 @@ def test_a_larger_box_is_pushed_on_its_real_face(scenario, reference):
     blind = PushTracker(scenario, tracking=TrackingSettings(outside_min_m=1.0, max_replans=2))
     missed = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
     assert not missed.reached
-    assert [event.kind for event in missed.events].count('lost_contact') >= 2
+    lost = [event for event in missed.events if event.kind == 'lost_contact']
+    assert len(lost) >= 2
+    # each re-plan starts from the same contact: the second one finds its problem built
+    assert lost[0].built >= 1 and lost[1].built == 0
 
 
 def test_a_stalled_box_gives_a_stall_event(scenario, reference):

@@ -45,7 +45,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     FACE_NORMALS,
     PushParams,
 )
-from shared_autonomy_planner.problems.pushing.planner import plan_push
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
@@ -108,6 +108,7 @@ class TrackingEvent:
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan)
     replan_time_s: float
+    built: int = 0             # problem shapes and solvers the re-plan had to build
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,9 @@ class PushTracker:
         self.params = PushParams.from_scenario(scenario, self.settings.check.contact_gap_tol)
         self.mpc = mpc or PushMpc(self.params, scenario, mpc_settings or MpcSettings())
         self.record = TrackerRecord()
+        # re-plans keep their problems: a re-plan from the same contact has the same shape
+        # (the re-approach and the rest of the reference from the contact's start)
+        self.planner = PushPlanner(self.settings)
         self._reference = None
         self._progress = 0.0
         self._previous = None          # (solution, time it was solved at)
@@ -541,12 +545,11 @@ class PushTracker:
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
-        outcome = 'failed'
+        outcome, builds = 'failed', self.planner.builds
         if self.record.replans < self.tracking.max_replans:
             for name in self.tracking.replan_conditions:
                 try:
-                    plan = plan_push(scenario, remaining, condition_from_name(name),
-                                     settings=self.settings)
+                    plan = self.planner.plan(scenario, remaining, condition_from_name(name))
                 except (InputError, SolveError, RuntimeError):
                     continue   # CasADi raises RuntimeError when an evaluation fails
                 if plan.success:
@@ -554,7 +557,8 @@ class PushTracker:
                     outcome = name
                     break
         event = TrackingEvent(time_s=float(now_s), kind=kind, detail=detail, replan=outcome,
-                              replan_time_s=time.perf_counter() - started)
+                              replan_time_s=time.perf_counter() - started,
+                              built=self.planner.builds - builds)
         self.record.events.append(event)
         return event
 
