@@ -64,7 +64,8 @@ class TrackingSettings:
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
-    event_cycles: int = 3              # cycles in a row a condition holds: an event
+    event_cycles: int = 3              # cycles in a row a condition holds: an event, when
+    quiet_noise_m: float = 0.0005      # the measured noise is at least this (else at once)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
     stall_knots: float = 0.5           # knots of progress that count as advancing
     stall_shift_step_m: float = 0.002  # m the model's face moves inwards at a stall
@@ -83,7 +84,7 @@ class TrackingSettings:
     def __post_init__(self):
         for name in ('lost_contact_m', 'touch_m', 'tracking_position_m', 'tracking_yaw_rad',
                      'progress_window', 'progress_resolution', 'max_face_shift_m', 'stall_s',
-                     'stall_knots', 'stall_shift_step_m', 'stall_end_m',
+                     'stall_knots', 'stall_shift_step_m', 'stall_end_m', 'quiet_noise_m',
                      'outside_min_m', 'outside_spread_m', 'outside_travel_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
@@ -193,14 +194,15 @@ class PushTracker:
 
     @property
     def noise_m(self) -> float:
-        """The measured box position's noise (m, standard deviation) estimated from the
-        last ``noise_window`` measurements: the RMS of their second differences over
-        sqrt(6), which a box moving smoothly keeps near zero and white noise of
-        standard deviation sigma makes sigma."""
+        """The measured box position's noise (m, standard deviation per axis) estimated
+        from the last ``noise_window`` measurements: the median of the absolute second
+        differences (both axes) over 0.6745 sqrt(6). White noise of standard deviation
+        sigma gives sigma, a box moving smoothly near zero, and the median is not moved
+        by one kick."""
         if len(self._measured) < 3:
             return 0.0
         second = np.diff(np.asarray(self._measured), n=2, axis=0)
-        return float(np.sqrt(np.mean(np.sum(second ** 2, axis=1)) / 2.0 / 6.0))
+        return float(np.median(np.abs(second)) / (0.6745 * math.sqrt(6.0)))
 
     def _follow(self, plan, progress=0.0):
         """Track ``plan`` from ``progress``; the face offsets learned so far are kept."""
@@ -435,11 +437,14 @@ class PushTracker:
         return None, ''
 
     def _persistent(self, kind, detail):
-        """``kind`` once the same condition held in ``event_cycles`` cycles in a row."""
+        """``kind`` once the same condition held in ``event_cycles`` cycles in a row; at
+        once while the measured noise is below ``quiet_noise_m``."""
         last, count = self._streak
         count = count + 1 if kind is not None and kind == last else int(kind is not None)
         self._streak = (kind, count)
-        if kind is None or count < self.tracking.event_cycles:
+        needed = self.tracking.event_cycles if self.noise_m >= self.tracking.quiet_noise_m \
+            else 1
+        if kind is None or count < needed:
             return None, ''
         self._streak = (None, 0)
         return kind, detail
