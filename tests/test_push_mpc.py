@@ -210,11 +210,17 @@ def test_a_stalled_box_gives_a_stall_event(scenario, reference):
     shifting = PushTracker(scenario, tracking=TrackingSettings(max_stall_shift_m=0.004),
                            mpc=tracker.mpc)
     shifting.start(reference, 4.0)
-    events = [shifting.cycle(0.1 * step, box, pusher, replan=True).event
-              for step in range(13)]
+    events = [shifting.cycle(0.1 * step, box, pusher).event for step in range(13)]
     shifts = [event for event in events if event is not None]
     assert [event.replan for event in shifts] == ['face_shift']
     assert shifting.face_offsets[2] == pytest.approx(-0.002)
+    # horizons the executor did not carry out (the node: trajectories not published, late)
+    # leave the pusher where it is: the box not moving is no stall
+    idle = PushTracker(scenario, mpc=tracker.mpc)
+    idle.start(reference, 4.0)
+    cycles = [idle.cycle(0.1 * step, box, pusher, executed=step % 5 == 0)
+              for step in range(20)]
+    assert all(cycle.event is None for cycle in cycles)
 
 
 @pytest.mark.parametrize('seed', [1, 2])

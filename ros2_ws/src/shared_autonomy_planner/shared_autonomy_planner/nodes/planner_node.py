@@ -377,6 +377,7 @@ class PlannerNode(Node):
             return
         tracker = self._tracker
         in_row, late, cycles, reason = 0, 0, 0, ''
+        published = True   # the last cycle's trajectory went out (the stall clock needs it)
         started = time.monotonic()
         next_cycle = started
         while not self._loop_stop.is_set():
@@ -387,7 +388,8 @@ class PlannerNode(Node):
                 # a re-plan takes seconds: the arm holds meanwhile (the ROS-free loop's
                 # pusher does too), or it pushes the box on from the state planned from
                 cycle = tracker.cycle(now - started, box, tool,
-                                      before_replan=lambda: self._hold(kinematics))
+                                      before_replan=lambda: self._hold(kinematics),
+                                      executed=published)
             except (InputError, SolveError) as error:
                 cycle, reason = None, f'mpc cycle failed: {error}'
             cycles += 1

@@ -167,6 +167,7 @@ class PushTracker:
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
         self._streak = (None, 0)       # the event condition of the last cycles, how many
         self._stall_anchor = None      # (time, progress) the stall clock runs from
+        self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
         self._measured = []            # the last measured box positions (noise estimate)
 
@@ -268,8 +269,13 @@ class PushTracker:
         rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
         return -offset * (rotation @ FACE_NORMALS[face])
 
-    def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None):
+    def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None,
+              executed=True):
         """One control cycle at clock ``now_s`` from the measured box and pusher.
+
+        ``executed``: the executor carried out the last horizon (the node: it published
+        its trajectory). A pusher that was not commanded is not pushing, so a box that
+        did not move is no stall: the stall clock starts again.
 
         ``before_replan``: called (without arguments) when an event is about to re-plan,
         so that an executor can stop the pusher first: the re-plan starts from the state
@@ -278,6 +284,7 @@ class PushTracker:
         if self._reference is None:
             raise InputError('tracking has no reference: call start(plan) first')
         box_pose, pusher_xy = np.asarray(box_pose, float), np.asarray(pusher_xy, float)
+        self._executed = bool(executed)
         if self.at_goal(box_pose):
             return CycleResult(ok=True, at_goal=True, progress=self._progress, solution=None,
                                tracking_error_m=0.0, event=None)
@@ -456,14 +463,14 @@ class PushTracker:
         face = self._contact_face()
         anchor = self._stall_anchor
         if self._progress >= self._end - 1e-9:
-            return self._stall_at_end(now_s, box_pose)
+            return self._stall_at_end(now_s, box_pose, pusher_xy)
         on_face = False
         if face >= 0:
             gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
             on_face = abs(gaps[face]) <= tracking.lost_contact_m and \
                 abs(coordinates[face]) <= self.params.face_half_width(face)
-        if not on_face or anchor is None or len(anchor) != 2 or \
-                self._progress - anchor[1] >= tracking.stall_knots:
+        if not on_face or not self._executed or anchor is None or \
+                len(anchor) != 2 or self._progress - anchor[1] >= tracking.stall_knots:
             self._stall_anchor = (float(now_s), self._progress) if on_face else None
             return None, ''
         if now_s - anchor[0] < tracking.stall_s:
@@ -472,13 +479,13 @@ class PushTracker:
         return 'stalled', (f'progress {self._progress - anchor[1]:.2f} knots in '
                            f'{now_s - anchor[0]:.1f} s on face {face}')
 
-    def _stall_at_end(self, now_s, box_pose):
+    def _stall_at_end(self, now_s, box_pose, pusher_xy):
         """('stalled', detail) when, past the reference's end (its last contact pushed on
         towards the goal), the box has not come ``stall_end_m`` nearer the goal in
         ``stall_s``."""
         distance = math.dist(box_pose[:2], self.scenario.goal.pose[:2])
         anchor = self._stall_anchor
-        if anchor is None or len(anchor) != 3 or \
+        if anchor is None or len(anchor) != 3 or not self._executed or \
                 anchor[2] - distance >= self.tracking.stall_end_m:
             self._stall_anchor = (float(now_s), self._progress, distance)
             return None, ''
