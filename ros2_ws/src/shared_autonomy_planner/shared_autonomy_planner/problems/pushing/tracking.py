@@ -444,13 +444,15 @@ class PushTracker:
         return None, ''
 
     def _persistent(self, kind, detail):
-        """``kind`` once the same condition held in ``event_cycles`` cycles in a row; at
-        once while the measured noise is below ``quiet_noise_m``."""
+        """``kind`` once the same condition held in ``event_cycles`` cycles in a row; a
+        tracking error at once while the measured noise is below ``quiet_noise_m``."""
         last, count = self._streak
         count = count + 1 if kind is not None and kind == last else int(kind is not None)
         self._streak = (kind, count)
-        needed = self.tracking.event_cycles if self.noise_m >= self.tracking.quiet_noise_m \
-            else 1
+        # lost contact always waits (a larger box's face is learned in those cycles), a
+        # tracking error only when the pose is noisy
+        noisy = self.noise_m >= self.tracking.quiet_noise_m
+        needed = self.tracking.event_cycles if noisy or kind == 'lost_contact' else 1
         if kind is None or count < needed:
             return None, ''
         self._streak = (None, 0)
