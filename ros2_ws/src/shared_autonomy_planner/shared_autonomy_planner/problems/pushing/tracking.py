@@ -64,8 +64,7 @@ class TrackingSettings:
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
-    event_cycles: int = 3              # cycles in a row a condition holds: an event, when
-    quiet_noise_m: float = 0.0005      # the measured noise is at least this (else at once)
+    event_cycles: int = 3              # cycles in a row a condition holds: an event
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
     stall_knots: float = 0.5           # knots of progress that count as advancing
     stall_shift_step_m: float = 0.002  # m the model's face moves inwards at a stall
@@ -84,7 +83,7 @@ class TrackingSettings:
     def __post_init__(self):
         for name in ('lost_contact_m', 'touch_m', 'tracking_position_m', 'tracking_yaw_rad',
                      'progress_window', 'progress_resolution', 'max_face_shift_m', 'stall_s',
-                     'stall_knots', 'stall_shift_step_m', 'stall_end_m', 'quiet_noise_m',
+                     'stall_knots', 'stall_shift_step_m', 'stall_end_m',
                      'outside_min_m', 'outside_spread_m', 'outside_travel_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
@@ -166,6 +165,7 @@ class PushTracker:
         self._intervals, self._dt = 0, 0.0
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
         self._streak = (None, 0)       # the event condition of the last cycles, how many
+        self._cycles_on_reference = 0  # cycles since the reference was started
         self._stall_anchor = None      # (time, progress) the stall clock runs from
         self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
@@ -218,6 +218,7 @@ class PushTracker:
         self._progress = float(progress)
         self._previous = None
         self._streak = (None, 0)
+        self._cycles_on_reference = 0
         self._stall_anchor = None
         self._contact_history = []
         # the reference ends with its last contact: a retreat after it is not tracked, and
@@ -445,14 +446,15 @@ class PushTracker:
 
     def _persistent(self, kind, detail):
         """``kind`` once the same condition held in ``event_cycles`` cycles in a row; a
-        tracking error at once while the measured noise is below ``quiet_noise_m``."""
+        tracking error on the first cycle of a reference at once."""
         last, count = self._streak
         count = count + 1 if kind is not None and kind == last else int(kind is not None)
         self._streak = (kind, count)
-        # lost contact always waits (a larger box's face is learned in those cycles), a
-        # tracking error only when the pose is noisy
-        noisy = self.noise_m >= self.tracking.quiet_noise_m
-        needed = self.tracking.event_cycles if noisy or kind == 'lost_contact' else 1
+        # a box that is not where the reference starts re-plans at once (before the pusher
+        # moves); later conditions wait (noise; a larger box's face is learned meanwhile)
+        first = self._cycles_on_reference == 0
+        self._cycles_on_reference += 1
+        needed = 1 if first and kind == 'tracking_error' else self.tracking.event_cycles
         if kind is None or count < needed:
             return None, ''
         self._streak = (None, 0)
