@@ -106,7 +106,8 @@ class TrackingEvent:
     time_s: float
     kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' | 'face_outside'
     detail: str
-    replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan)
+    replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
+    #                            'kept' (a stall's re-plan failed: the reference is kept)
     replan_time_s: float
     built: int = 0             # problem shapes and solvers the re-plan had to build
 
@@ -322,7 +323,12 @@ class PushTracker:
             if before_replan is not None:
                 before_replan()
             event = self._replan(now_s, kind, detail, box_pose, pusher_xy)
-            if event.replan == 'failed':
+            if event.replan == 'failed' and kind == 'stalled' and \
+                    self.record.replans <= self.tracking.max_replans:
+                # a stall is not a danger: when its re-plan fails the reference is kept
+                event = replace(event, replan='kept')
+                self.record.events[-1] = event
+            elif event.replan == 'failed':
                 return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                    solution=None, tracking_error_m=error_m, event=event,
                                    reason=f'{kind} ({detail}) and the re-plan failed')
