@@ -451,10 +451,12 @@ class PushTracker:
         return None, ''
 
     def _persistent(self, kind, detail):
-        """``kind`` once the same condition held in ``event_cycles`` cycles in a row; a
+        """``kind`` once an event condition held in ``event_cycles`` cycles in a row; a
         tracking error on the first cycle of a reference at once."""
+        # any event condition counts: after a kick the box is off the reference and the
+        # pusher off the face, either may be the one checked first
         last, count = self._streak
-        count = count + 1 if kind is not None and kind == last else int(kind is not None)
+        count = count + 1 if kind is not None and last is not None else int(kind is not None)
         self._streak = (kind, count)
         # a box that is not where the reference starts re-plans at once (before the pusher
         # moves); later conditions wait (noise; a larger box's face is learned meanwhile)
