@@ -167,6 +167,7 @@ class PushTracker:
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
         self._streak = (None, 0)       # the event condition of the last cycles, how many
         self._cycles_on_reference = 0  # cycles since the reference was started
+        self._failed_last = False      # the last cycle's solve failed
         self._stall_anchor = None      # (time, progress) the stall clock runs from
         self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
@@ -343,6 +344,7 @@ class PushTracker:
         except SolveError as error:
             self.record.failed_cycles += 1
             self._previous = None
+            self._failed_last = True
             return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=str(error))
@@ -352,10 +354,12 @@ class PushTracker:
         if not solution.stats.converged:
             self.record.failed_cycles += 1
             self._previous = None
+            self._failed_last = True
             return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=f'mpc solve failed: {solution.stats.status}')
         self._previous = (solution, now_s)
+        self._failed_last = False
         return CycleResult(ok=True, at_goal=False, progress=self._progress, solution=solution,
                            tracking_error_m=error_m, event=event)
 
@@ -451,8 +455,9 @@ class PushTracker:
         return None, ''
 
     def _persistent(self, kind, detail):
-        """``kind`` once an event condition held in ``event_cycles`` cycles in a row; a
-        tracking error on the first cycle of a reference at once."""
+        """``kind`` once an event condition held in ``event_cycles`` cycles in a row; at
+        once a tracking error on the first cycle of a reference, or any condition after a
+        cycle whose solve failed."""
         # any event condition counts: after a kick the box is off the reference and the
         # pusher off the face, either may be the one checked first
         last, count = self._streak
@@ -462,7 +467,9 @@ class PushTracker:
         # moves); later conditions wait (noise; a larger box's face is learned meanwhile)
         first = self._cycles_on_reference == 0
         self._cycles_on_reference += 1
-        needed = 1 if first and kind == 'tracking_error' else self.tracking.event_cycles
+        # and a condition under which the last horizon could not be solved fires at once
+        at_once = (first and kind == 'tracking_error') or self._failed_last
+        needed = 1 if at_once else self.tracking.event_cycles
         if kind is None or count < needed:
             return None, ''
         self._streak = (None, 0)
