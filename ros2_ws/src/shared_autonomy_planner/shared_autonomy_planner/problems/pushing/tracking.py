@@ -168,6 +168,7 @@ class PushTracker:
         self._streak = (None, 0)       # the event condition of the last cycles, how many
         self._cycles_on_reference = 0  # cycles since the reference was started
         self._failed_last = False      # the last cycle's solve failed
+        self._last_cycle_s = None      # clock of the last cycle
         self._stall_anchor = None      # (time, progress) the stall clock runs from
         self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
@@ -310,7 +311,7 @@ class PushTracker:
         self.record.max_tracking_error_m = max(self.record.max_tracking_error_m, error_m)
         event = None
         kind, detail = self._event(box_pose, pusher_xy, error_m, error_yaw)
-        kind, detail = self._persistent(kind, detail)
+        kind, detail = self._persistent(kind, detail, now_s)
         if kind is None:
             kind, detail = self._stall(now_s, box_pose, pusher_xy)
         if kind == 'stalled' and self._contact_face() >= 0 and self._shift_inwards():
@@ -454,15 +455,18 @@ class PushTracker:
             return 'lost_contact', f'pusher {where} {face}'
         return None, ''
 
-    def _persistent(self, kind, detail):
+    def _persistent(self, kind, detail, now_s):
         """``kind`` once an event condition held in ``event_cycles`` cycles in a row; at
         once a tracking error on the first cycle of a reference, or any condition after a
         cycle whose solve failed."""
         # any event condition counts: after a kick the box is off the reference and the
         # pusher off the face, either may be the one checked first
-        last, count = self._streak
-        count = count + 1 if kind is not None and last is not None else int(kind is not None)
-        self._streak = (kind, count)
+        last, count, since = (*self._streak, float(now_s))[:3]
+        if kind is not None and last is not None:
+            count = count + 1
+        else:
+            count, since = int(kind is not None), float(now_s)
+        self._streak = (kind, count, since)
         # a box that is not where the reference starts re-plans at once (before the pusher
         # moves); later conditions wait (noise; a larger box's face is learned meanwhile)
         first = self._cycles_on_reference == 0
@@ -470,7 +474,12 @@ class PushTracker:
         # and a condition under which the last horizon could not be solved fires at once
         at_once = (first and kind == 'tracking_error') or self._failed_last
         needed = 1 if at_once else self.tracking.event_cycles
-        if kind is None or count < needed:
+        # the cycles wait at most a tenth of a second each: a loop slower than 10 Hz (the
+        # node's tests run at 2 Hz) fires at once, as a second cycle comes too late
+        slow = self._last_cycle_s is not None and now_s - self._last_cycle_s > 0.1 + 1e-9
+        self._last_cycle_s = float(now_s)
+        held = count >= needed or slow
+        if kind is None or not held:
             return None, ''
         self._streak = (None, 0)
         return kind, detail
