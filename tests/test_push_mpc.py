@@ -223,3 +223,82 @@ def replace_intervals(scenario, mpc):
                             pusher_xy=np.zeros((n + 1, 2)), pusher_velocity=np.zeros((n, 2)),
                             schedule=Schedule(-np.ones(n, dtype=int), np.zeros(n, dtype=int)),
                             goal=np.array(scenario.goal.pose))
+
+
+def test_a_larger_box_is_pushed_on_its_real_face(scenario, reference):
+    # the real box is 9 mm larger than the model's and 6 mm off: the pusher meets its face
+    # 4.5 mm before the model's face and pushes it from there. Open loop misses; closed
+    # loop learns the face outside the model's and reaches the goal; without that the
+    # contact is "lost" at every re-plan until the re-plans run out
+    spec = WorldSpec(box_size=(0.099, 0.099), box_offset=(0.0, 0.006, 0.0))
+    open_loop = run_open_loop(PushWorld(scenario, spec), reference)
+    assert not open_loop.reached
+    tracker = PushTracker(scenario)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+    outside = [event for event in result.events if event.kind == 'face_outside']
+    assert outside and outside[0].replan == 'face_shift'
+    # the -x face (2) is pushed; the offset is the 4.5 mm plus the model's contact band
+    assert 0.0045 <= tracker.face_offsets[2] <= 0.0065
+    assert not any(event.kind == 'lost_contact' for event in result.events)
+    blind = PushTracker(scenario, tracking=TrackingSettings(outside_min_m=1.0, max_replans=2))
+    missed = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
+    assert not missed.reached
+    assert [event.kind for event in missed.events].count('lost_contact') >= 2
+    # each re-plan starts from the same contact: the first builds its problem, a later
+    # one that planned finds it built
+    assert missed.events[0].built >= 1
+    assert any(event.built == 0 and event.replan in ('C4', 'C2')
+               for event in missed.events[1:])
+
+
+def test_a_stalled_box_gives_a_stall_event(scenario, reference):
+    # in the middle of the contact the box does not move although the pusher is on its
+    # face: the progress holds (by design), so no tracking error; after stall_s the
+    # stall event re-plans the rest of the push from where the box is
+    box, pusher = reference.box_pose[4], reference.pusher_xy[4]
+    tracker = PushTracker(scenario)
+    tracker.start(reference, 4.0)
+    settings = tracker.tracking
+    event, now = None, 0.0
+    while event is None and now < 3.0:
+        cycle = tracker.cycle(now, box, pusher)
+        event, now = cycle.event, now + 0.1
+    assert event is not None and event.kind == 'stalled', event
+    assert event.time_s >= settings.stall_s and 'progress' in event.detail
+    assert event.replan in ('C4', 'C2') and cycle.ok, cycle.reason
+    np.testing.assert_allclose(tracker.reference.box_pose[0], box, atol=1e-6)
+    # with inward face shifts allowed, the stall first moves the model's face inwards
+    shifting = PushTracker(scenario, tracking=TrackingSettings(max_stall_shift_m=0.004),
+                           mpc=tracker.mpc)
+    shifting.start(reference, 4.0)
+    events = [shifting.cycle(0.1 * step, box, pusher).event for step in range(13)]
+    shifts = [event for event in events if event is not None]
+    assert [event.replan for event in shifts] == ['face_shift']
+    assert shifting.face_offsets[2] == pytest.approx(-0.002)
+    # horizons the executor did not carry out (the node: trajectories not published, late)
+    # leave the pusher where it is: the box not moving is no stall
+    idle = PushTracker(scenario, mpc=tracker.mpc)
+    idle.start(reference, 4.0)
+    cycles = [idle.cycle(0.1 * step, box, pusher, executed=step % 5 == 0)
+              for step in range(20)]
+    assert all(cycle.event is None for cycle in cycles)
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_pose_noise_fires_no_event_on_the_nominal_world(scenario, reference, seed):
+    # 2 mm and 0.02 rad of noise on the measured pose (the grid's pose_noise): no event
+    # fires and the push reaches the goal
+    spec = WorldSpec(noise_position_m=0.002, noise_yaw_rad=0.02, seed=seed)
+    tracker = PushTracker(scenario)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+    assert result.events == []
+    assert 0.0005 < tracker.noise_m < 0.004   # the estimate sees the noise
+    if seed == 1:
+        # an event on one measurement and bounds blind to the noise: single noisy poses
+        # fire events on the same world
+        blind = PushTracker(scenario, tracking=TrackingSettings(event_cycles=1,
+                                                                noise_factor=0.0))
+        noisy = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
+        assert noisy.events

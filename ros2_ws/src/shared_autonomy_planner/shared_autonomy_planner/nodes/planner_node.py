@@ -393,6 +393,7 @@ class PlannerNode(Node):
             return
         tracker = self._tracker
         in_row, late, cycles, reason = 0, 0, 0, ''
+        published = True   # the last cycle's trajectory went out (the stall clock needs it)
         started = time.monotonic()
         next_cycle = started
         while not self._loop_stop.is_set():
@@ -403,7 +404,8 @@ class PlannerNode(Node):
                 # a re-plan takes seconds: the arm holds meanwhile (the ROS-free loop's
                 # pusher does too), or it pushes the box on from the state planned from
                 cycle = tracker.cycle(now - started, box, tool,
-                                      before_replan=lambda: self._hold(kinematics))
+                                      before_replan=lambda: self._hold(kinematics),
+                                      executed=published)
             except (InputError, SolveError) as error:
                 cycle, reason = None, f'mpc cycle failed: {error}'
             cycles += 1
@@ -463,13 +465,13 @@ class PlannerNode(Node):
             self.get_logger().warning(f'closed loop stopped: {reason}')
         elif stage == 'done':
             self.get_logger().info(f'closed loop: {message} after {cycles} cycles, '
-                                   f'{len(record.events)} re-plans')
+                                   f'{record.replans} re-plans, {len(record.events)} events')
         self._publish_status(
             ok, message, stage=stage, execution=self._execution,
             loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
             solve_p50_s=percentile(times, 50), solve_p95_s=percentile(times, 95),
             late_cycles=late, failed_cycles=record.failed_cycles,
-            replan_events=len(record.events),
+            replan_events=record.replans,
             events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}): {e.replan}'
                              for e in record.events),
             tracking_error_m=cycle.tracking_error_m if cycle is not None else
