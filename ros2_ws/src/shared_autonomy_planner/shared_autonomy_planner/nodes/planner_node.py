@@ -516,7 +516,7 @@ class PlannerNode(Node):
         self._last_status = array
         self._status_publisher.publish(array)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._stopping = True
         self._stop_loop()
         self._worker.join(timeout=2.0)
@@ -534,7 +534,7 @@ def _push_settings(parameters):
     return replace(settings, problem=replace(settings.problem, **weights))
 
 
-def main(args=None):
+def main(args=None) -> int:
     code = run_node('planner', PlannerNode, args)
     busy = [thread.name for thread in threading.enumerate()
             if thread.name in ('planner-solve', 'planner-mpc') and thread.is_alive()]

@@ -64,14 +64,14 @@ class PushWorld:
         self._kicks = sorted(spec.kicks, key=lambda kick: kick.time_s)
         self._rng = np.random.default_rng(spec.seed)
 
-    def measure(self):
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """The measured box pose (with the world's noise) and the pusher position."""
         noise = self._rng.normal(0.0, [self.spec.noise_position_m] * 2
                                  + [self.spec.noise_yaw_rad]) if (
             self.spec.noise_position_m or self.spec.noise_yaw_rad) else np.zeros(3)
         return self.box_pose + noise, self.pusher_xy.copy()
 
-    def step_to(self, target_xy, dt):
+    def step_to(self, target_xy, dt) -> None:
         """Move the pusher in a straight line to ``target_xy`` over ``dt`` s."""
         if dt <= 0.0:
             return
@@ -87,13 +87,13 @@ class PushWorld:
             kick = self._kicks.pop(0)
             self.box_pose = self.box_pose + [kick.dx, kick.dy, kick.dyaw]
 
-    def goal_error(self):
+    def goal_error(self) -> tuple[float, float]:
         """(position m, |yaw| rad) of the box to the scenario's goal."""
         goal = self.scenario.goal.pose
         return (math.dist(self.box_pose[:2], goal[:2]),
                 abs(math.remainder(float(self.box_pose[2]) - goal[2], math.tau)))
 
-    def reached(self):
+    def reached(self) -> bool:
         position, yaw = self.goal_error()
         goal = self.scenario.goal
         return position <= goal.position_tolerance and yaw <= goal.yaw_tolerance
@@ -117,7 +117,7 @@ class RunResult:
     max_tracking_error_m: float = 0.0
 
 
-def run_open_loop(world, plan, step_s=0.01, settle_s=0.5):
+def run_open_loop(world, plan, step_s=0.01, settle_s=0.5) -> 'RunResult':
     """The pusher path of ``plan`` (a ``PushTrajectory``) on its clock, then ``settle_s``
     at its end."""
     times, path = plan.times, plan.pusher_xy
@@ -132,7 +132,7 @@ def run_open_loop(world, plan, step_s=0.01, settle_s=0.5):
 
 
 def run_closed_loop(world, tracker, plan, rate_hz=25.0, step_s=0.01, time_limit_s=None,
-                    max_failed_in_row=5, count_solve_time=False):
+                    max_failed_in_row=5, count_solve_time=False) -> 'RunResult':
     """Track ``plan`` (a ``PushTrajectory``) with ``tracker`` (a ``PushTracker``) at
     ``rate_hz`` in ``world``.
 

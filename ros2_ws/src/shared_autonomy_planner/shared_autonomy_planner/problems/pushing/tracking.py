@@ -175,11 +175,11 @@ class PushTracker:
         self._measured = []            # the last measured box positions (noise estimate)
 
     @property
-    def reference(self):
+    def reference(self) -> PushTrajectory | None:
         return self._reference
 
     @property
-    def progress(self):
+    def progress(self) -> float:
         return self._progress
 
     @property
@@ -229,7 +229,7 @@ class PushTracker:
         contacts = np.flatnonzero(np.asarray(plan.face[:intervals]) >= 0)
         self._end = int(contacts[-1]) + 1 if len(contacts) else intervals
 
-    def at_goal(self, box_pose):
+    def at_goal(self, box_pose) -> bool:
         """Within ``stop_fraction`` of the goal tolerance, or within the tolerance once the
         reference is done."""
         goal = self.scenario.goal
@@ -274,7 +274,7 @@ class PushTracker:
         return -offset * (rotation @ FACE_NORMALS[face])
 
     def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None,
-              executed=True):
+              executed=True) -> CycleResult:
         """One control cycle at clock ``now_s`` from the measured box and pusher.
 
         ``executed``: the executor carried out the last horizon (the node: it published
@@ -396,7 +396,7 @@ class PushTracker:
         at ``position``, the last one past the end."""
         return int(np.clip(math.floor(position + 0.5), 0, self._end - 1))
 
-    def horizon_reference(self, box_pose, pusher_xy):
+    def horizon_reference(self, box_pose, pusher_xy) -> HorizonReference:
         """The horizon at the current progress: reference knots and contact schedule."""
         n = self.mpc.settings.intervals
         plan = self._reference
@@ -639,6 +639,6 @@ class PushTracker:
                               pusher_velocity=velocity, face=faces, mode=modes)
 
 
-def percentile(values, q):
+def percentile(values, q) -> float:
     """The q-th percentile of ``values`` (nan when there are none)."""
     return float(np.percentile(values, q)) if len(values) else float('nan')
