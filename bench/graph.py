@@ -14,15 +14,18 @@ stamps over wall time while the arm executes). Prints a table, writes
 bench/results/graph.json.
 
 With ``--fresh-starts N`` it instead starts the graph N times from nothing and replays the
-session once into each: end of input -> the first arm trajectory of a fresh planner
-(the target: <= 0.5 s), its solve time (what a warm plan costs at the same load) and how
-many problems and solvers that first plan had to build (``built_for_plan``; the planner
-builds the operator session's before it is ready).
+session ``--replays`` times (2) into each: end of input -> the first arm trajectory of a
+fresh planner (the target: <= 0.5 s), its solve time, how many problems and solvers that
+first plan had to build (``built_for_plan``; the planner builds the operator session's
+before it is ready), and the same figure for the later replays into the same graph: the
+ratio first / later, measured minutes apart in one graph, is what the load cancels out of.
+Between replays the world and the model are reset (``reset_cycle``), as an operator does.
 ``--execution mpc`` runs the planner's closed loop (the first arm trajectory is then its
 approach). Writes bench/results/graph_fresh.json.
 
     python bench/graph.py [--runs 10] [--conditions C4 C2]
-    python bench/graph.py --fresh-starts 5 --conditions C4 [--execution mpc] [--timeout 600]
+    python bench/graph.py --fresh-starts 5 [--replays 2] --conditions C4 [--execution mpc]
+                          [--timeout 600]
 """
 
 import argparse
@@ -57,6 +60,7 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout,
         graph_environment,
         ProcessGroup,
         replay_command,
+        reset_cycle,
         spin_until_shutdown,
     )
     from shared_autonomy_planner.harness.graph_watcher import GraphWatcher
@@ -79,6 +83,10 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout,
             group.start(name, command, env)
         wait_for(watcher.graph_connected, timeout, 'the graph to connect', group)
         for run in range(runs):
+            if run:
+                # a new cycle: the planner refuses a demonstration that starts far from
+                # the measured box, and the last push left it at the goal
+                reset_cycle(watcher, timeout)
             watcher.reset_run()
             replay = group.start('joy_replay', replay_command(str(session)), env)
             wait_for(lambda: watcher.demonstration is not None, timeout,
@@ -193,36 +201,49 @@ def fresh_starts(arguments, scenario, session, out_dir):
     rows = []
     for name in arguments.conditions:
         condition = condition_from_name(name).name
-        measurements = []
+        firsts, laters, ratios = [], [], []
         for start in range(arguments.fresh_starts):
             print(f'{condition} ({arguments.execution}): fresh start {start + 1}/'
                   f'{arguments.fresh_starts}, load average {os.getloadavg()[0]:.1f}',
                   flush=True)
-            runs, _ = run_condition(condition, scenario, session, 1, out_dir,
+            runs, _ = run_condition(condition, scenario, session, arguments.replays, out_dir,
                                     arguments.timeout, arguments.execution)
-            runs[0]['load_average_1min'] = os.getloadavg()[0]
-            measurements += runs
-        first = [m['first_trajectory_s'] for m in measurements if m['success']]
+            for run in runs:
+                run['load_average_1min'] = os.getloadavg()[0]
+            firsts.append(runs[0])
+            laters += runs[1:]
+            later = [m['first_trajectory_s'] for m in runs[1:] if m['success']]
+            if runs[0]['success'] and later:
+                # same graph, same minute: the load cancels out of this ratio
+                ratios.append(runs[0]['first_trajectory_s'] / statistics.median(later))
+        first = [m['first_trajectory_s'] for m in firsts if m['success']]
+        later = [m['first_trajectory_s'] for m in laters if m['success']]
         rows.append({
             'condition': condition, 'execution': arguments.execution,
-            'fresh_starts': len(measurements), 'successes': len(first),
+            'fresh_starts': len(firsts), 'successes': len(first),
+            'replays_per_start': arguments.replays,
             'first_trajectory_p50_s': percentile(first, 50),
             'first_trajectory_p95_s': percentile(first, 95),
+            'later_trajectory_p50_s': percentile(later, 50),
+            'first_over_later_p50': percentile(ratios, 50),
             'solve_time_p50_s': percentile(
-                [m['solve_time_s'] for m in measurements if m['success']], 50),
+                [m['solve_time_s'] for m in firsts if m['success']], 50),
             'plan_push_time_p50_s': percentile(
-                [m['plan_push_time_s'] for m in measurements if m['success']], 50),
-            'built_for_plan_max': max((m['built_for_plan'] for m in measurements
+                [m['plan_push_time_s'] for m in firsts if m['success']], 50),
+            'built_for_plan_max': max((m['built_for_plan'] for m in firsts
                                        if m['built_for_plan'] is not None), default=None),
-            'load_average_1min': [m['load_average_1min'] for m in measurements],
-            'measurements': measurements,
+            'load_average_1min': [m['load_average_1min'] for m in firsts],
+            'measurements': firsts,
+            'later_measurements': laters,
         })
     print(f'\n{"condition":<9} {"execution":<9} {"ok/starts":>9} {"first traj p50":>14} '
-          f'{"p95":>7} {"solve p50":>9} {"plan p50":>8} {"built":>5}')
+          f'{"p95":>7} {"later p50":>9} {"first/later":>11} {"solve p50":>9} {"plan p50":>8} '
+          f'{"built":>5}')
     for row in rows:
         print(f'{row["condition"]:<9} {row["execution"]:<9} '
               f'{row["successes"]:>4}/{row["fresh_starts"]:<4} '
               f'{row["first_trajectory_p50_s"]:>14.3f} {row["first_trajectory_p95_s"]:>7.3f} '
+              f'{row["later_trajectory_p50_s"]:>9.3f} {row["first_over_later_p50"]:>11.2f} '
               f'{row["solve_time_p50_s"]:>9.3f} '
               f'{row["plan_push_time_p50_s"]:>8.3f} {row["built_for_plan_max"]!s:>5}')
     previous = json.loads(FRESH_RESULTS.read_text()) if FRESH_RESULTS.exists() else {}
@@ -248,9 +269,14 @@ def main(argv=None):
     parser.add_argument('--conditions', nargs='+', default=['C4', 'C2'])
     parser.add_argument('--timeout', type=float, default=120.0)
     parser.add_argument('--fresh-starts', type=int, default=0,
-                        help='start the graph this many times, one replay each (0: warm runs)')
+                        help='start the graph this many times (0: warm runs)')
+    parser.add_argument('--replays', type=int, default=2,
+                        help='with --fresh-starts: replays into each fresh graph (the first '
+                             'is the fresh plan, the others its warm comparison)')
     parser.add_argument('--execution', choices=('open_loop', 'mpc'), default='open_loop')
     arguments = parser.parse_args(argv)
+    if arguments.runs < 1 or arguments.replays < 1 or arguments.fresh_starts < 0:
+        parser.error('--runs and --replays must be at least 1, --fresh-starts at least 0')
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 

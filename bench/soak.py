@@ -70,24 +70,6 @@ class IdleJoystick:
         self.published += 1
 
 
-def reset_cycle(node, timeout_s=30.0):
-    """Put the box back (/nextage_sim/reset), then the model's virtual scene onto it."""
-    from std_srvs.srv import Trigger
-
-    for service in ('/nextage_sim/reset', '/heuristic_model/reset'):
-        client = node.create_client(Trigger, service)
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise SystemExit(f'soak: {service} is not offered')
-        future = client.call_async(Trigger.Request())
-        deadline = time.monotonic() + timeout_s
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        if not future.done() or not future.result().success:
-            raise SystemExit(f'soak: {service} failed')
-        node.destroy_client(client)
-        time.sleep(1.0)   # the reset box reaches the model on /box/pose (100 Hz)
-
-
 def growth(samples, warmup_s):
     """Least-squares slope (kB/min) of RSS over the samples taken after the warm-up."""
     points = [(t, kb) for t, kb in samples if t >= warmup_s and kb is not None]
@@ -119,6 +101,7 @@ def main(argv=None):
         graph_environment,
         ProcessGroup,
         replay_command,
+        reset_cycle,
         spin_until_shutdown,
     )
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -156,7 +139,10 @@ def main(argv=None):
                     and elapsed >= next_replay):
                 joystick.paused.set()
                 if replays:
-                    reset_cycle(joystick.node)
+                    try:
+                        reset_cycle(joystick.node)
+                    except RuntimeError as error:
+                        raise SystemExit(f'soak: {error}; logs in {work}') from None
                 replay = group.start(f'joy_replay_{replays}',
                                      replay_command(str(session)), env)
                 next_replay = elapsed + arguments.replay_every

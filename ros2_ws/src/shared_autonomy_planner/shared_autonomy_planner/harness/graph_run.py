@@ -166,3 +166,26 @@ def spin_until_shutdown(executor, context) -> None:
             if context.ok():
                 raise
             return
+
+
+def reset_cycle(node, timeout_s: float = 30.0) -> None:
+    """Start a new cycle as an operator does: the box back and the arm home
+    (/nextage_sim/reset), then the model's virtual scene onto the measured box
+    (/heuristic_model/reset). ``node`` must be spun by another thread; raises
+    RuntimeError when a service is not offered or does not succeed."""
+    from std_srvs.srv import Trigger
+
+    for service in ('/nextage_sim/reset', '/heuristic_model/reset'):
+        client = node.create_client(Trigger, service)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise RuntimeError(f'{service} is not offered')
+            future = client.call_async(Trigger.Request())
+            deadline = time.monotonic() + timeout_s
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.02)
+            if not future.done() or not future.result().success:
+                raise RuntimeError(f'{service} did not succeed within {timeout_s:.0f} s')
+        finally:
+            node.destroy_client(client)
+        time.sleep(1.0)   # the reset box reaches the model on /box/pose (100 Hz)
