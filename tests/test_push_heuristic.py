@@ -232,3 +232,46 @@ def test_demonstration_files_must_start_at_zero_and_hold_every_field(tmp_path):
 def test_mapping_validation():
     with pytest.raises(SessionError, match='rate_hz'):
         JoyMapping(rate_hz=0.0)
+
+
+def test_the_scene_start_follows_the_measured_box_until_the_demonstration_starts(fig4):
+    """After start-up and after a reset the virtual box follows every measured pose; the
+    first input freezes it. A model reset before the world's reset (key_joy's ``r``) thus
+    still starts the next demonstration from the box the world put back."""
+    from shared_autonomy_planner.heuristics.scene_start import SceneStart
+    from shared_autonomy_planner.problems.pushing.physics import face_gaps, PushParams
+
+    params = PushParams.from_scenario(fig4)
+    goal = tuple(fig4.goal.pose)
+    scene = SceneStart(fig4)
+    assert scene.following and scene.start_scenario is fig4
+    # start-up: waiting for input, it follows each /box/pose
+    assert scene.measured((0.40, 0.02, 0.05))
+    assert scene.start_scenario.box.start == (0.40, 0.02, 0.05)
+    assert scene.start_scenario.pusher.start == fig4.pusher.start   # no overlap: stays
+    assert not scene.measured((0.40, 0.02, 0.05))                   # the same pose again
+    assert scene.measured(fig4.box.start)
+    assert scene.start_scenario.box.start == fig4.box.start
+    # the first input freezes it: the arm's push to the goal moves nothing
+    scene.freeze()
+    assert not scene.measured(goal)
+    assert scene.measured_box == goal
+    assert scene.start_scenario.box.start == fig4.box.start
+    # r: the model's reset comes first and starts from the box at the goal ...
+    scene.reset()
+    assert scene.following and scene.start_scenario.box.start == goal
+    # ... then the world's reset puts the box back and the virtual box follows it
+    assert scene.measured(fig4.box.start)
+    heuristic = JoystickHeuristic(scene.start_scenario)
+    np.testing.assert_allclose(heuristic.box_pose, fig4.box.start)
+    np.testing.assert_allclose(heuristic.pusher_xy, fig4.pusher.start)
+    # a box measured on the pusher's start puts the pusher beside it, not inside
+    scene.reset()
+    assert scene.measured((fig4.pusher.start[0], fig4.pusher.start[1], 0.0))
+    gaps, _ = face_gaps(scene.start_scenario.box.start, scene.start_scenario.pusher.start,
+                        params)
+    assert max(gaps) >= -1e-9, gaps
+    with pytest.raises(ValueError, match='three finite numbers'):
+        scene.measured((0.4, float('nan'), 0.0))
+    with pytest.raises(ValueError, match='three finite numbers'):
+        scene.measured((0.4, 0.1))

@@ -6,11 +6,17 @@ values. A demonstration starts at the first /joy that is not idle (an axis past
 when the end button is pressed or when no /joy message has arrived for
 ``idle_timeout_s``. The ``~/reset`` service (std_srvs/srv/Trigger) drops the demonstration
 under way and puts the virtual scene back: the box at the last measured /box/pose when
-one has arrived, the scenario's start otherwise; so the cycle demonstrate, plan, execute,
-reset runs any number of times without a restart. Each finished
+one has arrived, the scenario's start otherwise. After start-up and after each reset,
+until the first /joy that is not idle, the virtual box follows every /box/pose (the
+pusher at the scenario's start, moved out of the box should it overlap); that input
+freezes it until the next reset (core: ``heuristics.scene_start.SceneStart``). So a reset
+of the model before the world's reset (key_joy's ``r`` calls both at once) still starts
+the next demonstration from the box the world put back, and the cycle demonstrate, plan,
+execute, reset runs any number of times without a restart. Each finished
 demonstration is published once on /heuristic/demonstration (virtual joints) and written
 to a demonstration file in ``output_dir``. /heuristic/preview (MarkerArray) shows the
-virtual box, pusher, its path and the contact state while the human drives.
+virtual box, pusher, its path and the contact state while the human drives, and the
+box as it follows /box/pose while the model waits for input.
 
 With ``use_sim_time: true`` every time the node measures (the idle timeout, the input
 latency, a message's arrival for the stamp check) is on the simulated clock, the one the
@@ -20,7 +26,6 @@ demonstration it gives at rate 1.
 """
 
 from collections import deque
-from dataclasses import replace
 import math
 from pathlib import Path
 import sys
@@ -43,6 +48,7 @@ from shared_autonomy_planner.heuristics.joystick import (
     JoystickHeuristic,
     save_demonstration,
 )
+from shared_autonomy_planner.heuristics.scene_start import SceneStart
 from shared_autonomy_planner.nodes.entry import run_node
 from shared_autonomy_planner.nodes.messages import (
     EVENT_QOS,
@@ -53,7 +59,6 @@ from shared_autonomy_planner.nodes.messages import (
     yaw_quaternion,
 )
 from shared_autonomy_planner.nodes.parameters import declare_parameters, SCENARIO_PARAMETER
-from shared_autonomy_planner.problems.pushing.physics import project_out_of_box, PushParams
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.throttle import WarningThrottle
 
@@ -86,8 +91,7 @@ class HeuristicModelNode(Node):
         require(parameters['preview_rate_hz'] > 0.0, 'preview_rate_hz must be positive')
         require(parameters['speed'] >= 0.0, 'speed must not be negative')
         self._scenario = load_push_scenario(parameters['scenario'])
-        self._start_scenario = self._scenario    # the scenario the virtual scene starts from
-        self._measured_box = None                # last /box/pose (x, y, yaw), or None
+        self._scene_start = SceneStart(self._scenario)   # follows /box/pose while waiting
         self._mapping = JoyMapping(
             axis_y=parameters['axis_y'], axis_x=parameters['axis_x'],
             axis_rotation=parameters['axis_rotation'],
@@ -127,7 +131,7 @@ class HeuristicModelNode(Node):
             f'timeout {self._idle_timeout:g} s')
 
     def _reset(self):
-        self._heuristic = JoystickHeuristic(self._start_scenario, self._mapping)
+        self._heuristic = JoystickHeuristic(self._scene_start.start_scenario, self._mapping)
         self._inputs = deque()         # (s since start, axes, buttons) of valid /joy, in order
         self._start = None             # s (_now) of the first /joy of this demonstration
         self._timeline = JoyTimeline()  # message times from header stamps, checked
@@ -227,6 +231,7 @@ class HeuristicModelNode(Node):
                 self._start = idle_now
                 self._timeline.time_of(idle_stamp, idle_arrival)   # the timeline's zero
                 self._inputs.append((0.0, idle_axes, idle_buttons))
+            self._scene_start.freeze()
             self._shown = (self._heuristic, self._path)
             self._cycle += 1
             self.get_logger().info('demonstration started')
@@ -246,41 +251,36 @@ class HeuristicModelNode(Node):
         self._ahead = None
 
     def _on_box_pose(self, message):
+        """Keep the measured box; while waiting for input the virtual scene moves to it."""
         pose = pose_xy_yaw(message.pose)
-        if np.all(np.isfinite(pose)):
-            self._measured_box = pose
-        else:
+        if not np.all(np.isfinite(pose)):
             self.get_logger().warning('dropped /box/pose with NaN or infinite values',
                                       throttle_duration_sec=5.0)
+            return
+        if self._scene_start.measured(pose) and self._start is None:
+            # nothing stepped the waiting model yet: it starts again from the new box
+            self._heuristic = JoystickHeuristic(self._scene_start.start_scenario,
+                                                self._mapping)
+            self._shown = (self._heuristic, self._path)
 
     def _on_reset(self, request, response):
         """~/reset: drop the demonstration under way; the virtual scene starts again."""
         dropped = self._start is not None
-        self._start_scenario = self._scenario_at(self._measured_box)
+        self._scene_start.reset()
         self._waiting_for_release = False
         self._reset()
         self._shown = (self._heuristic, self._path)
         self._cycle += 1
-        box = self._start_scenario.box.start
-        where = ('the measured /box/pose' if self._measured_box is not None
+        box = self._scene_start.start_scenario.box.start
+        where = ('the measured /box/pose' if self._scene_start.measured_box is not None
                  else "the scenario's start")
         response.success = True
         response.message = (f'virtual scene reset: box at ({box[0]:.3f}, {box[1]:.3f}, '
-                            f'{box[2]:+.3f}) from {where}'
+                            f'{box[2]:+.3f}) from {where}, following /box/pose until the '
+                            'first input'
                             + ('; the demonstration under way was dropped' if dropped else ''))
         self.get_logger().info(response.message)
         return response
-
-    def _scenario_at(self, box_pose):
-        """The scenario with its box starting at ``box_pose`` (None: the scenario's own);
-        a pusher start the moved box would overlap is moved out of the box."""
-        if box_pose is None:
-            return self._scenario
-        params = PushParams.from_scenario(self._scenario)
-        pusher = project_out_of_box(np.array(box_pose), np.array(self._scenario.pusher.start),
-                                    params)
-        return replace(self._scenario, box=replace(self._scenario.box, start=tuple(box_pose)),
-                       pusher=replace(self._scenario.pusher, start=tuple(map(float, pusher))))
 
     def _warn(self, kind, text):
         held = self._throttle.due(kind)
