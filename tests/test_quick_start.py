@@ -5,7 +5,11 @@ parameter files, the planner under C4); the README's fig4 keys are typed into th
 key_joy on a pseudo-terminal the way a terminal sends them (a press, the repeat delay,
 repeats) with a person's reaction pauses and holds a little long or short. The hold
 durations are read from the README itself, so the test follows the docs: the demonstration
-must be planned and executed, and the box must end at the goal, on the first try.
+must be planned and executed, and the box must end at the goal, on the first try. Then
+the operator's cycle goes round once more as docs/operator.md says: `r` in key_joy (it
+calls /heuristic_model/reset and /nextage_sim/reset at once, the model first), and once
+the viewer shows the box back at the start the same keys again; the second demonstration
+must start from the box the sim put back and be planned and executed to the goal too.
 """
 
 import math
@@ -59,7 +63,7 @@ def typed_keys(holds, rng):
 
 
 @pytest.mark.timeout(2400)
-def test_the_readme_quick_start_typed_into_key_joy_is_planned_and_executed(
+def test_the_readme_quick_start_typed_into_key_joy_is_planned_and_executed_twice(
         ros_context, tmp_path, child_env):
     from rclpy.executors import SingleThreadedExecutor
 
@@ -104,17 +108,26 @@ def test_the_readme_quick_start_typed_into_key_joy_is_planned_and_executed(
              900.0, 'the planner to be ready')
         with KeyJoyTerminal(lambda message: None, node_name='quick_start_keys') as terminal:
             assert terminal.wait_for_joy(60.0), 'no /joy from key_joy'
-            watcher.reset_run()
-            terminal.type_at_times(events)
-            wait(lambda: watcher.demonstration is not None, 120.0, 'the demonstration')
-        wait(watcher.planner_finished, 1500.0, "the planner's answer")
-        status = watcher.planner_result()
-        assert status['stage'] == 'done', status
-        wait(watcher.execution_finished, 300.0, 'the arm to execute the push')
-        values = watcher.task_values
-        error = math.dist((float(values['box_x']), float(values['box_y'])),
-                          scenario.goal.pose[:2])
-        assert error <= scenario.goal.position_tolerance, (error, status)
+            for cycle in range(2):
+                if cycle:
+                    # r, and a look at the viewer until the box is back at its start
+                    terminal.type(b'r')
+                    wait(lambda: watcher.box_poses and math.dist(
+                        watcher.box_poses[-1][1:3], scenario.box.start[:2]) < 0.01, 60.0,
+                        "the sim's reset")
+                watcher.reset_run()
+                terminal.type_at_times(events)
+                wait(lambda: watcher.demonstration is not None, 120.0, 'the demonstration')
+                assert watcher.demonstration.box_pose[0][:2] == pytest.approx(
+                    scenario.box.start[:2], abs=0.01), cycle
+                wait(watcher.planner_finished, 1500.0, "the planner's answer")
+                status = watcher.planner_result()
+                assert status['stage'] == 'done', (cycle, status)
+                wait(watcher.execution_finished, 300.0, 'the arm to execute the push')
+                values = watcher.task_values
+                error = math.dist((float(values['box_x']), float(values['box_y'])),
+                                  scenario.goal.pose[:2])
+                assert error <= scenario.goal.position_tolerance, (cycle, error, status)
     finally:
         group.stop_all()
         watcher.destroy_node()
