@@ -21,8 +21,18 @@ builds the operator session's before it is ready).
 ``--execution mpc`` runs the planner's closed loop (the first arm trajectory is then its
 approach). Writes bench/results/graph_fresh.json.
 
+With ``--execution mpc`` and warm runs the planner runs its closed loop at ``--mpc-rate``
+with ``--mpc-solver``; the sim is reset (``/nextage_sim/reset``: box to its start, arm
+home) before each replay, and each run also reports the loop's figures from the planner's
+final status: the loop rate sustained, solve wall time p50 / p95, late and failed cycles,
+re-plans, whether the push reached the goal (``done``) and the sim's box to the goal
+(/task/status). Rows go to bench/results/graph_mpc.json (one per condition, solver and
+rate; rows of other solvers and rates are kept).
+
     python bench/graph.py [--runs 10] [--conditions C4 C2]
     python bench/graph.py --fresh-starts 5 --conditions C4 [--execution mpc] [--timeout 600]
+    python bench/graph.py --runs 10 --conditions C4 --execution mpc --mpc-solver rti \
+        --mpc-rate 20 [--timeout 300]
 """
 
 import argparse
@@ -39,6 +49,7 @@ import numpy as np
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph.json'
 FRESH_RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph_fresh.json'
+MPC_RESULTS = REPO_ROOT / 'bench' / 'results' / 'graph_mpc.json'
 DEFAULT_SCENARIO = REPO_ROOT / 'config' / 'scenarios' / 'fig4_channel.yaml'
 
 
@@ -47,10 +58,13 @@ def percentile(values, q):
 
 
 def run_condition(condition, scenario, session, runs, out_dir, timeout,
-                  execution='open_loop'):
-    """Start the graph under ``condition``, replay ``runs`` times; per-run measurements."""
+                  execution='open_loop', planner=()):
+    """Start the graph under ``condition`` (the planner's ``execution`` and more
+    ``planner`` overrides), replay ``runs`` times; per-run measurements. In mpc the sim is
+    reset before each replay."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
 
     from shared_autonomy_planner.harness.graph_run import (
         graph_commands,
@@ -74,11 +88,19 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout,
     try:
         commands = graph_commands(condition, str(scenario.source.resolve()), '',
                                   str(out_dir / 'demonstrations'),
-                                  extra={'planner': (('execution', execution),)})
+                                  extra={'planner': (('execution', execution),
+                                                     *planner)})
         for name, command in commands.items():
             group.start(name, command, env)
         wait_for(watcher.graph_connected, timeout, 'the graph to connect', group)
+        reset = watcher.create_client(Trigger, '/nextage_sim/reset')
         for run in range(runs):
+            if execution == 'mpc':
+                # the last push moved the box to the goal: put it back, arm home
+                wait_for(lambda: reset.service_is_ready(), timeout, 'the sim reset', group)
+                future = reset.call_async(Trigger.Request())
+                wait_for(future.done, timeout, 'the sim reset', group)
+                time.sleep(1.0)   # a fresh /box/pose reaches the planner
             watcher.reset_run()
             replay = group.start('joy_replay', replay_command(str(session)), env)
             wait_for(lambda: watcher.demonstration is not None, timeout,
@@ -91,6 +113,16 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout,
             replay.wait(timeout=timeout)
             measurements.append(measure(watcher))
             row = measurements[-1]
+            if execution == 'mpc':
+                row.update(loop_figures(watcher, scenario))
+                print(f'  {condition} run {run + 1}/{runs}: {row["stage"]}, loop '
+                      f'{row["loop_rate_hz"]:.1f} Hz, solve p50/p95 '
+                      f'{row["loop_solve_p50_s"]:.3f}/{row["loop_solve_p95_s"]:.3f} s, late '
+                      f'{row["late_cycles"]}, failed {row["failed_cycles"]}, re-plans '
+                      f'{row["replan_events"]}, box to goal '
+                      f'{1000 * row["box_to_goal_m"]:.1f} mm {row["failure_reason"][:80]}',
+                      flush=True)
+                continue
             print(f'  {condition} run {run + 1}/{runs}: end of input -> arm trajectory '
                   f'{row["end_to_trajectory_s"]:.3f} s ({row["iterations"]} iterations)',
                   flush=True)
@@ -140,6 +172,105 @@ def measure(watcher):
         'demonstration_to_trajectory_s': first - watcher.demonstration_time if done else None,
         'end_to_trajectory_s': first - end if done else float('nan'),
     }
+
+
+def loop_figures(watcher, scenario):
+    """The closed loop's figures of the planner's final status, and the sim's box (its
+    /task/status truth) to the goal."""
+    import math
+
+    values = watcher.planner_result()
+
+    def number(name):
+        text = values.get(name, '')
+        return float(text) if text not in ('', None) else float('nan')
+
+    task = watcher.task_values
+    goal = scenario.goal.pose
+    box = (float(task['box_x']), float(task['box_y'])) if task.get('box_x') else None
+    return {
+        'reached': values.get('stage') == 'done',
+        'loop_rate_hz': number('loop_rate_hz'),
+        'loop_solve_p50_s': number('solve_p50_s'),
+        'loop_solve_p95_s': number('solve_p95_s'),
+        'late_cycles': int(number('late_cycles')) if values.get('late_cycles') else 0,
+        'failed_cycles': int(number('failed_cycles')) if values.get('failed_cycles') else 0,
+        'replan_events': int(number('replan_events')) if values.get('replan_events') else 0,
+        'events': values.get('events', ''),
+        'box_to_goal_m': math.dist(box, goal[:2]) if box else float('nan'),
+    }
+
+
+def summarise_loop(condition, solver, rate, measurements):
+    """One graph_mpc.json row: the loop's figures over the runs."""
+    import os
+
+    def values(name):
+        return [m[name] for m in measurements if np.isfinite(m.get(name, float('nan')))]
+
+    return {
+        'condition': condition, 'mpc_solver': solver, 'mpc_rate_hz': rate,
+        'runs': len(measurements),
+        'reached': sum(m['reached'] for m in measurements),
+        'loop_rate_hz_p50': percentile(values('loop_rate_hz'), 50),
+        'loop_rate_hz_min': min(values('loop_rate_hz'), default=float('nan')),
+        'loop_solve_p50_s_median': percentile(values('loop_solve_p50_s'), 50),
+        'loop_solve_p95_s_median': percentile(values('loop_solve_p95_s'), 50),
+        'late_cycles': sum(m['late_cycles'] for m in measurements),
+        'failed_cycles': sum(m['failed_cycles'] for m in measurements),
+        'replan_events': sum(m['replan_events'] for m in measurements),
+        'box_to_goal_m_p50': percentile(values('box_to_goal_m'), 50),
+        'load_average_1min_end': round(os.getloadavg()[0], 2),
+        'measurements': measurements,
+    }
+
+
+def mpc_runs(arguments, scenario, session, out_dir):
+    """Warm mpc runs: the loop's table, bench/results/graph_mpc.json."""
+    import datetime
+    import os
+
+    from shared_autonomy_planner.conditions import condition_from_name
+
+    rows = []
+    planner = (('mpc_solver', arguments.mpc_solver), ('mpc_rate', arguments.mpc_rate))
+    for name in arguments.conditions:
+        condition = condition_from_name(name).name
+        started = datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')
+        print(f'{condition} (mpc, {arguments.mpc_solver} at {arguments.mpc_rate:g} Hz): '
+              f'{arguments.runs} replays, load average {os.getloadavg()[0]:.1f}', flush=True)
+        measurements, _ = run_condition(condition, scenario, session, arguments.runs,
+                                        out_dir, arguments.timeout, 'mpc', planner)
+        row = summarise_loop(condition, arguments.mpc_solver, arguments.mpc_rate,
+                             measurements)
+        row['started_utc'] = started
+        rows.append(row)
+    print(f'\n{"condition":<9} {"solver":<7} {"rate":>5} {"reached":>8} {"loop Hz p50":>11} '
+          f'{"min":>6} {"solve p50":>9} {"p95":>7} {"late":>5} {"failed":>6} {"replans":>7} '
+          f'{"to goal mm":>10}')
+    for row in rows:
+        print(f'{row["condition"]:<9} {row["mpc_solver"]:<7} {row["mpc_rate_hz"]:>5g} '
+              f'{row["reached"]:>4}/{row["runs"]:<3} {row["loop_rate_hz_p50"]:>11.1f} '
+              f'{row["loop_rate_hz_min"]:>6.1f} {row["loop_solve_p50_s_median"]:>9.3f} '
+              f'{row["loop_solve_p95_s_median"]:>7.3f} {row["late_cycles"]:>5} '
+              f'{row["failed_cycles"]:>6} {row["replan_events"]:>7} '
+              f'{1000 * row["box_to_goal_m_p50"]:>10.1f}')
+    previous = json.loads(MPC_RESULTS.read_text()) if MPC_RESULTS.exists() else {}
+    new = {(row['condition'], row['mpc_solver'], row['mpc_rate_hz']) for row in rows}
+    kept = [row for row in previous.get('conditions', [])
+            if (row['condition'], row['mpc_solver'], row['mpc_rate_hz']) not in new]
+    MPC_RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    MPC_RESULTS.write_text(json.dumps({
+        'benchmark': 'graph_mpc',
+        'machine': machine_description(),
+        'note': ("warm graph runs with the planner's closed loop; the sim reset before each "
+                 "replay; loop figures from the planner's final status (solve times wall, "
+                 "s, under the machine's load)"),
+        'session': str(session.relative_to(REPO_ROOT)),
+        'conditions': kept + rows,
+    }, indent=2) + '\n')
+    print(f'\nwrote {MPC_RESULTS.relative_to(REPO_ROOT)}')
+    return 0
 
 
 def real_time_factor(watcher, timeout, group):
@@ -250,7 +381,14 @@ def main(argv=None):
     parser.add_argument('--fresh-starts', type=int, default=0,
                         help='start the graph this many times, one replay each (0: warm runs)')
     parser.add_argument('--execution', choices=('open_loop', 'mpc'), default='open_loop')
+    parser.add_argument('--mpc-solver', choices=('fatrop', 'rti', 'ipopt'), default='fatrop',
+                        help="the planner's mpc_solver (warm mpc runs)")
+    parser.add_argument('--mpc-rate', type=float, default=20.0,
+                        help="the planner's mpc_rate, Hz (warm mpc runs)")
     arguments = parser.parse_args(argv)
+    if arguments.runs < 1 or not 0.0 < arguments.mpc_rate <= 200.0:
+        print('graph: --runs must be >= 1 and --mpc-rate in (0, 200]', file=sys.stderr)
+        return 2
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 
@@ -260,6 +398,8 @@ def main(argv=None):
     out_dir.mkdir(parents=True, exist_ok=True)
     if arguments.fresh_starts:
         return fresh_starts(arguments, scenario, session, out_dir)
+    if arguments.execution == 'mpc':
+        return mpc_runs(arguments, scenario, session, out_dir)
     rows = []
     for name in arguments.conditions:
         condition = condition_from_name(name).name

@@ -15,6 +15,9 @@ unpacking). For the ``rti`` variants also how far their horizon is from the fatr
 full solve of the same horizon (box position and pusher, largest over the knots, for the
 horizons both accepted, same intervals) and how many cycles ended with a solver call of
 more than ``sqp_steps`` iterations ("continued": for rti, the cycles it handed to fatrop).
+An rti variant's iterations are its SQP steps (more than ``sqp_steps`` when the iterate
+still violated a row, up to ``rti_max_steps``), or the fatrop iterations of a cycle handed
+over.
 
 Run from the repository root with env.sh sourced:
 
@@ -57,9 +60,14 @@ VARIANTS = (
     ('fatrop, tol 1e-4, 10 intervals, 8 wall slots (the default)',
      {'solver': 'fatrop'}),
     ('fatrop, 8 intervals', {'solver': 'fatrop', 'intervals': 8}),
-    ('rti, 1 SQP step', {'solver': 'rti', 'sqp_steps': 1}),
-    ('rti, 2 SQP steps', {'solver': 'rti'}),
-    ('rti, 3 SQP steps', {'solver': 'rti', 'sqp_steps': 3}),
+    ('rti, 1 SQP step, hand-over at once', {'solver': 'rti', 'sqp_steps': 1,
+                                            'rti_max_steps': 1}),
+    ('rti, 2 SQP steps, hand-over at once (before 0025)', {'solver': 'rti',
+                                                           'rti_max_steps': 2}),
+    ('rti, 2 SQP steps, up to 6 (mpc_solver: rti)', {'solver': 'rti'}),
+    ('rti, 2 SQP steps, up to 10', {'solver': 'rti', 'rti_max_steps': 10}),
+    ('rti, 3 SQP steps, hand-over at once', {'solver': 'rti', 'sqp_steps': 3,
+                                             'rti_max_steps': 3}),
     ('IPOPT, tol 1e-4', {'solver': 'ipopt'}),
 )
 REFERENCE_VARIANT = VARIANTS[0][0]   # the full solve the rti horizons are compared with

@@ -127,6 +127,31 @@ def test_an_rti_cycle_whose_cost_grew_is_solved_by_fatrop(scenario, reference):
     np.testing.assert_allclose(grown.box_pose[:, :2], kept.box_pose[:, :2], atol=5e-4)
 
 
+def test_a_cold_rti_cycle_takes_more_steps_instead_of_fatrop(scenario, reference):
+    # no warm start (a first cycle, after a failure or a re-plan), the box off the
+    # reference: two SQP steps from the reference leave a row violated; more steps from
+    # their iterate settle it (rti, no hand-over), near fatrop's full solve of the same
+    # horizon; with no more steps allowed the cycle is handed to fatrop
+    box = reference.box_pose[2] + np.array([0.003, -0.003, 0.03])
+    pusher = reference.pusher_xy[2]
+    solutions = {}
+    for name, fields in (('steps', {'solver': 'rti'}),
+                         ('at_once', {'solver': 'rti', 'rti_max_steps': 2}),
+                         ('fatrop', {'solver': 'fatrop'})):
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8, **fields))
+        tracker.start(reference, 2.0)
+        horizon = tracker.horizon_reference(box, pusher)
+        solutions[name] = tracker.mpc.solve(box, pusher, horizon)
+    steps, at_once, full = solutions['steps'], solutions['at_once'], solutions['fatrop']
+    assert full.stats.solver == 'fatrop' and full.stats.converged, full.stats.status
+    assert at_once.stats.solver == 'fatrop', at_once.stats.status
+    assert steps.stats.solver == 'rti' and steps.stats.converged, steps.stats.status
+    assert 2 < steps.stats.iterations <= 6
+    assert f'{steps.stats.iterations} SQP steps' in steps.stats.status
+    np.testing.assert_allclose(steps.pusher_xy, full.pusher_xy, atol=1e-3)
+    np.testing.assert_allclose(steps.box_pose[:, :2], full.box_pose[:, :2], atol=5e-4)
+
+
 def test_the_horizon_predicts_what_the_model_world_does(scenario, reference):
     tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
     tracker.start(reference)
@@ -207,6 +232,8 @@ def test_bad_horizon_settings_are_one_line_errors(scenario):
         MpcSettings(sqp_steps=0)
     with pytest.raises(InputError, match='rti_violation'):
         MpcSettings(rti_violation=float('nan'))
+    with pytest.raises(InputError, match='rti_max_steps'):
+        MpcSettings(sqp_steps=3, rti_max_steps=2)
     params = PushParams.from_scenario(scenario)
     mpc = PushMpc(params, scenario, MpcSettings(intervals=4, wall_slots=2))
     with pytest.raises(InputError, match='intervals'):

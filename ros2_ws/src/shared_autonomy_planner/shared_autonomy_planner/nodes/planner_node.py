@@ -54,7 +54,11 @@ from shared_autonomy_planner.problems.pushing.settings import (
     ProblemSettings,
     PushSettings,
 )
-from shared_autonomy_planner.problems.pushing.tracking import percentile, PushTracker
+from shared_autonomy_planner.problems.pushing.tracking import (
+    percentile,
+    PushTracker,
+    TrackerRecord,
+)
 from shared_autonomy_planner.push_execution import (
     arm_motion_for_horizon,
     arm_motion_for_push,
@@ -376,6 +380,8 @@ class PlannerNode(Node):
     def _start_loop(self, plan, kinematics, start_at):
         self._loop_stop.clear()
         self._tracker.start(plan.trajectory)
+        # the status's loop figures (solve times, re-plans, events) are this push's only
+        self._tracker.record = TrackerRecord()
         self._loop = threading.Thread(target=self._run_loop, args=(kinematics, start_at),
                                       name='planner-mpc', daemon=True)
         self._loop.start()

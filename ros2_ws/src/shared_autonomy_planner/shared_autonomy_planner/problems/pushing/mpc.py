@@ -24,7 +24,7 @@ clear of the ``slots`` nearest wall circles (the same circles at every knot of a
 horizon). Variables and rows are in stage order (x_0, u_0, x_1, ..., x_N; per stage the
 dynamics rows first): fatrop's manual structure; IPOPT solves the same problem.
 
-Solvers (``MpcSettings.solver``): ``rti``, the default, runs real-time iterations: a few
+Solvers (``MpcSettings.solver``): ``rti`` runs real-time iterations: a few
 SQP steps (``sqp_steps``) per cycle from the previous solution shifted by one step, each a
 stage-wise QP (hpipm) with the Gauss-Newton Hessian of the least-squares cost (the
 constraints' curvature left out: the costs are squares of linear terms, so that Hessian is
@@ -32,7 +32,11 @@ a constant), as acados' RTI does. A cycle is accepted when the iterate violates 
 more than ``rti_violation`` and its cost is at most ``rti_cost_growth`` times the previous
 cycle's (plus ``rti_cost_floor``): from a shifted seed the steps can settle on a poor local
 point at a contact change (the pusher held beside the box while the reference pushes),
-whose cost then grows cycle after cycle. A cycle not accepted is solved by fatrop (from
+whose cost then grows cycle after cycle. An iterate that still violates a row takes more
+steps (``sqp_steps`` at a time, from the iterate and its multipliers) up to
+``rti_max_steps``: a cycle without a warm start (the first, after a failed cycle or a
+re-plan) mostly needs 4-6 from the reference. A cycle whose cost grew is solved again by
+the SQP steps from the reference. A cycle still not accepted is solved by fatrop (from
 the reference, which holds the way round the box, then from the shifted seed), then by
 the fallback solver. ``fatrop``
 (interior point, exact Hessian) and ``ipopt`` solve every horizon to convergence
@@ -83,6 +87,7 @@ class MpcSettings:
     tol: float = 1e-4                 # solver tolerance (docs/decisions/0015)
     max_iter: int = 60                # solver iterations; more: the cycle failed
     sqp_steps: int = 2                # rti: SQP steps of a cycle
+    rti_max_steps: int = 6            # rti: steps of a cycle whose iterate violates a row
     rti_violation: float = 5e-4       # rti: largest row violation of an accepted cycle
     rti_cost_growth: float = 2.0      # rti: largest cost of an accepted cycle, times the
     rti_cost_floor: float = 0.05      # previous cycle's cost, plus this floor
@@ -104,6 +109,10 @@ class MpcSettings:
                 not 1 <= self.sqp_steps <= self.max_iter:
             raise InputError(f'mpc sqp_steps must be an integer in [1, max_iter], '
                              f'got {self.sqp_steps!r}')
+        if isinstance(self.rti_max_steps, bool) or not isinstance(self.rti_max_steps, int) \
+                or not self.sqp_steps <= self.rti_max_steps <= self.max_iter:
+            raise InputError(f'mpc rti_max_steps must be an integer in [sqp_steps, max_iter], '
+                             f'got {self.rti_max_steps!r}')
         if not (math.isfinite(self.rti_violation) and self.rti_violation > 0.0):
             raise InputError(f'mpc rti_violation must be positive, got {self.rti_violation!r}')
         if not (math.isfinite(self.rti_cost_growth) and self.rti_cost_growth >= 1.0
@@ -320,9 +329,10 @@ class PushMpc:
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
         rti = self.settings.solver == 'rti'
-        # rti: the SQP steps from the seed, then fatrop from the reference, then from the
-        # seed; the others: the solver from the seed, then from the reference (when there
-        # was a seed); then the fallback
+        # rti: the SQP steps from the seed (from the reference too when the seed's cost
+        # grew), then fatrop from the reference, then from the seed; the others: the
+        # solver from the seed, then from the reference (when there was a seed); then the
+        # fallback
         attempts = [(self._problem, warm)]
         full = self._full if rti else self._problem
         if rti:
@@ -331,26 +341,56 @@ class PushMpc:
             attempts.append((full, warm) if rti else (full, None))
         if self._fallback is not None:
             attempts.append((self._fallback, None))
-        elapsed, solution, status = 0.0, None, ''
+        if rti and warm is not None:
+            attempts.insert(1, (self._problem, None))
+        elapsed, solution, status, cost_grew = 0.0, None, '', False
         for problem, seed in attempts:
+            if problem is self._problem and rti and seed is None and warm is not None \
+                    and not cost_grew:
+                continue   # the reference-seeded steps are for a cycle whose cost grew
             self._last_problem = problem
             started = time.perf_counter()
             try:
-                solution = problem.solve(parameters, self._guess(measured, reference, seed),
-                                         clip_seed=True, constraint_bounds=bounds)
+                guess = self._guess(measured, reference, seed)
+                if problem is self._problem and rti:
+                    solution, cost_grew = self._rti_steps(parameters, guess, bounds, warm)
+                else:
+                    solution = problem.solve(parameters, guess, clip_seed=True,
+                                             constraint_bounds=bounds)
             except RuntimeError as error:   # CasADi: an evaluation failed (NaN, inf)
                 elapsed += time.perf_counter() - started
                 status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
                 continue
             elapsed += solution.stats.solve_time_s
-            if problem is self._problem and rti:
-                solution = self._judged_rti(solution, warm)
             if solution.stats.converged:
                 break
         if solution is None:
             raise SolveError(f'mpc: {status}')
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
+
+    def _rti_steps(self, parameters, guess, bounds, warm):
+        """The SQP steps of an rti cycle from ``guess``: ``sqp_steps`` at a time, from
+        the last iterate and its multipliers, while the iterate violates a row by more
+        than ``rti_violation``, up to ``rti_max_steps``. Returns (the judged solution,
+        whether it was rejected because its cost grew)."""
+        settings = self.settings
+        steps, elapsed, multipliers = 0, 0.0, None
+        while True:
+            solution = self._problem.solve(parameters, guess, clip_seed=True,
+                                           constraint_bounds=bounds,
+                                           multipliers=multipliers)
+            steps += solution.stats.iterations
+            elapsed += solution.stats.solve_time_s
+            if solution.stats.converged or solution.violation <= settings.rti_violation \
+                    or not math.isfinite(solution.violation) or \
+                    steps + settings.sqp_steps > settings.rti_max_steps:
+                break
+            guess = {'x': solution['x'], 'u': solution['u']}
+            multipliers = solution.multipliers
+        solution = replace(solution, stats=replace(solution.stats, iterations=steps,
+                                                   solve_time_s=elapsed))
+        return self._judged_rti(solution, warm)
 
     def _judged_rti(self, solution, warm):
         """An rti solve's solution, named ``rti``, accepted (``converged``) when the SQP
@@ -362,12 +402,13 @@ class PushMpc:
         accepted = accepted and math.isfinite(stats.cost)
         status = f'{stats.status}, {stats.iterations} SQP steps, largest violation ' \
                  f'{solution.violation:.1e}'
-        if warm is not None and math.isfinite(warm.stats.cost) and stats.cost > \
-                settings.rti_cost_growth * warm.stats.cost + settings.rti_cost_floor:
+        grew = warm is not None and math.isfinite(warm.stats.cost) and stats.cost > \
+            settings.rti_cost_growth * warm.stats.cost + settings.rti_cost_floor
+        if grew:
             accepted = False
             status += f', cost {stats.cost:.3g} grew from {warm.stats.cost:.3g}'
         return replace(solution, stats=replace(stats, solver='rti', converged=accepted,
-                                               status=status))
+                                               status=status)), grew
 
     def last_solver_stats(self) -> dict:
         """CasADi's statistics of the last solver call (BuiltProblem.last_solver_stats)."""
