@@ -57,14 +57,14 @@ SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 RESULTS = REPO / 'bench' / 'results' / 'mpc_profile.json'
 # (name, MpcSettings fields) measured in this order; each against the same horizons
 VARIANTS = (
-    ('fatrop, tol 1e-4, 10 intervals, 8 wall slots (the default)',
+    ("fatrop, tol 1e-4, 10 intervals, 8 wall slots (the core's default)",
      {'solver': 'fatrop'}),
     ('fatrop, 8 intervals', {'solver': 'fatrop', 'intervals': 8}),
     ('rti, 1 SQP step, hand-over at once', {'solver': 'rti', 'sqp_steps': 1,
                                             'rti_max_steps': 1}),
     ('rti, 2 SQP steps, hand-over at once (before 0025)', {'solver': 'rti',
                                                            'rti_max_steps': 2}),
-    ('rti, 2 SQP steps, up to 6 (mpc_solver: rti)', {'solver': 'rti'}),
+    ("rti, 2 SQP steps, up to 6 (the planner's default)", {'solver': 'rti'}),
     ('rti, 2 SQP steps, up to 10', {'solver': 'rti', 'rti_max_steps': 10}),
     ('rti, 3 SQP steps, hand-over at once', {'solver': 'rti', 'sqp_steps': 3,
                                              'rti_max_steps': 3}),

@@ -194,8 +194,9 @@ def _closed_loop(results: dict) -> str:
 
 
 def _mpc_profile(results: dict) -> str:
-    chosen = next(variant for name, variant in results['variants'].items()
-                  if '(the default)' in name)['warm']
+    # the planner's default: rti with its default settings (decision 0025)
+    chosen = next(variant for variant in results['variants'].values()
+                  if variant['settings'] == {'solver': 'rti'})['warm']
     return (f"warm CPU p50 / p95 {_ms(chosen['cpu_s']['p50'])} / "
             f"{_ms(chosen['cpu_s']['p95'])}, wall p95 {_ms(chosen['wall_s']['p95'])} "
             f"(load {results['machine']['load_average_1min']:.0f})")
@@ -207,6 +208,14 @@ def _graph_fresh(results: dict) -> str:
     load = row['load_average_1min']
     return (f"{row['first_trajectory_p50_s']:.2f} s (solve {row['solve_time_p50_s']:.2f} s, "
             f"load average {min(load):.0f}-{max(load):.0f})")
+
+
+def _graph_mpc(results: dict) -> str:
+    rows = [row for row in results['conditions']
+            if row['condition'] == 'C4' and row['mpc_rate_hz'] == 20.0]
+    return '; '.join(f"{row['mpc_solver']} {row['reached']} / {row['runs']} reached, loop "
+                     f"{row['loop_rate_hz_p50']:.1f} Hz p50 (load "
+                     f"{row['load_average_1min_end']:.0f})" for row in rows)
 
 
 def _key_joy(results: dict) -> str:
@@ -240,9 +249,11 @@ RESULT_ROWS = (
               '>= 95 %, median <= 40'),
     ResultRow('closed loop (MPC, 10 Hz) vs open loop in changed worlds, reached',
               'closed_loop.json', _closed_loop, '>= 95 %; p95 <= 20 ms'),
-    ResultRow('MPC horizon solve (fatrop, the default; fig4_a C4 horizons, warm start)',
+    ResultRow("MPC horizon solve (rti, the planner's default; fig4_a C4 horizons, warm)",
               'mpc_profile.json',
               _mpc_profile, 'p95 <= 20 ms'),
+    ResultRow('graph closed loop at 20 Hz (C4, warm runs): pushes reached, loop rate',
+              'graph_mpc.json', _graph_mpc, '>= 20 Hz'),
     ResultRow('key_joy: stop after releasing a held key, median', 'key_joy.json', _key_joy,
               'no 0.6 s overshoot'),
     ResultRow('graph, end of demonstration -> arm trajectory p50, C4 / C2', 'graph.json',

@@ -100,8 +100,8 @@ PARAMETERS = {
     'mpc_rate': (25.0, 'Hz of the closed loop (execution mpc)'),
     'mpc_intervals': (MpcSettings.intervals, 'intervals of the receding horizon (of the '
                                              "plan's dt each)"),
-    'mpc_solver': (MpcSettings.solver, 'fatrop (stage-wise interior point), rti (a few SQP '
-                                       'steps a cycle, decision 0018) or ipopt'),
+    'mpc_solver': ('rti', 'rti (a few SQP steps a cycle; decisions 0018, 0025), fatrop '
+                          '(stage-wise interior point, to convergence) or ipopt'),
     'mpc_max_failed': (5, 'late or failed cycles in a row that stop the arm'),
     'max_start_offset_m': (0.05, 'a demonstration whose box started farther than this from '
                                  'the measured box (/box/pose) is refused (m)'),
