@@ -24,5 +24,5 @@ planner:
     execution: open_loop          # open_loop: publish the whole plan; mpc: track it from /box/pose
     mpc_rate: 25.0                # Hz of the closed loop (execution mpc)
     mpc_intervals: 10             # intervals of the receding horizon (the plan's dt each)
-    mpc_solver: fatrop            # fatrop (stage-wise) or ipopt
+    mpc_solver: rti               # rti (SQP steps, decision 0025), fatrop or ipopt
     mpc_max_failed: 5             # late or failed cycles in a row that stop the arm
