@@ -108,7 +108,7 @@ def test_rti_steps_reach_the_full_solves_horizon(scenario, reference):
         cycles['rti'][1].solution.stats.status
 
 
-def test_an_rti_cycle_whose_cost_grew_is_solved_by_fatrop(scenario, reference):
+def test_an_rti_cycle_whose_cost_grew_is_solved_from_the_reference(scenario, reference):
     tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8, solver='rti',
                                                              rti_cost_floor=0.0))
     tracker.start(reference)
@@ -120,11 +120,54 @@ def test_an_rti_cycle_whose_cost_grew_is_solved_by_fatrop(scenario, reference):
     kept = tracker.mpc.solve(box, pusher, horizon, warm=warm)
     assert kept.stats.solver == 'rti' and kept.stats.converged, kept.stats.status
     assert 0.0 < kept.stats.cost <= 2.0 * warm.stats.cost
-    # the same cycle after a previous one that cost nothing: its cost grew, fatrop solves it
+    # the same cycle after a previous one that cost nothing: its cost grew, so the steps
+    # solve it again from the reference; both points cost the same, one is kept
     grown = tracker.mpc.solve(box, pusher, horizon,
                               warm=replace(warm, stats=replace(warm.stats, cost=0.0)))
-    assert grown.stats.solver == 'fatrop' and grown.stats.converged, grown.stats.status
+    assert grown.stats.solver == 'rti' and grown.stats.converged, grown.stats.status
+    assert 'grew from 0' in grown.stats.status or 'from the reference' in \
+        grown.stats.status, grown.stats.status
     np.testing.assert_allclose(grown.box_pose[:, :2], kept.box_pose[:, :2], atol=5e-4)
+    # with the reference steps allowed no more than one step, nothing but fatrop settles it
+    strict = PushTracker(scenario, mpc_settings=MpcSettings(
+        intervals=8, solver='rti', rti_cost_floor=0.0, sqp_steps=1, rti_max_steps=1,
+        rti_violation=1e-12))
+    strict.start(reference, 1.0)
+    handed = strict.mpc.solve(box, pusher, horizon,
+                              warm=replace(warm, stats=replace(warm.stats, cost=0.0)))
+    assert handed.stats.solver == 'fatrop' and handed.stats.converged, handed.stats.status
+    np.testing.assert_allclose(handed.box_pose[:, :2], kept.box_pose[:, :2], atol=5e-4)
+
+
+def test_a_cost_that_grows_a_little_each_cycle_is_caught(scenario, reference):
+    # the stalled point of decision 0018 in its slow form (the fig4_a start_1cm world at
+    # 20 Hz: the cost grew 0.008 -> 10 over 30 cycles, each cycle less than twice the
+    # last): the cost test measures against the lowest cost since the last cycle from
+    # the reference too, not the previous cycle's alone
+    settings = MpcSettings(intervals=8, solver='rti', rti_cost_floor=0.0)
+    tracker = PushTracker(scenario, mpc_settings=settings)
+    fresh = PushTracker(scenario, mpc_settings=settings).mpc
+    mpc = tracker.mpc
+    tracker.start(reference, 1.0)
+    box, pusher = reference.box_pose[1], reference.pusher_xy[1]
+    off = box + np.array([0.004, -0.004, 0.04])
+    easy = mpc.solve(box, pusher, tracker.horizon_reference(box, pusher))   # the baseline
+    horizon = tracker.horizon_reference(off, pusher)
+    hard = fresh.solve(off, pusher, horizon)
+    assert easy.stats.converged and hard.stats.converged
+    assert hard.stats.cost > 2.0 * easy.stats.cost   # beyond the baseline's growth
+    # a previous cycle that cost three quarters as much: within one cycle's growth
+    warm = replace(hard, stats=replace(hard.stats, cost=0.75 * hard.stats.cost))
+    checked = mpc.solve(off, pusher, horizon, warm=warm)
+    assert checked.stats.solver == 'rti' and checked.stats.converged, checked.stats.status
+    assert 'from the reference' in checked.stats.status or \
+        'grew from' in checked.stats.status, checked.stats.status
+    # without the low baseline (its own last cycle was this horizon) nothing grew
+    unchecked = fresh.solve(off, pusher, horizon, warm=warm)
+    assert unchecked.stats.converged and 'grew' not in unchecked.stats.status and \
+        'from the reference' not in unchecked.stats.status, unchecked.stats.status
+    np.testing.assert_allclose(checked.box_pose[:, :2], unchecked.box_pose[:, :2],
+                               atol=5e-4)
 
 
 def test_a_cold_rti_cycle_takes_more_steps_instead_of_fatrop(scenario, reference):

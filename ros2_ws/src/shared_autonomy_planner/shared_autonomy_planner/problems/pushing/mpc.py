@@ -274,6 +274,9 @@ class PushMpc:
                              + settings.terminal_yaw_weight * (x[2] - target[2]) ** 2,
                              stage=j)
         self._last_problem = None
+        # rti: the lowest cost since the last cycle solved from the reference (the cost
+        # test's measure: a cost that grows a little each cycle is caught too)
+        self._cost_baseline = math.nan
         self._problem = builder.build(self._choice(settings.solver))
         # rti: the full solve of the cycles the SQP steps do not settle
         self._full = builder.build(self._choice('fatrop')) if settings.solver == 'rti' \
@@ -329,10 +332,10 @@ class PushMpc:
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
         rti = self.settings.solver == 'rti'
-        # rti: the SQP steps from the seed (from the reference too when the seed's cost
-        # grew), then fatrop from the reference, then from the seed; the others: the
-        # solver from the seed, then from the reference (when there was a seed); then the
-        # fallback
+        # rti: the SQP steps from the seed, then (when the seed's cycle was not accepted)
+        # from the reference, then fatrop from the reference, then from the seed; the
+        # others: the solver from the seed, then from the reference (when there was a
+        # seed); then the fallback
         attempts = [(self._problem, warm)]
         full = self._full if rti else self._problem
         if rti:
@@ -343,17 +346,22 @@ class PushMpc:
             attempts.append((self._fallback, None))
         if rti and warm is not None:
             attempts.insert(1, (self._problem, None))
-        elapsed, solution, status, cost_grew = 0.0, None, '', False
+        elapsed, solution, status, grown, tried = 0.0, None, '', None, 0
         for problem, seed in attempts:
-            if problem is self._problem and rti and seed is None and warm is not None \
-                    and not cost_grew:
-                continue   # the reference-seeded steps are for a cycle whose cost grew
+            tried += 1
             self._last_problem = problem
             started = time.perf_counter()
             try:
                 guess = self._guess(measured, reference, seed)
                 if problem is self._problem and rti:
-                    solution, cost_grew = self._rti_steps(parameters, guess, bounds, warm)
+                    solution, grew = self._rti_steps(parameters, guess, bounds,
+                                                     warm if seed is not None else None)
+                    if grew:
+                        grown = solution   # feasible, its cost grew: kept if the
+                    elif seed is None and warm is not None:   # reference costs more
+                        solution = replace(solution, stats=replace(
+                            solution.stats, status=solution.stats.status
+                            + ', from the reference'))
                 else:
                     solution = problem.solve(parameters, guess, clip_seed=True,
                                              constraint_bounds=bounds)
@@ -366,6 +374,20 @@ class PushMpc:
                 break
         if solution is None:
             raise SolveError(f'mpc: {status}')
+        if rti and solution.stats.converged:
+            # a cycle from the reference (or checked against it) sets the cost test's
+            # baseline; a warm cycle accepted at once can only lower it
+            self._cost_baseline = solution.stats.cost if warm is None or tried > 1 or \
+                not math.isfinite(self._cost_baseline) else \
+                min(self._cost_baseline, solution.stats.cost)
+        if grown is not None and solution is not grown and (
+                not solution.stats.converged or solution.stats.solver == 'rti'
+                and grown.stats.cost <= solution.stats.cost):
+            # from the reference the steps cost no less (the growth was the problem's), or
+            # nothing else converged: the feasible cycle whose cost grew is kept
+            solution = replace(grown, stats=replace(grown.stats, converged=True,
+                                                    status=grown.stats.status + ', kept'))
+            self._cost_baseline = grown.stats.cost
         stats = replace(solution.stats, solve_time_s=elapsed)
         return self._unpack(solution, stats, reference.dt, schedule)
 
@@ -394,19 +416,25 @@ class PushMpc:
 
     def _judged_rti(self, solution, warm):
         """An rti solve's solution, named ``rti``, accepted (``converged``) when the SQP
-        converged or its iterate violates no row by more than ``rti_violation``, and its
-        cost has not grown past ``rti_cost_growth`` times the previous cycle's (``warm``)
-        plus ``rti_cost_floor``."""
+        converged or its iterate violates no row by more than ``rti_violation``, and
+        (warm-started) its cost has not grown past ``rti_cost_growth`` times the previous
+        cycle's (``warm``) or the baseline's, the lowest since the last cycle solved from
+        or checked against the reference, whichever is lower, plus ``rti_cost_floor``.
+        Returns (the solution, whether its cost grew)."""
         stats, settings = solution.stats, self.settings
         accepted = stats.converged or solution.violation <= settings.rti_violation
         accepted = accepted and math.isfinite(stats.cost)
         status = f'{stats.status}, {stats.iterations} SQP steps, largest violation ' \
                  f'{solution.violation:.1e}'
-        grew = warm is not None and math.isfinite(warm.stats.cost) and stats.cost > \
-            settings.rti_cost_growth * warm.stats.cost + settings.rti_cost_floor
+        previous = math.nan if warm is None else warm.stats.cost
+        if math.isfinite(self._cost_baseline):
+            previous = min(previous, self._cost_baseline) if math.isfinite(previous) \
+                else self._cost_baseline
+        grew = warm is not None and accepted and math.isfinite(previous) and stats.cost > \
+            settings.rti_cost_growth * previous + settings.rti_cost_floor
         if grew:
             accepted = False
-            status += f', cost {stats.cost:.3g} grew from {warm.stats.cost:.3g}'
+            status += f', cost {stats.cost:.3g} grew from {previous:.3g}'
         return replace(solution, stats=replace(stats, solver='rti', converged=accepted,
                                                status=status)), grew
 
