@@ -30,13 +30,15 @@ stage-wise QP (hpipm) with the Gauss-Newton Hessian of the least-squares cost (t
 constraints' curvature left out: the costs are squares of linear terms, so that Hessian is
 a constant), as acados' RTI does. A cycle is accepted when the iterate violates no row by
 more than ``rti_violation`` and its cost is at most ``rti_cost_growth`` times the previous
-cycle's (plus ``rti_cost_floor``): from a shifted seed the steps can settle on a poor local
+cycle's or the lowest since the last cycle from the reference, whichever is lower (plus
+``rti_cost_floor``): from a shifted seed the steps can settle on a poor local
 point at a contact change (the pusher held beside the box while the reference pushes),
 whose cost then grows cycle after cycle. An iterate that still violates a row takes more
 steps (``sqp_steps`` at a time, from the iterate and its multipliers) up to
 ``rti_max_steps``: a cycle without a warm start (the first, after a failed cycle or a
 re-plan) mostly needs 4-6 from the reference. A cycle whose cost grew is solved again by
-the SQP steps from the reference. A cycle still not accepted is solved by fatrop (from
+the SQP steps from the reference (the grown one is kept when that costs no less). A cycle
+still not accepted is solved by fatrop (from
 the reference, which holds the way round the box, then from the shifted seed), then by
 the fallback solver. ``fatrop``
 (interior point, exact Hessian) and ``ipopt`` solve every horizon to convergence
