@@ -54,7 +54,11 @@ from shared_autonomy_planner.problems.pushing.settings import (
     ProblemSettings,
     PushSettings,
 )
-from shared_autonomy_planner.problems.pushing.tracking import percentile, PushTracker
+from shared_autonomy_planner.problems.pushing.tracking import (
+    percentile,
+    PushTracker,
+    TrackerRecord,
+)
 from shared_autonomy_planner.push_execution import (
     arm_motion_for_horizon,
     arm_motion_for_push,
@@ -96,8 +100,8 @@ PARAMETERS = {
     'mpc_rate': (25.0, 'Hz of the closed loop (execution mpc)'),
     'mpc_intervals': (MpcSettings.intervals, 'intervals of the receding horizon (of the '
                                              "plan's dt each)"),
-    'mpc_solver': (MpcSettings.solver, 'fatrop (stage-wise interior point), rti (a few SQP '
-                                       'steps a cycle, decision 0018) or ipopt'),
+    'mpc_solver': ('rti', 'rti (a few SQP steps a cycle; decisions 0018, 0025), fatrop '
+                          '(stage-wise interior point, to convergence) or ipopt'),
     'mpc_max_failed': (5, 'late or failed cycles in a row that stop the arm'),
     'max_start_offset_m': (0.05, 'a demonstration whose box started farther than this from '
                                  'the measured box (/box/pose) is refused (m)'),
@@ -376,6 +380,8 @@ class PlannerNode(Node):
     def _start_loop(self, plan, kinematics, start_at):
         self._loop_stop.clear()
         self._tracker.start(plan.trajectory)
+        # the status's loop figures (solve times, re-plans, events) are this push's only
+        self._tracker.record = TrackerRecord()
         self._loop = threading.Thread(target=self._run_loop, args=(kinematics, start_at),
                                       name='planner-mpc', daemon=True)
         self._loop.start()
