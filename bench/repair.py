@@ -15,6 +15,8 @@ sessions, ``--time-limit S`` stops starting new ones after S seconds, ``--out FI
 writes elsewhere (a run on a few sessions beside the full one). ``--shift-seed`` plans
 with ``problem.rigid_goal_blend`` false: the human seed as it was before the goal miss
 moved the pusher with the box (docs/repair.md), for a before / after comparison.
+``--uniform-time`` plans with ``problem.seed_speed_retime`` false: the demonstration's
+samples all time-scaled by one factor onto the horizon, as before the speed retime.
 """
 
 import argparse
@@ -52,11 +54,15 @@ def sessions(only):
         yield path, note
 
 
-def settings_of(shift_seed) -> PushSettings:
-    """The planner's settings: the defaults, or with the goal miss shifted only."""
+def settings_of(shift_seed, uniform_time=False) -> PushSettings:
+    """The planner's settings: the defaults, or with the goal miss shifted only, or with
+    the demonstration time-scaled by one factor (no speed retime)."""
     settings = PushSettings()
     if shift_seed:
         settings = replace(settings, problem=replace(settings.problem, rigid_goal_blend=False))
+    if uniform_time:
+        settings = replace(settings, problem=replace(settings.problem,
+                                                     seed_speed_retime=False))
     return settings
 
 
@@ -97,6 +103,8 @@ def main():
     parser.add_argument('--time-limit', type=float, default=None)
     parser.add_argument('--shift-seed', action='store_true',
                         help='the human seed before the rigid goal blend (comparison)')
+    parser.add_argument('--uniform-time', action='store_true',
+                        help='the human seed before the speed retime (comparison)')
     parser.add_argument('--out', type=Path, default=RESULTS,
                         help='JSON to write (default bench/results/repair.json)')
     arguments = parser.parse_args()
@@ -106,7 +114,8 @@ def main():
         if arguments.time_limit and time.monotonic() - started > arguments.time_limit:
             print(f'time limit: {path.name} and later not run', file=sys.stderr)
             break
-        row = run_one(path, note, settings_of(arguments.shift_seed))
+        row = run_one(path, note, settings_of(arguments.shift_seed,
+                                             arguments.uniform_time))
         rows.append(row)
         print(f'{row["session"]:20s} no repair {str(row["c4_no_repair"]["success"]):5s} '
               f'repair {str(row["c4_repair"]["success"]):5s} '
@@ -142,7 +151,8 @@ def main():
         'benchmark': 'C4 repair ladder on imperfect demonstrations',
         'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
         'machine': machine_description(),
-        'seed': 'goal miss shifted only' if arguments.shift_seed else 'rigid goal blend',
+        'seed': ('goal miss shifted only' if arguments.shift_seed else 'rigid goal blend')
+        + (', one time scale' if arguments.uniform_time else ', speed retime'),
         'summary': summary, 'sessions': rows},
         indent=2) + '\n')
     print(f'written to {out}')

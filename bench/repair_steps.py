@@ -47,7 +47,7 @@ from shared_autonomy_planner.problems.pushing.settings import PushSettings  # no
 def steps_of(scenario, demonstration, settings):
     """(label, pattern, free_slip, condition) of every step tried on a demonstration."""
     params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
-    base = _mode_pattern(_reference(demonstration, scenario), scenario, params)
+    base = _mode_pattern(_reference(demonstration, scenario, settings), scenario, params)
     runs = contacts_of(base)
     c4, c2 = condition_from_name('C4'), condition_from_name('C2')
     steps = [('as demonstrated', None, False, c4)]

@@ -28,7 +28,12 @@ from shared_autonomy_planner.problems.pushing.physics import (
     PushParams,
     rotation,
 )
-from shared_autonomy_planner.problems.pushing.planner import _goal_blended, plan_push
+from shared_autonomy_planner.problems.pushing.planner import (
+    _goal_blended,
+    _reference,
+    plan_push,
+    speed_retimed,
+)
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import (
     CheckSettings,
@@ -99,7 +104,7 @@ def test_c4_fixes_the_human_faces_and_gives_a_checked_plan(c4_plan, demonstratio
     assert c4_plan.success, c4_plan.failure_reason
     assert c4_plan.check.passed and c4_plan.stats.converged
     assert face_runs(c4_plan.trajectory.face) == [1, 2]
-    reference = demonstration.resampled(46)
+    reference = _reference(demonstration, fig4_short, PushSettings())   # z_H at the knots
     np.testing.assert_array_equal(c4_plan.trajectory.in_contact[:-1],
                                   reference.in_contact[:-1])
     goal = np.array(fig4_short.goal.pose)
@@ -369,3 +374,68 @@ def test_unknown_settings_are_refused(tmp_path):
     path.write_text('solver: {ipopt_tolerance: 1.0e-6}\n')
     with pytest.raises(InputError, match='unknown key solver.ipopt_tolerance'):
         load_push_settings(path)
+    for fraction in (0.0, 1.5):
+        path.write_text(f'problem: {{seed_speed_fraction: {fraction}}}\n')
+        with pytest.raises(InputError, match=r'seed_speed_fraction must be in \(0, 1\]'):
+            load_push_settings(path)
+
+
+def _snapping_demonstration(scenario):
+    """A 3 s demonstration (the horizon is 2 s) that pauses, then snaps 20 mm onto the
+    -x face in one 0.1 s sample (0.2 m/s) and pushes at 0.05 m/s."""
+    times = np.round(np.arange(31) * 0.1, 10)
+    x = np.empty(31)
+    x[:6] = 0.30 + 0.005 * np.arange(6)          # 0.05 m/s towards the box
+    x[6:12] = x[5]                                # a pause of 0.6 s
+    x[12] = x[11] + 0.02                          # the snap onto the face
+    x[13:] = x[12] + 0.005 * np.arange(1, 19)
+    pusher = np.column_stack([x, np.zeros(31)])
+    box = np.tile(scenario.box.start, (31, 1))
+    box[12:, 0] += x[12:] - x[12]                 # pushed from the snap on
+    velocity = np.zeros((31, 2))
+    velocity[:-1] = np.diff(pusher, axis=0) / 0.1
+    face = np.full(31, NO_FACE)
+    mode = np.full(31, int(ContactMode.NONE))
+    face[12:-1], mode[12:-1] = 0, int(ContactMode.STICK)
+    return PushTrajectory(times=times, pusher_xy=pusher, box_pose=box,
+                          pusher_velocity=velocity, face=face, mode=mode)
+
+
+def test_the_retimed_seed_keeps_the_pusher_within_its_speed_limit_across_a_snap():
+    scenario = load_push_scenario(STRAIGHT)
+    settings = PushSettings()
+    demonstration = _snapping_demonstration(scenario)
+    limit = scenario.pusher.max_speed
+    reference = _reference(demonstration, scenario, settings)
+    speeds = np.linalg.norm(reference.pusher_velocity[:-1], axis=1)
+    assert speeds.max() <= settings.problem.seed_speed_fraction * limit * (1.0 + 1e-9)
+    np.testing.assert_allclose(reference.times, np.linspace(0.0, 2.0, 13))
+    np.testing.assert_allclose(reference.pusher_xy[[0, -1]], demonstration.pusher_xy[[0, -1]])
+    np.testing.assert_allclose(reference.pusher_xy[1:], reference.pusher_xy[:-1]
+                               + reference.pusher_velocity[:-1] * scenario.horizon.dt)
+    # the snap is spread over knots at the limit, the contact begins after it
+    first_contact = int(np.argmax(reference.face[:-1] != NO_FACE))
+    assert reference.pusher_xy[first_contact, 0] > demonstration.pusher_xy[11, 0]
+    assert np.all(reference.face[first_contact:-1] == 0)
+    assert np.all(reference.face[:first_contact] == NO_FACE)
+    # the seed from it, with the goal miss spread over the motion, keeps within the limit
+    seed = _goal_blended(reference, scenario, settings)
+    assert np.linalg.norm(seed.box_pose[-1, :2] - reference.box_pose[-1, :2]) > 0.005
+    assert np.linalg.norm(seed.pusher_velocity[:-1], axis=1).max() <= limit
+    # one time scale for every sample (seed_speed_retime false) goes over the limit
+    uniform = _reference(demonstration, scenario, replace(
+        settings, problem=replace(settings.problem, seed_speed_retime=False)))
+    assert np.linalg.norm(uniform.pusher_velocity[:-1], axis=1).max() > 1.3 * limit
+
+
+def test_a_demonstration_within_the_speed_limit_is_scaled_by_one_factor_bit_for_bit():
+    scenario = load_push_scenario(STRAIGHT)
+    slow = _snapping_demonstration(scenario)
+    slow = replace(slow, times=slow.times * 3.0)      # 9 s, the snap at 0.067 m/s
+    longer = replace(scenario, horizon=replace(scenario.horizon, duration=9.0))
+    assert speed_retimed(slow, 9.0, scenario.pusher.max_speed) is None
+    np.testing.assert_array_equal(
+        _reference(slow, longer, PushSettings()).pusher_xy,
+        slow.resampled(longer.horizon.knots, duration=9.0).pusher_xy)
+    # onto the 2 s horizon one factor would take the snap to 0.3 m/s: it is retimed
+    assert speed_retimed(slow, 2.0, scenario.pusher.max_speed) is not None

@@ -14,6 +14,8 @@ problem:
   wall_reselections: 2           # at most this many extra solves for that
   goal_fraction: 0.7             # the NLP's goal box is this fraction of the goal tolerance
   rigid_goal_blend: true         # human seed: the goal miss turns the pusher with the box
+  seed_speed_retime: true        # human seed: retimed so the pusher keeps within max_speed
+  seed_speed_fraction: 0.8       # ... within this fraction of it (room for the goal blend)
   superellipse_exponent: 16      # smooth outline of the box for clearance rows
   max_normal_force: 0.5          # bound on f_n (model units, m/s); big-M of C5
 homotopy:

@@ -170,8 +170,8 @@ class PushPlanner:
                              'session or demonstration file)')
         params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
         intervals = scenario.horizon.intervals
-        reference = _reference(demonstration, scenario) if demonstration is not None \
-            else None
+        reference = _reference(demonstration, scenario, settings) \
+            if demonstration is not None else None
         if condition.modes == Modes.FIXED:
             pattern = _checked_pattern(pattern, intervals) if pattern is not None \
                 else _mode_pattern(reference, scenario, params)
@@ -252,10 +252,60 @@ def _slots(count):
     return max(_SLOT_STEP, int(math.ceil(count / _SLOT_STEP)) * _SLOT_STEP)
 
 
-def _reference(demonstration, scenario):
-    """The demonstration at the knots, its time scaled onto the scenario's horizon."""
-    return demonstration.resampled(scenario.horizon.knots,
-                                   duration=scenario.horizon.duration)
+def _reference(demonstration, scenario, settings):
+    """The demonstration at the knots, its time scaled onto the scenario's horizon.
+
+    With ``settings.problem.seed_speed_retime`` a demonstration whose uniform time
+    scaling would take the pusher over ``seed_speed_fraction`` of
+    ``scenario.pusher.max_speed`` is retimed instead (``speed_retimed``), so that the
+    knots, the contact modes z_H read from them, the regulariser's reference and the seed
+    are all on the retimed clock. The fraction leaves room for the goal blend, which adds
+    its own speed (``_goal_blended``). Otherwise (or when the uniform scaling keeps
+    within it) every sample's time is scaled by the same factor.
+    """
+    duration = scenario.horizon.duration
+    if settings.problem.seed_speed_retime:
+        limit = settings.problem.seed_speed_fraction * scenario.pusher.max_speed
+        retimed = speed_retimed(demonstration, duration, limit)
+        if retimed is not None:
+            return retimed.resampled(scenario.horizon.knots)
+    return demonstration.resampled(scenario.horizon.knots, duration=duration)
+
+
+def speed_retimed(demonstration, duration, max_speed) -> PushTrajectory | None:
+    """``demonstration`` on new times from 0 to ``duration`` that keep its pusher within
+    ``max_speed``, or None when scaling every time by one factor already does.
+
+    Each sample interval gets ``max(alpha * dt_i, length_i / max_speed)``: a step of the
+    pusher that would be too fast (a snap onto a face, a demonstration longer than the
+    horizon) is given the time it needs at the limit, and the slow parts (pauses) are
+    shortened by one factor ``alpha`` to pay for it. When the path is longer than
+    ``max_speed * duration`` no timing keeps within the limit: the time then goes by arc
+    length (the same speed everywhere, a little over the limit; pauses keep a thousandth
+    of their time, so that the times stay strictly increasing). A piecewise-linear path
+    sampled at any times then covers at most ``max_speed * dt`` in ``dt``.
+    """
+    steps = np.diff(demonstration.times)
+    lengths = np.linalg.norm(np.diff(demonstration.pusher_xy, axis=0), axis=1)
+    needed = lengths / max_speed
+    uniform = duration / float(demonstration.times[-1] - demonstration.times[0])
+    if np.all(needed <= uniform * steps):
+        return None
+    low, high = 0.0, uniform
+    if needed.sum() >= duration:
+        low = high = 1e-3 * uniform
+    else:
+        for _ in range(60):
+            alpha = 0.5 * (low + high)
+            if np.maximum(alpha * steps, needed).sum() > duration:
+                high = alpha
+            else:
+                low = alpha
+    intervals = np.maximum(low * steps, needed)
+    intervals *= duration / intervals.sum()
+    times = np.concatenate([[0.0], np.cumsum(intervals)])
+    times[-1] = duration
+    return replace(demonstration, times=times)
 
 
 def _mode_pattern(reference, scenario, params):

@@ -212,7 +212,8 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
                          f'{condition.modes.value} modes')
     params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
     knots = scenario.horizon.intervals
-    base = _mode_pattern(_reference(demonstration, scenario), scenario, params)
+    base = _mode_pattern(_reference(demonstration, scenario, settings), scenario,
+                         params)
     problems = demonstration_problems(scenario, demonstration, base)
     attempts, last = [], None
     deadline = None if not time_limit_s else time.monotonic() + float(time_limit_s)

@@ -34,6 +34,10 @@ class ProblemSettings:
     goal_fraction: float = 0.7         # the NLP's goal box is this fraction of the tolerance
     rigid_goal_blend: bool = True      # the human seed's goal miss moves the pusher with the
     #                                    box, turned with it (false: shifted only; repair.md)
+    seed_speed_retime: bool = True     # the human demonstration is retimed onto the horizon so
+    #                                    its pusher keeps within a fraction of max_speed
+    #                                    (false: one time scale for every sample; repair.md)
+    seed_speed_fraction: float = 0.8   # that fraction (room for the goal blend's own speed)
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
     max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
 
@@ -139,6 +143,10 @@ _STUDY_RANGES = ('box_start_x', 'box_start_y', 'goal_x', 'goal_y', 'gap_width')
 def load_push_settings(path) -> PushSettings:
     """Settings from a YAML file shaped like config/pushing.yaml; unknown keys are errors."""
     settings = settings_from_mapping(load_yaml_mapping(Path(path)), PushSettings(), str(path))
+    fraction = settings.problem.seed_speed_fraction
+    if not 0.0 < fraction <= 1.0:
+        raise InputError(f'{path}: problem.seed_speed_fraction must be in (0, 1], got '
+                         f'{fraction}')
     for name in _STUDY_RANGES:
         low_high = getattr(settings.study, name)
         if len(low_high) != 2 or low_high[0] > low_high[1]:
