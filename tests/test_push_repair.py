@@ -95,23 +95,30 @@ def test_a_demonstration_that_never_touches_the_box_goes_to_c2_and_says_so():
 
 @pytest.mark.slow
 @pytest.mark.timeout(1200)
-def test_sa_plan_repairs_a_keyboard_session_that_pure_c4_cannot_plan(capsys):
-    """human_fig4_a (a brush, early contacts, a slip; recorded through key_joy): the
-    paper's C4 is infeasible on it; the ladder gives a checked plan and says how."""
-    scenario_file = str(SCENES / 'fig4_channel.yaml')
-    session = str(SESSIONS / 'human_fig4_a')
-    code = sa_plan([scenario_file, '--condition', 'C4', '--session', session, '--json',
-                    '--no-repair'])
-    plain = json.loads(capsys.readouterr().out)
-    assert code == 1 and not plain['success'] and plain['repair'] is None
-    code = sa_plan([scenario_file, '--condition', 'C4', '--session', session, '--json'])
-    repaired = json.loads(capsys.readouterr().out)
-    assert code == 0 and repaired['success'] and repaired['check']['passed']
-    repair = repaired['repair']
-    assert repair['step'] not in (None, 'as demonstrated')
-    assert repair['attempts'][0]['step'] == 'as demonstrated'
-    assert not repair['attempts'][0]['success'] and repair['attempts'][-1]['success']
-    assert repair['changed'] and repair['total_iterations'] >= repaired['iterations']
+def test_the_ladder_repairs_a_keyboard_session_that_pure_c4_cannot_plan(capsys):
+    """human_fig4_a (a brush, early contacts, a slip; recorded through key_joy): with its
+    samples time-scaled by one factor (``seed_speed_retime`` false, the seed before the
+    speed retime) the paper's C4 is infeasible on it and the ladder gives a checked plan
+    and says how; with the default retimed seed sa-plan's C4 plans it as demonstrated."""
+    from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+    from shared_autonomy_planner.problems.pushing.settings import PushSettings
+
+    scenario = fig4()
+    demonstration = load_operator_demonstration(scenario, SESSIONS / 'human_fig4_a')
+    settings = PushSettings()
+    uniform = replace(settings, problem=replace(settings.problem, seed_speed_retime=False))
+    result = plan_with_repair(scenario, demonstration, planner=PushPlanner(uniform))
+    first, last = result.attempts[0], result.attempts[-1]
+    assert first.step == 'as demonstrated' and not first.success
+    assert last.success and result.plan.success and result.plan.check.passed
+    assert result.repaired_by not in (None, 'as demonstrated')
+    assert result.total_iterations >= result.plan.stats.iterations
+    assert result.repaired_by in result.summary()
+    code = sa_plan([str(SCENES / 'fig4_channel.yaml'), '--condition', 'C4', '--session',
+                    str(SESSIONS / 'human_fig4_a'), '--json'])
+    retimed = json.loads(capsys.readouterr().out)
+    assert code == 0 and retimed['success'] and retimed['check']['passed']
+    assert retimed['repair'] is None
 
 
 @pytest.mark.parametrize('name', ['human_fig4_b', 'human_reorient_a', 'human_wall_a',
