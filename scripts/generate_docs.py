@@ -232,7 +232,7 @@ RESULT_ROWS = (
               '<= 20 ms'),
     ResultRow('navigation, `--paper-settings` success C1 / C2 / C3', 'nav_sensitivity.json',
               _paper_settings, '56 / 98 / 98 %'),
-    ResultRow('pushing fig4_a, IPOPT iterations C1 / C2 / C3 / C4', 'push.json',
+    ResultRow('pushing fig4_a, IPOPT iterations C1 / C2 / C3 / C4', 'push_fig4.json',
               _fig4_iterations, '770 / 511 / 655 / never measured'),
     ResultRow('pushing fig4_a, C4 median solve', 'push.json', _fig4_c4_solve, '< 1 s'),
     ResultRow('pushing, random scenes, checked C4 plans', 'push.json', _random_c4, '>= 95 %'),
