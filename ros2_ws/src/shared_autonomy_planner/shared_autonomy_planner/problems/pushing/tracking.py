@@ -65,6 +65,7 @@ class TrackingSettings:
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
     event_cycles: int = 3              # cycles in a row a condition holds: an event
+    failed_solves: int = 2             # horizons in a row not solved: re-plan (0: never)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
     stall_knots: float = 0.5           # knots of progress that count as advancing
     stall_shift_step_m: float = 0.002  # m the model's face moves inwards at a stall
@@ -94,9 +95,10 @@ class TrackingSettings:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
-        if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3:
-            raise InputError('event_cycles must be >= 1, outside_cycles >= 2 and '
-                             'noise_window >= 3')
+        if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3 or \
+                self.failed_solves < 0:
+            raise InputError('event_cycles must be >= 1, outside_cycles >= 2, '
+                             'noise_window >= 3 and failed_solves >= 0')
 
 
 @dataclass(frozen=True)
@@ -104,10 +106,12 @@ class TrackingEvent:
     """One event of the loop: what happened, when, and what the re-plan did."""
 
     time_s: float
-    kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' | 'face_outside'
+    kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' |
+    #                            'solve_failed' | 'face_outside'
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
-    #                            'kept' (a stall's re-plan failed: the reference is kept)
+    #                            'kept' (a stall's or a failed solve's re-plan failed:
+    #                            the reference is kept)
     replan_time_s: float
     built: int = 0             # problem shapes and solvers the re-plan had to build
 
@@ -167,7 +171,7 @@ class PushTracker:
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
         self._streak = (None, 0)       # the event condition of the last cycles, how many
         self._cycles_on_reference = 0  # cycles since the reference was started
-        self._failed_last = False      # the last cycle's solve failed
+        self._failed_in_row = 0        # cycles in a row whose solve failed
         self._last_cycle_s = None      # clock of the last cycle
         self._stall_anchor = None      # (time, progress) the stall clock runs from
         self._executed = True          # the executor carried out the last horizon
@@ -222,6 +226,7 @@ class PushTracker:
         self._previous = None
         self._streak = (None, 0)
         self._cycles_on_reference = 0
+        self._failed_in_row = 0
         self._stall_anchor = None
         self._contact_history = []
         # the reference ends with its last contact: a retreat after it is not tracked, and
@@ -314,6 +319,10 @@ class PushTracker:
         kind, detail = self._persistent(kind, detail, now_s)
         if kind is None:
             kind, detail = self._stall(now_s, box_pose, pusher_xy)
+        if kind is None and 0 < self.tracking.failed_solves <= self._failed_in_row:
+            # the reference cannot be tracked from here (a kicked box whose pusher is back
+            # on the face, no other condition holding): plan the rest again
+            kind, detail = 'solve_failed', f'{self._failed_in_row} horizons in a row not solved'
         if kind == 'stalled' and self._contact_face() >= 0 and self._shift_inwards():
             event = TrackingEvent(time_s=float(now_s), kind=kind,
                                   detail=f'{detail}; face moved inwards to '
@@ -325,9 +334,10 @@ class PushTracker:
             if before_replan is not None:
                 before_replan()
             event = self._replan(now_s, kind, detail, box_pose, pusher_xy)
-            if event.replan == 'failed' and kind == 'stalled' and \
+            if event.replan == 'failed' and kind in ('stalled', 'solve_failed') and \
                     self.record.replans <= self.tracking.max_replans:
-                # a stall is not a danger: when its re-plan fails the reference is kept
+                # a stall is not a danger: when its re-plan fails the reference is kept; a
+                # failed solve neither (the executor's limit of failed cycles ends the push)
                 event = replace(event, replan='kept')
                 self.record.events[-1] = event
             elif event.replan == 'failed':
@@ -345,7 +355,7 @@ class PushTracker:
         except SolveError as error:
             self.record.failed_cycles += 1
             self._previous = None
-            self._failed_last = True
+            self._failed_in_row += 1
             return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=str(error))
@@ -355,12 +365,12 @@ class PushTracker:
         if not solution.stats.converged:
             self.record.failed_cycles += 1
             self._previous = None
-            self._failed_last = True
+            self._failed_in_row += 1
             return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=f'mpc solve failed: {solution.stats.status}')
         self._previous = (solution, now_s)
-        self._failed_last = False
+        self._failed_in_row = 0
         return CycleResult(ok=True, at_goal=False, progress=self._progress, solution=solution,
                            tracking_error_m=error_m, event=event)
 
@@ -472,7 +482,7 @@ class PushTracker:
         first = self._cycles_on_reference == 0
         self._cycles_on_reference += 1
         # and a condition under which the last horizon could not be solved fires at once
-        at_once = (first and kind == 'tracking_error') or self._failed_last
+        at_once = (first and kind == 'tracking_error') or self._failed_in_row > 0
         needed = 1 if at_once else self.tracking.event_cycles
         # the cycles wait at most a tenth of a second each: a loop slower than 10 Hz (the
         # node's tests run at 2 Hz) fires at once, as a second cycle comes too late
