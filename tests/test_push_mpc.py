@@ -1,6 +1,7 @@
 """Closed-loop pushing: the receding-horizon problem, the tracker and the ROS-free loop."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,8 @@ from shared_autonomy_planner.problems.pushing.physics import (
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import PushTracker, TrackingSettings
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope='module')
@@ -172,6 +175,46 @@ def test_a_kick_is_an_event_and_the_push_recovers(scenario, reference):
     assert result.events and result.events[0].kind in ('tracking_error', 'lost_contact')
     assert result.events[0].replan in ('C4', 'C2')
     assert result.reached, (result.failure, result.position_error_m, result.events)
+
+
+@pytest.fixture(scope='module')
+def fig4_kicks():
+    """The fig4 scenario, the fig4_a C4 plan and the grid's kicks world (kicks of 1 cm at
+    5 s and 2 cm, 0.05 rad at 8 s: pusher_sim.world_grid) in the model world."""
+    from shared_autonomy_planner.conditions import condition_from_name
+    from shared_autonomy_planner.heuristics.joystick import (
+        demonstration_from_joy_samples,
+        read_joy_samples,
+    )
+    from shared_autonomy_planner.problems.pushing.planner import plan_push
+
+    scenario = load_push_scenario(REPO / 'config' / 'scenarios' / 'fig4_channel.yaml')
+    demonstration = demonstration_from_joy_samples(
+        read_joy_samples(REPO / 'data' / 'sessions' / 'fig4_a'), scenario)
+    plan = plan_push(scenario, demonstration, condition_from_name('C4'))
+    assert plan.success, plan.failure_reason
+    spec = WorldSpec(kicks=(Kick(time_s=5.0, dx=0.01), Kick(time_s=8.0, dy=-0.02, dyaw=0.05)))
+    return scenario, plan.trajectory, spec
+
+
+def test_horizons_not_solved_after_a_kick_re_plan_before_the_push_fails(fig4_kicks):
+    # after the first kick the pusher is back on the face within 0.2 s and the box 5 mm
+    # off the reference: no event condition holds, but the horizons cannot be solved
+    # from there. Without the solve_failed event (decision 0019's rules) 5 failed
+    # solves end the push with no event; with it the push is re-planned after 2 and
+    # reaches the goal
+    scenario, reference, spec = fig4_kicks
+    blind = PushTracker(scenario, tracking=TrackingSettings(failed_solves=0))
+    failed = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
+    assert not failed.reached and failed.events == [], (failed.failure, failed.events)
+    assert 'mpc solve failed' in failed.failure and failed.failed_cycles == 5
+    tracker = PushTracker(scenario, mpc=blind.mpc)
+    result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
+    assert result.reached, (result.failure, result.position_error_m, result.events)
+    first = result.events[0]
+    assert first.kind == 'solve_failed' and first.replan in ('C4', 'C2'), result.events
+    assert 5.0 < first.time_s < failed.duration_s
+    assert result.failed_cycles < 5
 
 
 def test_a_smaller_box_is_pushed_on_its_real_face(scenario, reference):
