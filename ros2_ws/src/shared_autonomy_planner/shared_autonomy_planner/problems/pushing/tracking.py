@@ -614,9 +614,7 @@ class PushTracker:
 
     def _remaining_motion(self, box_pose, pusher_xy):
         """The reference from the progress on, moved rigidly onto the measured box, after
-        a free re-approach from the measured pusher to its first point: from the start of
-        the contact the progress is in, with what is left of that contact spread over its
-        knots."""
+        a free re-approach from the measured pusher to its first point."""
         plan = self._reference
         tracking = self.tracking
         first = min(int(math.floor(self._progress)), self._end - 1)
@@ -627,17 +625,6 @@ class PushTracker:
         box = plan.box_pose[first:].copy()
         pusher = plan.pusher_xy[first:].copy()
         face, mode = plan.face[first:].copy(), plan.mode[first:].copy()
-        if face[0] >= 0:
-            # what is left of this contact (from the progress to the contact's end) spread
-            # over its knots: the same shape, and a seed that does not push the box the
-            # contact's whole length again (past the reference's end: a box at rest, the
-            # planner's goal blend then spreads the goal miss over it)
-            last = first
-            while last < self._intervals and plan.face[last] == face[0]:
-                last += 1
-            positions = np.linspace(min(max(self._progress, first), last), last,
-                                    last - first + 1)
-            box[:last - first + 1], pusher[:last - first + 1] = self._at(positions)
         # the rigid motion that puts the reference box at ``first`` onto the measured box
         turn = float(box_pose[2]) - float(box[0, 2])
         cos_t, sin_t = math.cos(turn), math.sin(turn)
