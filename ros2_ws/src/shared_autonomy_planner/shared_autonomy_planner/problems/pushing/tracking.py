@@ -14,14 +14,16 @@ and, at every control cycle, from the measured box pose and pusher position:
    (the box more than ``tracking_position_m`` or ``tracking_yaw_rad`` from the reference
    at ``s``) and *stalled* (in a scheduled contact, the pusher on the face and the
    progress not advancing ``stall_knots`` in ``stall_s``); a condition must hold in
-   ``event_cycles`` cycles in a row (one noisy measurement is not an event). Lost contact
-   and tracking error re-plan the rest of the push from the measured state: C4 with the
-   remaining modes of the reference after a free re-approach of ``reapproach_knots``
-   intervals, C2 from the same remaining motion when C4 fails. A stall first moves the
-   model's face inwards by ``stall_shift_step_m`` (a real face nearer the centre than the
-   model's, up to ``max_stall_shift_m``), then re-plans. A pusher that moves into the
-   scheduled face while its gap to the model's face stays the same (``face_outside``:
-   it pushes a real face outside the model's) moves the model's face outwards by that
+   ``event_cycles`` cycles in a row (one noisy measurement is not an event); and
+   *solve_failed* (``failed_solves`` cycles in a row whose horizon was not solved). Lost
+   contact, tracking error and a failed solve re-plan the rest of the push from the
+   measured state: C4 with the remaining modes of the reference after a free re-approach
+   of ``reapproach_knots`` intervals, C2 from the same remaining motion when C4 fails. A
+   stall first moves the model's face inwards by ``stall_shift_step_m`` (a real face
+   nearer the centre than the model's, up to ``max_stall_shift_m``), then re-plans. A
+   pusher that moves into the scheduled face while its gap to the model's face stays the
+   same (``face_outside``: it pushes a real face outside the model's) moves the model's
+   face outwards by that
    gap. These face offsets are the box's, kept for the rest of the push;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
    solution shifted by the time elapsed since it.
