@@ -80,6 +80,7 @@ PARAMETERS = {
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
 }
 WARNING_PERIOD_S = 5.0    # a warning about /joy repeats at most this often
+_SEQUENCE_UNSUPPORTED = 2**64 - 1   # RMW_MESSAGE_INFO_SEQUENCE_NUMBER_UNSUPPORTED
 
 
 class HeuristicModelNode(Node):
@@ -108,7 +109,10 @@ class HeuristicModelNode(Node):
         self._waiting_for_release = False   # after an end press, until it is released
         self._cycle = 0                     # counts demonstrations started and resets
         self._throttle = WarningThrottle(WARNING_PERIOD_S)
-        self.joy_messages_lost = 0          # /joy the middleware lost (message_lost events)
+        self.joy_messages_lost = 0          # /joy lost on the way (the larger of the two below)
+        self._lost_reported = 0             # /joy the middleware reported (message_lost)
+        self._lost_seen = 0                 # /joy missing from the publisher's sequence numbers
+        self._sequence = None               # publication sequence number of the last /joy
         self.updates_maybe_stale = 0        # updates whose due /joy may have been lost
         self._finished_loss = None          # (since s, next update) of the last one ended
         self._reset()
@@ -153,22 +157,59 @@ class HeuristicModelNode(Node):
         update holds the latest message due rather than an older one.
         """
         while message is not None:
+            self._note_sequence(info)
             self._take_joy(message, info)
             with self._joy_subscription.handle:
                 taken = self._joy_subscription.handle.take_message(Joy, False)
             message, info = taken if taken is not None else (None, None)
+
+    def _note_sequence(self, info):
+        """Place the /joy messages missing between the last one taken and this one.
+
+        A publisher numbers its messages 1, 2, 3, ...; reliable delivery is in order, so
+        with one publisher a jump in the numbers is exactly the messages lost between
+        the two. The middleware does not always say so: Fast DDS reports a loss that a
+        heartbeat announces as ``message_lost``, but one answered by a GAP (the reader
+        asked for messages the publisher had already dropped) is silent. The updates
+        whose due time lies between the last input and this message are counted (at
+        this message, or at the next valid one if this one is refused).
+        """
+        sequence = info.get('publication_sequence_number', 0) if info else 0
+        if not 0 < sequence < _SEQUENCE_UNSUPPORTED:
+            self._sequence = None
+            return
+        previous, self._sequence = self._sequence, sequence
+        if previous is None or sequence <= previous + 1:
+            return   # in order, or a new publisher counting from 1 again
+        if self._joy_subscription.get_publisher_count() != 1:
+            return   # two publishers' numbers interleave: a jump is no loss
+        missing = sequence - previous - 1
+        self._lost_seen += missing
+        self.joy_messages_lost = max(self._lost_reported, self._lost_seen)
+        if self._start is not None and self._inputs:
+            since = self._inputs[-1][0] if self._lost_after is None else self._lost_after[0]
+            lost = missing + (self._lost_after[1] if self._lost_after is not None else 0)
+            self._lost_after = (since, lost)
+        else:
+            self._warn('lost', f'{missing} /joy messages were lost before they reached this '
+                       'node (the publisher dropped them from its queue)')
 
     def _on_joy_lost(self, info):
         """The middleware reports /joy messages that never reached this node.
 
         A publisher whose history is keep_last drops the messages a starved subscriber
         has not acknowledged yet when its queue is full; no subscriber QoS can get them
-        back. The lost messages were sent after the last message this node had taken when
+        back. While the messages carry publication sequence numbers, the jump in them
+        places the loss exactly (``_note_sequence``) and this report only counts. Without
+        them: the lost messages were sent after the last message this node had taken when
         the previous loss was reported (reliable delivery is in order), so every update
         whose due time falls between that message and the next one taken may hold an
         older message than the one due: those are counted and said (throttled warning).
         """
-        self.joy_messages_lost += info.total_count_change
+        self._lost_reported += info.total_count_change
+        self.joy_messages_lost = max(self._lost_reported, self._lost_seen)
+        if self._sequence is not None:
+            return
         if self._start is not None and self._inputs:
             since = self._loss_checked_at if self._loss_checked_at is not None else 0.0
             self._lost_after = (since, info.total_count_change) if self._lost_after is None \
