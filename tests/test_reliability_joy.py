@@ -362,9 +362,14 @@ def test_a_stopped_model_that_loses_joy_says_so_and_counts_every_stale_update(
     samples = [(k * period, *push_script(k * period)) for k in range(count)]
     offline = demonstration_from_joy_samples(samples, load_push_scenario(SCENARIO))
     points = demonstrations[0].points
-    velocities = np.array([p.velocities for p in points])[:, 0:2]
-    assert len(points) == len(offline.times), output[-3000:]
-    stale = int(np.sum(np.any(np.abs(velocities - offline.pusher_velocity) > 1e-9, axis=1)))
+    same = len(offline.times)
+    velocities = np.array([p.velocities for p in points[:same]])[:, 0:2]
+    # The last 3,000 are sent as fast as the first 2,000 and can lose some too; losing
+    # the first end presses ends the demonstration later, never earlier. Each update
+    # past the offline end holds an older /joy than the one due, so it is stale too.
+    assert len(points) >= same, output[-3000:]
+    stale = len(points) - same + int(np.sum(np.any(
+        np.abs(velocities - offline.pusher_velocity[:len(velocities)]) > 1e-9, axis=1)))
     counted = [int(n) for n in re.findall(r'(\d+) updates may hold an older /joy', output)]
     counted += [int(n) for n in re.findall(r'\((\d+) in all\)', output)]
     assert 'were lost before they reached this node' in output, output[-3000:]
