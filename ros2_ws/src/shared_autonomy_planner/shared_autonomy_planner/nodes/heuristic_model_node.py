@@ -199,8 +199,9 @@ class HeuristicModelNode(Node):
 
         A publisher whose history is keep_last drops the messages a starved subscriber
         has not acknowledged yet when its queue is full; no subscriber QoS can get them
-        back. While the messages carry publication sequence numbers, the jump in them
-        places the loss exactly (``_note_sequence``) and this report only counts. Without
+        back. While the messages carry publication sequence numbers and /joy has one
+        publisher, the jump in them places the loss exactly (``_note_sequence``); this
+        report only counts, and says the loss when no jump has shown it yet. Without
         them: the lost messages were sent after the last message this node had taken when
         the previous loss was reported (reliable delivery is in order), so every update
         whose due time falls between that message and the next one taken may hold an
@@ -208,7 +209,11 @@ class HeuristicModelNode(Node):
         """
         self._lost_reported += info.total_count_change
         self.joy_messages_lost = max(self._lost_reported, self._lost_seen)
-        if self._sequence is not None:
+        if self._sequence is not None and self._joy_subscription.get_publisher_count() == 1:
+            if self._lost_reported > self._lost_seen:   # no jump has shown them (yet)
+                self._warn('lost', f'{info.total_count_change} /joy messages were lost '
+                           'before they reached this node (the publisher dropped them from '
+                           'its queue)')
             return
         if self._start is not None and self._inputs:
             since = self._loss_checked_at if self._loss_checked_at is not None else 0.0
