@@ -206,8 +206,10 @@ def _graph_fresh(results: dict) -> str:
     row = next(row for row in results['conditions']
                if (row['condition'], row['execution']) == ('C4', 'open_loop'))
     load = row['load_average_1min']
+    later = (f", {row['first_over_later_p50']:.2f} of a later plan in the same graph"
+             if row.get('first_over_later_p50') is not None else '')
     return (f"{row['first_trajectory_p50_s']:.2f} s (solve {row['solve_time_p50_s']:.2f} s, "
-            f"load average {min(load):.0f}-{max(load):.0f})")
+            f"load average {min(load):.0f}-{max(load):.0f}{later})")
 
 
 def _graph_mpc(results: dict) -> str:
