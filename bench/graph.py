@@ -255,22 +255,30 @@ def mpc_runs(arguments, scenario, session, out_dir):
               f'{row["loop_solve_p95_s_median"]:>7.3f} {row["late_cycles"]:>5} '
               f'{row["failed_cycles"]:>6} {row["replan_events"]:>7} '
               f'{1000 * row["box_to_goal_m_p50"]:>10.1f}')
-    previous = json.loads(MPC_RESULTS.read_text()) if MPC_RESULTS.exists() else {}
-    new = {(row['condition'], row['mpc_solver'], row['mpc_rate_hz']) for row in rows}
+    write_rows(MPC_RESULTS, 'graph_mpc',
+               "warm graph runs with the planner's closed loop; the world and the model "
+               "reset before each replay; loop figures from the planner's final status "
+               "(solve times wall, s, under the machine's load)",
+               session, rows, ('condition', 'mpc_solver', 'mpc_rate_hz'))
+    return 0
+
+
+def write_rows(path, benchmark, note, session, rows, key):
+    """Write ``rows`` to ``path`` with the machine's description, keeping the rows of an
+    earlier run whose ``key`` fields (a tuple of names) no new row has."""
+    previous = json.loads(path.read_text()) if path.exists() else {}
+    new = {tuple(row[name] for name in key) for row in rows}
     kept = [row for row in previous.get('conditions', [])
-            if (row['condition'], row['mpc_solver'], row['mpc_rate_hz']) not in new]
-    MPC_RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    MPC_RESULTS.write_text(json.dumps({
-        'benchmark': 'graph_mpc',
+            if tuple(row.get(name) for name in key) not in new]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({
+        'benchmark': benchmark,
         'machine': machine_description(),
-        'note': ("warm graph runs with the planner's closed loop; the sim reset before each "
-                 "replay; loop figures from the planner's final status (solve times wall, "
-                 "s, under the machine's load)"),
+        'note': note,
         'session': str(session.relative_to(REPO_ROOT)),
         'conditions': kept + rows,
     }, indent=2) + '\n')
-    print(f'\nwrote {MPC_RESULTS.relative_to(REPO_ROOT)}')
-    return 0
+    print(f'\nwrote {path.relative_to(REPO_ROOT)}')
 
 
 def real_time_factor(watcher, timeout, group):
@@ -369,20 +377,10 @@ def fresh_starts(arguments, scenario, session, out_dir):
               f'{row["later_trajectory_p50_s"]:>9.3f} {row["first_over_later_p50"]:>11.2f} '
               f'{row["solve_time_p50_s"]:>9.3f} '
               f'{row["plan_push_time_p50_s"]:>8.3f} {row["built_for_plan_max"]!s:>5}')
-    previous = json.loads(FRESH_RESULTS.read_text()) if FRESH_RESULTS.exists() else {}
-    kept = [row for row in previous.get('conditions', [])
-            if (row['condition'], row['execution']) not in
-            {(new['condition'], new['execution']) for new in rows}]
-    FRESH_RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    FRESH_RESULTS.write_text(json.dumps({
-        'benchmark': 'graph_fresh',
-        'machine': machine_description(),
-        'note': ("each start is a new graph (nextage_sim, heuristic_model, planner); times "
-                 "in s at this process's subscribers, end of input -> first arm trajectory"),
-        'session': str(session.relative_to(REPO_ROOT)),
-        'conditions': kept + rows,
-    }, indent=2) + '\n')
-    print(f'\nwrote {FRESH_RESULTS.relative_to(REPO_ROOT)}')
+    write_rows(FRESH_RESULTS, 'graph_fresh',
+               "each start is a new graph (nextage_sim, heuristic_model, planner); times "
+               "in s at this process's subscribers, end of input -> first arm trajectory",
+               session, rows, ('condition', 'execution'))
     return 0
 
 
