@@ -240,7 +240,7 @@ def test_the_c4_plan_is_what_the_simulator_would_execute(c4_plan, fig4_short):
     assert np.linalg.norm(executed[:2] - goal[:2]) <= fig4_short.goal.position_tolerance
     assert abs(executed[2] - goal[2]) <= fig4_short.goal.yaw_tolerance
     # the check's rollout (16 substeps) against this one (64): within the tolerance of
-    # planned against executed above (2 mrad before the seed's speed retime, 4.7 after)
+    # planned against executed above (half the check's per-step yaw tolerance)
     rollout_yaw = c4_plan.check.value('rollout_goal_yaw_error')
     assert rollout_yaw == pytest.approx(abs(executed[2] - goal[2]), abs=5e-3)
 
