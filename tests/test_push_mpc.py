@@ -248,18 +248,25 @@ def test_a_kick_is_an_event_and_the_push_recovers(scenario, reference):
 @pytest.fixture(scope='module')
 def fig4_kicks():
     """The fig4 scenario, the fig4_a C4 plan and the grid's kicks world (kicks of 1 cm at
-    5 s and 2 cm, 0.05 rad at 8 s: pusher_sim.world_grid) in the model world."""
+    5 s and 2 cm, 0.05 rad at 8 s: pusher_sim.world_grid) in the model world.
+
+    The plan is the one the grid ran when the kick showed no event: planned from the
+    demonstration time-scaled by one factor (``seed_speed_retime`` false, decision 0023),
+    so that the kicked state below is the one decision 0024 was made for."""
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
         read_joy_samples,
     )
     from shared_autonomy_planner.problems.pushing.planner import plan_push
+    from shared_autonomy_planner.problems.pushing.settings import PushSettings
 
     scenario = load_push_scenario(REPO / 'config' / 'scenarios' / 'fig4_channel.yaml')
     demonstration = demonstration_from_joy_samples(
         read_joy_samples(REPO / 'data' / 'sessions' / 'fig4_a'), scenario)
-    plan = plan_push(scenario, demonstration, condition_from_name('C4'))
+    settings = PushSettings()
+    uniform = replace(settings, problem=replace(settings.problem, seed_speed_retime=False))
+    plan = plan_push(scenario, demonstration, condition_from_name('C4'), settings=uniform)
     assert plan.success, plan.failure_reason
     spec = WorldSpec(kicks=(Kick(time_s=5.0, dx=0.01), Kick(time_s=8.0, dy=-0.02, dyaw=0.05)))
     return scenario, plan.trajectory, spec
