@@ -187,12 +187,9 @@ class HeuristicModelNode(Node):
         self._lost_seen += missing
         self.joy_messages_lost = max(self._lost_reported, self._lost_seen)
         if self._start is not None and self._inputs:
-            since = self._inputs[-1][0] if self._lost_after is None else self._lost_after[0]
-            lost = missing + (self._lost_after[1] if self._lost_after is not None else 0)
-            self._lost_after = (since, lost)
+            self._add_loss(self._inputs[-1][0], missing)
         else:
-            self._warn('lost', f'{missing} /joy messages were lost before they reached this '
-                       'node (the publisher dropped them from its queue)')
+            self._warn_lost(missing)
 
     def _on_joy_lost(self, info):
         """The middleware reports /joy messages that never reached this node.
@@ -211,14 +208,11 @@ class HeuristicModelNode(Node):
         self.joy_messages_lost = max(self._lost_reported, self._lost_seen)
         if self._sequence is not None and self._joy_subscription.get_publisher_count() == 1:
             if self._lost_reported > self._lost_seen:   # no jump has shown them (yet)
-                self._warn('lost', f'{info.total_count_change} /joy messages were lost '
-                           'before they reached this node (the publisher dropped them from '
-                           'its queue)')
+                self._warn_lost(info.total_count_change)
             return
         if self._start is not None and self._inputs:
             since = self._loss_checked_at if self._loss_checked_at is not None else 0.0
-            self._lost_after = (since, info.total_count_change) if self._lost_after is None \
-                else (self._lost_after[0], self._lost_after[1] + info.total_count_change)
+            self._add_loss(since, info.total_count_change)
             self._loss_checked_at = self._inputs[-1][0]
         elif self._finished_loss is not None:
             # Said after the demonstration they belong to ended (the message that ended
@@ -229,8 +223,17 @@ class HeuristicModelNode(Node):
             self._count_updates_after_a_loss(next_tick + 0.5 / self._mapping.rate_hz)
             self._stale_updates = 0   # the next demonstration's summary starts clean
         else:
-            self._warn('lost', f'{info.total_count_change} /joy messages were lost before '
-                       'they reached this node (the publisher dropped them from its queue)')
+            self._warn_lost(info.total_count_change)
+
+    def _add_loss(self, since, count):
+        """Add ``count`` lost /joy to the gap under way, or open one after ``since`` (s)."""
+        self._lost_after = (since, count) if self._lost_after is None \
+            else (self._lost_after[0], self._lost_after[1] + count)
+
+    def _warn_lost(self, count, consequence=''):
+        """Say (throttled) that ``count`` /joy never reached this node, and what followed."""
+        self._warn('lost', f'{count} /joy messages were lost before they reached this node '
+                   f'(the publisher dropped them from its queue){consequence}')
 
     def _count_updates_after_a_loss(self, until):
         """Count and say the updates whose due time lies inside the gap of a loss."""
@@ -243,10 +246,9 @@ class HeuristicModelNode(Node):
                       if since < k * period + hold < until)
         self.updates_maybe_stale += updates
         self._stale_updates += updates
-        self._warn('lost', f'{lost} /joy messages were lost before they reached this node '
-                   f'(the publisher dropped them from its queue): {updates} updates between '
-                   f'{since:.3f} s and {until:.3f} s may hold an older message than the one '
-                   f'due ({self.updates_maybe_stale} in all)')
+        self._warn_lost(lost, f': {updates} updates between {since:.3f} s and {until:.3f} s '
+                        f'may hold an older message than the one due '
+                        f'({self.updates_maybe_stale} in all)')
 
     def _take_joy(self, message, info):
         axes, buttons = tuple(message.axes), tuple(message.buttons)
