@@ -16,7 +16,10 @@ from shared_autonomy_planner.heuristics.joystick import (
     write_joy_session,
 )
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
+from shared_autonomy_planner.problems.pushing.cli import load_operator_demonstration
+from shared_autonomy_planner.problems.pushing.contact import FixedContacts, FreeContacts
 from shared_autonomy_planner.problems.pushing.model import PushModel
+from shared_autonomy_planner.problems.pushing.nlp import solver_choice
 from shared_autonomy_planner.problems.pushing.physics import (
     body_twist,
     contact_jacobian,
@@ -360,6 +363,45 @@ def test_sa_plan_exits_2_on_a_session_without_trigger_presses(tmp_path, child_en
     result = sa_plan(path, '--condition', 'C2', env=child_env)
     assert result.returncode == 2
     assert 'no trigger presses' in result.stderr
+
+
+def test_c4_from_a_human_seed_starts_its_constraint_multipliers_at_zero():
+    """Fixed modes from a human seed: IPOPT gets constr_mult_init_max from the settings
+    (0: no least-squares multiplier estimate at the infeasible seed; decision 0029); the
+    free modes' warm start point and the other start profiles do not."""
+    pattern = ((NO_FACE, ContactMode.NONE),) * 3 + ((1, ContactMode.STICK),) * 3
+    solver = PushSettings().solver
+    fixed = solver_choice('ipopt', FixedContacts(pattern), solver)
+    assert fixed.starts['seed']['ipopt']['constr_mult_init_max'] == 0.0
+    assert 'constr_mult_init_max' not in fixed.starts['step']['ipopt']
+    assert 'constr_mult_init_max' not in fixed.starts['cold']['ipopt']
+    estimated = solver_choice('ipopt', FixedContacts(pattern),
+                              replace(solver, warm_constr_mult_init_max=1000.0))
+    assert estimated.starts['seed']['ipopt']['constr_mult_init_max'] == 1000.0
+    free = solver_choice('ipopt', FreeContacts(), solver)
+    assert 'constr_mult_init_max' not in free.starts['seed']['ipopt']
+    assert free.starts['seed']['ipopt']['warm_start_init_point'] == 'yes'
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1200)
+def test_c4_on_a_wall_session_plans_with_zero_initial_multipliers():
+    """human_wall_b (keyboard, around_wall): with the least-squares estimate (IPOPT's
+    default) and without it (the default now) C4 gives a checked plan with the same
+    faces, and the two solves differ (the setting reaches IPOPT)."""
+    scenario = load_push_scenario(REPO / 'config' / 'scenarios' / 'around_wall.yaml')
+    demonstration = load_operator_demonstration(scenario,
+                                                REPO / 'data' / 'sessions' / 'human_wall_b')
+    plans = []
+    for largest in (0.0, 1000.0):
+        base = PushSettings()
+        settings = replace(base, solver=replace(base.solver,
+                                                warm_constr_mult_init_max=largest))
+        plans.append(plan_push(scenario, demonstration, condition_from_name('C4'),
+                               settings=settings))
+        assert plans[-1].success, (largest, plans[-1].failure_reason)
+    assert face_runs(plans[0].trajectory.face) == face_runs(plans[1].trajectory.face)
+    assert plans[0].stats.iterations != plans[1].stats.iterations   # the option is used
 
 
 def test_config_pushing_yaml_holds_the_built_in_defaults():

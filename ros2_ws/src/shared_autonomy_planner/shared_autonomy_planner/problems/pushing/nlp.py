@@ -200,6 +200,8 @@ def solver_choice(plugin: str, treatment, solver) -> SolverChoice:
                                     'seed': {'fatrop': warm}, 'step': {'fatrop': warm}},
                             objective_scale=solver.objective_scaling)
     seed = dict(warm)
+    if not relaxed:
+        seed['constr_mult_init_max'] = solver.warm_constr_mult_init_max
     # only a seed: from a previous solution (C1's homotopy) the warm start point with its
     # multipliers costs IPOPT iterations instead of saving them (docs/solvers.md)
     if relaxed and solver.free_warm_start_point:

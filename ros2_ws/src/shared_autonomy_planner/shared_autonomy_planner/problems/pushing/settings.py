@@ -63,6 +63,11 @@ class SolverSettings:
     cold_mu_init: float = 0.1          # barrier start from a straight-line seed
     warm_mu_init: float = 1e-4         # from a human seed, near a solution (fixed modes)
     free_warm_mu_init: float = 1e-3    # the same for free modes (complementarity rows)
+    # fixed modes from a human seed: IPOPT's least-squares estimate of the constraint
+    # multipliers is dropped when any is larger than this (constr_mult_init_max; 0: they
+    # start at zero, as the free modes' warm start point has them; IPOPT's default 1000
+    # kept the estimate at an infeasible seed; decision 0029)
+    warm_constr_mult_init_max: float = 0.0
     warm_bound_push: float = 1e-4
     # free modes from a human seed: IPOPT keeps the seed (warm_start_init_point) instead
     # of estimating the constraint multipliers by least squares and setting every bound
