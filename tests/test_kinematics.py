@@ -301,3 +301,29 @@ def test_robot_file_errors_say_what_is_wrong(tmp_path):
                     'tool: {xyz: [0, 0]}\n')
     with pytest.raises(InputError, match=r'tool_xyz must be a list of 3 numbers'):
         load_arm_config(path, 'right')
+
+
+def _svd_step(task, error, pull, damping):
+    """The IK step in its SVD form (the form before the one-solve step)."""
+    left, singular, right_t = np.linalg.svd(task, full_matrices=False)
+    step = right_t.T @ (singular / (singular ** 2 + damping) * (left.T @ error))
+    rows = right_t[singular > 1e-9 * singular[0]]
+    return step + pull - rows.T @ (rows @ pull)
+
+
+def test_ik_step_equals_its_svd_form_on_full_and_deficient_rank(robot):
+    from shared_autonomy_planner.robot.kinematics import _task_step
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        task = rng.normal(size=(5, 7))
+        error, pull = rng.normal(size=5), rng.normal(size=7)
+        np.testing.assert_allclose(_task_step(task, error, pull, 1e-6),
+                                   _svd_step(task, error, pull, 1e-6), atol=1e-9)
+    # an exactly singular task (two equal rows) takes the SVD's form
+    task = rng.normal(size=(5, 7))
+    task[4] = task[3]
+    error, pull = rng.normal(size=5), rng.normal(size=7)
+    step = _task_step(task, error, pull, 1e-6)
+    assert np.all(np.isfinite(step))
+    np.testing.assert_allclose(step, _svd_step(task, error, pull, 1e-6), atol=1e-6)

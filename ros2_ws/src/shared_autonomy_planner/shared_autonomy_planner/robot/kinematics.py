@@ -284,34 +284,36 @@ class RobotKinematics:
     def _solve_point(self, q, target, down, tilt_basis, posture):
         """Damped least squares from ``q``; returns (q, iterations, error m, tilt rad)."""
         settings = self.settings
+        model, data, tool_id, ik_q, ik_v = (self._model, self._data, self._tool_id,
+                                            self._ik_q, self._ik_v)
         q = q.copy()
         damping = settings.damping ** 2
         iteration = 0
         while True:
-            jacobian = pin.computeFrameJacobian(self._model, self._data, q, self._tool_id,
-                                                _WORLD_ALIGNED)[:, self._ik_v]
-            tool = pin.updateFramePlacement(self._model, self._data, self._tool_id)
+            jacobian = pin.computeFrameJacobian(model, data, q, tool_id,
+                                                _WORLD_ALIGNED)[:, ik_v]
+            tool = pin.updateFramePlacement(model, data, tool_id)
             axis = tool.rotation[:, 2]
             position_error = target - tool.translation
-            error_m = float(np.linalg.norm(position_error))
-            tilt = math.atan2(np.linalg.norm(np.cross(axis, down)), float(axis @ down))
+            error_m = math.sqrt(float(position_error @ position_error))
+            # the 3-vector cross product written out: numpy's cross costs more than the
+            # rest of an iteration
+            off_axis = _cross(axis, down)
+            tilt = math.atan2(math.sqrt(float(off_axis @ off_axis)), float(axis @ down))
             if (error_m <= settings.position_tolerance_m
                     and tilt <= settings.tilt_tolerance_rad) or \
                     iteration == settings.max_iterations:
                 return q, iteration, error_m, tilt
             task = np.vstack((jacobian[:3], tilt_basis @ jacobian[3:]))
-            error = np.concatenate((position_error, tilt_basis @ np.cross(axis, down)))
+            error = np.concatenate((position_error, tilt_basis @ off_axis))
             # Damped inverse for the task; exact null-space projector for the posture, so
             # that the posture never pulls the tip off its target.
-            left, singular, right_t = np.linalg.svd(task, full_matrices=False)
-            step = right_t.T @ (singular / (singular ** 2 + damping) * (left.T @ error))
-            rows = right_t[singular > 1e-9 * singular[0]]
-            pull = settings.posture_gain * (posture - q[self._ik_q])
-            step += pull - rows.T @ (rows @ pull)
-            largest = np.max(np.abs(step))
+            pull = settings.posture_gain * (posture - q[ik_q])
+            step = _task_step(task, error, pull, damping)
+            largest = float(np.max(np.abs(step)))
             if largest > settings.max_step_rad:
                 step *= settings.max_step_rad / largest
-            q[self._ik_q] = np.clip(q[self._ik_q] + step, self._ik_lower, self._ik_upper)
+            q[ik_q] = np.clip(q[ik_q] + step, self._ik_lower, self._ik_upper)
             iteration += 1
 
     def _checked_path(self, points_xy, times, heights):
@@ -417,6 +419,33 @@ def _describe(placement):
     xyz = ', '.join(f'{value:g}' for value in placement.translation)
     rpy = ', '.join(f'{value:g}' for value in pin.rpy.matrixToRpy(placement.rotation))
     return f'xyz ({xyz}) m, rpy ({rpy}) rad'
+
+
+def _task_step(task, error, pull, damping):
+    """The damped least-squares step ``T^T (T T^T + d I)^-1 e`` of the task rows ``T``
+    plus the posture ``pull`` projected onto their null space, ``pull - T^T (T T^T)^-1 T
+    pull``: both 5x5 systems in one solve (a third of an SVD's cost). A task without full
+    row rank (an exactly singular arm: the solve fails) takes the SVD's form, rows of
+    negligible singular values left out of the projector."""
+    normal = task @ task.T
+    systems = np.stack((normal + damping * np.eye(len(normal)), normal))
+    try:
+        solved = np.linalg.solve(systems, np.stack((error, task @ pull))[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        solved = None
+    if solved is not None and np.all(np.isfinite(solved)):
+        return task.T @ solved[0] + pull - task.T @ solved[1]
+    left, singular, right_t = np.linalg.svd(task, full_matrices=False)
+    step = right_t.T @ (singular / (singular ** 2 + damping) * (left.T @ error))
+    rows = right_t[singular > 1e-9 * singular[0]]
+    return step + pull - rows.T @ (rows @ pull)
+
+
+def _cross(a, b):
+    """The cross product of two 3-vectors (numpy's ``cross``, without its overhead)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _orthonormal_basis_perpendicular_to(direction):
