@@ -110,3 +110,27 @@ def test_a_horizon_moves_the_arm_and_ends_at_rest(kinematics):
     np.testing.assert_allclose(tool_tips(kinematics, motion)[:, :2], path, atol=1e-5)
     assert np.all(motion.velocities[-1] == 0.0)
     assert np.max(np.abs(motion.velocities[1:-1])) > 1e-3
+
+
+def test_a_late_horizon_starts_where_its_path_is_now(kinematics):
+    # a solve that took 0.2 s: the motion is its path from 0.2 s on, times from now
+    push = straight_push(8.0)
+    start = arm_motion_for_push(kinematics, push, {}, ArmMotionSettings())
+    current = dict(zip(start.joint_names, start.positions[1], strict=True))
+    times = 0.15 * np.arange(11)
+    path = np.linspace(push.pusher_xy[0], push.pusher_xy[0] + [0.015, -0.01], 11)
+    motion = arm_motion_for_horizon(kinematics, times, path, current, start_s=0.2)
+    tips = tool_tips(kinematics, motion)[:, :2]
+    expected = np.column_stack([np.interp(motion.times + 0.2, times, path[:, i])
+                                for i in range(2)])
+    np.testing.assert_allclose(tips, expected, atol=1e-5)
+    assert motion.times[0] == 0.0 and len(motion.times) == 10   # knots 0 and 1 are past
+    np.testing.assert_allclose(motion.times[-1], times[-1] - 0.2)
+    assert np.all(motion.velocities[-1] == 0.0)
+    # a knot less than MIN_POINT_GAP_S after the start is left out (no tiny interval)
+    assert len(arm_motion_for_horizon(kinematics, times, path, current,
+                                      start_s=0.145).times) == 10
+    with pytest.raises(InputError, match='ends before'):
+        arm_motion_for_horizon(kinematics, times, path, current, start_s=1.6)
+    with pytest.raises(InputError, match='horizon start'):
+        arm_motion_for_horizon(kinematics, times, path, current, start_s=-0.1)

@@ -16,6 +16,8 @@ from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.robot.kinematics import JointVelocityLimitExceeded, RobotKinematics
 from shared_autonomy_planner.trajectories import PushTrajectory
 
+MIN_POINT_GAP_S = 0.01   # s: a horizon's knot nearer than this to its start is left out
+
 
 @dataclass(frozen=True)
 class ArmMotionSettings:
@@ -130,21 +132,39 @@ def _with(start, solution, row):
     return positions
 
 
-def arm_motion_for_horizon(kinematics, times, pusher_xy, current_positions) -> ArmMotion:
+def arm_motion_for_horizon(kinematics, times, pusher_xy, current_positions,
+                           start_s=0.0) -> ArmMotion:
     """``ArmMotion`` of one receding horizon: the IK of its pusher path from where the arm
     is now (no approach or retreat: the tool is already on the table).
 
-    ``times`` (N,) s from now, ``pusher_xy`` (N, 2) m; raises ``UnreachableWaypoint`` or
-    ``JointVelocityLimitExceeded`` (the horizon is not stretched: the loop keeps time).
-    The last point is at rest: the next horizon replaces the motion before it ends, and
-    when none comes the arm stops there (a controller refuses a trajectory that ends
-    moving).
+    ``times`` (N,) s from when the horizon was measured, ``pusher_xy`` (N, 2) m;
+    ``start_s``: how long ago that was (the solve's time). The motion is the path from
+    ``start_s`` on (the point there interpolated, knots less than ``MIN_POINT_GAP_S``
+    after it left out), its times from now: what the horizon says from now, not from the
+    past. Raises ``UnreachableWaypoint`` or ``JointVelocityLimitExceeded`` (the horizon
+    is not stretched: the loop keeps time), ``InputError`` when ``start_s`` leaves less
+    than one knot. The last point is at rest: the next horizon replaces the motion before
+    it ends, and when none comes the arm stops there (a controller refuses a trajectory
+    that ends moving).
     """
+    times = np.asarray(times, float)
+    pusher_xy = np.asarray(pusher_xy, float)
+    start_s = float(start_s)
+    if not math.isfinite(start_s) or start_s < 0.0:
+        raise InputError(f'horizon start must be a time >= 0 s, got {start_s}')
+    if start_s > 0.0 and len(times) > 1:
+        later = times > times[0] + start_s + MIN_POINT_GAP_S
+        if not np.any(later):
+            raise InputError(f'the horizon ({times[-1] - times[0]:.3f} s) ends before '
+                             f'{start_s:.3f} s from its start')
+        at = times[0] + start_s
+        first = np.array([[np.interp(at, times, pusher_xy[:, i]) for i in range(2)]])
+        pusher_xy = np.vstack([first, pusher_xy[later]])
+        times = np.concatenate([[0.0], times[later] - at])
     start = dict(kinematics.home_positions)
     start.update({name: value for name, value in current_positions.items()
                   if name in start})
-    path = kinematics.solve_tool_path(np.asarray(pusher_xy, float), np.asarray(times, float),
-                                      start)
+    path = kinematics.solve_tool_path(pusher_xy, times, start)
     velocities = np.array(path.velocities, dtype=float)
     velocities[-1] = 0.0
     return ArmMotion(joint_names=path.joint_names, times=np.asarray(path.times, float),

@@ -102,7 +102,8 @@ PARAMETERS = {
                                              "plan's dt each)"),
     'mpc_solver': ('rti', 'rti (a few SQP steps a cycle; decisions 0018, 0025), fatrop '
                           '(stage-wise interior point, to convergence) or ipopt'),
-    'mpc_max_failed': (5, 'late or failed cycles in a row that stop the arm'),
+    'mpc_max_failed': (5, 'cycles in a row without a trajectory (failed, or solved later '
+                          'than half the horizon) that stop the arm'),
     'max_start_offset_m': (0.05, 'a demonstration whose box started farther than this from '
                                  'the measured box (/box/pose) is refused (m)'),
     'max_start_yaw_rad': (0.5, 'the same for the box yaw (rad)'),
@@ -421,22 +422,30 @@ class PlannerNode(Node):
                 self._loop_status(True, 'goal reached', 'done', cycles, started, late, '')
                 return
             published = False
-            if cycle is not None and cycle.ok and elapsed <= period:
-                solution = cycle.solution
+            if cycle is not None and cycle.ok and elapsed > period:
+                late += 1
+                reason = f'solve took {elapsed:.3f} s, over the {period:.3f} s period'
+            solution = cycle.solution if cycle is not None and cycle.ok else None
+            # the horizon starts where the arm was when its solve began: the measurement,
+            # or, after a re-plan (the arm held meanwhile), the re-plan's end
+            held = cycle.event.replan_time_s if cycle is not None and \
+                cycle.event is not None else 0.0
+            if solution is not None and elapsed - held <= 0.5 * solution.dt * (
+                    len(solution.pusher_xy) - 1):
+                # the horizon from now on (a late one too: it still covers half of its
+                # time ahead, and it is newer than the trajectory running; decision 0027)
                 try:
                     motion = arm_motion_for_horizon(
                         kinematics, solution.dt * np.arange(len(solution.pusher_xy)),
-                        solution.pusher_xy, self._joint_positions)
+                        solution.pusher_xy, self._joint_positions,
+                        start_s=max(0.0, time.monotonic() - now - held))
                     self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
                         motion.joint_names, motion.times, motion.positions,
                         motion.velocities)))
                     published = True
                 except (KinematicsError, InputError) as error:
                     reason = f'arm cannot reach the horizon: {error}'
-            elif cycle is not None and cycle.ok:
-                late += 1
-                reason = f'solve took {elapsed:.3f} s, over the {period:.3f} s period'
-            elif cycle is not None:
+            elif cycle is not None and not cycle.ok:
                 reason = cycle.reason
             in_row = 0 if published else in_row + 1
             if cycle is not None and cycle.event is not None and cycle.event.replan == 'failed':
