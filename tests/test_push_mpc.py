@@ -422,3 +422,38 @@ def test_pose_noise_fires_no_event_on_the_nominal_world(scenario, reference, see
                                                                 noise_factor=0.0))
         noisy = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
         assert noisy.events
+
+
+def test_cached_row_bounds_and_face_tables_are_those_of_the_schedule(scenario, reference):
+    # the loop caches a schedule's row bounds and looks faces up in tables: the same
+    # values as built per interval, the same horizon solved either way
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver='rti', intervals=8))
+    tracker.start(reference)
+    mpc = tracker.mpc
+    box, pusher = reference.box_pose[1], reference.pusher_xy[1]
+    horizon = tracker.horizon_reference(box, pusher)
+    schedule = horizon.schedule
+    first = mpc._row_bounds(schedule)
+    assert mpc._row_bounds(replace(schedule, face=schedule.face.copy(),
+                                   mode=schedule.mode.copy())) is first
+    built = mpc._built_row_bounds(np.asarray(schedule.face), np.asarray(schedule.mode))
+    for name, (low, high) in built.items():
+        np.testing.assert_array_equal(first[name][0], low)
+        np.testing.assert_array_equal(first[name][1], high)
+    with pytest.raises(ValueError):
+        first['slip'][0][0] = 1.0   # shared between cycles: read-only
+    free = replace(schedule, face=np.full_like(schedule.face, -1))
+    assert mpc._row_bounds(free) is not first
+    measured = np.concatenate([box, pusher])
+    parameters = mpc._parameters(measured, horizon)
+    for j, face in enumerate(np.asarray(schedule.face)):
+        normal = FACE_NORMALS[face] if face >= 0 else (1.0, 0.0)
+        np.testing.assert_array_equal(parameters['normal'][:, j], normal)
+        assert parameters['depth'][j] == (mpc.params.face_depth(face) if face >= 0 else 0.0)
+    cycle = tracker.cycle(0.0, box, pusher)
+    assert cycle.ok, cycle.reason
+    again = PushTracker(scenario, mpc_settings=MpcSettings(solver='rti', intervals=8),
+                        mpc=mpc)
+    again.start(reference)
+    np.testing.assert_allclose(again.cycle(0.0, box, pusher).solution.pusher_xy,
+                               cycle.solution.pusher_xy, atol=1e-12)

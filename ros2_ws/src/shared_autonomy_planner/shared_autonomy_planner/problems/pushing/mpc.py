@@ -178,6 +178,9 @@ class PushMpc:
         started = time.perf_counter()
         self._build()
         self.build_time_s = time.perf_counter() - started
+        self._face_normals = np.vstack([FACE_NORMALS, [1.0, 0.0]])
+        self._face_depths = np.array([params.face_depth(face) for face in range(4)] + [0.0])
+        self._bounds_cache = {}   # row bounds by schedule (faces and modes)
 
     # --- building ---------------------------------------------------------------------
 
@@ -446,10 +449,10 @@ class PushMpc:
 
     def _parameters(self, measured, reference):
         schedule = reference.schedule
-        faces = np.asarray(schedule.face)
-        normals = np.array([FACE_NORMALS[face] if face >= 0 else (1.0, 0.0) for face in faces])
-        depths = np.array([self.params.face_depth(face) if face >= 0 else 0.0
-                           for face in faces])
+        faces = np.asarray(schedule.face, int)
+        # per face 0..3 its normal and depth, a free interval (-1) the table's last row
+        normals = self._face_normals[faces]
+        depths = self._face_depths[faces]
         contact = (faces >= 0).astype(float)
         modes = np.asarray(schedule.mode)
         slide = np.where(modes == ContactMode.SLIDE_POS, 1.0,
@@ -482,9 +485,19 @@ class PushMpc:
         return centers, radii
 
     def _row_bounds(self, schedule):
-        """Bounds of the switching rows for this schedule (free rows: infinite)."""
+        """Bounds of the switching rows for this schedule (free rows: infinite); a
+        schedule seen before gets the bounds built then (read-only arrays)."""
+        faces, modes = np.asarray(schedule.face, int), np.asarray(schedule.mode, int)
+        key = (faces.tobytes(), modes.tobytes())
+        bounds = self._bounds_cache.get(key)
+        if bounds is None:
+            if len(self._bounds_cache) >= 256:
+                self._bounds_cache.clear()
+            bounds = self._bounds_cache[key] = self._built_row_bounds(faces, modes)
+        return bounds
+
+    def _built_row_bounds(self, faces, modes):
         settings, n = self.settings, self.settings.intervals
-        faces, modes = np.asarray(schedule.face), np.asarray(schedule.mode)
         contact = faces >= 0
         sliding = np.isin(modes, (ContactMode.SLIDE_POS, ContactMode.SLIDE_NEG))
         free = (np.full(n, -np.inf), np.full(n, np.inf))
@@ -515,8 +528,12 @@ class PushMpc:
                            'coordinate_start': (-np.inf, widths[1:])})
         # an inactive row gets a finite bound far outside its range instead of an infinite
         # one: fatrop converged far more often and faster so (bench/closed_loop.py)
-        return {name: (np.maximum(low, -_INACTIVE), np.minimum(high, _INACTIVE))
-                for name, (low, high) in bounds.items()}
+        bounds = {name: (np.maximum(low, -_INACTIVE), np.minimum(high, _INACTIVE))
+                  for name, (low, high) in bounds.items()}
+        for value in (value for pair in bounds.values() for value in pair):
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        return bounds
 
     def _guess(self, measured, reference, warm):
         n = self.settings.intervals

@@ -414,7 +414,7 @@ class PushTracker:
         plan = self._reference
         positions = self._progress + np.arange(n + 1)
         boxes, pushers = self._at(positions)
-        intervals = [self._interval(p) for p in positions[:-1]]
+        intervals = np.clip(np.floor(positions[:-1] + 0.5).astype(int), 0, self._end - 1)
         past_end = positions[:-1] >= self._end
         velocity = plan.pusher_velocity[intervals].copy()
         velocity[past_end] = 0.0
