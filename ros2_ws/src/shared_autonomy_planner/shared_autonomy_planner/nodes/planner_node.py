@@ -396,9 +396,11 @@ class PlannerNode(Node):
     def _run_loop(self, kinematics, start_at):
         """Measure, solve a horizon, publish its arm trajectory; until the goal or a stop."""
         period = 1.0 / self._mpc_rate
+        tracker = self._tracker
+        # the first horizon is solved during the approach: the first cycle is a warm one
+        tracker.prime()
         if self._loop_stop.wait(max(0.0, start_at - time.monotonic())):
             return
-        tracker = self._tracker
         in_row, late, cycles, reason = 0, 0, 0, ''
         published = True   # the last cycle's trajectory went out (the stall clock needs it)
         started = time.monotonic()

@@ -202,6 +202,23 @@ class PushTracker:
         self._offsets = np.zeros(4)
         self._measured = []
 
+    def prime(self) -> bool:
+        """Solve the horizon at the reference's first knot now, before the loop's first
+        cycle (the node: during the approach), and keep it as that cycle's warm start at
+        clock 0: the first cycle then takes a warm cycle's few steps instead of a cold
+        one's (docs/decisions/0027). Whether it was solved; the record is not touched."""
+        if self._reference is None:
+            raise InputError('tracking has no reference: call start(plan) first')
+        box, pusher = self._reference.box_pose[0], self._reference.pusher_xy[0]
+        try:
+            solution = self.mpc.solve(box, pusher, self.horizon_reference(box, pusher))
+        except SolveError:
+            return False
+        if not solution.stats.converged:
+            return False
+        self._previous = (solution, 0.0)
+        return True
+
     @property
     def noise_m(self) -> float:
         """The measured box position's noise (m, standard deviation per axis) estimated
