@@ -457,3 +457,28 @@ def test_cached_row_bounds_and_face_tables_are_those_of_the_schedule(scenario, r
     again.start(reference)
     np.testing.assert_allclose(again.cycle(0.0, box, pusher).solution.pusher_xy,
                                cycle.solution.pusher_xy, atol=1e-12)
+
+
+def test_a_primed_first_cycle_is_warm_started_and_records_nothing_before_it(scenario,
+                                                                             reference):
+    # the node solves the first horizon during the approach (prime): the first cycle is
+    # warm-started from it (the SQP steps of a warm cycle, not the cold cycle's), near the
+    # cold first cycle's horizon
+    box = reference.box_pose[0] + np.array([0.001, -0.001, 0.01])
+    pusher = reference.pusher_xy[0]
+    cycles = {}
+    for primed in (False, True):
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver='rti', intervals=8))
+        with pytest.raises(InputError, match='no reference'):
+            tracker.prime()
+        tracker.start(reference)
+        if primed:
+            assert tracker.prime()
+            assert tracker.record.solve_times_s == [] and tracker.record.failed_cycles == 0
+        cycles[primed] = tracker.cycle(0.0, box, pusher)
+        assert cycles[primed].ok, cycles[primed].reason
+    cold, warm = cycles[False].solution, cycles[True].solution
+    assert 'from the reference' not in warm.stats.status
+    assert warm.stats.iterations <= MpcSettings().sqp_steps <= cold.stats.iterations
+    np.testing.assert_allclose(warm.pusher_xy, cold.pusher_xy, atol=2e-3)
+    np.testing.assert_allclose(warm.box_pose[:, :2], cold.box_pose[:, :2], atol=1e-3)
