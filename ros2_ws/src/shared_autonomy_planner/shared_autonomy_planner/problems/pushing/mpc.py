@@ -166,6 +166,79 @@ class MpcSolution:
                            forces=self.forces[intervals], stats=self.stats, dt=self.dt)
 
 
+class _AttemptLadder:
+    """The solver attempts of one horizon, in order, and what they gave.
+
+    rti: the SQP steps from the seed, then (when the seed's cycle was not accepted) from
+    the reference, then the full solve from the reference, then from the seed; the
+    others: the solver from the seed, then from the reference (when there was a seed);
+    then the fallback. It keeps the last solution, the feasible rti cycle rejected
+    because its cost grew, the attempts tried and the time they took, and decides the
+    outcome: which solution the horizon gets and the rti cost test's new baseline.
+    """
+
+    def __init__(self, rti, steps, full, fallback, warm):
+        """``steps``: the first solver's problem (rti: its SQP steps); ``full``: rti's full
+        solve (the first solver's otherwise); ``fallback``: or None; ``warm``: the seed,
+        or None for the reference."""
+        attempts = [(steps, warm)]
+        if rti:
+            attempts.append((full, None))
+        if warm is not None:
+            attempts.append((full, warm) if rti else (full, None))
+        if fallback is not None:
+            attempts.append((fallback, None))
+        if rti and warm is not None:
+            attempts.insert(1, (steps, None))
+        self.attempts = tuple(attempts)
+        self.rti, self.warm = rti, warm
+        self.tried, self.elapsed = 0, 0.0
+        self.solution, self.grown, self.status = None, None, ''
+
+    def __iter__(self):
+        """(problem, seed) of each attempt; a seed of None: from the reference."""
+        for attempt in self.attempts:
+            self.tried += 1
+            yield attempt
+
+    def failed(self, seconds, error) -> None:
+        """An attempt whose evaluation failed after ``seconds``."""
+        self.elapsed += seconds
+        self.status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
+
+    def gave(self, solution, grew=False) -> bool:
+        """An attempt's solution (``grew``: an rti cycle rejected because its cost grew);
+        whether it converged (the ladder stops there)."""
+        self.elapsed += solution.stats.solve_time_s
+        if grew:
+            self.grown = solution   # feasible, its cost grew: kept if the reference
+        self.solution = solution    # costs more
+        return bool(solution.stats.converged)
+
+    def outcome(self, baseline) -> tuple:
+        """(the horizon's solution, timed with every attempt, and the rti cost test's
+        ``baseline`` after it); ``SolveError`` when no attempt gave a solution."""
+        solution = self.solution
+        if solution is None:
+            raise SolveError(f'mpc: {self.status}')
+        if self.rti and solution.stats.converged:
+            # a cycle from the reference (or checked against it) sets the cost test's
+            # baseline; a warm cycle accepted at once can only lower it
+            baseline = solution.stats.cost if self.warm is None or self.tried > 1 or \
+                not math.isfinite(baseline) else min(baseline, solution.stats.cost)
+        grown = self.grown
+        if grown is not None and solution is not grown and (
+                not solution.stats.converged or solution.stats.solver == 'rti'
+                and grown.stats.cost <= solution.stats.cost):
+            # from the reference the steps cost no less (the growth was the problem's), or
+            # nothing else converged: the feasible cycle whose cost grew is kept
+            solution = replace(grown, stats=replace(grown.stats, converged=True,
+                                                    status=grown.stats.status + ', kept'))
+            baseline = grown.stats.cost
+        return replace(solution, stats=replace(solution.stats,
+                                               solve_time_s=self.elapsed)), baseline
+
+
 class PushMpc:
     """The receding-horizon problem of one box and pusher, built once."""
 
@@ -337,33 +410,18 @@ class PushMpc:
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
         rti = self.settings.solver == 'rti'
-        # rti: the SQP steps from the seed, then (when the seed's cycle was not accepted)
-        # from the reference, then fatrop from the reference, then from the seed; the
-        # others: the solver from the seed, then from the reference (when there was a
-        # seed); then the fallback
-        attempts = [(self._problem, warm)]
-        full = self._full if rti else self._problem
-        if rti:
-            attempts.append((full, None))
-        if warm is not None:
-            attempts.append((full, warm) if rti else (full, None))
-        if self._fallback is not None:
-            attempts.append((self._fallback, None))
-        if rti and warm is not None:
-            attempts.insert(1, (self._problem, None))
-        elapsed, solution, status, grown, tried = 0.0, None, '', None, 0
-        for problem, seed in attempts:
-            tried += 1
+        ladder = _AttemptLadder(rti, self._problem, self._full if rti else self._problem,
+                                self._fallback, warm)
+        for problem, seed in ladder:
             self._last_problem = problem
             started = time.perf_counter()
             try:
                 guess = self._guess(measured, reference, seed)
+                grew = False
                 if problem is self._problem and rti:
                     solution, grew = self._rti_steps(parameters, guess, bounds,
                                                      warm if seed is not None else None)
-                    if grew:
-                        grown = solution   # feasible, its cost grew: kept if the
-                    elif seed is None and warm is not None:   # reference costs more
+                    if not grew and seed is None and warm is not None:
                         solution = replace(solution, stats=replace(
                             solution.stats, status=solution.stats.status
                             + ', from the reference'))
@@ -371,29 +429,12 @@ class PushMpc:
                     solution = problem.solve(parameters, guess, clip_seed=True,
                                              constraint_bounds=bounds)
             except RuntimeError as error:   # CasADi: an evaluation failed (NaN, inf)
-                elapsed += time.perf_counter() - started
-                status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
+                ladder.failed(time.perf_counter() - started, error)
                 continue
-            elapsed += solution.stats.solve_time_s
-            if solution.stats.converged:
+            if ladder.gave(solution, grew):
                 break
-        if solution is None:
-            raise SolveError(f'mpc: {status}')
-        if rti and solution.stats.converged:
-            # a cycle from the reference (or checked against it) sets the cost test's
-            # baseline; a warm cycle accepted at once can only lower it
-            self._cost_baseline = solution.stats.cost if warm is None or tried > 1 or \
-                not math.isfinite(self._cost_baseline) else \
-                min(self._cost_baseline, solution.stats.cost)
-        if grown is not None and solution is not grown and (
-                not solution.stats.converged or solution.stats.solver == 'rti'
-                and grown.stats.cost <= solution.stats.cost):
-            # from the reference the steps cost no less (the growth was the problem's), or
-            # nothing else converged: the feasible cycle whose cost grew is kept
-            solution = replace(grown, stats=replace(grown.stats, converged=True,
-                                                    status=grown.stats.status + ', kept'))
-            self._cost_baseline = grown.stats.cost
-        stats = replace(solution.stats, solve_time_s=elapsed)
+        solution, self._cost_baseline = ladder.outcome(self._cost_baseline)
+        stats = solution.stats
         return self._unpack(solution, stats, reference.dt, schedule)
 
     def _rti_steps(self, parameters, guess, bounds, warm):
