@@ -432,8 +432,11 @@ class PlannerNode(Node):
             # or, after a re-plan (the arm held meanwhile), the re-plan's end
             held = cycle.event.replan_time_s if cycle is not None and \
                 cycle.event is not None else 0.0
-            if solution is not None and elapsed - held <= 0.5 * solution.dt * (
-                    len(solution.pusher_xy) - 1):
+            usable = solution is not None and elapsed - held <= 0.5 * solution.dt * (
+                len(solution.pusher_xy) - 1)
+            if solution is not None and not usable:
+                reason = f'solve took {elapsed - held:.3f} s, more than half the horizon'
+            if usable:
                 # the horizon from now on (a late one too: it still covers half of its
                 # time ahead, and it is newer than the trajectory running; decision 0027)
                 try:
