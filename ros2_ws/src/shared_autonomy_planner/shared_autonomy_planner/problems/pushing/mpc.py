@@ -166,6 +166,79 @@ class MpcSolution:
                            forces=self.forces[intervals], stats=self.stats, dt=self.dt)
 
 
+class _AttemptLadder:
+    """The solver attempts of one horizon, in order, and what they gave.
+
+    rti: the SQP steps from the seed, then (when the seed's cycle was not accepted) from
+    the reference, then the full solve from the reference, then from the seed; the
+    others: the solver from the seed, then from the reference (when there was a seed);
+    then the fallback. It keeps the last solution, the feasible rti cycle rejected
+    because its cost grew, the attempts tried and the time they took, and decides the
+    outcome: which solution the horizon gets and the rti cost test's new baseline.
+    """
+
+    def __init__(self, rti, steps, full, fallback, warm):
+        """``steps``: the first solver's problem (rti: its SQP steps); ``full``: rti's full
+        solve (the first solver's otherwise); ``fallback``: or None; ``warm``: the seed,
+        or None for the reference."""
+        attempts = [(steps, warm)]
+        if rti:
+            attempts.append((full, None))
+        if warm is not None:
+            attempts.append((full, warm) if rti else (full, None))
+        if fallback is not None:
+            attempts.append((fallback, None))
+        if rti and warm is not None:
+            attempts.insert(1, (steps, None))
+        self.attempts = tuple(attempts)
+        self.rti, self.warm = rti, warm
+        self.tried, self.elapsed = 0, 0.0
+        self.solution, self.grown, self.status = None, None, ''
+
+    def __iter__(self):
+        """(problem, seed) of each attempt; a seed of None: from the reference."""
+        for attempt in self.attempts:
+            self.tried += 1
+            yield attempt
+
+    def failed(self, seconds, error) -> None:
+        """An attempt whose evaluation failed after ``seconds``."""
+        self.elapsed += seconds
+        self.status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
+
+    def gave(self, solution, grew=False) -> bool:
+        """An attempt's solution (``grew``: an rti cycle rejected because its cost grew);
+        whether it converged (the ladder stops there)."""
+        self.elapsed += solution.stats.solve_time_s
+        if grew:
+            self.grown = solution   # feasible, its cost grew: kept if the reference
+        self.solution = solution    # costs more
+        return bool(solution.stats.converged)
+
+    def outcome(self, baseline) -> tuple:
+        """(the horizon's solution, timed with every attempt, and the rti cost test's
+        ``baseline`` after it); ``SolveError`` when no attempt gave a solution."""
+        solution = self.solution
+        if solution is None:
+            raise SolveError(f'mpc: {self.status}')
+        if self.rti and solution.stats.converged:
+            # a cycle from the reference (or checked against it) sets the cost test's
+            # baseline; a warm cycle accepted at once can only lower it
+            baseline = solution.stats.cost if self.warm is None or self.tried > 1 or \
+                not math.isfinite(baseline) else min(baseline, solution.stats.cost)
+        grown = self.grown
+        if grown is not None and solution is not grown and (
+                not solution.stats.converged or solution.stats.solver == 'rti'
+                and grown.stats.cost <= solution.stats.cost):
+            # from the reference the steps cost no less (the growth was the problem's), or
+            # nothing else converged: the feasible cycle whose cost grew is kept
+            solution = replace(grown, stats=replace(grown.stats, converged=True,
+                                                    status=grown.stats.status + ', kept'))
+            baseline = grown.stats.cost
+        return replace(solution, stats=replace(solution.stats,
+                                               solve_time_s=self.elapsed)), baseline
+
+
 class PushMpc:
     """The receding-horizon problem of one box and pusher, built once."""
 
@@ -178,6 +251,9 @@ class PushMpc:
         started = time.perf_counter()
         self._build()
         self.build_time_s = time.perf_counter() - started
+        self._face_normals = np.vstack([FACE_NORMALS, [1.0, 0.0]])
+        self._face_depths = np.array([params.face_depth(face) for face in range(4)] + [0.0])
+        self._bounds_cache = {}   # row bounds by schedule (faces and modes)
 
     # --- building ---------------------------------------------------------------------
 
@@ -334,33 +410,18 @@ class PushMpc:
         parameters = self._parameters(measured, reference)
         bounds = self._row_bounds(schedule)
         rti = self.settings.solver == 'rti'
-        # rti: the SQP steps from the seed, then (when the seed's cycle was not accepted)
-        # from the reference, then fatrop from the reference, then from the seed; the
-        # others: the solver from the seed, then from the reference (when there was a
-        # seed); then the fallback
-        attempts = [(self._problem, warm)]
-        full = self._full if rti else self._problem
-        if rti:
-            attempts.append((full, None))
-        if warm is not None:
-            attempts.append((full, warm) if rti else (full, None))
-        if self._fallback is not None:
-            attempts.append((self._fallback, None))
-        if rti and warm is not None:
-            attempts.insert(1, (self._problem, None))
-        elapsed, solution, status, grown, tried = 0.0, None, '', None, 0
-        for problem, seed in attempts:
-            tried += 1
+        ladder = _AttemptLadder(rti, self._problem, self._full if rti else self._problem,
+                                self._fallback, warm)
+        for problem, seed in ladder:
             self._last_problem = problem
             started = time.perf_counter()
             try:
                 guess = self._guess(measured, reference, seed)
+                grew = False
                 if problem is self._problem and rti:
                     solution, grew = self._rti_steps(parameters, guess, bounds,
                                                      warm if seed is not None else None)
-                    if grew:
-                        grown = solution   # feasible, its cost grew: kept if the
-                    elif seed is None and warm is not None:   # reference costs more
+                    if not grew and seed is None and warm is not None:
                         solution = replace(solution, stats=replace(
                             solution.stats, status=solution.stats.status
                             + ', from the reference'))
@@ -368,29 +429,12 @@ class PushMpc:
                     solution = problem.solve(parameters, guess, clip_seed=True,
                                              constraint_bounds=bounds)
             except RuntimeError as error:   # CasADi: an evaluation failed (NaN, inf)
-                elapsed += time.perf_counter() - started
-                status = f'evaluation failed: {str(error).splitlines()[0][:120]}'
+                ladder.failed(time.perf_counter() - started, error)
                 continue
-            elapsed += solution.stats.solve_time_s
-            if solution.stats.converged:
+            if ladder.gave(solution, grew):
                 break
-        if solution is None:
-            raise SolveError(f'mpc: {status}')
-        if rti and solution.stats.converged:
-            # a cycle from the reference (or checked against it) sets the cost test's
-            # baseline; a warm cycle accepted at once can only lower it
-            self._cost_baseline = solution.stats.cost if warm is None or tried > 1 or \
-                not math.isfinite(self._cost_baseline) else \
-                min(self._cost_baseline, solution.stats.cost)
-        if grown is not None and solution is not grown and (
-                not solution.stats.converged or solution.stats.solver == 'rti'
-                and grown.stats.cost <= solution.stats.cost):
-            # from the reference the steps cost no less (the growth was the problem's), or
-            # nothing else converged: the feasible cycle whose cost grew is kept
-            solution = replace(grown, stats=replace(grown.stats, converged=True,
-                                                    status=grown.stats.status + ', kept'))
-            self._cost_baseline = grown.stats.cost
-        stats = replace(solution.stats, solve_time_s=elapsed)
+        solution, self._cost_baseline = ladder.outcome(self._cost_baseline)
+        stats = solution.stats
         return self._unpack(solution, stats, reference.dt, schedule)
 
     def _rti_steps(self, parameters, guess, bounds, warm):
@@ -446,10 +490,10 @@ class PushMpc:
 
     def _parameters(self, measured, reference):
         schedule = reference.schedule
-        faces = np.asarray(schedule.face)
-        normals = np.array([FACE_NORMALS[face] if face >= 0 else (1.0, 0.0) for face in faces])
-        depths = np.array([self.params.face_depth(face) if face >= 0 else 0.0
-                           for face in faces])
+        faces = np.asarray(schedule.face, int)
+        # per face 0..3 its normal and depth, a free interval (-1) the table's last row
+        normals = self._face_normals[faces]
+        depths = self._face_depths[faces]
         contact = (faces >= 0).astype(float)
         modes = np.asarray(schedule.mode)
         slide = np.where(modes == ContactMode.SLIDE_POS, 1.0,
@@ -482,9 +526,19 @@ class PushMpc:
         return centers, radii
 
     def _row_bounds(self, schedule):
-        """Bounds of the switching rows for this schedule (free rows: infinite)."""
+        """Bounds of the switching rows for this schedule (free rows: infinite); a
+        schedule seen before gets the bounds built then (read-only arrays)."""
+        faces, modes = np.asarray(schedule.face, int), np.asarray(schedule.mode, int)
+        key = (faces.tobytes(), modes.tobytes())
+        bounds = self._bounds_cache.get(key)
+        if bounds is None:
+            if len(self._bounds_cache) >= 256:
+                self._bounds_cache.clear()
+            bounds = self._bounds_cache[key] = self._built_row_bounds(faces, modes)
+        return bounds
+
+    def _built_row_bounds(self, faces, modes):
         settings, n = self.settings, self.settings.intervals
-        faces, modes = np.asarray(schedule.face), np.asarray(schedule.mode)
         contact = faces >= 0
         sliding = np.isin(modes, (ContactMode.SLIDE_POS, ContactMode.SLIDE_NEG))
         free = (np.full(n, -np.inf), np.full(n, np.inf))
@@ -515,8 +569,12 @@ class PushMpc:
                            'coordinate_start': (-np.inf, widths[1:])})
         # an inactive row gets a finite bound far outside its range instead of an infinite
         # one: fatrop converged far more often and faster so (bench/closed_loop.py)
-        return {name: (np.maximum(low, -_INACTIVE), np.minimum(high, _INACTIVE))
-                for name, (low, high) in bounds.items()}
+        bounds = {name: (np.maximum(low, -_INACTIVE), np.minimum(high, _INACTIVE))
+                  for name, (low, high) in bounds.items()}
+        for value in (value for pair in bounds.values() for value in pair):
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        return bounds
 
     def _guess(self, measured, reference, warm):
         n = self.settings.intervals
