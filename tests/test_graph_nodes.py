@@ -161,6 +161,21 @@ def test_heuristic_model_publishes_demonstration_file_and_preview(
         node.destroy_node()
 
 
+def test_heuristic_model_does_the_same_on_the_executor_its_executable_spins(ros_context,
+                                                                         tmp_path):
+    """The executables spin on ``entry.node_executor`` (EventsExecutor, decision 0026):
+    the whole scripted push above (timers, /joy with its message_lost event, the
+    demonstration, file, preview, /rosout warnings) runs on it unchanged."""
+    from shared_autonomy_planner.nodes.entry import node_executor
+
+    executor = node_executor(context=ros_context)
+    try:
+        test_heuristic_model_publishes_demonstration_file_and_preview(ros_context, executor,
+                                                                      tmp_path)
+    finally:
+        executor.shutdown()
+
+
 def test_heuristic_model_without_trigger_publishes_nothing(ros_context, ros_executor,
                                                            tmp_path):
     from rcl_interfaces.msg import Log

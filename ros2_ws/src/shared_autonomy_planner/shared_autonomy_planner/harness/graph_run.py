@@ -171,8 +171,10 @@ def spin_until_shutdown(executor, context) -> None:
 def reset_cycle(node, timeout_s: float = 30.0) -> None:
     """Start a new cycle as an operator does: the box back and the arm home
     (/nextage_sim/reset), then the model's virtual scene onto the measured box
-    (/heuristic_model/reset). ``node`` must be spun by another thread; raises
-    RuntimeError when a service is not offered or does not succeed."""
+    (/heuristic_model/reset). It returns when both have answered: the waiting model
+    follows /box/pose, so the reset box reaches it (and the planner) on the sim's next
+    sample, in either order (decision 0022). ``node`` must be spun by another thread;
+    raises RuntimeError when a service is not offered or does not succeed."""
     from std_srvs.srv import Trigger
 
     for service in ('/nextage_sim/reset', '/heuristic_model/reset'):
@@ -188,4 +190,3 @@ def reset_cycle(node, timeout_s: float = 30.0) -> None:
                 raise RuntimeError(f'{service} did not succeed within {timeout_s:.0f} s')
         finally:
             node.destroy_client(client)
-        time.sleep(1.0)   # the reset box reaches the model on /box/pose (100 Hz)

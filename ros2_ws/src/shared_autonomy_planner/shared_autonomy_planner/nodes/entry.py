@@ -9,6 +9,10 @@ rclpy's own signal handling shuts the context down from its signal thread; a SIG
 lands while a node is still being built then surfaces as an RCLError in ``rclpy.spin``.
 So the signals only set a flag here, the spin loop looks at it at least every
 ``_WAKE_PERIOD_S``, and the node is destroyed while its context is still valid.
+
+The nodes spin on rclpy's ``EventsExecutor`` (decision 0026): the Python
+``SingleThreadedExecutor`` spent most of an idle graph's CPU on its own wait-set
+bookkeeping for the 100 Hz topics, on a machine where the planner's solve needs it.
 """
 
 import os
@@ -18,7 +22,8 @@ import sys
 import threading
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 
@@ -65,6 +70,12 @@ def node_summary(node_class: type, program: str) -> str:
     return (module.__doc__ or program).strip().split('\n\n')[0]
 
 
+def node_executor(context=None) -> Executor:
+    """The executor a node of the graph spins on: rclpy's EventsExecutor (C++ event queue,
+    one thread, callbacks in arrival order) of ``context`` (default: rclpy's)."""
+    return EventsExecutor(context=context)
+
+
 def run_node(program: str, node_class: type, args: list[str] | None = None) -> int:
     """Init, build ``node_class()``, spin it until SIGINT or SIGTERM; the exit code.
 
@@ -96,7 +107,7 @@ def run_node(program: str, node_class: type, args: list[str] | None = None) -> i
         except InputError as error:
             sys.stderr.write(f'{program}: {error}\n')
             return EXIT_BAD_INPUT
-        executor = SingleThreadedExecutor()
+        executor = node_executor()
         executor.add_node(node)
         while not stop.is_set() and node.context.ok():
             executor.spin_once(timeout_sec=_WAKE_PERIOD_S)
