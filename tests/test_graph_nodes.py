@@ -161,14 +161,42 @@ def test_heuristic_model_publishes_demonstration_file_and_preview(
         node.destroy_node()
 
 
+def test_heuristic_model_runs_its_updates_only_while_a_demonstration_is_under_way(
+        ros_context, ros_executor):
+    """While waiting for input the 50 Hz update timer is cancelled (nothing to update); the
+    first input restarts it, so the idle timeout, which only the updates check, still
+    ends the demonstration; then it is cancelled again."""
+    from sensor_msgs.msg import Joy
+
+    from shared_autonomy_planner.nodes.heuristic_model_node import HeuristicModelNode
+
+    node = HeuristicModelNode(context=ros_context, parameter_overrides=parameters(
+        scenario=str(SCENARIO), idle_timeout_s=0.5))
+    ros_executor.add_node(node)
+    probe = Probe(ros_context, ros_executor)
+    publisher = probe.node.create_publisher(Joy, '/joy', 10)
+    try:
+        assert spin_until(ros_executor, lambda: publisher.get_subscription_count() > 0, 30)
+        assert spin_until(ros_executor, node._step_timer.is_canceled, 5)
+        play(ros_executor, publisher, lambda t: ((0.0, 1.0, 0.0), (1, 0)), duration=0.3)
+        assert node._start is not None
+        assert not node._step_timer.is_canceled()
+        assert spin_until(ros_executor, lambda: node._start is None, 30)   # idle timeout
+        assert spin_until(ros_executor, node._step_timer.is_canceled, 5)
+    finally:
+        probe.node.destroy_node()
+        node.destroy_node()
+
+
 def test_heuristic_model_does_the_same_on_the_executor_its_executable_spins(ros_context,
                                                                          tmp_path):
-    """The executables spin on ``entry.node_executor`` (EventsExecutor, decision 0026):
-    the whole scripted push above (timers, /joy with its message_lost event, the
-    demonstration, file, preview, /rosout warnings) runs on it unchanged."""
-    from shared_autonomy_planner.nodes.entry import node_executor
+    """The executable spins on ``heuristic_model_node.EXECUTOR`` (not the graph's default
+    EventsExecutor, decision 0026): the whole scripted push above (timers, /joy with its
+    MessageInfo and message_lost event, the demonstration, file, preview, /rosout
+    warnings) runs on it unchanged."""
+    from shared_autonomy_planner.nodes.heuristic_model_node import EXECUTOR
 
-    executor = node_executor(context=ros_context)
+    executor = EXECUTOR(context=ros_context)
     try:
         test_heuristic_model_publishes_demonstration_file_and_preview(ros_context, executor,
                                                                       tmp_path)

@@ -10,11 +10,15 @@ lands while a node is still being built then surfaces as an RCLError in ``rclpy.
 So the signals only set a flag here, the spin loop looks at it at least every
 ``_WAKE_PERIOD_S``, and the node is destroyed while its context is still valid.
 
-The nodes spin on rclpy's ``EventsExecutor`` (decision 0026): the Python
-``SingleThreadedExecutor`` spent most of an idle graph's CPU on its own wait-set
-bookkeeping for the 100 Hz topics, on a machine where the planner's solve needs it.
+The nodes spin on rclpy's ``EventsExecutor`` (decision 0026) unless they ask for another:
+the Python ``SingleThreadedExecutor`` spent most of an idle graph's CPU on its own
+wait-set bookkeeping for the 100 Hz topics, on a machine where the planner's solve needs
+it. A node with a subscription callback that takes the MessageInfo (heuristic_model's
+/joy) must pass ``SingleThreadedExecutor``: Jazzy's EventsExecutor raises ``SystemError``
+when it delivers one.
 """
 
+from collections.abc import Callable
 import os
 from pathlib import Path
 import signal
@@ -76,8 +80,10 @@ def node_executor(context=None) -> Executor:
     return EventsExecutor(context=context)
 
 
-def run_node(program: str, node_class: type, args: list[str] | None = None) -> int:
-    """Init, build ``node_class()``, spin it until SIGINT or SIGTERM; the exit code.
+def run_node(program: str, node_class: type, args: list[str] | None = None,
+             executor: Callable[[], Executor] = node_executor) -> int:
+    """Init, build ``node_class()``, spin it on ``executor()`` until SIGINT or SIGTERM;
+    the exit code.
 
     ``args`` is the whole command line (default ``sys.argv``). ``--help`` prints the
     parameters of ``node_class``'s module and returns 0 without initialising ROS.
@@ -107,10 +113,10 @@ def run_node(program: str, node_class: type, args: list[str] | None = None) -> i
         except InputError as error:
             sys.stderr.write(f'{program}: {error}\n')
             return EXIT_BAD_INPUT
-        executor = node_executor()
-        executor.add_node(node)
+        spinner = executor()
+        spinner.add_node(node)
         while not stop.is_set() and node.context.ok():
-            executor.spin_once(timeout_sec=_WAKE_PERIOD_S)
+            spinner.spin_once(timeout_sec=_WAKE_PERIOD_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -34,6 +34,7 @@ import time
 from geometry_msgs.msg import Point, PoseStamped
 import numpy as np
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_srvs.srv import Trigger
@@ -80,6 +81,9 @@ PARAMETERS = {
     'frame_id': ('table', 'frame of the preview markers and trajectories'),
 }
 WARNING_PERIOD_S = 5.0    # a warning about /joy repeats at most this often
+# /joy's callback takes the MessageInfo (arrival time, sequence numbers), which Jazzy's
+# EventsExecutor cannot deliver (nodes/entry.py): this node spins on the Python one
+EXECUTOR = SingleThreadedExecutor
 _SEQUENCE_UNSUPPORTED = 2**64 - 1   # RMW_MESSAGE_INFO_SEQUENCE_NUMBER_UNSUPPORTED
 
 
@@ -127,7 +131,8 @@ class HeuristicModelNode(Node):
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_joy_lost))
         self.create_subscription(PoseStamped, 'box/pose', self._on_box_pose, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self.create_timer(1.0 / self._mapping.rate_hz, self._step)
+        # runs only while a demonstration is under way (restarted by its first input)
+        self._step_timer = self.create_timer(1.0 / self._mapping.rate_hz, self._step)
         self.create_timer(1.0 / parameters['preview_rate_hz'], self._publish_preview)
         self.get_logger().info(
             f'heuristic model on {self._scenario.name}: trigger = button '
@@ -274,6 +279,7 @@ class HeuristicModelNode(Node):
             return
         if self._start is None:
             self._start = now
+            self._step_timer.reset()
             if self._idle_before is not None and now - self._idle_before[0] <= 1.0:
                 idle_now, idle_arrival, idle_stamp, idle_axes, idle_buttons = self._idle_before
                 self._start = idle_now
@@ -352,6 +358,7 @@ class HeuristicModelNode(Node):
         ``input_latency_s`` the preview runs ahead holding the last input.
         """
         if self._start is None:
+            self._step_timer.cancel()   # waiting: nothing to update until the first input
             return
         now = self._now()
         self._run_updates(self._input_is_final)
@@ -540,7 +547,7 @@ def _set_orientation(marker, yaw):
 
 def main(args=None) -> int:
     """The heuristic_model executable: run the node; return the exit code."""
-    return run_node('heuristic_model', HeuristicModelNode, args)
+    return run_node('heuristic_model', HeuristicModelNode, args, executor=EXECUTOR)
 
 
 if __name__ == '__main__':
