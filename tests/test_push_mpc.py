@@ -422,3 +422,85 @@ def test_pose_noise_fires_no_event_on_the_nominal_world(scenario, reference, see
                                                                 noise_factor=0.0))
         noisy = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
         assert noisy.events
+
+
+def two_face_reference(scenario):
+    """The model's own push of the straight box on face 2 (+x, 3 cm), a free move round
+    its -x, +y corner, then a push on face 1 (-y, 3 cm): two contacts on two faces."""
+    from shared_autonomy_planner.problems.pushing.physics import push_step
+    from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
+
+    params = PushParams.from_scenario(scenario)
+    (a, b), radius, dt = params.half_size, params.pusher_radius, scenario.horizon.dt
+    box, pusher = np.array(scenario.box.start), np.array(scenario.pusher.start)
+    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
+
+    def move(target, intervals, face=NO_FACE, mode=ContactMode.NONE):
+        nonlocal box, pusher
+        velocity = (np.asarray(target) - pusher) / (intervals * dt)
+        for _ in range(intervals):
+            for _ in range(20):
+                step = push_step(box, pusher, velocity, dt / 20, params)
+                box, pusher = step.box_pose, step.pusher_xy
+            boxes.append(box)
+            pushers.append(pusher)
+            velocities.append(velocity)
+            faces.append(face)
+            modes.append(mode)
+
+    band = 0.0009
+    move(box[:2] + [-(a + radius + band), 0.0], 2)
+    move(pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
+    move(pusher + [-0.02, 0.0], 2)
+    move(pusher + [0.0, b + radius + 0.02], 2)
+    move(box[:2] + [0.0, b + radius + band], 2)
+    move(pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
+    return PushTrajectory.from_intervals(dt * np.arange(len(boxes)), np.array(pushers),
+                                         np.array(boxes), np.array(velocities),
+                                         np.array(faces), np.array(modes, dtype=int))
+
+
+def test_a_face_found_outside_moves_every_face_still_to_come(scenario):
+    # fig4_b's box 1 cm larger (docs/closed-loop.md): face 2's offset was learned, the
+    # approach to the next contact's face 1 ended inside the larger box and turned it.
+    # Found on one face, the offset is taken for every face not found yet (a box larger
+    # all round), and a free part's pusher is shifted by its next face's offset
+    reference = two_face_reference(scenario)
+    params = PushParams.from_scenario(scenario)
+    (a, b), radius = params.half_size, params.pusher_radius
+    assert list(reference.face[[1, 2, 7, 8, 13, 14, 19]]) == [-1, 2, 2, -1, -1, 1, 1]
+    tracker = PushTracker(scenario)
+    tracker.start(reference, 3.0)
+    gap = 0.005   # the real face 2 is 5 mm outside the model's: the pusher pushes there
+    now = 0.0
+    for step in range(5):
+        box = reference.box_pose[3] + [0.001 * step, 0.0, 0.0]
+        tracker.cycle(now, box, box[:2] + [-(a + radius + gap), 0.0], replan=False)
+        now += 0.1
+    np.testing.assert_allclose(tracker.face_offsets, [gap] * 4, atol=2e-4)
+    assert list(tracker.assumed_faces) == [True, True, False, True]
+    # on to the free move before face 1: the pusher is shifted by face 1's offset, so the
+    # approach ends on the real face 1, not 5 mm inside the real box
+    for knot in (5.0, 7.0, 9.0, 11.0):
+        box = reference.box_pose[int(knot)]
+        pusher = reference.pusher_xy[int(knot)] + (
+            [-tracker.face_offsets[2], 0.0] if knot < 8 else [0.0, 0.0])
+        tracker.cycle(now, box, pusher, replan=False)
+        now += 0.1
+    assert 8.0 <= tracker.progress < 13.0, tracker.progress
+    box, pusher = reference.box_pose[11], reference.pusher_xy[11]
+    np.testing.assert_allclose(tracker.face_shift(box, pusher),
+                               [0.0, -tracker.face_offsets[1]], atol=1e-9)
+    # on face 1 the box does not move while the pusher is held where the assumed real
+    # face would be: a stall, and the assumed offset is dropped (no re-plan)
+    box = reference.box_pose[15]
+    pusher = reference.pusher_xy[15] + [0.0, tracker.face_offsets[1]]
+    events = []
+    for _ in range(30):
+        cycle = tracker.cycle(now, box, pusher, replan=False)
+        events += [cycle.event] if cycle.event is not None else []
+        now += 0.1
+    assert events and events[0].kind == 'stalled' and events[0].replan == 'face_shift', events
+    assert 'assumed' in events[0].detail
+    assert tracker.face_offsets[1] == 0.0 and not tracker.assumed_faces[1]
+    assert tracker.face_offsets[2] == pytest.approx(gap, abs=2e-4)

@@ -171,6 +171,7 @@ class PushTracker:
         self._end = 0
         self._intervals, self._dt = 0, 0.0
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
+        self._found = np.zeros(4, bool)  # offsets found on the face itself (not assumed)
         self._streak = (None, 0)       # the event condition of the last cycles, how many
         self._cycles_on_reference = 0  # cycles since the reference was started
         self._failed_in_row = 0        # cycles in a row whose solve failed
@@ -190,9 +191,16 @@ class PushTracker:
 
     @property
     def face_offsets(self) -> np.ndarray:
-        """Per face, the m the real face was found outside the model's (negative: inside),
-        learned in this push."""
+        """Per face, the m the real face lies outside the model's (negative: inside),
+        learned in this push: found on the face, or assumed from another face's
+        (``assumed_faces``)."""
         return self._offsets.copy()
+
+    @property
+    def assumed_faces(self) -> np.ndarray:
+        """Per face, whether its offset is assumed from a face found outside the model's
+        (a box larger all round) rather than found on the face itself."""
+        return ~self._found & (self._offsets != 0.0)
 
     def start(self, plan, progress=0.0) -> None:
         """Track ``plan`` (a ``PushTrajectory`` on a uniform grid, e.g. a successful
@@ -200,6 +208,7 @@ class PushTracker:
         face offsets are learned anew."""
         self._follow(plan, progress)
         self._offsets = np.zeros(4)
+        self._found = np.zeros(4, bool)
         self._measured = []
 
     @property
@@ -251,6 +260,14 @@ class PushTracker:
         face = int(self._reference.face[self._interval(self._progress)])
         return -1 if self._progress >= self._end else face
 
+    def _next_face(self):
+        """In a free part of the reference, the face its next contact pushes, or -1."""
+        if self._progress >= self._end:
+            return -1
+        faces = np.asarray(self._reference.face[self._interval(self._progress):self._end])
+        ahead = faces[faces >= 0]
+        return int(ahead[0]) if len(ahead) else -1
+
     def face_shift(self, box_pose, pusher_xy) -> np.ndarray:
         """The shift (world frame, m) from the measured pusher to the pusher the model
         sees on the face the reference pushes now, or zeros.
@@ -262,18 +279,24 @@ class PushTracker:
         and moves the horizon's pusher path back by the same shift, so it pushes the real
         face instead of backing out of a box that is not there. The face offsets learned
         in this push (a stall: inwards; ``face_outside``: outwards, a larger box) shift
-        the pusher the same way, the deeper of the two inwards.
+        the pusher the same way, the deeper of the two inwards. In a free part of the
+        reference the offset of the face its next contact pushes shifts the pusher, so
+        that the approach ends on that real face.
         """
         face = self._contact_face()
         if face < 0:
-            return np.zeros(2)
-        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
-        if abs(coordinates[face]) > self.params.face_half_width(face):
-            return np.zeros(2)
-        offset = float(self._offsets[face])
-        depth = -float(gaps[face])
-        if 0.0 < depth <= self.tracking.max_face_shift_m:
-            offset = min(offset, -depth)
+            # a free part: the approach ends on the real face of the next contact, not
+            # inside a box found larger than the model's (its offset only)
+            face = self._next_face()
+            offset = float(self._offsets[face]) if face >= 0 else 0.0
+        else:
+            gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+            if abs(coordinates[face]) > self.params.face_half_width(face):
+                return np.zeros(2)
+            offset = float(self._offsets[face])
+            depth = -float(gaps[face])
+            if 0.0 < depth <= self.tracking.max_face_shift_m:
+                offset = min(offset, -depth)
         if offset == 0.0:
             return np.zeros(2)
         yaw = float(box_pose[2])
@@ -325,6 +348,13 @@ class PushTracker:
             # the reference cannot be tracked from here (a kicked box whose pusher is back
             # on the face, no other condition holding): plan the rest again
             kind, detail = 'solve_failed', f'{self._failed_in_row} horizons in a row not solved'
+        if kind == 'stalled' and self._drop_assumed():
+            face = self._contact_face()
+            event = TrackingEvent(time_s=float(now_s), kind=kind,
+                                  detail=f'{detail}; the offset assumed for face {face} '
+                                         'dropped', replan='face_shift', replan_time_s=0.0)
+            self.record.events.append(event)
+            kind = None   # the model's face is used from the next cycle on
         if kind == 'stalled' and self._contact_face() >= 0 and self._shift_inwards():
             event = TrackingEvent(time_s=float(now_s), kind=kind,
                                   detail=f'{detail}; face moved inwards to '
@@ -536,6 +566,17 @@ class PushTracker:
                            f'from the goal, {1000 * (anchor[2] - distance):.1f} mm nearer in '
                            f'{now_s - anchor[0]:.1f} s')
 
+    def _drop_assumed(self):
+        """At a stall on a face whose offset was assumed from another face: the pusher
+        held there pushes nothing (the box is not larger along this face), so the face
+        is the model's; whether an offset was dropped."""
+        face = self._contact_face()
+        if face < 0 or self._found[face] or self._offsets[face] == 0.0:
+            return False
+        self._offsets[face] = 0.0
+        self._found[face] = True
+        return True
+
     def _shift_inwards(self):
         """Move the model's current face ``stall_shift_step_m`` inwards, if it is not
         ``max_stall_shift_m`` in yet; whether it moved."""
@@ -544,6 +585,7 @@ class PushTracker:
         if offset < -tracking.max_stall_shift_m - 1e-12:
             return False
         self._offsets[face] = offset
+        self._found[face] = True
         return True
 
     def _learn_outside_face(self, now_s, box_pose, pusher_xy):
@@ -578,6 +620,14 @@ class PushTracker:
                 np.max(found) > tracking.max_face_shift_m:
             return None
         self._offsets[face] = float(np.mean(found))
+        self._found[face] = True
+        # a box found larger on one face is taken to be larger all round (scaled about the
+        # measured centre): the faces still to come get the same scale until found
+        # themselves (a stall on an assumed face drops it, _drop_assumed)
+        scale = self._offsets[face] / self.params.face_depth(face)
+        for other in range(4):
+            if not self._found[other]:
+                self._offsets[other] = scale * self.params.face_depth(other)
         self._contact_history = []
         event = TrackingEvent(time_s=float(now_s), kind='face_outside',
                               detail=f'pusher pushes {1000 * np.mean(found):.1f} mm outside '
