@@ -9,10 +9,10 @@ executed open loop and tracked closed loop (``problems.pushing.tracking.PushTrac
 The world is the simulator's box world with the grid world's pose sensor (noise, delay),
 kicks and centre of mass (``SimWorld``); the tool tip is put where the pusher path says
 at the arm's pushing height (no arm: no IK, no joint-speed limits, no approach from
-above). ``--solver`` is the loop's MPC solver (rti, the default, fatrop or ipopt). Then the
-receding-horizon problem is solved with rti, fatrop and IPOPT on the same horizons (plan
-knots with the box a few mm off, seeded from the reference), for the solve-time
-percentiles and ratios.
+above). ``--solver`` is the loop's MPC solver (fatrop, the core's default, rti or
+ipopt). Then the receding-horizon problem is solved with rti, fatrop and IPOPT on the
+same horizons (plan knots with the box a few mm off, seeded from the reference), for
+the solve-time percentiles and ratios.
 
 Run from the repository root with env.sh sourced:
 

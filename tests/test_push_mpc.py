@@ -467,7 +467,7 @@ def test_a_face_found_outside_moves_every_face_still_to_come(scenario):
     # all round), and a free part's pusher is shifted by its next face's offset
     reference = two_face_reference(scenario)
     params = PushParams.from_scenario(scenario)
-    (a, b), radius = params.half_size, params.pusher_radius
+    a, radius = params.half_size[0], params.pusher_radius
     assert list(reference.face[[1, 2, 7, 8, 13, 14, 19]]) == [-1, 2, 2, -1, -1, 1, 1]
     tracker = PushTracker(scenario)
     tracker.start(reference, 3.0)

@@ -23,8 +23,10 @@ and, at every control cycle, from the measured box pose and pusher position:
    nearer the centre than the model's, up to ``max_stall_shift_m``), then re-plans. A
    pusher that moves into the scheduled face while its gap to the model's face stays the
    same (``face_outside``: it pushes a real face outside the model's) moves the model's
-   face outwards by that gap. These face offsets are the box's, kept for the rest of the
-   push;
+   face outwards by that gap, and every face not found yet by the same scale (a box
+   larger all round; a stall on such an assumed face drops it). These face offsets are
+   the box's, kept for the rest of the push; in a free part the pusher is shifted by the
+   offset of the next contact's face;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
    solution shifted by the time elapsed since it.
 """
