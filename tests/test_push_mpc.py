@@ -520,7 +520,7 @@ def test_a_pusher_that_stays_still_in_a_free_part_is_a_stall(scenario, reference
         cycle = tracker.cycle(now, box, pusher)
         event, now = cycle.event, now + 0.1
     assert event is not None and event.kind == 'stalled', event
-    assert 'free part' in event.detail and event.time_s >= tracker.tracking.stall_s
+    assert 'off the face' in event.detail and event.time_s >= tracker.tracking.stall_s
     assert event.replan in ('C4', 'C2'), event
     # horizons the executor did not carry out are no stall, nor a reference that waits
     idle = PushTracker(scenario, mpc=tracker.mpc)
