@@ -504,34 +504,3 @@ def test_a_face_found_outside_moves_every_face_still_to_come(scenario):
     assert 'assumed' in events[0].detail
     assert tracker.face_offsets[1] == 0.0 and not tracker.assumed_faces[1]
     assert tracker.face_offsets[2] == pytest.approx(gap, abs=2e-4)
-
-
-def test_a_pusher_that_stays_still_in_a_free_part_is_a_stall(scenario, reference):
-    # rti on the grid's size_x0.9 (docs/closed-loop.md): after the first contact every
-    # horizon of the approach to the next face was solved and kept the pusher still, the
-    # progress held for 16 s and no event fired (stalls were a contact's only). In a
-    # free part whose pusher moves, a progress that holds for stall_s is a stall now
-    box, pusher = reference.box_pose[0], reference.pusher_xy[0]
-    assert reference.face[0] < 0 and reference.face[1] < 0
-    tracker = PushTracker(scenario)
-    tracker.start(reference, 0.0)
-    event, now = None, 0.0
-    while event is None and now < 3.0:
-        cycle = tracker.cycle(now, box, pusher)
-        event, now = cycle.event, now + 0.1
-    assert event is not None and event.kind == 'stalled', event
-    assert 'off the face' in event.detail and event.time_s >= tracker.tracking.stall_s
-    assert event.replan in ('C4', 'C2'), event
-    # horizons the executor did not carry out are no stall, nor a reference that waits
-    idle = PushTracker(scenario, mpc=tracker.mpc)
-    idle.start(reference, 0.0)
-    cycles = [idle.cycle(0.1 * step, box, pusher, executed=step % 5 == 0)
-              for step in range(20)]
-    assert all(cycle.event is None for cycle in cycles)
-    pushers = np.array(reference.pusher_xy)
-    pushers[1] = pushers[0]
-    waiting = replace(reference, pusher_xy=pushers)
-    still = PushTracker(scenario, mpc=tracker.mpc)
-    still.start(waiting, 0.0)
-    cycles = [still.cycle(0.1 * step, box, pusher, replan=False) for step in range(20)]
-    assert still.record.events == []

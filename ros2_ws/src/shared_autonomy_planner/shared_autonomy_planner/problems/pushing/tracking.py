@@ -529,9 +529,8 @@ class PushTracker:
         return kind, detail
 
     def _stall(self, now_s, box_pose, pusher_xy):
-        """('stalled', detail) when, in a scheduled contact with the pusher on the face (or
-        in a free part, ``_stall_free``), the progress has not advanced ``stall_knots`` for
-        ``stall_s``."""
+        """('stalled', detail) when, in a scheduled contact with the pusher on the face, the
+        progress has not advanced ``stall_knots`` for ``stall_s``."""
         tracking = self.tracking
         face = self._contact_face()
         anchor = self._stall_anchor
@@ -542,37 +541,15 @@ class PushTracker:
             gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
             on_face = abs(gaps[face]) <= tracking.lost_contact_m and \
                 abs(coordinates[face]) <= self.params.face_half_width(face)
-        if not on_face:
-            # a free part, or a contact the pusher has not reached: the pusher must move
-            return self._stall_free(now_s)
-        if not self._executed or anchor is None or \
+        if not on_face or not self._executed or anchor is None or \
                 len(anchor) != 2 or self._progress - anchor[1] >= tracking.stall_knots:
-            self._stall_anchor = (float(now_s), self._progress)
+            self._stall_anchor = (float(now_s), self._progress) if on_face else None
             return None, ''
         if now_s - anchor[0] < tracking.stall_s:
             return None, ''
         self._stall_anchor = (float(now_s), self._progress)
         return 'stalled', (f'progress {self._progress - anchor[1]:.2f} knots in '
                            f'{now_s - anchor[0]:.1f} s on face {face}')
-
-    def _stall_free(self, now_s):
-        """('stalled', detail) when, in a free part of the reference whose pusher moves
-        (at least ``touch_m`` over the next knot), or in a contact whose face the pusher
-        is not on, the progress has not advanced ``stall_knots`` in ``stall_s``: the
-        pusher does not follow the approach (horizons solved that keep it still), and
-        nothing else would notice."""
-        tracking, anchor = self.tracking, self._stall_anchor
-        _, pushers = self._at([self._progress, self._progress + 1.0])
-        moving = math.dist(pushers[0], pushers[1]) >= tracking.touch_m
-        if not moving or not self._executed or anchor is None or len(anchor) != 2 or \
-                self._progress - anchor[1] >= tracking.stall_knots:
-            self._stall_anchor = (float(now_s), self._progress) if moving else None
-            return None, ''
-        if now_s - anchor[0] < tracking.stall_s:
-            return None, ''
-        self._stall_anchor = (float(now_s), self._progress)
-        return 'stalled', (f'progress {self._progress - anchor[1]:.2f} knots in '
-                           f'{now_s - anchor[0]:.1f} s off the face')
 
     def _stall_at_end(self, now_s, box_pose, pusher_xy):
         """('stalled', detail) when, past the reference's end (its last contact pushed on
