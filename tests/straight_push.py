@@ -21,6 +21,15 @@ STRAIGHT = {
 }
 
 
+def fine_push_step(box, pusher, velocity, dt, params, substeps=20):
+    """The model's push over one interval ``dt``, integrated in ``substeps`` steps:
+    (box pose, pusher centre) at its end."""
+    for _ in range(substeps):
+        step = push_step(box, pusher, velocity, dt / substeps, params)
+        box, pusher = step.box_pose, step.pusher_xy
+    return box, pusher
+
+
 def straight_reference(scenario) -> PushTrajectory:
     """The model's own straight push: two free intervals, then 7 cm on face 2 (stick)."""
     params = PushParams.from_scenario(scenario)
@@ -36,9 +45,7 @@ def straight_reference(scenario) -> PushTrajectory:
         else:
             velocity = np.array([0.07 / ((intervals - 2) * dt), 0.0])
             face, mode = 2, ContactMode.STICK
-        for _ in range(20):
-            step = push_step(box, pusher, velocity, dt / 20, params)
-            box, pusher = step.box_pose, step.pusher_xy
+        box, pusher = fine_push_step(box, pusher, velocity, dt, params)
         boxes.append(box)
         pushers.append(pusher)
         velocities.append(velocity)

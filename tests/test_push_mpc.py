@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from straight_push import STRAIGHT, straight_reference
+from straight_push import fine_push_step, STRAIGHT, straight_reference
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.closed_loop import (
@@ -487,7 +487,6 @@ def test_a_primed_first_cycle_is_warm_started_and_records_nothing_before_it(scen
 def two_face_reference(scenario):
     """The model's own push of the straight box on face 2 (+x, 3 cm), a free move round
     its -x, +y corner, then a push on face 1 (-y, 3 cm): two contacts on two faces."""
-    from shared_autonomy_planner.problems.pushing.physics import push_step
     from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
     params = PushParams.from_scenario(scenario)
@@ -499,9 +498,7 @@ def two_face_reference(scenario):
         nonlocal box, pusher
         velocity = (np.asarray(target) - pusher) / (intervals * dt)
         for _ in range(intervals):
-            for _ in range(20):
-                step = push_step(box, pusher, velocity, dt / 20, params)
-                box, pusher = step.box_pose, step.pusher_xy
+            box, pusher = fine_push_step(box, pusher, velocity, dt, params)
             boxes.append(box)
             pushers.append(pusher)
             velocities.append(velocity)
