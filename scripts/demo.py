@@ -201,8 +201,12 @@ def _drive(group, watcher, condition, scenario, session, arguments, env, outcome
                  'the arm trajectory', outcome):
         return outcome
     outcome.arm_duration_s = watcher.arm_duration_s
-    outcome.latency_s = watcher.latency_s()
-    print(f'demo: arm trajectory of {outcome.arm_duration_s:.1f} s published; executing')
+    outcome.latency_s = watcher.first_latency_s()
+    if status.get('execution') == 'mpc':
+        print(f"demo: the closed loop ended ({status.get('loop_rate_hz', '?')} Hz); "
+              'waiting for the arm to settle')
+    else:
+        print(f'demo: arm trajectory of {outcome.arm_duration_s:.1f} s published; executing')
     if not _wait(group, lambda: watcher.execution_finished(), timeout + outcome.arm_duration_s,
                  'the simulated arm to finish', outcome):
         return outcome
@@ -258,6 +262,7 @@ def _figure_title(outcome):
 
 
 def _print_summary(outcome, out_dir):
+    status = outcome.planner_status or {}
     rows = [
         ('condition', outcome.condition),
         ('physics', outcome.physics),
@@ -265,14 +270,14 @@ def _print_summary(outcome, out_dir):
         ('iterations', outcome.iterations),
         ('solve time (s)', outcome.solve_time_s),
         ('demonstration -> arm trajectory (s)', f'{outcome.latency_s:.3f}'),
-        ('arm trajectory duration (s)', f'{outcome.arm_duration_s:.2f}'),
+        ('arm trajectory duration (s)', f'{outcome.arm_duration_s:.2f}'
+         if status.get('execution') != 'mpc' else "the loop's horizons"),
         ('final box error to goal (mm)', f'{outcome.box_position_error_m * 1000:.1f}'),
         ('final box yaw error (deg)', f'{math.degrees(outcome.box_yaw_error_rad):.2f}'),
         ('goal reached within tolerance', 'yes' if outcome.reached_goal else 'no'),
         ('total time (s)', f'{outcome.total_time_s:.1f}'),
         ('executed push (PNG)', out_dir / 'executed_push.png'),
     ]
-    status = outcome.planner_status or {}
     if status.get('execution') == 'mpc':
         rows[1:1] = [('execution', 'mpc'),
                      ('loop rate (Hz)', status.get('loop_rate_hz', '')),

@@ -175,6 +175,9 @@ def test_half_friction_and_the_box_off_open_loop_misses_mpc_reaches(mpc_graph):
     assert yaw <= scenario.goal.yaw_tolerance, (yaw, result)
     assert float(result['loop_rate_hz']) > 0.0
     assert np.isfinite(float(result['solve_p50_s']))
+    # the loop's final status keeps the solver figures of the plan it tracked
+    # (planned from the measured box, so not the in-process plan's figures)
+    assert int(result['iterations']) > 0 and float(result['solve_time_s']) > 0.0, result
 
 
 # The approach takes about 2 s from the first arm trajectory (the disturbance clock's

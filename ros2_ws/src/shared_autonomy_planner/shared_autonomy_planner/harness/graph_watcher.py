@@ -132,6 +132,13 @@ class GraphWatcher(Node):
             return math.nan
         return self.arm_trajectory_time - self.demonstration_time
 
+    def first_latency_s(self) -> float:
+        """Demonstration arrival to the arrival of the first arm trajectory after it, s
+        (in mpc the approach; the loop's horizons follow)."""
+        if self.first_arm_trajectory_time is None or self.demonstration_time is None:
+            return math.nan
+        return self.first_arm_trajectory_time - self.demonstration_time
+
     def box_error_to_goal(self) -> tuple[float, float]:
         """(position error m, |yaw error| rad) of the latest box pose to the goal."""
         if not self.box_poses:

@@ -158,6 +158,7 @@ class PlannerNode(Node):
             if self._execution == 'mpc' else None
         self._box_pose = None
         self._loop = None
+        self._loop_plan_stats = None   # SolverStats of the plan the loop tracks
         self._loop_stop = threading.Event()
 
         self._kinematics = None
@@ -380,6 +381,8 @@ class PlannerNode(Node):
 
     def _start_loop(self, plan, kinematics, start_at):
         self._loop_stop.clear()
+        # the loop's statuses keep the solver figures of the plan it tracks
+        self._loop_plan_stats = plan.stats
         self._tracker.start(plan.trajectory)
         # the status's loop figures (solve times, re-plans, events) are this push's only
         self._tracker.record = TrackerRecord()
@@ -490,7 +493,7 @@ class PlannerNode(Node):
             self.get_logger().info(f'closed loop: {message} after {cycles} cycles, '
                                    f'{record.replans} re-plans, {len(record.events)} events')
         self._publish_status(
-            ok, message, stage=stage, execution=self._execution,
+            ok, message, self._loop_plan_stats, stage=stage, execution=self._execution,
             loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
             solve_p50_s=percentile(times, 50), solve_p95_s=percentile(times, 95),
             late_cycles=late, failed_cycles=record.failed_cycles,
