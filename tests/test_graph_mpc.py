@@ -178,6 +178,10 @@ def test_half_friction_and_the_box_off_open_loop_misses_mpc_reaches(mpc_graph):
     # the loop's final status keeps the solver figures of the plan it tracked
     # (planned from the measured box, so not the in-process plan's figures)
     assert int(result['iterations']) > 0 and float(result['solve_time_s']) > 0.0, result
+    # the executed scene covers the whole push (from the first arm trajectory, the
+    # approach), not only the loop's last horizon: the box moved in it from its start
+    executed_box = graph.watcher.executed_scene().executed_box
+    assert np.linalg.norm(executed_box[-1, :2] - executed_box[0, :2]) > 0.05, executed_box[[0, -1]]
 
 
 # The approach takes about 2 s from the first arm trajectory (the disturbance clock's

@@ -151,7 +151,8 @@ class GraphWatcher(Node):
     def executed_scene(self, title='') -> SceneState:
         """The ``SceneState`` of what happened: plan, demonstration, executed tool path."""
         with self._lock:
-            start = self.arm_trajectory_time or 0.0
+            # from the first arm trajectory: in mpc the loop publishes many
+            start = self.first_arm_trajectory_time or 0.0
             on_table = [s for s in self.pusher_samples
                         if s[0] >= start and s[3] <= self._executed_height]
             boxes = [pose for pose in self.box_poses if pose[0] >= start] or self.box_poses
