@@ -401,10 +401,9 @@ class PlannerNode(Node):
         period = 1.0 / self._mpc_rate
         tracker = self._tracker
         # the first horizon is solved during the approach: the first cycle is a warm one
-        try:
-            tracker.prime()
-        except InputError as error:   # the first cycle then starts from the reference
-            self.get_logger().warning(f'first horizon not solved ahead: {error}')
+        if not tracker.prime():   # the first cycle then starts from the reference
+            self.get_logger().warning(
+                'first horizon not solved ahead: the first cycle starts from the reference')
         if self._loop_stop.wait(max(0.0, start_at - time.monotonic())):
             return
         in_row, late, cycles, reason = 0, 0, 0, ''

@@ -181,15 +181,14 @@ class _AttemptLadder:
         """``steps``: the first solver's problem (rti: its SQP steps); ``full``: rti's full
         solve (the first solver's otherwise); ``fallback``: or None; ``warm``: the seed,
         or None for the reference."""
-        attempts = [(steps, warm)]
-        if rti:
-            attempts.append((full, None))
-        if warm is not None:
-            attempts.append((full, warm) if rti else (full, None))
+        if warm is None:
+            attempts = [(steps, None), (full, None)] if rti else [(steps, None)]
+        elif rti:
+            attempts = [(steps, warm), (steps, None), (full, None), (full, warm)]
+        else:
+            attempts = [(steps, warm), (full, None)]
         if fallback is not None:
             attempts.append((fallback, None))
-        if rti and warm is not None:
-            attempts.insert(1, (steps, None))
         self.attempts = tuple(attempts)
         self.rti, self.warm = rti, warm
         self.tried, self.elapsed = 0, 0.0
