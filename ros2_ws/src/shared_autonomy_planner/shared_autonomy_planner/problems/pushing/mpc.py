@@ -63,6 +63,7 @@ MPC_SOLVERS = ('rti', 'fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _NX, _NU = 5, 4
 _INACTIVE = 100.0                    # bound of an inactive row (m, m^2, m/s, model force)
+_WALL_SLACK = 1e-6                   # below a wall row the measured state already violates
 
 
 @dataclass(frozen=True)
@@ -297,6 +298,18 @@ class PushMpc:
             builder.constraint(f'gap_{which}', gap, stage=stage)
             builder.constraint(f'coordinate_{which}', coordinate ** 2, stage=stage)
 
+        def wall_rows(x):
+            grown = radii + settings.clearance_margin
+            pusher_rows = ca.vertcat(*[
+                ca.sumsqr(x[3:] - centers[:, slot])
+                - (grown[slot] + params.pusher_radius) ** 2 for slot in range(slots)])
+            box_rows = ca.vertcat(*[model.box_clearance(x[:3], centers[:, slot], grown[slot])
+                                    for slot in range(slots)])
+            return ca.vertcat(pusher_rows, box_rows)
+
+        # the wall rows of the measured state (the bounds of every knot's, see _wall_bounds)
+        self._wall_rows = ca.Function('mpc_wall_rows', [measured, centers, radii],
+                                      [wall_rows(measured)]) if slots else None
         for j in range(n + 1):
             x = states[j]
             if j < n:
@@ -334,15 +347,7 @@ class PushMpc:
                                    model.box_clearance(x[:3], x[3:], params.pusher_radius),
                                    stage=j)
                 if slots:
-                    grown = radii + settings.clearance_margin
-                    pusher_rows = ca.vertcat(*[
-                        ca.sumsqr(x[3:] - centers[:, slot])
-                        - (grown[slot] + params.pusher_radius) ** 2 for slot in range(slots)])
-                    box_rows = ca.vertcat(*[model.box_clearance(x[:3], centers[:, slot],
-                                                                grown[slot])
-                                            for slot in range(slots)])
-                    builder.constraint('walls', ca.vertcat(pusher_rows, box_rows), 0.0,
-                                       np.inf, stage=j)
+                    builder.constraint('walls', wall_rows(x), 0.0, np.inf, stage=j)
             if j == n:
                 # towards the reference's knot, and towards the goal as the horizon
                 # reaches past the reference's end
@@ -408,7 +413,7 @@ class PushMpc:
             raise InputError('mpc: measured box pose or pusher position is not finite')
         schedule = reference.schedule
         parameters = self._parameters(measured, reference)
-        bounds = self._row_bounds(schedule)
+        bounds = self._wall_bounds(parameters, self._row_bounds(schedule))
         rti = self.settings.solver == 'rti'
         ladder = _AttemptLadder(rti, self._problem, self._full if rti else self._problem,
                                 self._fallback, warm)
@@ -524,6 +529,21 @@ class PushMpc:
         centers[:len(chosen)] = all_centers[chosen]
         radii[:len(chosen)] = all_radii[chosen]
         return centers, radii
+
+    def _wall_bounds(self, parameters, bounds):
+        """``bounds`` with the wall rows' lower bounds lowered to the measured state's own
+        rows where it is inside a wall's margin (the world is not the model): every knot
+        may come no nearer to that wall than the box and pusher are now, instead of being
+        out of the margin at the next knot, which a box that no contact moves cannot be
+        (every horizon of a free part would be infeasible; docs/decisions/0031)."""
+        if self._wall_rows is None:
+            return bounds
+        now = np.array(self._wall_rows(parameters['x_now'], parameters['centers'],
+                                       parameters['radii'])).ravel()
+        if np.all(now >= 0.0):
+            return bounds
+        lower = np.minimum(now - _WALL_SLACK, 0.0)
+        return {**bounds, 'walls': (np.tile(lower, self.settings.intervals), np.inf)}
 
     def _row_bounds(self, schedule):
         """Bounds of the switching rows for this schedule (free rows: infinite); a
