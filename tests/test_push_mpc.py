@@ -16,13 +16,21 @@ from shared_autonomy_planner.problems.pushing.closed_loop import (
     WorldSpec,
 )
 from shared_autonomy_planner.problems.pushing.model import PushModel
-from shared_autonomy_planner.problems.pushing.mpc import MpcSettings, PushMpc
+from shared_autonomy_planner.problems.pushing.mpc import (
+    HorizonReference,
+    MpcSettings,
+    PushMpc,
+    Schedule,
+)
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
     PushParams,
 )
-from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.problems.pushing.scenario import (
+    box_circle_distances,
+    load_push_scenario,
+)
 from shared_autonomy_planner.problems.pushing.tracking import PushTracker, TrackingSettings
 
 REPO = Path(__file__).resolve().parents[1]
@@ -290,6 +298,42 @@ def test_horizons_not_solved_after_a_kick_re_plan_before_the_push_fails(fig4_kic
     assert first.kind == 'solve_failed' and first.replan in ('C4', 'C2'), result.events
     assert 5.0 < first.time_s < failed.duration_s
     assert result.failed_cycles < 5
+
+
+def test_a_box_measured_inside_a_walls_margin_leaves_the_horizon_feasible(scenario):
+    # the world left the box 0.5 mm from a wall circle: inside the rows' 1 mm margin, not
+    # touching the wall. In a free part no contact moves it, so rows asking the box out
+    # of the margin at the next knot made every horizon infeasible (the grid's start_1cm
+    # after its first contact: rti accepted iterates off the measured start, fatrop and
+    # IPOPT failed, and so did the re-plans; decision 0031). The rows ask no nearer than
+    # now: each solver solves the horizon itself, the box stays, the pusher follows
+    n, dt = 8, 0.15
+    centers, radii = scenario.obstacle_arrays()
+    margin = MpcSettings().clearance_margin
+    half = np.array(scenario.box.size) / 2.0
+    box = np.array([centers[0, 0], centers[0, 1] - radii[0] - half[1] - 0.5 * margin, 0.0])
+    distance = box_circle_distances(box[None], half, centers)[0] - radii
+    assert 0.0 < distance.min() < margin
+    pusher = np.array([box[0] - half[0] - scenario.pusher.radius - 0.005, box[1]])
+    velocity = np.tile([0.0, -0.02], (n, 1))
+    pushers = pusher + dt * np.arange(n + 1)[:, None] * velocity[0]
+    horizon = HorizonReference(dt=dt, box_pose=np.tile(box, (n + 1, 1)), pusher_xy=pushers,
+                               pusher_velocity=velocity,
+                               schedule=Schedule(np.full(n, -1), np.zeros(n, int)),
+                               goal=np.array(scenario.goal.pose), goal_share=0.0)
+    for solver in ('rti', 'fatrop', 'ipopt'):
+        mpc = PushTracker(scenario, mpc_settings=MpcSettings(
+            solver=solver, intervals=n, fallback_solver='')).mpc
+        solution = mpc.solve(box, pusher, horizon)
+        assert solution.stats.converged and solution.stats.solver == solver, \
+            (solver, solution.stats.status)
+        np.testing.assert_allclose(solution.box_pose, horizon.box_pose, atol=1e-6)
+        np.testing.assert_allclose(solution.pusher_xy, pushers, atol=1e-3)
+    # a measured state outside every margin keeps the schedule's bounds as they are
+    away = box - np.array([0.0, 0.01, 0.0])
+    parameters = mpc._parameters(np.concatenate([away, pusher]), horizon)
+    bounds = mpc._row_bounds(horizon.schedule)
+    assert mpc._wall_bounds(parameters, bounds) is bounds
 
 
 def test_a_smaller_box_is_pushed_on_its_real_face(scenario, reference):
