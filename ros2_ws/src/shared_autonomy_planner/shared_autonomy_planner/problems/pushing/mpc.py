@@ -21,8 +21,10 @@ Cost: tracking of the reference (box, pusher, pusher velocity) at every knot, th
 force, and a terminal cost towards the goal. Rows everywhere: the speed limit, the pusher
 inside the workspace (bounds), the pusher outside the box on free knots, pusher and box
 clear of the ``slots`` nearest wall circles (the same circles at every knot of a
-horizon). Variables and rows are in stage order (x_0, u_0, x_1, ..., x_N; per stage the
-dynamics rows first): fatrop's manual structure; IPOPT solves the same problem.
+horizon; a measured box or pusher already inside a circle's margin may come no nearer
+to it, docs/decisions/0031). Variables and rows are in stage order (x_0, u_0, x_1,
+..., x_N; per stage the dynamics rows first): fatrop's manual structure; IPOPT solves
+the same problem.
 
 Solvers (``MpcSettings.solver``): ``rti`` runs real-time iterations: a few
 SQP steps (``sqp_steps``) per cycle from the previous solution shifted by one step, each a
