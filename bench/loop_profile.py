@@ -12,8 +12,11 @@ per cycle: p50 / p95 over the cycles after the first, and the first cycle (cold)
 Run from the repository root with env.sh sourced:
 
     python bench/loop_profile.py [--rate 20] [--solver rti] [--cycles 120]
+                                 [--record-horizons tests/data/loop_horizons.npz]
 
-Prints a table and writes bench/results/loop_profile.json.
+Prints a table and writes bench/results/loop_profile.json; ``--record-horizons`` also
+writes every cycle's horizon IK input (the times, the pusher path, the arm's joints) to
+an .npz, the recorded cycles on which tests/test_kinematics.py compares IK forms.
 """
 
 import argparse
@@ -91,8 +94,11 @@ class Timer:
         self.cycle = {}
 
 
-def run(scenario, plan, kinematics, rate, cycles, solver):
-    """The node's loop cycle ``cycles`` times; per-cycle CPU seconds of each piece."""
+def run(scenario, plan, kinematics, rate, cycles, solver, horizons=None):
+    """The node's loop cycle ``cycles`` times; per-cycle CPU seconds of each piece.
+
+    ``horizons``, a list, receives each cycle's horizon IK input (times, pusher path,
+    joints by name)."""
     tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver=solver))
     timer = Timer()
     for name in TRACKER_PIECES:
@@ -128,10 +134,11 @@ def run(scenario, plan, kinematics, rate, cycles, solver):
             break
         if cycle.ok:
             solution = cycle.solution
+            times = solution.dt * np.arange(len(solution.pusher_xy))
+            if horizons is not None:
+                horizons.append((times, np.array(solution.pusher_xy), dict(joints)))
             started = time.thread_time()
-            motion = arm_motion_for_horizon(kinematics,
-                                            solution.dt * np.arange(len(solution.pusher_xy)),
-                                            solution.pusher_xy, joints)
+            motion = arm_motion_for_horizon(kinematics, times, solution.pusher_xy, joints)
             timer.add('horizon IK', time.thread_time() - started)
             started = time.thread_time()
             joint_trajectory_message(arm_joint_trajectory(
@@ -156,6 +163,19 @@ def run(scenario, plan, kinematics, rate, cycles, solver):
     return timer.cycles, tracker.record
 
 
+def write_horizons(path, horizons, joint_names):
+    """The recorded horizon IK inputs as one .npz: knots concatenated, ``starts`` the
+    first knot of each cycle, ``joints`` (cycles, joints) in ``joint_names`` order."""
+    lengths = [len(times) for times, _, _ in horizons]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        path, times=np.concatenate([times for times, _, _ in horizons]),
+        pusher_xy=np.concatenate([xy for _, xy, _ in horizons]),
+        starts=np.concatenate([[0], np.cumsum(lengths)[:-1]]),
+        joints=np.array([[joints[name] for name in joint_names] for _, _, joints in horizons]),
+        joint_names=np.array(joint_names))
+
+
 def main(argv=None):
     """Run the loop; print the table of pieces; write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -163,6 +183,8 @@ def main(argv=None):
     parser.add_argument('--solver', default='rti', choices=('rti', 'fatrop', 'ipopt'))
     parser.add_argument('--cycles', type=int, default=120)
     parser.add_argument('--output', type=Path, default=RESULTS)
+    parser.add_argument('--record-horizons', type=Path, default=None,
+                        help="write each cycle's horizon IK input to this .npz")
     options = parser.parse_args(argv)
     if options.cycles < 2 or not 0.0 < options.rate <= 200.0:
         print('loop_profile: --cycles must be >= 2 and --rate in (0, 200]', file=sys.stderr)
@@ -177,8 +199,11 @@ def main(argv=None):
         print('loop_profile: the fig4_a C4 plan failed', file=sys.stderr)
         return 1
     kinematics = kinematics_for_arm(URDF.read_text(), load_arm_config(ROBOT_CONFIG, 'right'))
+    horizons = [] if options.record_horizons is not None else None
     cycles, record = run(scenario, plan, kinematics, options.rate, options.cycles,
-                         options.solver)
+                         options.solver, horizons)
+    if horizons:
+        write_horizons(options.record_horizons, horizons, kinematics.joint_names)
     names = ['node cycle (all)', 'FK of /joint_states', 'tracker cycle (all)',
              *TRACKER_PIECES, *MPC_PIECES, 'solver calls (CasADi)', 'horizon IK',
              'JointTrajectory message']

@@ -5,6 +5,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from ros_helpers import REPO_ROOT
 
@@ -327,3 +328,67 @@ def test_ik_step_equals_its_svd_form_on_full_and_deficient_rank(robot):
     step = _task_step(task, error, pull, 1e-6)
     assert np.all(np.isfinite(step))
     np.testing.assert_allclose(step, _svd_step(task, error, pull, 1e-6), atol=1e-6)
+
+
+def _reference_tool_path(robot, points_xy, times, start):
+    """The tool-path IK in its form before the iteration was written with fewer array
+    operations: (positions, iterations) per waypoint."""
+    from shared_autonomy_planner.robot.kinematics import (
+        _orthonormal_basis_perpendicular_to,
+        _task_step,
+    )
+
+    settings = robot.settings
+    model, data, tool_id = robot._model, robot._data, robot._tool_id
+    ik_q, ik_v = robot._ik_q, robot._ik_v
+    q = robot.joint_vector(start)
+    posture = np.clip([robot.config.home.get(name, q[i]) for name, i
+                       in zip(robot.config.ik_joints, ik_q, strict=True)],
+                      robot._ik_lower, robot._ik_upper)
+    down = -robot._world_table[:3, 2]
+    tilt_basis = _orthonormal_basis_perpendicular_to(down)
+    positions, iterations = [], []
+    for xy in points_xy:
+        target = (robot._world_table @ np.array([xy[0], xy[1], robot.config.tool_height,
+                                                 1.0]))[:3]
+        iteration = 0
+        while True:
+            jacobian = pin.computeFrameJacobian(model, data, q, tool_id,
+                                                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, ik_v]
+            tool = pin.updateFramePlacement(model, data, tool_id)
+            axis = tool.rotation[:, 2]
+            position_error = target - tool.translation
+            off_axis = np.cross(axis, down)
+            tilt = math.atan2(np.linalg.norm(off_axis), float(axis @ down))
+            if (np.linalg.norm(position_error) <= settings.position_tolerance_m
+                    and tilt <= settings.tilt_tolerance_rad) or \
+                    iteration == settings.max_iterations:
+                break
+            task = np.vstack((jacobian[:3], tilt_basis @ jacobian[3:]))
+            error = np.concatenate((position_error, tilt_basis @ off_axis))
+            pull = settings.posture_gain * (posture - q[ik_q])
+            step = _task_step(task, error, pull, settings.damping ** 2)
+            largest = float(np.max(np.abs(step)))
+            if largest > settings.max_step_rad:
+                step *= settings.max_step_rad / largest
+            q[ik_q] = np.clip(q[ik_q] + step, robot._ik_lower, robot._ik_upper)
+            iteration += 1
+        positions.append(q[ik_q].copy())
+        iterations.append(iteration)
+    return np.array(positions), np.array(iterations)
+
+
+def test_tool_path_ik_equals_its_former_form_on_recorded_loop_cycles(robot):
+    # tests/data/loop_horizons.npz: the 120 horizons of `python bench/loop_profile.py
+    # --record-horizons` (fig4_a C4, rti, 20 Hz), recorded with the former IK
+    recorded = np.load(REPO_ROOT / 'tests' / 'data' / 'loop_horizons.npz')
+    assert tuple(recorded['joint_names']) == robot.joint_names
+    ends = [*recorded['starts'][1:], len(recorded['times'])]
+    for start, end, joints in zip(recorded['starts'], ends, recorded['joints'], strict=True):
+        points, times = recorded['pusher_xy'][start:end], recorded['times'][start:end]
+        begin = dict(zip(robot.joint_names, joints, strict=True))
+        expected, iterations = _reference_tool_path(robot, points, times, begin)
+        solution = robot.solve_tool_path(points, times, begin)
+        np.testing.assert_allclose(solution.positions, expected, atol=1e-10, rtol=0)
+        np.testing.assert_array_equal(solution.iterations, iterations)
+        assert iterations.sum() > len(iterations)   # the path moves: the IK iterates

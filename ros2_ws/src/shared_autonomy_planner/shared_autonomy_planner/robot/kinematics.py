@@ -147,6 +147,17 @@ class RobotKinematics:
         pin.framesForwardKinematics(model, self._data, pin.neutral(model))
         self._world_table = self._data.oMf[self._table_id].homogeneous.copy()
         self._table_world = np.linalg.inv(self._world_table)
+        # the IK's task rows from a frame Jacobian [linear; angular]: the tip's position
+        # and the tool axis' two tilts away from straight down into the table
+        self._down = -self._world_table[:3, 2]
+        tilt_basis = _orthonormal_basis_perpendicular_to(self._down)
+        self._task_rows = np.zeros((5, 6))
+        self._task_rows[:3, :3] = np.eye(3)
+        self._task_rows[3:, 3:] = tilt_basis
+        self._tilt_basis = tuple(tuple(float(v) for v in row) for row in tilt_basis)
+        # the two 5x5 systems of a step: damped (task) and undamped (null-space projector)
+        self._step_damping = np.stack((self.settings.damping ** 2 * np.eye(5),
+                                       np.zeros((5, 5))))
 
     @classmethod
     def from_urdf_file(cls, path, config, settings=None) -> 'RobotKinematics':
@@ -262,16 +273,14 @@ class RobotKinematics:
         for i, name in enumerate(self.config.ik_joints):
             posture[i] = self.config.home.get(name, posture[i])
         posture = np.clip(posture, self._ik_lower, self._ik_upper)
-        down = -self._world_table[:3, 2]
-        tilt_basis = _orthonormal_basis_perpendicular_to(down)
         positions = np.empty((len(times), len(self._ik_q)))
         iterations = np.empty(len(times), dtype=int)
         errors_m = np.empty(len(times))
         tilts = np.empty(len(times))
+        targets = (np.column_stack((points_xy, heights, np.ones(len(times))))
+                   @ self._world_table.T)[:, :3].tolist()
         for index, (xy, height) in enumerate(zip(points_xy, heights, strict=True)):
-            target = self._world_table @ np.array([xy[0], xy[1], height, 1.0])
-            q, used, error_m, tilt = self._solve_point(q, target[:3], down, tilt_basis,
-                                                       posture)
+            q, used, error_m, tilt = self._solve_point(q, targets[index], posture)
             if error_m > self.settings.position_tolerance_m or \
                     tilt > self.settings.tilt_tolerance_rad:
                 raise UnreachableWaypoint(index, (xy[0], xy[1], height), error_m, tilt, used)
@@ -281,39 +290,62 @@ class RobotKinematics:
         return ToolPathSolution(self.config.ik_joints, times, positions, velocities,
                                 float(errors_m.max()), float(tilts.max()), iterations)
 
-    def _solve_point(self, q, target, down, tilt_basis, posture):
-        """Damped least squares from ``q``; returns (q, iterations, error m, tilt rad)."""
+    def _solve_point(self, q, target, posture):
+        """Damped least squares from ``q`` to the tip at ``target`` (x, y, z floats in the
+        root frame), tool straight down; returns (q, iterations, error m, tilt rad).
+
+        An iteration is the step of ``_task_step`` written with as few array operations as
+        it takes (each costs more than its arithmetic here): scalars in Python floats, the
+        task rows from one product, both 5x5 systems in one solve, the SVD form when that
+        solve fails."""
         settings = self.settings
         model, data, tool_id, ik_q, ik_v = (self._model, self._data, self._tool_id,
                                             self._ik_q, self._ik_v)
+        lower, upper = self._ik_lower, self._ik_upper
+        task_rows, step_damping = self._task_rows, self._step_damping
+        (b00, b01, b02), (b10, b11, b12) = self._tilt_basis
+        d0, d1, d2 = self._down.tolist()
+        t0, t1, t2 = target
         q = q.copy()
-        damping = settings.damping ** 2
+        joints = q[ik_q]
         iteration = 0
         while True:
-            jacobian = pin.computeFrameJacobian(model, data, q, tool_id,
-                                                _WORLD_ALIGNED)[:, ik_v]
+            jacobian = pin.computeFrameJacobian(model, data, q, tool_id, _WORLD_ALIGNED)
             tool = pin.updateFramePlacement(model, data, tool_id)
-            axis = tool.rotation[:, 2]
-            position_error = target - tool.translation
-            error_m = math.sqrt(float(position_error @ position_error))
-            # the 3-vector cross product written out: numpy's cross costs more than the
-            # rest of an iteration
-            off_axis = _cross(axis, down)
-            tilt = math.atan2(math.sqrt(float(off_axis @ off_axis)), float(axis @ down))
+            a0, a1, a2 = tool.rotation[:, 2].tolist()
+            p0, p1, p2 = tool.translation.tolist()
+            e0, e1, e2 = t0 - p0, t1 - p1, t2 - p2
+            error_m = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            # the tool axis cross straight down: its length is the tilt's sine
+            o0, o1, o2 = a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
+            tilt = math.atan2(math.sqrt(o0 * o0 + o1 * o1 + o2 * o2),
+                              a0 * d0 + a1 * d1 + a2 * d2)
             if (error_m <= settings.position_tolerance_m
                     and tilt <= settings.tilt_tolerance_rad) or \
                     iteration == settings.max_iterations:
                 return q, iteration, error_m, tilt
-            task = np.vstack((jacobian[:3], tilt_basis @ jacobian[3:]))
-            error = np.concatenate((position_error, tilt_basis @ off_axis))
+            task = task_rows @ jacobian[:, ik_v]
+            error = (e0, e1, e2, b00 * o0 + b01 * o1 + b02 * o2,
+                     b10 * o0 + b11 * o1 + b12 * o2)
             # Damped inverse for the task; exact null-space projector for the posture, so
             # that the posture never pulls the tip off its target.
-            pull = settings.posture_gain * (posture - q[ik_q])
-            step = _task_step(task, error, pull, damping)
-            largest = float(np.max(np.abs(step)))
+            pull = settings.posture_gain * (posture - joints)
+            normal = task @ task.T
+            # the projector's right-hand side negated: the step is the sum of both solves
+            rhs = np.array((error, (-(task @ pull)).tolist()))[:, :, None]
+            try:
+                solved = np.linalg.solve(normal + step_damping, rhs).sum(axis=0)[:, 0]
+            except np.linalg.LinAlgError:
+                solved = None
+            if solved is not None and math.isfinite(float(solved @ solved)):
+                step = task.T @ solved + pull
+            else:
+                step = _task_step(task, np.array(error), pull, settings.damping ** 2)
+            largest = max(map(abs, step.tolist()))
             if largest > settings.max_step_rad:
                 step *= settings.max_step_rad / largest
-            q[ik_q] = np.clip(q[ik_q] + step, self._ik_lower, self._ik_upper)
+            joints = np.minimum(np.maximum(joints + step, lower), upper)
+            q[ik_q] = joints
             iteration += 1
 
     def _checked_path(self, points_xy, times, heights):
@@ -439,13 +471,6 @@ def _task_step(task, error, pull, damping):
     step = right_t.T @ (singular / (singular ** 2 + damping) * (left.T @ error))
     rows = right_t[singular > 1e-9 * singular[0]]
     return step + pull - rows.T @ (rows @ pull)
-
-
-def _cross(a, b):
-    """The cross product of two 3-vectors (numpy's ``cross``, without its overhead)."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _orthonormal_basis_perpendicular_to(direction):
