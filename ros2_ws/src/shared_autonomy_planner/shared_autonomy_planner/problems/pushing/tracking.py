@@ -452,10 +452,15 @@ class PushTracker:
                                    for i in range(2)])
         return boxes, pushers
 
+    def _intervals(self, positions):
+        """The reference intervals that hold the midpoints of the horizon intervals
+        starting at ``positions`` (fractional knots), the last one past the end."""
+        return np.clip(np.floor(np.asarray(positions, float) + 0.5).astype(int), 0,
+                       self._end - 1)
+
     def _interval(self, position):
-        """The reference interval that holds the midpoint of the horizon interval starting
-        at ``position``, the last one past the end."""
-        return int(np.clip(math.floor(position + 0.5), 0, self._end - 1))
+        """``_intervals`` of one position, as an int."""
+        return int(self._intervals(position))
 
     def horizon_reference(self, box_pose, pusher_xy) -> HorizonReference:
         """The horizon at the current progress: reference knots and contact schedule."""
@@ -463,7 +468,7 @@ class PushTracker:
         plan = self._reference
         positions = self._progress + np.arange(n + 1)
         boxes, pushers = self._at(positions)
-        intervals = np.clip(np.floor(positions[:-1] + 0.5).astype(int), 0, self._end - 1)
+        intervals = self._intervals(positions[:-1])
         past_end = positions[:-1] >= self._end
         velocity = plan.pusher_velocity[intervals].copy()
         velocity[past_end] = 0.0
