@@ -452,15 +452,15 @@ class PushTracker:
                                    for i in range(2)])
         return boxes, pushers
 
-    def _intervals(self, positions):
+    def _intervals_at(self, positions):
         """The reference intervals that hold the midpoints of the horizon intervals
         starting at ``positions`` (fractional knots), the last one past the end."""
         return np.clip(np.floor(np.asarray(positions, float) + 0.5).astype(int), 0,
                        self._end - 1)
 
     def _interval(self, position):
-        """``_intervals`` of one position, as an int."""
-        return int(self._intervals(position))
+        """``_intervals_at`` of one position, as an int."""
+        return int(self._intervals_at(position))
 
     def horizon_reference(self, box_pose, pusher_xy) -> HorizonReference:
         """The horizon at the current progress: reference knots and contact schedule."""
@@ -468,7 +468,7 @@ class PushTracker:
         plan = self._reference
         positions = self._progress + np.arange(n + 1)
         boxes, pushers = self._at(positions)
-        intervals = self._intervals(positions[:-1])
+        intervals = self._intervals_at(positions[:-1])
         past_end = positions[:-1] >= self._end
         velocity = plan.pusher_velocity[intervals].copy()
         velocity[past_end] = 0.0
