@@ -204,3 +204,35 @@ def test_times_can_be_shifted_to_start_at_zero():
     assert later.duration == pytest.approx(1.0)
     np.testing.assert_allclose(later.starting_at_zero().times, trajectory.times)
     np.testing.assert_array_equal(later.starting_at_zero().box_pose, trajectory.box_pose)
+
+
+@pytest.mark.parametrize('with_velocities', [True, False])
+def test_a_joint_trajectory_message_carries_every_point_and_reads_back_the_same(
+        with_velocities):
+    from shared_autonomy_planner.nodes.messages import (
+        joint_trajectory_lists,
+        joint_trajectory_message,
+    )
+
+    rng = np.random.default_rng(5)
+    positions, velocities = rng.normal(size=(11, 7)), rng.normal(size=(11, 7))
+    lists = arm_joint_trajectory([f'J{i}' for i in range(7)], 0.15 * np.arange(11) + 0.01,
+                                 positions, velocities)
+    if not with_velocities:
+        lists = replace(lists, velocities=())
+    message = joint_trajectory_message(lists, frame_id='table')
+    assert message.header.frame_id == 'table' and len(message.points) == 11
+    np.testing.assert_array_equal([list(point.positions) for point in message.points],
+                                  positions)
+    assert [len(point.velocities) for point in message.points] == [7 if with_velocities
+                                                                   else 0] * 11
+    back = joint_trajectory_lists(message)   # times to the nanosecond of a Duration
+    assert (back.joint_names, back.positions, back.velocities) == (
+        lists.joint_names, lists.positions, lists.velocities)
+    np.testing.assert_allclose(back.times, lists.times, atol=1e-9, rtol=0)
+    # a NaN is refused by the core's check with its place, never sent
+    positions[3, 2] = np.nan
+    with pytest.raises(InputError, match=r'positions holds a NaN or infinite value at '
+                                         r'index \(3, 2\)'):
+        arm_joint_trajectory([f'J{i}' for i in range(7)], 0.15 * np.arange(11), positions,
+                             velocities)

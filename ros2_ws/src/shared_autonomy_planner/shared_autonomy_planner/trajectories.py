@@ -289,8 +289,9 @@ def _float_array(what, values, ndim):
 
 
 def _check_finite(what, array):
-    bad = np.argwhere(~np.isfinite(array))
-    if len(bad):
+    finite = np.isfinite(array)
+    if not finite.all():
+        bad = np.argwhere(~finite)
         raise InputError(f'{what} holds a NaN or infinite value at index '
                          f'{tuple(int(i) for i in bad[0])}')
 
@@ -331,4 +332,4 @@ def _check_contact_consistent(mode, face):
 
 
 def _as_tuples(matrix):
-    return tuple(tuple(float(value) for value in row) for row in matrix)
+    return tuple(map(tuple, matrix.tolist()))

@@ -53,13 +53,14 @@ def joint_trajectory_message(lists: JointTrajectoryLists, stamp=None,
         message.header.stamp = stamp
     message.header.frame_id = frame_id
     message.joint_names = list(lists.joint_names)
-    for index, (time, positions) in enumerate(zip(lists.times, lists.positions, strict=True)):
-        point = JointTrajectoryPoint()
-        point.positions = [float(value) for value in positions]
-        if lists.velocities:
-            point.velocities = [float(value) for value in lists.velocities[index]]
-        point.time_from_start = duration_from_seconds(time)
-        message.points.append(point)
+    velocities = lists.velocities or ((),) * len(lists.positions)
+    # the values given to the constructor become array('d') fields, which the message's
+    # setters take without checking each element again (a list they check one by one)
+    message.points = [
+        JointTrajectoryPoint(positions=positions, velocities=point_velocities,
+                             time_from_start=duration_from_seconds(time))
+        for time, positions, point_velocities in zip(lists.times, lists.positions,
+                                                     velocities, strict=True)]
     return message
 
 
