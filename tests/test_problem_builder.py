@@ -169,3 +169,26 @@ def test_the_stagewise_ordering_rejects_unstaged_or_cross_stage_declarations():
     builder.constraint('reach', x[2] - x[0], 0.0, 1.0, stage=1)
     with pytest.raises(ProblemError, match="'reach' of stage 1 reads variables of other"):
         builder.build(SolverChoice('fatrop'))
+
+
+@pytest.mark.parametrize('plugin', ['ipopt', 'fatrop'])
+def test_flat_and_unflat_place_every_stage_where_its_offsets_say(plugin):
+    # the former per-stage form: each stage's row at its own slice of the flat vector
+    built = _declare(False).build(SolverChoice(plugin, {'print_time': False}))
+    rng = np.random.default_rng(2)
+    values = {'x': rng.normal(size=(STAGES + 1, 1)), 'u': rng.normal(size=(STAGES, 1))}
+    expected = np.zeros(built.size)
+    for name, rows in values.items():
+        for stage, row in zip(built._stages[name], rows, strict=True):
+            expected[built._offsets[(name, stage)]] = row
+    flat = built.flat(values)
+    np.testing.assert_array_equal(flat, expected)
+    back = built.unflat(flat)
+    for name, rows in values.items():
+        np.testing.assert_array_equal(back[name], rows)
+        np.testing.assert_array_equal(flat[built.indices(name)], rows)
+    back['x'][0, 0] = 99.0   # unflat's arrays are the caller's own
+    assert built.unflat(flat)['x'][0, 0] == values['x'][0, 0]
+    if plugin == 'fatrop':   # stage-wise ordering interleaves x and u
+        assert not np.array_equal(built.indices('x').ravel(),
+                                  np.arange(STAGES + 1))

@@ -447,6 +447,16 @@ class BuiltProblem:
                 self._stages.setdefault(variable.name, []).append(variable.stage)
         for stages in self._stages.values():
             stages.sort()
+        # each stage-wise variable's positions in the flat vector, (stages, size): one
+        # indexing moves all its stages (read-only, shared by flat, unflat and indices)
+        self._stage_indices = {}
+        for name in (name for name, staged in self._staged.items() if staged):
+            indices = np.array([np.arange(self._offsets[(name, stage)].start,
+                                          self._offsets[(name, stage)].stop)
+                                for stage in self._stages.get(name, [])],
+                               dtype=int).reshape(-1, self._sizes[name])
+            indices.flags.writeable = False
+            self._stage_indices[name] = indices
         self._lower = np.concatenate([b.lower for b in layout.blocks]) if offset else \
             np.zeros(0)
         self._upper = np.concatenate([b.upper for b in layout.blocks]) if offset else \
@@ -579,8 +589,7 @@ class BuiltProblem:
                 if value.shape != (len(stages), size):
                     raise ProblemError(f'{self.name}: variable {name!r} needs shape '
                                        f'{(len(stages), size)}, got {value.shape}')
-                for row, stage in zip(value, stages, strict=True):
-                    flat[self._offsets[(name, stage)]] = row
+                flat[self._stage_indices[name]] = value
             else:
                 if value.size != size or value.ndim > 1:
                     raise ProblemError(f'{self.name}: variable {name!r} needs shape '
@@ -592,10 +601,9 @@ class BuiltProblem:
         """Variables by name from a flat vector (the inverse of ``flat``)."""
         flat = np.asarray(flat, float).reshape(-1)
         values = {}
-        for name, size in self._sizes.items():
+        for name in self._sizes:
             if self._staged[name]:
-                values[name] = np.array([flat[self._offsets[(name, stage)]]
-                                         for stage in self._stages[name]]).reshape(-1, size)
+                values[name] = flat[self._stage_indices[name]]
             else:
                 values[name] = flat[self._offsets[(name, None)]].copy()
         return values
@@ -604,9 +612,7 @@ class BuiltProblem:
         """Positions of variable ``name`` in the flat vector, shaped like its value."""
         self._check_variable(name)
         if self._staged[name]:
-            return np.array([np.arange(self._offsets[(name, stage)].start,
-                                       self._offsets[(name, stage)].stop)
-                             for stage in self._stages[name]]).reshape(-1, self._sizes[name])
+            return self._stage_indices[name].copy()
         where = self._offsets[(name, None)]
         return np.arange(where.start, where.stop)
 
