@@ -17,6 +17,8 @@ with ``problem.rigid_goal_blend`` false: the human seed as it was before the goa
 moved the pusher with the box (docs/repair.md), for a before / after comparison.
 ``--uniform-time`` plans with ``problem.seed_speed_retime`` false: the demonstration's
 samples all time-scaled by one factor onto the horizon, as before the speed retime.
+``--box-rollout MODE`` plans with ``problem.seed_box_rollout`` MODE (off, rolled,
+rolled_blended: the C4 seed's box rolled out by the NLP's model; docs/repair.md).
 """
 
 import argparse
@@ -54,10 +56,14 @@ def sessions(only):
         yield path, note
 
 
-def settings_of(shift_seed, uniform_time=False) -> PushSettings:
+def settings_of(shift_seed, uniform_time=False, box_rollout=None) -> PushSettings:
     """The planner's settings: the defaults, or with the goal miss shifted only, or with
-    the demonstration time-scaled by one factor (no speed retime)."""
+    the demonstration time-scaled by one factor (no speed retime), or with the C4 seed's
+    box rollout ``box_rollout`` (None: the default)."""
     settings = PushSettings()
+    if box_rollout is not None:
+        settings = replace(settings, problem=replace(settings.problem,
+                                                     seed_box_rollout=box_rollout))
     if shift_seed:
         settings = replace(settings, problem=replace(settings.problem, rigid_goal_blend=False))
     if uniform_time:
@@ -105,6 +111,9 @@ def main():
                         help='the human seed before the rigid goal blend (comparison)')
     parser.add_argument('--uniform-time', action='store_true',
                         help='the human seed before the speed retime (comparison)')
+    parser.add_argument('--box-rollout', choices=('off', 'rolled', 'rolled_blended'),
+                        default=None, help='problem.seed_box_rollout (default: the '
+                        "settings' default)")
     parser.add_argument('--out', type=Path, default=RESULTS,
                         help='JSON to write (default bench/results/repair.json)')
     arguments = parser.parse_args()
@@ -114,8 +123,9 @@ def main():
         if arguments.time_limit and time.monotonic() - started > arguments.time_limit:
             print(f'time limit: {path.name} and later not run', file=sys.stderr)
             break
-        row = run_one(path, note, settings_of(arguments.shift_seed,
-                                             arguments.uniform_time))
+        settings = settings_of(arguments.shift_seed, arguments.uniform_time,
+                               arguments.box_rollout)
+        row = run_one(path, note, settings)
         rows.append(row)
         print(f'{row["session"]:20s} no repair {str(row["c4_no_repair"]["success"]):5s} '
               f'repair {str(row["c4_repair"]["success"]):5s} '
@@ -152,7 +162,8 @@ def main():
         'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
         'machine': machine_description(),
         'seed': ('goal miss shifted only' if arguments.shift_seed else 'rigid goal blend')
-        + (', one time scale' if arguments.uniform_time else ', speed retime'),
+        + (', one time scale' if arguments.uniform_time else ', speed retime')
+        + f', box rollout {settings.problem.seed_box_rollout}',
         'summary': summary, 'sessions': rows},
         indent=2) + '\n')
     print(f'written to {out}')

@@ -21,6 +21,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     PushParams,
     rotation,
 )
+from shared_autonomy_planner.problems.pushing.rollout import interval_solver, rolled_seed
 from shared_autonomy_planner.problems.pushing.settings import PushSettings
 from shared_autonomy_planner.solvers.stats import SolverStats
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
@@ -63,6 +64,7 @@ class PushPlanner:
     def __init__(self, settings: PushSettings | None = None) -> None:
         self.settings = settings or PushSettings()
         self._built: dict = {}
+        self._rollout_solvers: dict = {}
         self.builds = 0          # problem shapes and solvers built so far
 
     @property
@@ -98,8 +100,14 @@ class PushPlanner:
         nlp = self._nlp(shape, params)
         seed = _goal_blended(reference, scenario, settings) \
             if condition.seed == Seed.HUMAN else _straight_seed(scenario)
+        rollout = settings.problem.seed_box_rollout
+        if condition.seed == Seed.HUMAN and condition.modes == Modes.FIXED \
+                and rollout != 'off':
+            seed, forces = self._rolled(seed, pattern, nlp, scenario, rollout)
+        else:
+            forces = _seed_forces(seed, params, pattern)
         guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
-                                  _seed_forces(seed, params, pattern))
+                                  forces)
         relaxations = self._relaxations(nlp, condition)
         solvers = nlp.problem.solvers_built
         solution = nlp.solve(scenario, guess, relaxations=relaxations,
@@ -130,6 +138,20 @@ class PushPlanner:
                         failure_reason=failure, stats=solution.stats, trajectory=trajectory,
                         check=report, iterations_per_step=solution.iterations_per_step,
                         knots=intervals)
+
+    def _rolled(self, seed, pattern, nlp, scenario, rollout):
+        """(seed, forces) of fixed modes with the box rolled out by the NLP's model
+        (rollout.py); with 'rolled_blended' the rolled box's goal miss is then spread over
+        the motion as the human seed's is (``_goal_blended``)."""
+        key = nlp.model.params
+        if key not in self._rollout_solvers:
+            self._rollout_solvers[key] = interval_solver(nlp.model)
+        rolled = rolled_seed(seed, pattern, nlp.model, self.settings.problem.contact_gap,
+                             scenario.pusher.start, self._rollout_solvers[key])
+        seed = rolled.seed
+        if rollout == 'rolled_blended':
+            seed = _goal_blended(seed, scenario, self.settings)
+        return seed, rolled.forces
 
     def prepare(self, scenario, demonstration, condition, solver: str | None = None, *,
                 pattern: Pattern | None = None, free_slip: bool = False,

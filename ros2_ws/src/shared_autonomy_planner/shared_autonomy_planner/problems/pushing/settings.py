@@ -38,6 +38,10 @@ class ProblemSettings:
     #                                    its pusher keeps within a fraction of max_speed
     #                                    (false: one time scale for every sample; repair.md)
     seed_speed_fraction: float = 0.8   # that fraction (room for the goal blend's own speed)
+    # fixed modes from a human seed: the box rolled out by the NLP's own model under the
+    # human's pusher path and z_H, so that the dynamics rows hold at the seed ('rolled';
+    # 'rolled_blended': then its goal miss spread over the motion; 'off': the human's box)
+    seed_box_rollout: str = one_of('off', ('off', 'rolled', 'rolled_blended'))
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
     max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
 
