@@ -45,7 +45,10 @@ from shared_autonomy_planner.problems.pushing.planner import (  # noqa: E402
 )
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair  # noqa: E402
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
-from shared_autonomy_planner.problems.pushing.settings import PushSettings  # noqa: E402
+from shared_autonomy_planner.problems.pushing.settings import (  # noqa: E402
+    PushSettings,
+    ROLLOUTS,
+)
 
 
 def sessions(only):
@@ -111,7 +114,7 @@ def main():
                         help='the human seed before the rigid goal blend (comparison)')
     parser.add_argument('--uniform-time', action='store_true',
                         help='the human seed before the speed retime (comparison)')
-    parser.add_argument('--box-rollout', choices=('off', 'rolled', 'rolled_blended'),
+    parser.add_argument('--box-rollout', choices=ROLLOUTS,
                         default=None, help='problem.seed_box_rollout (default: the '
                         "settings' default)")
     parser.add_argument('--out', type=Path, default=RESULTS,

@@ -42,14 +42,17 @@ def _human_seed(name):
                                                                          settings)
 
 
-def _row_residuals(seed, forces, pattern, model, gap):
+def _row_residuals(seed, forces, pattern, model, gap, only=None):
     """Largest residual of the fixed-mode rows, evaluated with the model's per-face
     Functions (not the face-as-input ones the rollout solves): box dynamics (implicit
-    midpoint), pusher dynamics, stick / cone edge, the pusher on the face at ``gap``."""
+    midpoint), pusher dynamics, stick / cone edge, the pusher on the face at ``gap``
+    (over the intervals ``only``, or all)."""
     box, pusher, velocity = seed.box_pose, seed.pusher_xy, seed.pusher_velocity
     dt = np.diff(seed.times)
     worst = {'box_dynamics': 0.0, 'pusher_dynamics': 0.0, 'mode': 0.0, 'touch': 0.0}
     for k, (face, mode) in enumerate(pattern):
+        if only is not None and k not in only:
+            continue
         middle_q, middle_p = 0.5 * (box[k] + box[k + 1]), 0.5 * (pusher[k] + pusher[k + 1])
         twist = np.zeros(3) if face < 0 else np.array(
             model.body_twist[face](middle_q, middle_p, forces[k, face])).ravel()
@@ -130,3 +133,24 @@ def test_an_unknown_rollout_in_a_settings_file_is_a_one_line_error(tmp_path):
     with pytest.raises(InputError, match='seed_box_rollout') as error:
         load_push_settings(path)
     assert '\n' not in str(error.value)
+
+
+def test_the_anchored_rollout_starts_every_later_contact_from_the_human_box():
+    scenario, nlp, pattern, seed = _human_seed('human_wall_a')
+    gap = PushSettings().problem.contact_gap
+    starts = [k for k, (face, _) in enumerate(pattern)
+              if face >= 0 and (k == 0 or pattern[k - 1][0] != face)]
+    assert len(starts) >= 2
+    rolled = rolled_seed(seed, pattern, nlp.model, gap, scenario.pusher.start,
+                         anchored=True)
+    for k in starts[1:]:
+        np.testing.assert_allclose(rolled.seed.box_pose[k], seed.box_pose[k], atol=1e-12)
+    free = rolled_seed(seed, pattern, nlp.model, gap, scenario.pusher.start)
+    assert np.abs(free.seed.box_pose[starts[1]] - seed.box_pose[starts[1]]).max() > 1e-3
+    # within the contacts the rows still hold; the free knots before a later contact
+    # carry the move onto the human's box
+    contact = {k for k, (face, _) in enumerate(pattern) if face >= 0}
+    worst = _row_residuals(rolled.seed, rolled.forces, pattern, nlp.model, gap, contact)
+    assert max(worst.values()) < 1e-9, worst
+    everywhere = _row_residuals(rolled.seed, rolled.forces, pattern, nlp.model, gap)
+    assert everywhere['box_dynamics'] > 1e-5 and everywhere['pusher_dynamics'] < 1e-9

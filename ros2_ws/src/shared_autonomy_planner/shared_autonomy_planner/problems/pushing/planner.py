@@ -142,14 +142,16 @@ class PushPlanner:
     def _rolled(self, seed, pattern, nlp, scenario, rollout):
         """(seed, forces) of fixed modes with the box rolled out by the NLP's model
         (rollout.py); with 'rolled_blended' the rolled box's goal miss is then spread over
-        the motion as the human seed's is (``_goal_blended``)."""
+        the motion as the human seed's is (``_goal_blended``); 'rolled_anchored' also
+        starts every later contact from the human's box."""
         key = nlp.model.params
         if key not in self._rollout_solvers:
             self._rollout_solvers[key] = interval_solver(nlp.model)
         rolled = rolled_seed(seed, pattern, nlp.model, self.settings.problem.contact_gap,
-                             scenario.pusher.start, self._rollout_solvers[key])
+                             scenario.pusher.start, self._rollout_solvers[key],
+                             anchored=rollout == 'rolled_anchored')
         seed = rolled.seed
-        if rollout == 'rolled_blended':
+        if rollout in ('rolled_blended', 'rolled_anchored'):
             seed = _goal_blended(seed, scenario, self.settings)
         return seed, rolled.forces
 

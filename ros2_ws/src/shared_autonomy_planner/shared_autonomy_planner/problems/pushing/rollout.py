@@ -83,7 +83,7 @@ def interval_solver(model) -> tuple[ca.Function, ca.Function]:
 
 
 def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
-                solvers=None) -> RolledSeed:
+                solvers=None, anchored: bool = False) -> RolledSeed:
     """``seed`` (the human seed at the knots) with its box rolled out by the model under
     the human's pusher path and the fixed ``pattern`` (per interval (face, mode)).
 
@@ -91,6 +91,10 @@ def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
     of the pusher. ``solvers`` (from ``interval_solver``) may be passed to reuse them.
     A contact interval whose rows have no solution with a pushing force (``f_n < 0``,
     the human pulling away, or Newton failing) holds the box and the pusher still.
+    ``anchored``: every contact after the first begins from the human's box at its first
+    knot, the box moving there linearly over the free knots before it (so the rolled box
+    does not drift from the human's over several contacts; the box rows of those free
+    intervals then carry the difference).
     """
     params = model.params
     solver, residual = solvers or interval_solver(model)
@@ -104,6 +108,7 @@ def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
     forces = np.zeros((intervals, 4, 2))
     offset = params.pusher_radius + contact_gap
     held = 0
+    released = 0                 # the knot where the last contact ended
     for k, (face, mode) in enumerate(pattern):
         if face < 0:
             box[k + 1] = box[k]
@@ -111,6 +116,11 @@ def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
         normal, tangent = FACE_NORMALS[face], FACE_TANGENTS[face]
         depth = params.face_depth(face)
         previous = pattern[k - 1][0] if k > 0 else -1
+        if previous != face and anchored and released > 0:
+            ramp = np.linspace(0.0, 1.0, k - released + 1)[:, None]
+            box[released:k + 1] = box[released] + ramp * (human_box[k] - box[released])
+        if k + 1 == intervals or pattern[k + 1][0] != face:
+            released = k + 1
         if previous != face and k > 0:
             _, coordinates = face_gaps(human_box[k], human_pusher[k], params)
             width = params.face_half_width(face)

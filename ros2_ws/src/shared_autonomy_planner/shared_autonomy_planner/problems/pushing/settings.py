@@ -13,6 +13,7 @@ from shared_autonomy_planner.scenario_io import load_yaml_mapping
 from shared_autonomy_planner.settings_io import one_of, settings_from_mapping
 
 SOLVERS = ('ipopt', 'bonmin')
+ROLLOUTS = ('off', 'rolled', 'rolled_blended', 'rolled_anchored')
 
 
 @dataclass(frozen=True)
@@ -40,8 +41,9 @@ class ProblemSettings:
     seed_speed_fraction: float = 0.8   # that fraction (room for the goal blend's own speed)
     # fixed modes from a human seed: the box rolled out by the NLP's own model under the
     # human's pusher path and z_H, so that the dynamics rows hold at the seed ('rolled';
-    # 'rolled_blended': then its goal miss spread over the motion; 'off': the human's box)
-    seed_box_rollout: str = one_of('off', ('off', 'rolled', 'rolled_blended'))
+    # 'rolled_blended': then its goal miss spread over the motion; 'rolled_anchored': and
+    # every later contact starts from the human's box; 'off': the human's box; rollout.py)
+    seed_box_rollout: str = one_of('off', ROLLOUTS)
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
     max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
 
