@@ -16,7 +16,8 @@ problem:
   rigid_goal_blend: true         # human seed: the goal miss turns the pusher with the box
   seed_speed_retime: true        # human seed: retimed so the pusher keeps within max_speed
   seed_speed_fraction: 0.8       # ... within this fraction of it (room for the goal blend)
-  seed_box_rollout: "off"        # C4 human seed: box rolled by the NLP model (repair.md: not kept)
+  seed_box_rollout: rolled_blended  # C4 human seed: box rolled by the NLP model, goal-blended
+  seed_box_rollout_defect: 0.01  # ... only when the human seed breaks a box row by more (m, rad)
   superellipse_exponent: 16      # smooth outline of the box for clearance rows
   max_normal_force: 0.5          # bound on f_n (model units, m/s); big-M of C5
 homotopy:

@@ -21,7 +21,11 @@ from shared_autonomy_planner.problems.pushing.physics import (
     PushParams,
     rotation,
 )
-from shared_autonomy_planner.problems.pushing.rollout import interval_solver, rolled_seed
+from shared_autonomy_planner.problems.pushing.rollout import (
+    box_defect,
+    interval_solver,
+    rolled_seed,
+)
 from shared_autonomy_planner.problems.pushing.settings import PushSettings
 from shared_autonomy_planner.solvers.stats import SolverStats
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
@@ -100,12 +104,12 @@ class PushPlanner:
         nlp = self._nlp(shape, params)
         seed = _goal_blended(reference, scenario, settings) \
             if condition.seed == Seed.HUMAN else _straight_seed(scenario)
+        forces = _seed_forces(seed, params, pattern)
         rollout = settings.problem.seed_box_rollout
         if condition.seed == Seed.HUMAN and condition.modes == Modes.FIXED \
-                and rollout != 'off':
+                and rollout != 'off' and box_defect(seed, forces, pattern, nlp.model) \
+                > settings.problem.seed_box_rollout_defect:
             seed, forces = self._rolled(seed, pattern, nlp, scenario, rollout)
-        else:
-            forces = _seed_forces(seed, params, pattern)
         guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
                                   forces)
         relaxations = self._relaxations(nlp, condition)
@@ -141,9 +145,11 @@ class PushPlanner:
 
     def _rolled(self, seed, pattern, nlp, scenario, rollout):
         """(seed, forces) of fixed modes with the box rolled out by the NLP's model
-        (rollout.py); with 'rolled_blended' the rolled box's goal miss is then spread over
-        the motion as the human seed's is (``_goal_blended``); 'rolled_anchored' also
-        starts every later contact from the human's box."""
+        (rollout.py; ``plan`` calls it when the human seed breaks a box dynamics row by
+        more than ``problem.seed_box_rollout_defect``); with 'rolled_blended' the rolled
+        box's goal miss is then spread over the motion as the human seed's is
+        (``_goal_blended``); 'rolled_anchored' also starts every later contact from the
+        human's box."""
         key = nlp.model.params
         if key not in self._rollout_solvers:
             self._rollout_solvers[key] = interval_solver(nlp.model)

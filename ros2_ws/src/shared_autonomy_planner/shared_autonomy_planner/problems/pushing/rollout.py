@@ -82,6 +82,22 @@ def interval_solver(model) -> tuple[ca.Function, ca.Function]:
     return solver, residual
 
 
+def box_defect(seed, forces, pattern, model) -> float:
+    """The largest residual of the box dynamics rows (implicit midpoint, m or rad) at
+    ``seed`` with ``forces`` (K, 4, 2) on ``pattern``'s faces."""
+    box, pusher = seed.box_pose, seed.pusher_xy
+    dt = np.diff(seed.times)
+    worst = 0.0
+    for k, (face, _) in enumerate(pattern):
+        middle_q, middle_p = 0.5 * (box[k] + box[k + 1]), 0.5 * (pusher[k] + pusher[k + 1])
+        twist = np.zeros(3) if face < 0 else model.body_twist[face](middle_q, middle_p,
+                                                                     forces[k, face])
+        step = box[k + 1] - box[k] - dt[k] * np.array(model.world_twist(middle_q,
+                                                                        twist)).ravel()
+        worst = max(worst, float(np.abs(step).max()))
+    return worst
+
+
 def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
                 solvers=None, anchored: bool = False) -> RolledSeed:
     """``seed`` (the human seed at the knots) with its box rolled out by the model under

@@ -43,7 +43,9 @@ class ProblemSettings:
     # human's pusher path and z_H, so that the dynamics rows hold at the seed ('rolled';
     # 'rolled_blended': then its goal miss spread over the motion; 'rolled_anchored': and
     # every later contact starts from the human's box; 'off': the human's box; rollout.py)
-    seed_box_rollout: str = one_of('off', ROLLOUTS)
+    seed_box_rollout: str = one_of('rolled_blended', ROLLOUTS)
+    seed_box_rollout_defect: float = 0.01  # m | rad: rolled out only when the human seed
+    #                                    breaks a box dynamics row by more than this
     superellipse_exponent: int = 16    # smooth box outline for clearance rows
     max_normal_force: float = 0.5      # bound on f_n in the model's units (big-M for C5)
 
