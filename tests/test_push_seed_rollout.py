@@ -16,7 +16,7 @@ from shared_autonomy_planner.problems.pushing.planner import (
     _seed_forces,
     PushPlanner,
 )
-from shared_autonomy_planner.problems.pushing.rollout import rolled_seed
+from shared_autonomy_planner.problems.pushing.rollout import box_defect, rolled_seed
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.settings import load_push_settings, PushSettings
 from shared_autonomy_planner.trajectories import ContactMode
@@ -154,3 +154,31 @@ def test_the_anchored_rollout_starts_every_later_contact_from_the_human_box():
     assert max(worst.values()) < 1e-9, worst
     everywhere = _row_residuals(rolled.seed, rolled.forces, pattern, nlp.model, gap)
     assert everywhere['box_dynamics'] > 1e-5 and everywhere['pusher_dynamics'] < 1e-9
+
+
+def test_only_a_seed_that_breaks_the_box_rows_is_rolled_out():
+    """The scripted operator's seed breaks a box row by less than
+    ``seed_box_rollout_defect``, a keyboard one by more; the planner rolls out only the
+    latter, so that fig4_a's C4 is planned from its seed as without the rollout."""
+    settings = PushSettings()
+    threshold = settings.problem.seed_box_rollout_defect
+    assert settings.problem.seed_box_rollout == 'rolled_blended'
+    _, nlp, pattern, seed = _human_seed('human_wall_b')
+    assert box_defect(seed, _seed_forces(seed, nlp.params, pattern), pattern,
+                      nlp.model) > threshold
+    scenario = load_push_scenario(REPO / 'config' / 'scenarios' / 'fig4_channel.yaml')
+    demonstration = load_operator_demonstration(scenario, SESSIONS / 'fig4_a')
+    planner = PushPlanner(settings)
+    shape, params, reference, pattern = planner._shape(
+        scenario, demonstration, condition_from_name('C4'), None, None, False)
+    nlp = planner._nlp(shape, params)
+    scripted = _goal_blended(reference, scenario, settings)
+    assert box_defect(scripted, _seed_forces(scripted, params, pattern), pattern,
+                      nlp.model) < threshold
+    plans = [PushPlanner(replace(settings, problem=replace(settings.problem,
+                                                           seed_box_rollout=rollout)))
+             .plan(scenario, demonstration, condition_from_name('C4'))
+             for rollout in ('rolled_blended', 'off')]
+    assert plans[0].success and plans[1].success
+    np.testing.assert_array_equal(plans[0].trajectory.box_pose, plans[1].trajectory.box_pose)
+    assert plans[0].stats.iterations == plans[1].stats.iterations
