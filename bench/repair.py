@@ -18,7 +18,8 @@ moved the pusher with the box (docs/repair.md), for a before / after comparison.
 ``--uniform-time`` plans with ``problem.seed_speed_retime`` false: the demonstration's
 samples all time-scaled by one factor onto the horizon, as before the speed retime.
 ``--box-rollout MODE`` plans with ``problem.seed_box_rollout`` MODE (off, rolled,
-rolled_blended: the C4 seed's box rolled out by the NLP's model; docs/repair.md).
+rolled_blended, rolled_anchored: the C4 seed's box rolled out by the NLP's model;
+docs/repair.md); ``--shift-seed`` and ``--uniform-time`` turn it off unless it is given.
 """
 
 import argparse
@@ -62,8 +63,11 @@ def sessions(only):
 def settings_of(shift_seed, uniform_time=False, box_rollout=None) -> PushSettings:
     """The planner's settings: the defaults, or with the goal miss shifted only, or with
     the demonstration time-scaled by one factor (no speed retime), or with the C4 seed's
-    box rollout ``box_rollout`` (None: the default)."""
+    box rollout ``box_rollout`` (None: the default, or off with ``shift_seed`` or
+    ``uniform_time``, which reproduce the seeds from before the rollout)."""
     settings = PushSettings()
+    if box_rollout is None and (shift_seed or uniform_time):
+        box_rollout = 'off'
     if box_rollout is not None:
         settings = replace(settings, problem=replace(settings.problem,
                                                      seed_box_rollout=box_rollout))

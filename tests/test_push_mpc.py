@@ -251,8 +251,10 @@ def fig4_kicks():
     5 s and 2 cm, 0.05 rad at 8 s: pusher_sim.world_grid) in the model world.
 
     The plan is the one the grid ran when the kick showed no event: planned from the
-    demonstration time-scaled by one factor (``seed_speed_retime`` false, decision 0023),
-    so that the kicked state below is the one decision 0024 was made for."""
+    demonstration time-scaled by one factor (``seed_speed_retime`` false, decision 0023)
+    and its box as demonstrated (``seed_box_rollout`` off: that seed breaks the box rows
+    by more than the threshold of decision 0033), so that the kicked state below is the
+    one decision 0024 was made for."""
     from shared_autonomy_planner.conditions import condition_from_name
     from shared_autonomy_planner.heuristics.joystick import (
         demonstration_from_joy_samples,
@@ -265,7 +267,8 @@ def fig4_kicks():
     demonstration = demonstration_from_joy_samples(
         read_joy_samples(REPO / 'data' / 'sessions' / 'fig4_a'), scenario)
     settings = PushSettings()
-    uniform = replace(settings, problem=replace(settings.problem, seed_speed_retime=False))
+    uniform = replace(settings, problem=replace(settings.problem, seed_speed_retime=False,
+                                                seed_box_rollout='off'))
     plan = plan_push(scenario, demonstration, condition_from_name('C4'), settings=uniform)
     assert plan.success, plan.failure_reason
     spec = WorldSpec(kicks=(Kick(time_s=5.0, dx=0.01), Kick(time_s=8.0, dy=-0.02, dyaw=0.05)))
