@@ -118,7 +118,6 @@ def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
     dt = np.diff(seed.times)
     human_box, human_pusher = seed.box_pose, seed.pusher_xy
     box = np.array(human_box, dtype=float)
-    box[0] = human_box[0]
     pusher = np.full((intervals + 1, 2), np.nan)
     pusher[0] = pusher_start
     forces = np.zeros((intervals, 4, 2))
