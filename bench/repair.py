@@ -170,7 +170,8 @@ def main():
         'machine': machine_description(),
         'seed': ('goal miss shifted only' if arguments.shift_seed else 'rigid goal blend')
         + (', one time scale' if arguments.uniform_time else ', speed retime')
-        + f', box rollout {settings.problem.seed_box_rollout}',
+        + f', box rollout {settings.problem.seed_box_rollout} when the seed breaks a '
+        f'box row by over {settings.problem.seed_box_rollout_defect}',
         'summary': summary, 'sessions': rows},
         indent=2) + '\n')
     print(f'written to {out}')
