@@ -17,6 +17,9 @@ with ``problem.rigid_goal_blend`` false: the human seed as it was before the goa
 moved the pusher with the box (docs/repair.md), for a before / after comparison.
 ``--uniform-time`` plans with ``problem.seed_speed_retime`` false: the demonstration's
 samples all time-scaled by one factor onto the horizon, as before the speed retime.
+``--box-rollout MODE`` plans with ``problem.seed_box_rollout`` MODE (off, rolled,
+rolled_blended, rolled_anchored: the C4 seed's box rolled out by the NLP's model;
+docs/repair.md); ``--shift-seed`` and ``--uniform-time`` turn it off unless it is given.
 """
 
 import argparse
@@ -43,7 +46,10 @@ from shared_autonomy_planner.problems.pushing.planner import (  # noqa: E402
 )
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair  # noqa: E402
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
-from shared_autonomy_planner.problems.pushing.settings import PushSettings  # noqa: E402
+from shared_autonomy_planner.problems.pushing.settings import (  # noqa: E402
+    PushSettings,
+    ROLLOUTS,
+)
 
 
 def sessions(only):
@@ -54,10 +60,17 @@ def sessions(only):
         yield path, note
 
 
-def settings_of(shift_seed, uniform_time=False) -> PushSettings:
+def settings_of(shift_seed, uniform_time=False, box_rollout=None) -> PushSettings:
     """The planner's settings: the defaults, or with the goal miss shifted only, or with
-    the demonstration time-scaled by one factor (no speed retime)."""
+    the demonstration time-scaled by one factor (no speed retime), or with the C4 seed's
+    box rollout ``box_rollout`` (None: the default, or off with ``shift_seed`` or
+    ``uniform_time``, which reproduce the seeds from before the rollout)."""
     settings = PushSettings()
+    if box_rollout is None and (shift_seed or uniform_time):
+        box_rollout = 'off'
+    if box_rollout is not None:
+        settings = replace(settings, problem=replace(settings.problem,
+                                                     seed_box_rollout=box_rollout))
     if shift_seed:
         settings = replace(settings, problem=replace(settings.problem, rigid_goal_blend=False))
     if uniform_time:
@@ -105,6 +118,9 @@ def main():
                         help='the human seed before the rigid goal blend (comparison)')
     parser.add_argument('--uniform-time', action='store_true',
                         help='the human seed before the speed retime (comparison)')
+    parser.add_argument('--box-rollout', choices=ROLLOUTS,
+                        default=None, help='problem.seed_box_rollout (default: the '
+                        "settings' default)")
     parser.add_argument('--out', type=Path, default=RESULTS,
                         help='JSON to write (default bench/results/repair.json)')
     arguments = parser.parse_args()
@@ -114,8 +130,9 @@ def main():
         if arguments.time_limit and time.monotonic() - started > arguments.time_limit:
             print(f'time limit: {path.name} and later not run', file=sys.stderr)
             break
-        row = run_one(path, note, settings_of(arguments.shift_seed,
-                                             arguments.uniform_time))
+        settings = settings_of(arguments.shift_seed, arguments.uniform_time,
+                               arguments.box_rollout)
+        row = run_one(path, note, settings)
         rows.append(row)
         print(f'{row["session"]:20s} no repair {str(row["c4_no_repair"]["success"]):5s} '
               f'repair {str(row["c4_repair"]["success"]):5s} '
@@ -152,7 +169,9 @@ def main():
         'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
         'machine': machine_description(),
         'seed': ('goal miss shifted only' if arguments.shift_seed else 'rigid goal blend')
-        + (', one time scale' if arguments.uniform_time else ', speed retime'),
+        + (', one time scale' if arguments.uniform_time else ', speed retime')
+        + f', box rollout {settings.problem.seed_box_rollout} when the seed breaks a '
+        f'box row by over {settings.problem.seed_box_rollout_defect}',
         'summary': summary, 'sessions': rows},
         indent=2) + '\n')
     print(f'written to {out}')
