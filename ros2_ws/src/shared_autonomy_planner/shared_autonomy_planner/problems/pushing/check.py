@@ -19,12 +19,16 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.problems.pushing.physics import (
+    _box_frame,
+    _dot,
+    _face_gaps,
+    _floats,
+    _NORMALS,
+    _project_out_of_box,
+    _rotated,
+    _touching_face,
     face_gaps,
-    FACE_NORMALS,
-    project_out_of_box,
-    push_step,
-    to_box_frame_vector,
-    touching_face,
+    step_floats,
 )
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
 from shared_autonomy_planner.trajectories import NO_FACE
@@ -75,11 +79,12 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
     add('pusher_dynamics', np.max(np.abs(pusher[1:] - pusher[:-1] - dt * velocity)),
         settings.dynamics_tol)
     position_error, yaw_error, mismatches = 0.0, 0.0, 0
+    boxes, pushers = box.tolist(), pusher.tolist()   # plain floats: the loops step them
+    substeps = settings.integration_substeps
     for k in range(knots):
-        end, pushed = integrate_interval(box[k], pusher[k], pusher[k + 1], dt,
-                                         settings.integration_substeps, params)
-        position_error = max(position_error, math.dist(end[:2], box[k + 1, :2]))
-        yaw_error = max(yaw_error, abs(end[2] - box[k + 1, 2]))
+        end, pushed = _integrate(boxes[k], pushers[k], pushers[k + 1], dt, substeps, params)
+        position_error = max(position_error, math.dist(end[:2], boxes[k + 1][:2]))
+        yaw_error = max(yaw_error, abs(end[2] - boxes[k + 1][2]))
         if int(faces[k]) not in pushed:
             mismatches += 1
     add('box_step_position', position_error, settings.step_position_tol)
@@ -120,12 +125,11 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
     add('goal_position_error', math.dist(box[-1, :2], goal[:2]),
         scenario.goal.position_tolerance)
     add('goal_yaw_error', abs(box[-1, 2] - goal[2]), scenario.goal.yaw_tolerance)
-    rolled = box[0].copy()
+    rolled = boxes[0]
     rollout_error = 0.0
     for k in range(knots):
-        rolled, _ = integrate_interval(rolled, pusher[k], pusher[k + 1], dt,
-                                       settings.integration_substeps, params)
-        rollout_error = max(rollout_error, math.dist(rolled[:2], box[k + 1, :2]))
+        rolled, _ = _integrate(rolled, pushers[k], pushers[k + 1], dt, substeps, params)
+        rollout_error = max(rollout_error, math.dist(rolled[:2], boxes[k + 1][:2]))
     add('open_loop_rollout_position', rollout_error, None)
     add('rollout_goal_position_error', math.dist(rolled[:2], goal[:2]),
         scenario.goal.position_tolerance)
@@ -148,44 +152,59 @@ def integrate_interval(box_pose, start_xy, end_xy, dt, substeps,
     contact band is split where the pusher enters the band. Returns the box pose and the
     set of faces pushed (-1 for substeps without contact).
     """
-    box = np.asarray(box_pose, dtype=float).copy()
-    start_xy = np.asarray(start_xy, dtype=float)
-    velocity = (np.asarray(end_xy, dtype=float) - start_xy) / dt
+    box, faces = _integrate(_floats(box_pose), _floats(start_xy), _floats(end_xy), dt,
+                            substeps, params)
+    return np.array(box), faces
+
+
+def _integrate(box, start_xy, end_xy, dt, substeps, params):
+    """``integrate_interval`` on plain floats (lists in, a list and a set out): the same
+    operations in the same order as ``push_step`` substep by substep, without its arrays."""
+    start_x, start_y = start_xy
+    velocity = ((end_xy[0] - start_x) / dt, (end_xy[1] - start_y) / dt)
     step = dt / substeps
     reach = params.contact_tolerance + params.pusher_radius + math.hypot(*velocity) * step
-    # the pusher at the start of each substep, all at once: the line does not depend on the box
-    pushers = start_xy + np.outer(np.arange(substeps) * step, velocity)
+    half = params.half_size
     faces = set()
-    for pusher in pushers:
-        if box_circle_distance(box, params.half_size, pusher) > reach:
+    for index in range(substeps):
+        # the pusher at the start of the substep: the line does not depend on the box
+        moved = index * step
+        pusher = (start_x + moved * velocity[0], start_y + moved * velocity[1])
+        if box_circle_distance(box, half, pusher) > reach:
             faces.add(-1)    # cannot reach the contact band in this substep: box at rest
             continue
-        pusher = project_out_of_box(box, pusher, params)
-        result = push_step(box, pusher, velocity, step, params)
-        if not result.in_contact:
+        pusher = _project_out_of_box(box, pusher, params)
+        pushed, _, face, _, force, _ = step_floats(box, pusher, velocity, step, params)
+        if force is None:
             entry = _band_entry(box, pusher, velocity, step, params)
             if entry is None:
                 faces.add(-1)
                 continue
-            result = push_step(box, pusher + velocity * entry, velocity, step - entry, params)
-        box = result.box_pose
-        faces.add(result.face if result.in_contact else -1)
+            pushed, _, face, _, force, _ = step_floats(
+                box, (pusher[0] + velocity[0] * entry, pusher[1] + velocity[1] * entry),
+                velocity, step - entry, params)
+        box = pushed
+        faces.add(face if force is not None else -1)
     return box, faces
 
 
 def _band_entry(box, pusher, velocity, step, params):
     """Time (s, < step) at which a free pusher moving at ``velocity`` enters a face's
     contact band during the step, or None (the box stays put while the pusher is free)."""
-    gaps = face_gaps(box, pusher, params)[0].tolist()
-    normal_speeds = (FACE_NORMALS @ to_box_frame_vector(box[2], velocity)).tolist()
+    gaps, _ = _face_gaps(_box_frame(box, pusher), params)
+    yaw = box[2]
+    velocity_box = _rotated(math.cos(yaw), -math.sin(yaw), velocity)
     entry = None
     for face in range(4):
-        if normal_speeds[face] >= 0.0 or gaps[face] <= params.contact_tolerance:
+        normal_speed = _dot(_NORMALS[face], velocity_box)
+        if normal_speed >= 0.0 or gaps[face] <= params.contact_tolerance:
             continue
-        time = (gaps[face] - params.contact_tolerance) / -normal_speeds[face]
+        time = (gaps[face] - params.contact_tolerance) / -normal_speed
         if time >= step:
             continue
-        moved = pusher + velocity * time * (1.0 + 1e-9)
-        if touching_face(box, moved, params) == face and (entry is None or time < entry):
+        moved = (pusher[0] + velocity[0] * time * (1.0 + 1e-9),
+                 pusher[1] + velocity[1] * time * (1.0 + 1e-9))
+        if _touching_face(_box_frame(box, moved), params) == face and \
+                (entry is None or time < entry):
             entry = time
     return entry

@@ -171,6 +171,25 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params) -> PushStepResul
     """
     box_pose, pusher_xy = _floats(box_pose), _floats(pusher_xy)
     velocity = _floats(pusher_velocity)
+    new_box, twist_world, face, mode, force, slip = step_floats(box_pose, pusher_xy, velocity,
+                                                                dt, params)
+    in_contact = force is not None
+    moved = [pusher_xy[0] + dt * velocity[0], pusher_xy[1] + dt * velocity[1]]
+    return PushStepResult(
+        box_pose=np.array(new_box), box_twist=np.array(twist_world), in_contact=in_contact,
+        face=face, mode=mode,
+        pusher_xy=np.array(_project_out_of_box(new_box, moved, params)),
+        force=np.array(force if in_contact else (0.0, 0.0)), slip_velocity=slip)
+
+
+def step_floats(box_pose, pusher_xy, velocity, dt, params) -> tuple:
+    """``push_step``'s box on plain floats, for loops that step many times (the plan check).
+
+    ``box_pose`` (x, y, yaw), ``pusher_xy`` and ``velocity`` are sequences of Python floats.
+    Returns ``(box pose after the step, world twist, face or None, mode, (f_n, f_t) or None,
+    slip velocity)``: the pusher's own move and projection are left to the caller
+    (``push_step`` does them).
+    """
     yaw = box_pose[2]
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
     local = _box_frame(box_pose, pusher_xy)
@@ -183,15 +202,9 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params) -> PushStepResul
         if force is not None:
             twist_body = _body_twist(face, lever, *force, params)
             slip = _slip_velocity(face, lever, velocity_box, twist_body)
-    in_contact = force is not None
     twist_world = (*_rotated(cos_yaw, sin_yaw, twist_body[:2]), twist_body[2])
     new_box = [pose + dt * rate for pose, rate in zip(box_pose, twist_world, strict=True)]
-    moved = [pusher_xy[0] + dt * velocity[0], pusher_xy[1] + dt * velocity[1]]
-    return PushStepResult(
-        box_pose=np.array(new_box), box_twist=np.array(twist_world), in_contact=in_contact,
-        face=face if in_contact else None, mode=mode,
-        pusher_xy=np.array(_project_out_of_box(new_box, moved, params)),
-        force=np.array(force if in_contact else (0.0, 0.0)), slip_velocity=slip)
+    return new_box, twist_world, face if force is not None else None, mode, force, slip
 
 
 # The model in plain floats: NumPy's per-call overhead dwarfs the arithmetic on 2-vectors.
@@ -230,18 +243,23 @@ def _world_frame(box_pose, local):
 
 def _face_gaps(local, params):
     """Gaps and tangential coordinates (lists of 4) of a box-frame pusher centre."""
-    gaps = [_dot(local, _NORMALS[face]) - params.face_depth(face) - params.pusher_radius
-            for face in range(4)]
-    return gaps, [_dot(local, tangent) for tangent in _TANGENTS]
+    # the dot products with FACE_NORMALS and FACE_TANGENTS (signed unit axes), written out
+    x, y = local
+    half_x, half_y = params.half_size
+    radius = params.pusher_radius
+    return ([x - half_x - radius, y - half_y - radius, -x - half_x - radius,
+             -y - half_y - radius], [y, -x, -y, x])
 
 
 def _touching_face(local, params):
     """The face a box-frame pusher centre touches (within the tolerance), or None."""
     gaps, coordinates = _face_gaps(local, params)
+    half_x, half_y = params.half_size
+    half_widths = (half_y, half_x, half_y, half_x)   # face_half_width of faces 0..3
+    tolerance = params.contact_tolerance
     best = None
     for face in range(4):
-        on_face = abs(coordinates[face]) <= params.face_half_width(face)
-        if on_face and abs(gaps[face]) <= params.contact_tolerance:
+        if abs(coordinates[face]) <= half_widths[face] and abs(gaps[face]) <= tolerance:
             if best is None or abs(gaps[face]) < abs(gaps[best]):
                 best = face
     return best

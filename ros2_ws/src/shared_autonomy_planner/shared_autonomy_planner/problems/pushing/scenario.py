@@ -315,7 +315,7 @@ def _resolve(text, base_dir, name):
 
 def box_circle_distance(box_pose, half_size, center) -> float:
     """Signed distance from a point to the box rectangle (negative inside), metres."""
-    x, y, yaw = (float(value) for value in box_pose)
+    x, y, yaw = float(box_pose[0]), float(box_pose[1]), float(box_pose[2])
     cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
     dx, dy = float(center[0]) - x, float(center[1]) - y
     outside_x = abs(cos_yaw * dx + sin_yaw * dy) - float(half_size[0])
