@@ -24,6 +24,7 @@ heuristic model and the simulator step.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 import numpy as np
@@ -76,9 +77,16 @@ class PushStepResult:
 def limit_surface_radius(half_size, samples=400) -> float:
     """``c = (1/A) * integral of ||r|| dA`` for uniform pressure on the box base, m.
 
-    Midpoint rule on a ``samples x samples`` grid (error below 1e-6 m at box scale).
+    Midpoint rule on a ``samples x samples`` grid (error below 1e-6 m at box scale). The
+    grid costs milliseconds and every plan asks for the same box: values are kept.
     """
     a, b = half_size
+    return _limit_surface_radius(float(a), float(b), int(samples))
+
+
+@functools.lru_cache(maxsize=64)
+def _limit_surface_radius(a, b, samples):
+    """``limit_surface_radius`` of a box of half sizes ``a``, ``b`` (floats), kept."""
     xs = (np.arange(samples) + 0.5) / samples * 2.0 * a - a
     ys = (np.arange(samples) + 0.5) / samples * 2.0 * b - b
     grid_x, grid_y = np.meshgrid(xs, ys)
