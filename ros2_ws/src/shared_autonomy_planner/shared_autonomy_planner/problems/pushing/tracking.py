@@ -62,6 +62,8 @@ class TrackingSettings:
     tracking_position_m: float = 0.008  # m of box position from the reference at s
     tracking_yaw_rad: float = 0.15     # rad of box yaw from the reference at s
     touch_m: float = 0.002             # m: a pusher this near its scheduled face pushes now
+    approach_done_m: float = 0.005     # m along the next contact's face from its contact
+    #                                   point: a pusher on the face there has approached
     progress_window: float = 3.0       # knots ahead of the last progress searched
     progress_resolution: float = 0.05  # knots between the candidates of the search
     reapproach_knots: int = 8          # free intervals of a re-plan's re-approach
@@ -86,8 +88,9 @@ class TrackingSettings:
     replan_conditions: tuple = ('C4', 'C2')
 
     def __post_init__(self):
-        for name in ('lost_contact_m', 'touch_m', 'tracking_position_m', 'tracking_yaw_rad',
-                     'progress_window', 'progress_resolution', 'max_face_shift_m', 'stall_s',
+        for name in ('lost_contact_m', 'touch_m', 'approach_done_m', 'tracking_position_m',
+                     'tracking_yaw_rad', 'progress_window', 'progress_resolution',
+                     'max_face_shift_m', 'stall_s',
                      'stall_knots', 'stall_shift_step_m', 'stall_end_m',
                      'outside_min_m', 'outside_spread_m', 'outside_travel_m'):
             value = getattr(self, name)
@@ -440,7 +443,32 @@ class PushTracker:
                         for b in boxes[:, 2]])
         distance = (np.sum((boxes[:, :2] - box_pose[:2]) ** 2, axis=1) + (scale * yaw) ** 2
                     + np.sum((pushers - pusher_xy) ** 2, axis=1))
-        return float(candidates[int(np.argmin(distance))])
+        return self._approached(box_pose, pusher_xy, float(candidates[int(np.argmin(distance))]))
+
+    def _approached(self, box_pose, pusher_xy, progress):
+        """``progress``, or the first interval of the next contact when, in a free part,
+        that contact starts within ``progress_window`` knots and the pusher is already on
+        its face (``touch_m``) within ``approach_done_m`` of the reference's contact
+        point: the approach is done. The nearest knot alone can stay in the free part (a
+        box lagging the reference moves the world-frame pusher reference, not the contact
+        point on the box), and a horizon whose first interval is free then holds a pusher
+        that is where the contact needs it, cycle after cycle (docs/decisions/0030)."""
+        plan, interval = self._reference, self._interval(progress)
+        if progress >= self._end or plan.face[interval] >= 0:
+            return progress
+        ahead = np.flatnonzero(np.asarray(plan.face[interval:self._end]) >= 0)
+        if not len(ahead) or interval + ahead[0] - progress > self.tracking.progress_window:
+            return progress
+        start = interval + int(ahead[0])
+        face = int(plan.face[start])
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        _, planned = face_gaps(plan.box_pose[start + 1], plan.pusher_xy[start + 1],
+                               self.params)
+        if abs(gaps[face]) > self.tracking.touch_m or \
+                abs(coordinates[face]) > self.params.face_half_width(face) or \
+                abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m:
+            return progress
+        return max(progress, start - 0.5)
 
     def _at(self, positions):
         """Reference boxes and pushers at fractional knot positions (held past the end)."""
