@@ -1,6 +1,7 @@
 """Closed-loop pushing: the receding-horizon problem, the tracker and the ROS-free loop."""
 
 from dataclasses import replace
+import math
 from pathlib import Path
 
 import numpy as np
@@ -484,9 +485,11 @@ def test_a_primed_first_cycle_is_warm_started_and_records_nothing_before_it(scen
     np.testing.assert_allclose(warm.box_pose[:, :2], cold.box_pose[:, :2], atol=1e-3)
 
 
-def two_face_reference(scenario):
+def two_face_reference(scenario, slide_m=0.0):
     """The model's own push of the straight box on face 2 (+x, 3 cm), a free move round
-    its -x, +y corner, then a push on face 1 (-y, 3 cm): two contacts on two faces."""
+    its -x, +y corner, then a push on face 1 (-y, 3 cm): two contacts on two faces. With
+    ``slide_m`` the approach reaches face 1 ``slide_m`` short of its centre and its last
+    free interval slides along the face to the centre (fig4's approach to its face 2)."""
     from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
     params = PushParams.from_scenario(scenario)
@@ -510,7 +513,11 @@ def two_face_reference(scenario):
     move(pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
     move(pusher + [-0.02, 0.0], 2)
     move(pusher + [0.0, b + radius + 0.02], 2)
-    move(box[:2] + [0.0, b + radius + band], 2)
+    if slide_m:
+        move(box[:2] + [-slide_m, b + radius + band], 1)
+        move(box[:2] + [0.0, b + radius + band], 1)
+    else:
+        move(box[:2] + [0.0, b + radius + band], 2)
     move(pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
     return PushTrajectory.from_intervals(dt * np.arange(len(boxes)), np.array(pushers),
                                          np.array(boxes), np.array(velocities),
@@ -561,3 +568,46 @@ def test_a_face_found_outside_moves_every_face_still_to_come(scenario):
     assert 'assumed' in events[0].detail
     assert tracker.face_offsets[1] == 0.0 and not tracker.assumed_faces[1]
     assert tracker.face_offsets[2] == pytest.approx(gap, abs=2e-4)
+
+
+def test_a_pusher_already_at_the_next_contact_pushes_instead_of_waiting(scenario):
+    # fig4_a C4 in the grid's size_x0.9 world (docs/closed-loop.md, decision 0030): the
+    # box 6 mm short of the reference after the first push, the pusher on the next face
+    # at its contact point. In the world frame the nearest knot is still in the free
+    # approach (the reference pusher is the lagging box's 6 mm away); its horizon starts
+    # with a free interval, in which the pusher, already where the contact needs it,
+    # waits (or backs off), and the next cycle finds the same progress. The approach
+    # is done when the pusher is on the face at the contact point: the push goes on
+    reference = two_face_reference(scenario, slide_m=0.01)
+    params = PushParams.from_scenario(scenario)
+    b, radius = params.half_size[1], params.pusher_radius
+    assert list(reference.face[12:15]) == [-1, -1, 1]
+    np.testing.assert_allclose(reference.box_pose[13], reference.box_pose[8], atol=1e-9)
+
+    def push(tracking):
+        """(m the box moved, the progress) after 1.5 s of the loop from that state."""
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver='rti'),
+                              tracking=tracking)
+        world = PushWorld(scenario)
+        world.box_pose = reference.box_pose[13] + [-0.006, 0.0, 0.0]
+        # on face 1, 1 mm from the contact point
+        world.pusher_xy = world.box_pose[:2] + [-0.001, b + radius + 0.0005]
+        tracker.start(reference, 12.0)
+        start = world.box_pose.copy()
+        now, period = 0.0, 0.1
+        for _ in range(15):
+            box, pusher = world.measure()
+            cycle = tracker.cycle(now, box, pusher, replan=False)
+            assert cycle.ok, cycle.reason
+            path, at = cycle.solution.pusher_xy, period / cycle.solution.dt
+            world.step_to([np.interp(at, np.arange(len(path)), path[:, i]) for i in range(2)],
+                          period)
+            now += period
+        return math.dist(world.box_pose[:2], start[:2]), tracker.progress
+
+    pushed, progress = push(TrackingSettings())
+    assert pushed > 0.003 and progress >= 13.5, (pushed, progress)
+    # with approach_done_m of 0.1 mm the pusher, 1 mm from the contact point, has not
+    # approached: the progress stays in the free part and the box is never pushed
+    held, held_progress = push(TrackingSettings(approach_done_m=1e-4))
+    assert held < 0.001 and held_progress < 13.5, (held, held_progress)
