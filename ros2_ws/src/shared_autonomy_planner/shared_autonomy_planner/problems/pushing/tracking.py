@@ -449,7 +449,8 @@ class PushTracker:
 
     def _approached(self, box_pose, pusher_xy, progress):
         """``progress``, or the first interval of the next contact when, in a free part,
-        that contact starts within one knot and the pusher is already on
+        that contact starts within ``progress_window`` knots, the reference's pusher slides
+        along its face to it from the next knot on, and the pusher is already on
         its face (``touch_m``) within ``approach_done_m`` of the reference's contact
         point: the approach is done. The nearest knot alone can stay in the free part (a
         box lagging the reference moves the world-frame pusher reference, not the contact
@@ -459,10 +460,16 @@ class PushTracker:
         if progress >= self._end or plan.face[interval] >= 0:
             return progress
         ahead = np.flatnonzero(np.asarray(plan.face[interval:self._end]) >= 0)
-        if not len(ahead) or interval + ahead[0] - progress > 1.0:
-            return progress   # only the last free interval before the contact is skipped
+        if not len(ahead) or interval + ahead[0] - progress > self.tracking.progress_window:
+            return progress
         start = interval + int(ahead[0])
         face = int(plan.face[start])
+        # only an approach along the face is skipped: the reference's pusher is on the
+        # face at every knot passed over (it slides to the contact point)
+        for knot in range(int(math.floor(progress)) + 1, start + 1):
+            if abs(face_gaps(plan.box_pose[knot], plan.pusher_xy[knot],
+                             self.params)[0][face]) > self.tracking.touch_m:
+                return progress
         gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
         _, planned = face_gaps(plan.box_pose[start + 1], plan.pusher_xy[start + 1],
                                self.params)
