@@ -64,7 +64,7 @@ class TrackingSettings:
     tracking_position_m: float = 0.008  # m of box position from the reference at s
     tracking_yaw_rad: float = 0.15     # rad of box yaw from the reference at s
     touch_m: float = 0.002             # m: a pusher this near its scheduled face pushes now
-    approach_done_m: float = 0.005     # m along the next contact's face from its contact
+    approach_done_m: float = 0.004     # m along the next contact's face from its contact
     #                                   point: a pusher on the face there has approached
     progress_window: float = 3.0       # knots ahead of the last progress searched
     progress_resolution: float = 0.05  # knots between the candidates of the search
@@ -471,8 +471,7 @@ class PushTracker:
                              self.params)[0][face]) > self.tracking.touch_m:
                 return progress
         gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
-        _, planned = face_gaps(plan.box_pose[start + 1], plan.pusher_xy[start + 1],
-                               self.params)
+        _, planned = face_gaps(plan.box_pose[start], plan.pusher_xy[start], self.params)
         if abs(gaps[face]) > self.tracking.touch_m or \
                 abs(coordinates[face]) > self.params.face_half_width(face) or \
                 abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m:
