@@ -451,7 +451,8 @@ class PushTracker:
         """``progress``, or the first interval of the next contact when, in a free part,
         that contact starts within ``progress_window`` knots, the reference's pusher slides
         along its face to it from the next knot on, and the pusher is already on
-        its face (``touch_m``) within ``approach_done_m`` of the reference's contact
+        its face (in the contact's gap band, ``touch_m`` inside) within
+        ``approach_done_m`` of the reference's contact
         point: the approach is done. The nearest knot alone can stay in the free part (a
         box lagging the reference moves the world-frame pusher reference, not the contact
         point on the box), and a horizon whose first interval is free then holds a pusher
@@ -472,7 +473,9 @@ class PushTracker:
                 return progress
         gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
         _, planned = face_gaps(plan.box_pose[start], plan.pusher_xy[start], self.params)
-        if abs(gaps[face]) > self.tracking.touch_m or \
+        # on the face where the horizon's contact rows allow it (its gap band): a pusher
+        # farther out cannot start that contact in the first interval
+        if not -self.tracking.touch_m <= gaps[face] <= self.mpc.settings.contact_gap_max or \
                 abs(coordinates[face]) > self.params.face_half_width(face) or \
                 abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m:
             return progress
