@@ -448,15 +448,15 @@ class PushTracker:
         return self._approached(box_pose, pusher_xy, float(candidates[int(np.argmin(distance))]))
 
     def _approached(self, box_pose, pusher_xy, progress):
-        """``progress``, or the first interval of the next contact when, in a free part,
-        that contact starts within ``progress_window`` knots, the reference's pusher slides
-        along its face to it from the next knot on, and the pusher is already on
-        its face (in the contact's gap band, ``touch_m`` inside) within
-        ``approach_done_m`` of the reference's contact
-        point: the approach is done. The nearest knot alone can stay in the free part (a
-        box lagging the reference moves the world-frame pusher reference, not the contact
-        point on the box), and a horizon whose first interval is free then holds a pusher
-        that is where the contact needs it, cycle after cycle (docs/decisions/0030)."""
+        """``progress``, or the first interval of the next contact when the approach is
+        done: in a free part, that contact starts within ``progress_window`` knots, the
+        reference's pusher slides along its face to it from the next knot on, and the
+        pusher is already on its face (in the contact's gap band, ``touch_m`` inside)
+        within ``approach_done_m`` of the reference's contact point. The nearest knot
+        alone can stay in the free part (a box lagging the reference moves the
+        world-frame pusher reference, not the contact point on the box), and a horizon
+        whose first interval is free then holds a pusher that is where the contact needs
+        it, cycle after cycle (docs/decisions/0030)."""
         plan, interval = self._reference, self._interval(progress)
         if progress >= self._end or plan.face[interval] >= 0:
             return progress
