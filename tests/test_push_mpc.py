@@ -658,3 +658,48 @@ def test_a_pusher_already_at_the_next_contact_pushes_instead_of_waiting(scenario
     # approached: the progress stays in the free part and the box is never pushed
     held, held_progress = push(TrackingSettings(approach_done_m=1e-4))
     assert held < 0.001 and held_progress < 13.5, (held, held_progress)
+
+
+def test_a_re_plan_near_the_end_pushes_the_box_to_the_references_end(scenario):
+    # fig4_a C4 friction_x0.75 and friction_x0.5, fig4_b C4 pose_noise (docs/closed-loop.md):
+    # re-plans with the progress at the reference's end and the box ~1 cm short of it. The
+    # rest of the motion replayed the last contact's whole length from the measured box,
+    # past the goal (and fig4's walls), and the re-plan was infeasible. Near the end the
+    # last contact pushes the measured box to the reference's end instead
+    reference = two_face_reference(scenario)
+    tracker = PushTracker(scenario)
+    tracker.start(reference, 20.0)
+    end = reference.box_pose[20]
+    knots = tracker.tracking.reapproach_knots
+    box = end + [0.001, 0.008, 0.02]   # 8 mm short of the end of the push on face 1 (-y)
+    pusher = box[:2] + [0.0, 0.03]
+    remaining = tracker._remaining_motion(box, pusher)
+    np.testing.assert_allclose(remaining.box_pose[knots], box, atol=1e-12)
+    np.testing.assert_allclose(remaining.box_pose[-1], end, atol=1e-3)
+    assert np.min(remaining.box_pose[:, 1]) > end[1] - 1e-3   # never past the end
+    contact = np.flatnonzero(remaining.face >= 0)
+    assert set(remaining.face[contact]) == {1} and len(contact) >= 4
+    assert contact[0] == knots and np.all(np.diff(contact) == 1)
+    assert set(remaining.mode[contact]) == {int(reference.mode[19])}
+    # the pusher on the reference's contact point, in the box frame, all along the push
+    params = PushParams.from_scenario(scenario)
+    planned = face_gaps(reference.box_pose[20], reference.pusher_xy[20], params)
+    for k in contact:
+        gaps, coordinates = face_gaps(remaining.box_pose[k], remaining.pusher_xy[k], params)
+        assert gaps[1] == pytest.approx(planned[0][1], abs=1e-9)
+        assert coordinates[1] == pytest.approx(planned[1][1], abs=1e-9)
+    speed = np.linalg.norm(remaining.pusher_velocity[contact], axis=1)
+    assert np.max(speed) <= tracker.tracking.end_push_speed * scenario.pusher.max_speed + 1e-9
+    # mid-push, and early in the last contact, the rest is the reference moved rigidly
+    # onto the measured box from the start of the contact, as before
+    for progress, first in ((4.0, 2), (16.0, 14)):
+        tracker.start(reference, progress)
+        shift = np.array([0.002, -0.001, 0.0])
+        box = reference.box_pose[int(progress)] + shift
+        remaining = tracker._remaining_motion(box, reference.pusher_xy[int(progress)])
+        moved = reference.box_pose[first:] + (box - reference.box_pose[first])
+        np.testing.assert_allclose(remaining.box_pose[knots:], moved, atol=1e-12)
+        np.testing.assert_allclose(remaining.pusher_xy[knots:],
+                                   reference.pusher_xy[first:] + (moved - reference.box_pose[
+                                       first:])[:, :2], atol=1e-12)
+        np.testing.assert_array_equal(remaining.face[knots:], reference.face[first:])

@@ -20,7 +20,9 @@ and, at every control cycle, from the measured box pose and pusher position:
    *solve_failed* (``failed_solves`` cycles in a row whose horizon was not solved). Lost
    contact, tracking error and a failed solve re-plan the rest of the push from the
    measured state: C4 with the remaining modes of the reference after a free re-approach
-   of ``reapproach_knots`` intervals, C2 from the same remaining motion when C4 fails. A
+   of ``reapproach_knots`` intervals (near the reference's end, the last contact pushes
+   the measured box to the reference's end instead of its whole length again), C2 from
+   the same remaining motion when C4 fails. A
    stall first moves the model's face inwards by ``stall_shift_step_m`` (a real face
    nearer the centre than the model's, up to ``max_stall_shift_m``), then re-plans. A
    pusher that moves into the scheduled face while its gap to the model's face stays the
@@ -69,6 +71,9 @@ class TrackingSettings:
     progress_window: float = 3.0       # knots ahead of the last progress searched
     progress_resolution: float = 0.05  # knots between the candidates of the search
     reapproach_knots: int = 8          # free intervals of a re-plan's re-approach
+    end_push_knots: int = 4            # contact intervals at least of a re-plan's push
+    #                                   from the measured box to the reference's end
+    end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
@@ -100,6 +105,9 @@ class TrackingSettings:
                 raise InputError(f'{name} must be a positive number, got {value}')
         if self.reapproach_knots < 1 or self.max_replans < 0:
             raise InputError('reapproach_knots must be >= 1 and max_replans >= 0')
+        if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
+            raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
+                             f'{self.end_push_knots} and {self.end_push_speed}')
         for name in ('noise_factor', 'max_stall_shift_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
@@ -728,8 +736,12 @@ class PushTracker:
         return event
 
     def _remaining_motion(self, box_pose, pusher_xy):
-        """The reference from the progress on, moved rigidly onto the measured box, after
-        a free re-approach from the measured pusher to its first point."""
+        """The reference from the start of the contact the progress is in, moved rigidly
+        onto the measured box, after a free re-approach from the measured pusher to its
+        first point. In the last contact, when that rigid replay would end farther from
+        the reference's end than the measured box is (a re-plan near the end), the
+        contact instead pushes the measured box to the reference's end
+        (``_push_to_end``)."""
         plan = self._reference
         tracking = self.tracking
         first = min(int(math.floor(self._progress)), self._end - 1)
@@ -748,6 +760,12 @@ class PushTracker:
         box[:, :2] = (box[:, :2] - pivot) @ rotation.T + box_pose[:2]
         box[:, 2] += turn
         pusher = (pusher - pivot) @ rotation.T + box_pose[:2]
+        end = plan.box_pose[self._end, :2]
+        last_contact = plan.face[first] >= 0 and not np.any(
+            np.asarray(plan.face[first:self._end]) != plan.face[first])
+        if last_contact and math.dist(box[self._end - first, :2], end) > \
+                math.dist(box_pose[:2], end):
+            box, pusher, face, mode = self._push_to_end(box_pose, first)
         count = tracking.reapproach_knots
         ramp = np.linspace(0.0, 1.0, count + 1)[:-1, None]
         approach_pusher = pusher_xy + ramp * (pusher[0] - pusher_xy)
@@ -762,6 +780,45 @@ class PushTracker:
         velocity[:-1] = np.diff(pushers, axis=0) / dt
         return PushTrajectory(times=times, pusher_xy=pushers, box_pose=boxes,
                               pusher_velocity=velocity, face=faces, mode=modes)
+
+    def _push_to_end(self, box_pose, first):
+        """The last contact (from knot ``first``) as a push of the measured box straight
+        to the reference's end box, then the reference after its end (the retreat):
+        boxes, pushers, faces and modes per knot. The contact keeps its face, its modes
+        (resampled from the progress on) and the reference's pusher at the progress in
+        the box frame; it takes the remaining knots of the contact, at least
+        ``end_push_knots``, and enough that the pusher keeps within ``end_push_speed``
+        of its max speed."""
+        plan, tracking, stop = self._reference, self.tracking, self._end
+        at = int(np.clip(round(self._progress), first, stop))
+        yaw = float(plan.box_pose[at, 2])
+        local = _rotation(-yaw) @ (plan.pusher_xy[at] - plan.box_pose[at, :2])
+        start = np.asarray(box_pose, float)
+        target = plan.box_pose[stop]
+        turn = math.remainder(float(target[2]) - float(start[2]), math.tau)
+        pushers_at = [start[:2] + _rotation(float(start[2])) @ local,
+                      target[:2] + _rotation(float(start[2]) + turn) @ local]
+        step = tracking.end_push_speed * self.scenario.pusher.max_speed * self._dt
+        knots = max(tracking.end_push_knots, math.ceil(stop - self._progress - 1e-9),
+                    math.ceil(math.dist(*pushers_at) / step))
+        share = np.linspace(0.0, 1.0, knots + 1)
+        boxes = np.column_stack([start[:2] + share[:, None] * (target[:2] - start[:2]),
+                                 float(start[2]) + share * turn])
+        pushers = np.array([box[:2] + _rotation(float(box[2])) @ local for box in boxes])
+        intervals = np.arange(int(math.floor(min(self._progress, stop - 1))), stop)
+        picked = intervals[np.minimum((share[:-1] * len(intervals)).astype(int),
+                                      len(intervals) - 1)]
+        faces = np.concatenate([plan.face[picked], plan.face[stop:stop + 1]])
+        modes = np.concatenate([plan.mode[picked], plan.mode[stop:stop + 1]])
+        return (np.vstack([boxes, plan.box_pose[stop + 1:]]),
+                np.vstack([pushers, plan.pusher_xy[stop + 1:]]),
+                np.concatenate([faces, plan.face[stop + 1:]]),
+                np.concatenate([modes, plan.mode[stop + 1:]]))
+
+
+def _rotation(yaw) -> np.ndarray:
+    """The 2-D rotation matrix of ``yaw`` (rad)."""
+    return np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
 
 
 def percentile(values, q) -> float:
