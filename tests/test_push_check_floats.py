@@ -8,11 +8,10 @@ failing plans and on every frozen interval (band entries included).
 """
 
 from dataclasses import replace
-import json
 import math
-from pathlib import Path
 
 import numpy as np
+from push_reference import BOXES, frozen_plan, REFERENCE, reference_scenario
 import pytest
 
 from shared_autonomy_planner.conditions import condition_from_name
@@ -29,15 +28,9 @@ from shared_autonomy_planner.problems.pushing.physics import (
 from shared_autonomy_planner.problems.pushing.planner import plan_push
 from shared_autonomy_planner.problems.pushing.scenario import (
     box_circle_distance,
-    load_push_scenario,
 )
 from shared_autonomy_planner.problems.pushing.settings import CheckSettings, PushSettings
-from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
-REFERENCE = json.loads((Path(__file__).parent / 'data' / 'push_reference.json').read_text())
-BOXES = [PushParams(half_size=tuple(box['half_size']), limit_radius=box['limit_radius'],
-                    mu_p=box['mu_p'], pusher_radius=box['pusher_radius'])
-         for box in REFERENCE['boxes']]
 # the check's figures that come from the fine integration
 INTEGRATED = ('box_step_position', 'box_step_yaw', 'contact_mismatches',
               'open_loop_rollout_position', 'rollout_goal_position_error',
@@ -112,17 +105,6 @@ def reference_figures(scenario, params, plan, settings):
             'rollout_goal_yaw_error': abs(math.remainder(rolled[2] - goal[2], math.tau))}
 
 
-def frozen_plan(case, scenario):
-    arrays = case['plan']
-    face = np.array(arrays['face'])
-    return PushTrajectory.from_intervals(
-        times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
-        pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
-        pusher_velocity=arrays['pusher_velocity'], face=face,
-        mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
-        forces=arrays['forces'])
-
-
 def assert_same_figures(scenario, params, plan, settings):
     """The float check's integrated figures equal the reference's exactly; its verdict."""
     report = check_plan(scenario, params, plan, settings)
@@ -163,7 +145,7 @@ def test_random_intervals_near_the_box_integrate_to_the_same_box_and_faces():
 
 @pytest.mark.parametrize('case', REFERENCE['check_plan'], ids=lambda case: case['name'])
 def test_frozen_plans_give_the_same_figures_and_verdict(case):
-    scenario = load_push_scenario(Path(__file__).parents[1] / REFERENCE['scenario'])
+    scenario = reference_scenario()
     report = assert_same_figures(scenario, PushParams.from_scenario(scenario),
                                  frozen_plan(case, scenario), CheckSettings())
     assert (report.passed, report.failure) == (case['report']['passed'],

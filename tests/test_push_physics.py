@@ -1,11 +1,10 @@
 """The NumPy pushing model: contact from geometry, sticking, sliding and its sign; the
 frozen reference of the model and the plan check."""
 
-import json
 import math
-from pathlib import Path
 
 import numpy as np
+from push_reference import BOXES, frozen_plan, REFERENCE, reference_scenario
 import pytest
 
 from shared_autonomy_planner.problems.pushing.check import check_plan, integrate_interval
@@ -23,10 +22,9 @@ from shared_autonomy_planner.problems.pushing.physics import (
 )
 from shared_autonomy_planner.problems.pushing.scenario import (
     box_circle_distance,
-    load_push_scenario,
 )
 from shared_autonomy_planner.problems.pushing.settings import CheckSettings
-from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
+from shared_autonomy_planner.trajectories import ContactMode
 
 PARAMS = PushParams(half_size=(0.045, 0.045), limit_radius=limit_surface_radius((0.045, 0.045)),
                     mu_p=0.3, pusher_radius=0.008)
@@ -158,10 +156,6 @@ def test_the_tangent_of_each_face_is_its_normal_turned_left():
 
 # Frozen behaviour (tests/data/push_reference.json, made by scripts/freeze_push_reference.py
 # on the model before its float fast paths): the model must reproduce it to 1e-12.
-REFERENCE = json.loads((Path(__file__).parent / 'data' / 'push_reference.json').read_text())
-BOXES = [PushParams(half_size=tuple(box['half_size']), limit_radius=box['limit_radius'],
-                    mu_p=box['mu_p'], pusher_radius=box['pusher_radius'])
-         for box in REFERENCE['boxes']]
 
 
 def assert_close(actual, expected):
@@ -219,15 +213,8 @@ def test_box_circle_distance_reproduces_the_frozen_reference():
 # BLAS kernel's rounding, so it decides them alike on every CPU.
 @pytest.mark.parametrize('case', REFERENCE['check_plan'], ids=lambda case: case['name'])
 def test_check_plan_reproduces_the_frozen_verdict_and_numbers(case):
-    scenario = load_push_scenario(Path(__file__).parents[1] / REFERENCE['scenario'])
-    arrays = case['plan']
-    face = np.array(arrays['face'])
-    plan = PushTrajectory.from_intervals(   # the check reads no modes: stick for each contact
-        times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
-        pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
-        pusher_velocity=arrays['pusher_velocity'], face=face,
-        mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
-        forces=arrays['forces'])
+    scenario = reference_scenario()
+    plan = frozen_plan(case, scenario)
     report = check_plan(scenario, PushParams.from_scenario(scenario), plan, CheckSettings())
     expected = case['report']
     assert (report.passed, report.failure) == (expected['passed'], expected['failure'])
