@@ -27,7 +27,7 @@ help:
 	@echo 'make lock   re-resolve requirements.txt from requirements.in'
 
 $(VENV_STAMP): requirements.txt
-	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	@test -x $(VENV)/bin/python -a -f $(VENV)/bin/activate || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(VENV)/bin/python -m pip check
 	@touch $@
