@@ -22,7 +22,7 @@ class PushModel:
         u = ca.SX.sym('u', 2)
         force = ca.SX.sym('f', 2)
         point = ca.SX.sym('point', 2)
-        local = self._rotation(q[2]).T @ (p - q[:2])
+        local = symbolic_rotation(q[2]).T @ (p - q[:2])
         self.to_box_frame = ca.Function('to_box_frame', [q, p], [local], ['q', 'p'], ['r'])
         gaps, coordinates = [], []
         for face in range(4):
@@ -44,16 +44,16 @@ class PushModel:
             self.body_twist.append(ca.Function(
                 f'body_twist_{face}', [q, p, force], [limit @ jacobian.T @ direction],
                 ['q', 'p', 'f'], ['V']))
-            slip = ca.dot(tangent, self._rotation(q[2]).T @ u - jacobian @ twist)
+            slip = ca.dot(tangent, symbolic_rotation(q[2]).T @ u - jacobian @ twist)
             self.slip_velocity.append(ca.Function(
                 f'slip_velocity_{face}', [q, p, u, twist], [slip], ['q', 'p', 'u', 'V'],
                 ['slip']))
-        world = ca.vertcat(self._rotation(q[2]) @ twist[:2], twist[2])
+        world = ca.vertcat(symbolic_rotation(q[2]) @ twist[:2], twist[2])
         self.world_twist = ca.Function('world_twist', [q, twist], [world], ['q', 'V'],
                                        ['twist'])
         # outside the box grown by ``radius``: a superellipse of high exponent, smooth, close
         # to the rounded rectangle (Minkowski sum) that exact clearance means
-        box_local = self._rotation(q[2]).T @ (point - q[:2])
+        box_local = symbolic_rotation(q[2]).T @ (point - q[:2])
         radius = ca.SX.sym('radius')
         scaled = (box_local / (ca.DM(params.half_size) + radius)) ** 2
         exponent = self.exponent / 2
@@ -80,12 +80,12 @@ class PushModel:
         self.twist_on = ca.Function('twist_on', [q, p, force, normal, depth],
                                     [limit @ jacobian.T @ direction],
                                     ['q', 'p', 'f', 'n', 'd'], ['V'])
-        slip = ca.dot(tangent, self._rotation(q[2]).T @ u - jacobian @ twist)
+        slip = ca.dot(tangent, symbolic_rotation(q[2]).T @ u - jacobian @ twist)
         self.slip_on = ca.Function('slip_on', [q, p, u, twist, normal, depth], [slip],
                                    ['q', 'p', 'u', 'V', 'n', 'd'], ['slip'])
 
-    @staticmethod
-    def _rotation(yaw):
-        return ca.vertcat(ca.horzcat(ca.cos(yaw), -ca.sin(yaw)),
-                          ca.horzcat(ca.sin(yaw), ca.cos(yaw)))
 
+def symbolic_rotation(yaw) -> ca.SX:
+    """The 2x2 rotation matrix of a symbolic yaw (rad)."""
+    return ca.vertcat(ca.horzcat(ca.cos(yaw), -ca.sin(yaw)),
+                      ca.horzcat(ca.sin(yaw), ca.cos(yaw)))

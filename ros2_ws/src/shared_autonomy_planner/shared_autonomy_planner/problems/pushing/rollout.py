@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from shared_autonomy_planner.problems.pushing.model import symbolic_rotation
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
@@ -45,11 +46,6 @@ class RolledSeed:
     held: int                   # contact intervals whose rows had no pushing solution
 
 
-def _rotation(yaw):
-    return ca.vertcat(ca.horzcat(ca.cos(yaw), -ca.sin(yaw)),
-                      ca.horzcat(ca.sin(yaw), ca.cos(yaw)))
-
-
 def interval_solver(model) -> tuple[ca.Function, ca.Function]:
     """The CasADi rootfinder of one contact interval's rows (the module text) and the
     rows themselves (to check what it found).
@@ -64,7 +60,7 @@ def interval_solver(model) -> tuple[ca.Function, ca.Function]:
     offset, stick, sign = ca.SX.sym('offset'), ca.SX.sym('stick'), ca.SX.sym('sign')
     q_next, force, coordinate = z[:3], z[3:5], z[5]
     tangent = ca.vertcat(-normal[1], normal[0])
-    p_next = q_next[:2] + _rotation(q_next[2]) @ ((depth + offset) * normal
+    p_next = q_next[:2] + symbolic_rotation(q_next[2]) @ ((depth + offset) * normal
                                                   + coordinate * tangent)
     u = (p_next - p) / dt
     middle_q, middle_p = 0.5 * (q + q_next), 0.5 * (p + p_next)
@@ -74,7 +70,7 @@ def interval_solver(model) -> tuple[ca.Function, ca.Function]:
     rows = ca.vertcat(
         q_next - q - dt * model.world_twist(middle_q, twist),
         stick * slip + (1 - stick) * (force[1] - sign * mu * force[0]),
-        _rotation(middle_q[2]).T @ u - velocity)
+        symbolic_rotation(middle_q[2]).T @ u - velocity)
     parameters = ca.vertcat(q, p, velocity, dt, normal, depth, offset, stick, sign)
     residual = ca.Function('rollout_rows', [z, parameters], [rows])
     solver = ca.rootfinder('rollout_interval', 'newton', residual,
@@ -161,10 +157,10 @@ def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
         box[k + 1] = z[:3]
         pusher[k + 1] = z[:2] + rotation(z[2]) @ ((depth + offset) * normal + z[5] * tangent)
         forces[k, face] = z[3:5]
-    anchored = np.flatnonzero(np.all(np.isfinite(pusher), axis=1))
-    shift = pusher[anchored] - human_pusher[anchored]
+    rolled = np.flatnonzero(np.all(np.isfinite(pusher), axis=1))   # knots set above
+    shift = pusher[rolled] - human_pusher[rolled]
     knots = np.arange(intervals + 1)
-    correction = np.column_stack([np.interp(knots, anchored, shift[:, axis])
+    correction = np.column_stack([np.interp(knots, rolled, shift[:, axis])
                                   for axis in range(2)])
     free = ~np.all(np.isfinite(pusher), axis=1)
     pusher[free] = human_pusher[free] + correction[free]

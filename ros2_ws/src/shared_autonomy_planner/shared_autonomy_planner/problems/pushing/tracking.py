@@ -52,6 +52,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
     PushParams,
+    rotation,
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
@@ -792,19 +793,19 @@ class PushTracker:
         plan, tracking, stop = self._reference, self.tracking, self._end
         at = int(np.clip(round(self._progress), first, stop))
         yaw = float(plan.box_pose[at, 2])
-        local = _rotation(-yaw) @ (plan.pusher_xy[at] - plan.box_pose[at, :2])
+        local = rotation(-yaw) @ (plan.pusher_xy[at] - plan.box_pose[at, :2])
         start = np.asarray(box_pose, float)
         target = plan.box_pose[stop]
         turn = math.remainder(float(target[2]) - float(start[2]), math.tau)
-        pushers_at = [start[:2] + _rotation(float(start[2])) @ local,
-                      target[:2] + _rotation(float(start[2]) + turn) @ local]
+        pushers_at = [start[:2] + rotation(float(start[2])) @ local,
+                      target[:2] + rotation(float(start[2]) + turn) @ local]
         step = tracking.end_push_speed * self.scenario.pusher.max_speed * self._dt
         knots = max(tracking.end_push_knots, math.ceil(stop - self._progress - 1e-9),
                     math.ceil(math.dist(*pushers_at) / step))
         share = np.linspace(0.0, 1.0, knots + 1)
         boxes = np.column_stack([start[:2] + share[:, None] * (target[:2] - start[:2]),
                                  float(start[2]) + share * turn])
-        pushers = np.array([box[:2] + _rotation(float(box[2])) @ local for box in boxes])
+        pushers = np.array([box[:2] + rotation(float(box[2])) @ local for box in boxes])
         intervals = np.arange(int(math.floor(min(self._progress, stop - 1))), stop)
         picked = intervals[np.minimum((share[:-1] * len(intervals)).astype(int),
                                       len(intervals) - 1)]
@@ -814,11 +815,6 @@ class PushTracker:
                 np.vstack([pushers, plan.pusher_xy[stop + 1:]]),
                 np.concatenate([faces, plan.face[stop + 1:]]),
                 np.concatenate([modes, plan.mode[stop + 1:]]))
-
-
-def _rotation(yaw) -> np.ndarray:
-    """The 2-D rotation matrix of ``yaw`` (rad)."""
-    return np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
 
 
 def percentile(values, q) -> float:
