@@ -171,19 +171,19 @@ def decided_by_rounding(arguments, end_box):
     edge for the rest of the interval. Such a case is one whose end moves by more than
     1e-12 when every entry time is nudged by one part in 1e12 either way.
     """
-    band_entry = check._band_entry
+    band_entry = check.band_entry_floats
     try:
         for factor in (1.0 - 1e-12, 1.0 + 1e-12):
             def nudged(*entry_arguments, factor=factor):
                 time = band_entry(*entry_arguments)
                 return None if time is None else time * factor
-            check._band_entry = nudged
+            check.band_entry_floats = nudged
             moved, _ = integrate_interval(*arguments)
             if np.max(np.abs(moved - end_box)) > 1e-12:
                 return True
         return False
     finally:
-        check._band_entry = band_entry
+        check.band_entry_floats = band_entry
 
 
 def box_circle_distance_cases(rng, count=100):

@@ -1,16 +1,17 @@
 """Independent check of a push plan with the NumPy model and exact geometry.
 
 Nothing here trusts the transcription. The box is integrated finely, as the simulator
-does: each planned interval in ``substeps`` steps of ``physics.push_step`` with the
-pusher moving on the straight line between its knots (projected out of the box, as the
-simulator's box world does), and a substep in which the pusher enters a face's contact
-band is split where it enters, so the push begins where it would for an infinitely fine
-step. Every interval is integrated from its planned knot and compared with the planned
-next box pose (the transcription's own error), and the whole planned pusher path is
-rolled out open loop from the start (what the simulator executes): the rollout's final
-box must be inside the goal tolerance, and so must the planned final box. Forces are
-checked against the friction cone, clearances against the exact box rectangle and the
-wall circles, the pusher against the workspace and its speed limit.
+does: each planned interval in ``substeps`` steps of ``physics.push_step`` (its float
+form, ``step_floats``) with the pusher moving on the straight line between its knots
+(projected out of the box, as the simulator's box world does), and a substep in which the
+pusher enters a face's contact band is split where it enters (``band_entry_floats``), so
+the push begins where it would for an infinitely fine step. Every interval is integrated
+from its planned knot and compared with the planned next box pose (the transcription's
+own error), and the whole planned pusher path is rolled out open loop from the start
+(what the simulator executes): the rollout's final box must be inside the goal
+tolerance, and so must the planned final box. Forces are checked against the friction
+cone, clearances against the exact box rectangle and the wall circles, the pusher
+against the workspace and its speed limit.
 """
 
 from dataclasses import asdict, dataclass
@@ -19,15 +20,10 @@ import math
 import numpy as np
 
 from shared_autonomy_planner.problems.pushing.physics import (
-    _box_frame,
-    _dot,
-    _face_gaps,
-    _floats,
-    _NORMALS,
-    _project_out_of_box,
-    _rotated,
-    _touching_face,
+    as_floats,
+    band_entry_floats,
     face_gaps,
+    project_out_of_box_floats,
     step_floats,
 )
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
@@ -152,7 +148,7 @@ def integrate_interval(box_pose, start_xy, end_xy, dt, substeps,
     contact band is split where the pusher enters the band. Returns the box pose and the
     set of faces pushed (-1 for substeps without contact).
     """
-    box, faces = _integrate(_floats(box_pose), _floats(start_xy), _floats(end_xy), dt,
+    box, faces = _integrate(as_floats(box_pose), as_floats(start_xy), as_floats(end_xy), dt,
                             substeps, params)
     return np.array(box), faces
 
@@ -173,10 +169,10 @@ def _integrate(box, start_xy, end_xy, dt, substeps, params):
         if box_circle_distance(box, half, pusher) > reach:
             faces.add(-1)    # cannot reach the contact band in this substep: box at rest
             continue
-        pusher = _project_out_of_box(box, pusher, params)
+        pusher = project_out_of_box_floats(box, pusher, params)
         pushed, _, face, _, force, _ = step_floats(box, pusher, velocity, step, params)
         if force is None:
-            entry = _band_entry(box, pusher, velocity, step, params)
+            entry = band_entry_floats(box, pusher, velocity, step, params)
             if entry is None:
                 faces.add(-1)
                 continue
@@ -186,25 +182,3 @@ def _integrate(box, start_xy, end_xy, dt, substeps, params):
         box = pushed
         faces.add(face if force is not None else -1)
     return box, faces
-
-
-def _band_entry(box, pusher, velocity, step, params):
-    """Time (s, < step) at which a free pusher moving at ``velocity`` enters a face's
-    contact band during the step, or None (the box stays put while the pusher is free)."""
-    gaps, _ = _face_gaps(_box_frame(box, pusher), params)
-    yaw = box[2]
-    velocity_box = _rotated(math.cos(yaw), -math.sin(yaw), velocity)
-    entry = None
-    for face in range(4):
-        normal_speed = _dot(_NORMALS[face], velocity_box)
-        if normal_speed >= 0.0 or gaps[face] <= params.contact_tolerance:
-            continue
-        time = (gaps[face] - params.contact_tolerance) / -normal_speed
-        if time >= step:
-            continue
-        moved = (pusher[0] + velocity[0] * time * (1.0 + 1e-9),
-                 pusher[1] + velocity[1] * time * (1.0 + 1e-9))
-        if _touching_face(_box_frame(box, moved), params) == face and \
-                (entry is None or time < entry):
-            entry = time
-    return entry

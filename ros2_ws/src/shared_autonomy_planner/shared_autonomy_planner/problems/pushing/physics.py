@@ -21,6 +21,14 @@ outward normal ``o_i`` at angle ``i * pi / 2``, tangent ``t_i`` = ``o_i`` turned
 +90 degrees, and the normal force pushes along ``-o_i``. This module is the reference
 the planner's CasADi model (model.py) is tested against, and what the plan check, the
 heuristic model and the simulator step.
+
+The model is computed on plain Python floats (NumPy's per-call overhead dwarfs the
+arithmetic on 2-vectors; decision 0032). The float functions, ``step_floats`` (the box's
+step), ``band_entry_floats`` (where a free pusher enters a face's contact band) and
+``project_out_of_box_floats``, take sequences of floats (``as_floats``) and serve loops
+that step many times, such as the plan check. The functions on arrays (``push_step``,
+``face_gaps``, ``touching_face``, ``contact_force``, ...) convert their inputs with
+``as_floats`` and call the same float pieces, so the model is written once.
 """
 
 from dataclasses import dataclass
@@ -101,12 +109,12 @@ def rotation(yaw) -> np.ndarray:
 
 def to_box_frame(box_pose, point) -> np.ndarray:
     """A world point (2,) in the box frame."""
-    return np.array(_box_frame(_floats(box_pose), _floats(point)))
+    return np.array(_box_frame(as_floats(box_pose), as_floats(point)))
 
 
 def to_box_frame_vector(yaw, vector) -> np.ndarray:
     """A world vector (2,), such as a velocity, in the frame of a box at ``yaw``."""
-    return np.array(_rotated(math.cos(yaw), -math.sin(yaw), _floats(vector)))
+    return np.array(_rotated(math.cos(yaw), -math.sin(yaw), as_floats(vector)))
 
 
 def contact_point(face, face_coordinate, params) -> np.ndarray:
@@ -130,7 +138,7 @@ def limit_surface_matrix(params) -> np.ndarray:
 
 def body_twist(face, face_coordinate, force, params) -> np.ndarray:
     """Body twist of the box under pusher force (f_n, f_t) on a face."""
-    f_n, f_t = _floats(force)
+    f_n, f_t = as_floats(force)
     lever = _spin_lever(face, float(face_coordinate), params)
     return np.array(_body_twist(face, lever, f_n, f_t, params))
 
@@ -139,18 +147,18 @@ def slip_velocity(face, face_coordinate, velocity_box, twist_body, params) -> fl
     """Pusher velocity along ``t_i`` relative to the contact point of a box moving with
     ``twist_body`` (box frame), m/s."""
     lever = _spin_lever(face, float(face_coordinate), params)
-    return _slip_velocity(face, lever, _floats(velocity_box), _floats(twist_body))
+    return _slip_velocity(face, lever, as_floats(velocity_box), as_floats(twist_body))
 
 
 def face_gaps(box_pose, pusher_xy, params) -> tuple[np.ndarray, np.ndarray]:
     """Per face: (gap between pusher circle and face plane, tangential coordinate), m."""
-    gaps, coordinates = _face_gaps(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)
+    gaps, coordinates = _face_gaps(_box_frame(as_floats(box_pose), as_floats(pusher_xy)), params)
     return np.array(gaps), np.array(coordinates)
 
 
 def touching_face(box_pose, pusher_xy, params) -> int | None:
     """The face the pusher touches (within the tolerance), or None."""
-    return _touching_face(_box_frame(_floats(box_pose), _floats(pusher_xy)), params)
+    return _touching_face(_box_frame(as_floats(box_pose), as_floats(pusher_xy)), params)
 
 
 def contact_force(face, face_coordinate, velocity_box,
@@ -160,13 +168,13 @@ def contact_force(face, face_coordinate, velocity_box,
     Returns ``(None, ContactMode.NONE)`` when the pusher moves away from the face.
     """
     lever = _spin_lever(face, float(face_coordinate), params)
-    force, mode = _contact_force(face, lever, _floats(velocity_box), params)
+    force, mode = _contact_force(face, lever, as_floats(velocity_box), params)
     return (None if force is None else np.array(force)), mode
 
 
 def project_out_of_box(box_pose, pusher_xy, params) -> np.ndarray:
     """The pusher circle moved to the nearest place where it does not overlap the box."""
-    return np.array(_project_out_of_box(_floats(box_pose), _floats(pusher_xy), params))
+    return np.array(project_out_of_box_floats(as_floats(box_pose), as_floats(pusher_xy), params))
 
 
 def push_step(box_pose, pusher_xy, pusher_velocity, dt, params) -> PushStepResult:
@@ -177,8 +185,8 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params) -> PushStepResul
     box moves with the resulting twist, and the pusher moves with its own velocity and is
     projected out of the box should the step make it overlap.
     """
-    box_pose, pusher_xy = _floats(box_pose), _floats(pusher_xy)
-    velocity = _floats(pusher_velocity)
+    box_pose, pusher_xy = as_floats(box_pose), as_floats(pusher_xy)
+    velocity = as_floats(pusher_velocity)
     new_box, twist_world, face, mode, force, slip = step_floats(box_pose, pusher_xy, velocity,
                                                                 dt, params)
     in_contact = force is not None
@@ -186,8 +194,12 @@ def push_step(box_pose, pusher_xy, pusher_velocity, dt, params) -> PushStepResul
     return PushStepResult(
         box_pose=np.array(new_box), box_twist=np.array(twist_world), in_contact=in_contact,
         face=face, mode=mode,
-        pusher_xy=np.array(_project_out_of_box(new_box, moved, params)),
+        pusher_xy=np.array(project_out_of_box_floats(new_box, moved, params)),
         force=np.array(force if in_contact else (0.0, 0.0)), slip_velocity=slip)
+
+
+# The model on plain floats (see the module text): the public float functions, then the
+# pieces every function of this module is built from.
 
 
 def step_floats(box_pose, pusher_xy, velocity, dt, params) -> tuple:
@@ -215,15 +227,63 @@ def step_floats(box_pose, pusher_xy, velocity, dt, params) -> tuple:
     return new_box, twist_world, face if force is not None else None, mode, force, slip
 
 
-# The model in plain floats: NumPy's per-call overhead dwarfs the arithmetic on 2-vectors.
-# A box-frame vector is a pair of floats; the face directions are tuples of FACE_NORMALS.
+def band_entry_floats(box_pose, pusher_xy, velocity, step, params) -> float | None:
+    """Time (s, < ``step``) at which a free pusher moving at ``velocity`` enters a face's
+    contact band during a step, or None (the box stays put while the pusher is free).
+
+    On plain floats, as ``step_floats``. The plan check splits a free substep there, so
+    that a push begins where an infinitely fine step would begin it.
+    """
+    gaps, _ = _face_gaps(_box_frame(box_pose, pusher_xy), params)
+    yaw = box_pose[2]
+    velocity_box = _rotated(math.cos(yaw), -math.sin(yaw), velocity)
+    entry = None
+    for face in range(4):
+        normal_speed = _dot(_NORMALS[face], velocity_box)
+        if normal_speed >= 0.0 or gaps[face] <= params.contact_tolerance:
+            continue
+        time = (gaps[face] - params.contact_tolerance) / -normal_speed
+        if time >= step:
+            continue
+        moved = (pusher_xy[0] + velocity[0] * time * (1.0 + 1e-9),
+                 pusher_xy[1] + velocity[1] * time * (1.0 + 1e-9))
+        if _touching_face(_box_frame(box_pose, moved), params) == face and \
+                (entry is None or time < entry):
+            entry = time
+    return entry
+
+
+def project_out_of_box_floats(box_pose, pusher_xy, params) -> tuple[float, float]:
+    """``project_out_of_box`` on plain floats: the pusher centre as a float pair."""
+    local_x, local_y = _box_frame(box_pose, pusher_xy)
+    half_x, half_y = params.half_size
+    radius = params.pusher_radius
+    closest_x = min(max(local_x, -half_x), half_x)
+    closest_y = min(max(local_y, -half_y), half_y)
+    offset_x, offset_y = local_x - closest_x, local_y - closest_y
+    distance = math.hypot(offset_x, offset_y)
+    if distance >= radius:
+        return pusher_xy[0], pusher_xy[1]
+    if distance > 1e-12:
+        local = (closest_x + offset_x / distance * radius,
+                 closest_y + offset_y / distance * radius)
+    elif half_x - abs(local_x) <= half_y - abs(local_y):   # inside: leave by the nearest face
+        local = (math.copysign(half_x + radius, local_x or 1.0), local_y)
+    else:
+        local = (local_x, math.copysign(half_y + radius, local_y or 1.0))
+    return _world_frame(box_pose, local)
+
+
+def as_floats(values) -> list:
+    """A short vector (array, list or tuple) as a list of Python floats: the float
+    functions' input."""
+    return np.asarray(values, dtype=float).tolist()
+
+
+# A box-frame vector is a pair of floats; the face directions are tuples of FACE_NORMALS and
+# FACE_TANGENTS.
 _NORMALS = tuple(tuple(row) for row in FACE_NORMALS.tolist())
 _TANGENTS = tuple(tuple(row) for row in FACE_TANGENTS.tolist())
-
-
-def _floats(values):
-    """A short vector (array, list or tuple) as a list of Python floats."""
-    return np.asarray(values, dtype=float).tolist()
 
 
 def _dot(u, v):
@@ -335,24 +395,3 @@ def _slip_velocity(face, lever, velocity_box, twist_body):
     vx, vy, omega = twist_body
     point = (vx + omega * lever[0], vy + omega * lever[1])
     return _dot(_TANGENTS[face], (velocity_box[0] - point[0], velocity_box[1] - point[1]))
-
-
-def _project_out_of_box(box_pose, pusher_xy, params):
-    """``project_out_of_box`` on floats: returns the pusher centre as a float pair."""
-    local_x, local_y = _box_frame(box_pose, pusher_xy)
-    half_x, half_y = params.half_size
-    radius = params.pusher_radius
-    closest_x = min(max(local_x, -half_x), half_x)
-    closest_y = min(max(local_y, -half_y), half_y)
-    offset_x, offset_y = local_x - closest_x, local_y - closest_y
-    distance = math.hypot(offset_x, offset_y)
-    if distance >= radius:
-        return pusher_xy[0], pusher_xy[1]
-    if distance > 1e-12:
-        local = (closest_x + offset_x / distance * radius,
-                 closest_y + offset_y / distance * radius)
-    elif half_x - abs(local_x) <= half_y - abs(local_y):   # inside: leave by the nearest face
-        local = (math.copysign(half_x + radius, local_x or 1.0), local_y)
-    else:
-        local = (local_x, math.copysign(half_y + radius, local_y or 1.0))
-    return _world_frame(box_pose, local)
