@@ -24,6 +24,7 @@ rerun this after changing the model: the file is the record of the old behaviour
 import json
 import math
 from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -47,9 +48,11 @@ from shared_autonomy_planner.problems.pushing.scenario import (
     load_push_scenario,
 )
 from shared_autonomy_planner.problems.pushing.settings import CheckSettings
-from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / 'tests'))
+from stored_plan import plan_arrays, stored_plan  # noqa: E402  (the stored plans' format)
+
 OUTPUT = REPO / 'tests' / 'data' / 'push_reference.json'
 FIG4 = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
 SESSION = REPO / 'data' / 'sessions' / 'fig4_a'
@@ -199,22 +202,12 @@ def box_circle_distance_cases(rng, count=100):
     return cases
 
 
-def plan_arrays(box_pose, pusher_xy, pusher_velocity, face, forces):
-    return {'box_pose': np.asarray(box_pose).tolist(),
-            'pusher_xy': np.asarray(pusher_xy).tolist(),
-            'pusher_velocity': np.asarray(pusher_velocity).tolist(),
-            'face': [int(f) for f in face], 'forces': np.asarray(forces).tolist()}
-
-
 def check_plan_cases():
     """The fig4 C4 plan and three variants the check must reject, with their reports."""
     scenario = load_push_scenario(FIG4)
     demonstration = demonstration_from_joy_samples(read_joy_samples(SESSION), scenario)
     plan = plan_push(scenario, demonstration, condition_from_name('C4'))
-    trajectory = plan.trajectory
-    planned = plan_arrays(trajectory.box_pose, trajectory.pusher_xy,
-                          trajectory.pusher_velocity[:-1], trajectory.face[:-1],
-                          trajectory.forces[:-1])
+    planned = plan_arrays(plan.trajectory)
     jumped = np.array(planned['box_pose'])
     jumped[10:, 1] += 0.005                 # the box jumps with nothing pushing it
     in_wall = np.array(planned['pusher_xy'])
@@ -230,22 +223,10 @@ def check_plan_cases():
     params = PushParams.from_scenario(scenario)
     cases = []
     for name, arrays in variants.items():
-        report = check_plan(scenario, params, plan_trajectory(scenario, arrays),
-                            CheckSettings())
+        report = check_plan(scenario, params,
+                            stored_plan(arrays, scenario.horizon.duration), CheckSettings())
         cases.append({'name': name, 'plan': arrays, 'report': report.to_dict()})
     return cases
-
-
-def plan_trajectory(scenario, arrays):
-    """The ``PushTrajectory`` of stored plan arrays (the check reads no modes: sticking
-    stands for every contact)."""
-    face = np.array(arrays['face'])
-    return PushTrajectory.from_intervals(
-        times=np.linspace(0.0, scenario.horizon.duration, len(face) + 1),
-        pusher_xy=arrays['pusher_xy'], box_pose=arrays['box_pose'],
-        pusher_velocity=arrays['pusher_velocity'], face=face,
-        mode=np.where(face == NO_FACE, ContactMode.NONE, ContactMode.STICK),
-        forces=arrays['forces'])
 
 
 def main():
