@@ -29,12 +29,7 @@ import numpy as np  # noqa: E402
 
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.experiments.push import _scene, FAMILY_NAMES  # noqa: E402
-from shared_autonomy_planner.problems.pushing.physics import PushParams  # noqa: E402
-from shared_autonomy_planner.problems.pushing.planner import (  # noqa: E402
-    _mode_pattern,
-    _reference,
-    PushPlanner,
-)
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner  # noqa: E402
 from shared_autonomy_planner.problems.pushing.repair import (  # noqa: E402
     _ladder,
     cleaned_pattern,
@@ -46,8 +41,7 @@ from shared_autonomy_planner.problems.pushing.settings import PushSettings  # no
 
 def steps_of(scenario, demonstration, settings):
     """(label, pattern, free_slip, condition) of every step tried on a demonstration."""
-    params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
-    base = _mode_pattern(_reference(demonstration, scenario, settings), scenario, params)
+    base = PushPlanner(settings).human_reference(scenario, demonstration).pattern
     runs = contacts_of(base)
     c4, c2 = condition_from_name('C4'), condition_from_name('C2')
     steps = [('as demonstrated', None, False, c4)]

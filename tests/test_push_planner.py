@@ -35,6 +35,7 @@ from shared_autonomy_planner.problems.pushing.planner import (
     _goal_blended,
     _reference,
     plan_push,
+    PushPlanner,
     speed_retimed,
 )
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -115,6 +116,26 @@ def test_c4_fixes_the_human_faces_and_gives_a_checked_plan(c4_plan, demonstratio
     lower, upper = fig4_short.workspace.lower, fig4_short.workspace.upper
     assert np.all(c4_plan.trajectory.pusher_xy >= np.array(lower) - 1e-6)
     assert np.all(c4_plan.trajectory.pusher_xy <= np.array(upper) + 1e-6)
+
+
+def test_a_human_reference_plans_as_its_demonstration(c4_plan, demonstration, fig4_short):
+    """The demonstration read once (``human_reference``, as the repair ladder reads it for
+    all its attempts) gives the plan the demonstration gives, bit for bit; one read for
+    another horizon is refused."""
+    planner = PushPlanner()
+    human = planner.human_reference(fig4_short, demonstration)
+    assert len(human.pattern) == fig4_short.horizon.intervals
+    assert [face for face, _ in human.pattern] == c4_plan.trajectory.face[:-1].tolist()
+    plan = planner.plan(fig4_short, human, condition_from_name('C4'))
+    assert plan.iterations_per_step == c4_plan.iterations_per_step
+    for name in ('pusher_xy', 'box_pose', 'pusher_velocity', 'face', 'mode', 'forces'):
+        np.testing.assert_array_equal(getattr(plan.trajectory, name),
+                                      getattr(c4_plan.trajectory, name))
+    assert plan.check.to_dict() == c4_plan.check.to_dict()
+    longer = replace(fig4_short, horizon=replace(fig4_short.horizon,
+                                                 intervals=fig4_short.horizon.intervals + 1))
+    with pytest.raises(InputError, match='human reference has 46 knots, the scenario 47'):
+        planner.plan(longer, human, condition_from_name('C4'))
 
 
 def _pushed_with_a_turn(scenario, final_yaw, knots=21):

@@ -56,6 +56,15 @@ class PushPlan:
         return float(self.trajectory.times[1] - self.trajectory.times[0])
 
 
+@dataclass(frozen=True, eq=False)
+class HumanReference:
+    """A demonstration read for planning (``PushPlanner.human_reference``): once per
+    demonstration, however many plans are made from it (the repair ladder's)."""
+
+    trajectory: PushTrajectory  # the demonstration at the knots: seed and regulariser
+    pattern: tuple              # z_H: (face, ContactMode) per interval, read from it
+
+
 class PushPlanner:
     """Plans pushes with one set of settings, keeping the problems it built between calls.
 
@@ -82,7 +91,9 @@ class PushPlanner:
         """Plan the push of ``scenario`` under ``condition`` (conditions.Condition).
 
         ``demonstration`` (a ``PushTrajectory``, or None for conditions that use no human
-        input) is resampled to the scenario's knots over the scenario's duration. A plan
+        input) is resampled to the scenario's knots over the scenario's duration; a
+        ``HumanReference`` of it (``human_reference``, the same settings and scenario) is
+        used as it is. A plan
         that did not converge or failed the check comes back with ``success`` false and
         the reason; ``SolveError`` (with the stats) only when the solver returned no
         finite values.
@@ -178,6 +189,14 @@ class PushPlanner:
         self.builds += nlp.problem.solvers_built - solvers
         return self.builds - builds
 
+    def human_reference(self, scenario, demonstration) -> HumanReference:
+        """``demonstration`` (a ``PushTrajectory``) as ``plan`` reads it for ``scenario``:
+        at the knots (``_reference``) and its z_H (``_mode_pattern``). ``plan`` and
+        ``prepare`` take the result in place of the demonstration."""
+        params = PushParams.from_scenario(scenario, self.settings.check.contact_gap_tol)
+        reference = _reference(demonstration, scenario, self.settings)
+        return HumanReference(reference, _mode_pattern(reference, scenario, params))
+
     def _relaxations(self, nlp, condition):
         """The homotopy's relaxations of a plan (one step for exact treatments)."""
         if not nlp.treatment.uses_relaxation:
@@ -200,11 +219,16 @@ class PushPlanner:
                              'session or demonstration file)')
         params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
         intervals = scenario.horizon.intervals
-        reference = _reference(demonstration, scenario, settings) \
-            if demonstration is not None else None
+        human = demonstration
+        if demonstration is not None and not isinstance(demonstration, HumanReference):
+            human = self.human_reference(scenario, demonstration)
+        if human is not None and len(human.trajectory.times) != scenario.horizon.knots:
+            raise InputError(f'the human reference has {len(human.trajectory.times)} '
+                             f'knots, the scenario {scenario.horizon.knots}')
+        reference = None if human is None else human.trajectory
         if condition.modes == Modes.FIXED:
             pattern = _checked_pattern(pattern, intervals) if pattern is not None \
-                else _mode_pattern(reference, scenario, params)
+                else human.pattern
         contacts = _contact_choice(condition.modes, pattern, free_slip)
         # the nearest circles per knot are chosen on the seed: a human seed lies near the
         # solution, a straight line (C1) may run through the walls, so it gets every circle

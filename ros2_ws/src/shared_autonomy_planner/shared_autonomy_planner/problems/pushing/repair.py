@@ -26,7 +26,8 @@ Each step says what it changed. Steps 1 to 5 need a contact: a demonstration tha
 touches the box goes to step 6 at once. Steps 1 to 5 plan with ``PushPlanner.plan``'s
 ``pattern`` (the changed z_H) and ``free_slip=True`` (the pattern's faces fixed, stick or
 slide free within the friction cone); one ``PushPlanner`` solves every step, so a shape
-built once is reused.
+built once is reused, and the demonstration is read for planning once
+(``PushPlanner.human_reference``: its knots and z_H) for every attempt.
 """
 
 from dataclasses import dataclass, field
@@ -37,12 +38,7 @@ import numpy as np
 
 from shared_autonomy_planner.conditions import condition_from_name, Modes
 from shared_autonomy_planner.errors import InputError
-from shared_autonomy_planner.problems.pushing.physics import PushParams
-from shared_autonomy_planner.problems.pushing.planner import (
-    _mode_pattern,
-    _reference,
-    PushPlanner,
-)
+from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE
 
@@ -210,10 +206,9 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
     if condition.modes != Modes.FIXED:
         raise InputError(f'repair changes fixed contact modes; {condition.name} has '
                          f'{condition.modes.value} modes')
-    params = PushParams.from_scenario(scenario, settings.check.contact_gap_tol)
     knots = scenario.horizon.intervals
-    base = _mode_pattern(_reference(demonstration, scenario, settings), scenario,
-                         params)
+    human = planner.human_reference(scenario, demonstration)   # read once, for every attempt
+    base = human.pattern
     problems = demonstration_problems(scenario, demonstration, base)
     attempts, last = [], None
     deadline = None if not time_limit_s else time.monotonic() + float(time_limit_s)
@@ -224,7 +219,7 @@ def plan_with_repair(scenario, demonstration, solver=None, settings=None,
     def attempt(step, changed, pattern=None, condition_=condition):
         nonlocal last
         left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
-        plan = planner.plan(scenario, demonstration, condition_, solver=solver,
+        plan = planner.plan(scenario, human, condition_, solver=solver,
                             pattern=pattern, free_slip=pattern is not None,
                             time_limit_s=left)
         last = plan
