@@ -57,6 +57,7 @@ from shared_autonomy_planner.problems.pushing.settings import (
 from shared_autonomy_planner.problems.pushing.tracking import (
     percentile,
     PushTracker,
+    ReplanResult,
     TrackerRecord,
 )
 from shared_autonomy_planner.push_execution import (
@@ -160,6 +161,7 @@ class PlannerNode(Node):
         self._loop = None
         self._loop_plan_stats = None   # SolverStats of the plan the loop tracks
         self._loop_stop = threading.Event()
+        self._replan_lock = threading.Lock()   # one re-plan at a time (the tracker's planner)
 
         self._kinematics = None
         self._kinematics_ready = threading.Condition()
@@ -397,7 +399,15 @@ class PlannerNode(Node):
             self._loop = None
 
     def _run_loop(self, kinematics, start_at):
-        """Measure, solve a horizon, publish its arm trajectory; until the goal or a stop."""
+        """Measure, solve a horizon, publish its arm trajectory; until the goal or a stop.
+
+        An event's re-plan (a full solve of the rest of the push, up to seconds) runs on
+        its own thread (``_Replan``) while this loop keeps its period: the arm holds where
+        it was when the event fired (the re-plan starts from that state), the loop's
+        cycles meanwhile only check the goal and report; the first cycle after the
+        re-plan ends tracks its plan, or, when it failed, goes on with the reference or
+        stops the push as the event says (decision 0039).
+        """
         period = 1.0 / self._mpc_rate
         tracker = self._tracker
         # the first horizon is solved during the approach: the first cycle is a warm one
@@ -406,41 +416,66 @@ class PlannerNode(Node):
                 'first horizon not solved ahead: the first cycle starts from the reference')
         if self._loop_stop.wait(max(0.0, start_at - time.monotonic())):
             return
-        in_row, late, cycles, reason = 0, 0, 0, ''
+        figures = _LoopFigures(time.monotonic())
+        in_row, reason = 0, ''
         published = True   # the last cycle's trajectory went out (the stall clock needs it)
-        started = time.monotonic()
-        next_cycle = started
+        replanning = None  # the _Replan being solved
+        next_cycle = figures.started
         while not self._loop_stop.is_set():
             now = time.monotonic()
+            figures.cycles += 1
             tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
             box = self._box_pose or self._scenario.box.start
+            if replanning is not None and not replanning.done.is_set():
+                # the arm holds for the re-plan; a box at the goal meanwhile ends the push
+                figures.hold_cycles += 1
+                if tracker.at_goal(np.asarray(box, float)):
+                    self._loop_status(True, 'goal reached', 'done', figures, '')
+                    return
+                if figures.cycles % max(1, int(self._mpc_rate)) == 0:
+                    self._loop_status(True, 'tracking', 'tracking', figures, '',
+                                      replanning=replanning.request.kind)
+                next_cycle = _next_cycle(next_cycle, period, figures)
+                self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
+                continue
+            if replanning is not None:
+                event = tracker.finish_replan(replanning.result)
+                replanning = None
+                if event.replan == 'failed':
+                    # the rest of the push could not be planned again: tracking cannot go on
+                    self._hold(kinematics)
+                    self._loop_status(False, 'failed', 'failed', figures,
+                                      f'{event.kind} ({event.detail}) and the re-plan '
+                                      'failed')
+                    return
             try:
-                # a re-plan takes seconds: the arm holds meanwhile (the ROS-free loop's
-                # pusher does too), or it pushes the box on from the state planned from
-                cycle = tracker.cycle(now - started, box, tool,
-                                      before_replan=lambda: self._hold(kinematics),
-                                      executed=published)
+                cycle = tracker.cycle(now - figures.started, box, tool, executed=published,
+                                      defer_replan=True)
             except (InputError, SolveError) as error:
                 cycle, reason = None, f'mpc cycle failed: {error}'
-            cycles += 1
-            elapsed = time.monotonic() - now
             if cycle is not None and cycle.at_goal:
                 self._hold(kinematics)
-                self._loop_status(True, 'goal reached', 'done', cycles, started, late, '')
+                self._loop_status(True, 'goal reached', 'done', figures, '')
                 return
+            if cycle is not None and cycle.replan is not None:
+                # stop the arm first: the re-plan starts from the state measured now, and
+                # a pusher that goes on meanwhile moves the box away from it
+                self._hold(kinematics)
+                published = False
+                replanning = _Replan(tracker, cycle.replan, self._replan_lock)
+                next_cycle = _next_cycle(next_cycle, period, figures)
+                self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
+                continue
+            elapsed = time.monotonic() - now
             published = False
             if cycle is not None and cycle.ok and elapsed > period:
-                late += 1
+                figures.late += 1
                 reason = f'solve took {elapsed:.3f} s, over the {period:.3f} s period'
             solution = cycle.solution if cycle is not None and cycle.ok else None
-            # the horizon starts where the arm was when its solve began: the measurement,
-            # or, after a re-plan (the arm held meanwhile), the re-plan's end
-            held = cycle.event.replan_time_s if cycle is not None and \
-                cycle.event is not None else 0.0
-            usable = solution is not None and elapsed - held <= 0.5 * solution.dt * (
+            usable = solution is not None and elapsed <= 0.5 * solution.dt * (
                 len(solution.pusher_xy) - 1)
             if solution is not None and not usable:
-                reason = f'solve took {elapsed - held:.3f} s, more than half the horizon'
+                reason = f'solve took {elapsed:.3f} s, more than half the horizon'
             if usable:
                 # the horizon from now on (a late one too: it still covers half of its
                 # time ahead, and it is newer than the trajectory running; decision 0027)
@@ -448,31 +483,26 @@ class PlannerNode(Node):
                     motion = arm_motion_for_horizon(
                         kinematics, solution.dt * np.arange(len(solution.pusher_xy)),
                         solution.pusher_xy, self._joint_positions,
-                        start_s=max(0.0, time.monotonic() - now - held))
+                        start_s=time.monotonic() - now)
                     self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
                         motion.joint_names, motion.times, motion.positions,
                         motion.velocities)))
                     published = True
+                    figures.horizons += 1
                 except (KinematicsError, InputError) as error:
                     reason = f'arm cannot reach the horizon: {error}'
             elif cycle is not None and not cycle.ok:
                 reason = cycle.reason
+            figures.cycle_times_s.append(time.monotonic() - now)
             in_row = 0 if published else in_row + 1
-            if cycle is not None and cycle.event is not None and cycle.event.replan == 'failed':
-                # the rest of the push could not be planned again: tracking cannot go on
-                self._hold(kinematics)
-                self._loop_status(False, 'failed', 'failed', cycles, started, late,
-                                  cycle.reason)
-                return
             if in_row >= self._mpc_max_failed:
                 self._hold(kinematics)
-                self._loop_status(False, 'failed', 'failed', cycles, started, late,
+                self._loop_status(False, 'failed', 'failed', figures,
                                   f'{in_row} cycles in a row without a trajectory: {reason}')
                 return
-            if cycles % max(1, int(self._mpc_rate)) == 0:
-                self._loop_status(True, 'tracking', 'tracking', cycles, started, late, '',
-                                  cycle)
-            next_cycle += period
+            if figures.cycles % max(1, int(self._mpc_rate)) == 0:
+                self._loop_status(True, 'tracking', 'tracking', figures, '', cycle=cycle)
+            next_cycle = _next_cycle(next_cycle, period, figures)
             self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
 
     def _hold(self, kinematics):
@@ -483,22 +513,32 @@ class PlannerNode(Node):
         self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
             names, np.array([0.1]), current[None, :], np.zeros((1, len(names))))))
 
-    def _loop_status(self, ok, message, stage, cycles, started, late, reason, cycle=None):
+    def _loop_status(self, ok, message, stage, figures, reason, cycle=None, replanning=''):
         record = self._tracker.record
         times = record.solve_times_s
         if stage == 'failed':
             self.get_logger().warning(f'closed loop stopped: {reason}')
         elif stage == 'done':
-            self.get_logger().info(f'closed loop: {message} after {cycles} cycles, '
+            self.get_logger().info(f'closed loop: {message} after {figures.cycles} cycles, '
                                    f'{record.replans} re-plans, {len(record.events)} events')
+        duration = max(time.monotonic() - figures.started, 1e-9)
         self._publish_status(
             ok, message, self._loop_plan_stats, stage=stage, execution=self._execution,
-            loop_rate_hz=cycles / max(time.monotonic() - started, 1e-9),
+            loop_rate_hz=figures.cycles / duration,
+            # arm trajectories published per second (the holds of re-plans publish none)
+            horizon_rate_hz=figures.horizons / duration,
             solve_p50_s=percentile(times, 50), solve_p95_s=percentile(times, 95),
-            late_cycles=late, failed_cycles=record.failed_cycles,
+            # measurement to published trajectory, per tracking cycle
+            cycle_p95_s=percentile(figures.cycle_times_s, 95),
+            cycle_max_s=max(figures.cycle_times_s, default=float('nan')),
+            late_cycles=figures.late, failed_cycles=record.failed_cycles,
+            skipped_cycles=figures.skipped, hold_cycles=figures.hold_cycles,
+            fallback_cycles=record.fallback_cycles,
             replan_events=record.replans,
-            events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}): {e.replan}'
-                             for e in record.events),
+            replan_time_s=sum(event.replan_time_s for event in record.events),
+            replanning=replanning,
+            events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}; '
+                             f'{e.replan_time_s:.2f} s): {e.replan}' for e in record.events),
             tracking_error_m=cycle.tracking_error_m if cycle is not None else
             record.max_tracking_error_m,
             failure_reason=reason)
@@ -548,6 +588,55 @@ class PlannerNode(Node):
         return super().destroy_node()
 
 
+class _LoopFigures:
+    """Counts of one closed-loop push, for its statuses."""
+
+    def __init__(self, started):
+        self.started = started
+        self.cycles = 0          # every period of the loop, holds included
+        self.horizons = 0        # arm trajectories published
+        self.hold_cycles = 0     # periods the arm held for a re-plan
+        self.late = 0            # tracking cycles longer than the period
+        self.skipped = 0         # periods that passed without a cycle (a cycle overran)
+        self.cycle_times_s = []  # measurement to published trajectory, per tracking cycle
+
+
+def _next_cycle(scheduled, period, figures):
+    """The clock of the next cycle: a period after ``scheduled``; when the loop has
+    fallen more than a period behind, the next period from now (the missed periods are
+    counted in ``figures.skipped``), so that an overrun is not caught up in a burst."""
+    following = scheduled + period
+    behind = time.monotonic() - following
+    if behind <= period:
+        return following
+    missed = int(behind // period)
+    figures.skipped += missed
+    return following + missed * period
+
+
+class _Replan:
+    """One deferred re-plan of the loop, solved on its own thread (re-plans one at a
+    time: ``lock``, the tracker's planner is not shared); ``done`` is set with
+    ``result`` (a tracking.ReplanResult) when it ends."""
+
+    def __init__(self, tracker, request, lock):
+        self.request = request
+        self.result = None
+        self.done = threading.Event()
+        self._tracker, self._lock = tracker, lock
+        threading.Thread(target=self._solve, name='planner-replan', daemon=True).start()
+
+    def _solve(self):
+        try:
+            with self._lock:
+                self.result = self._tracker.solve_replan(self.request)
+        except Exception as error:  # noqa: BLE001 - a re-plan must not end the loop
+            self.result = ReplanResult(request=self.request, outcome='failed', plan=None,
+                                       time_s=0.0, built=0)
+            sys.stderr.write(f'planner: re-plan raised {type(error).__name__}: {error}\n')
+        self.done.set()
+
+
 def _push_settings(parameters):
     """The planner's PushSettings: the settings file, with the node's weights on top."""
     settings = (load_push_settings(parameters['settings_file'])
@@ -562,7 +651,8 @@ def _push_settings(parameters):
 def main(args=None) -> int:
     code = run_node('planner', PlannerNode, args)
     busy = [thread.name for thread in threading.enumerate()
-            if thread.name in ('planner-solve', 'planner-mpc') and thread.is_alive()]
+            if thread.name in ('planner-solve', 'planner-mpc', 'planner-replan')
+            and thread.is_alive()]
     if busy:
         # A build or a solve inside CasADi cannot be interrupted, and a daemon thread
         # still in native code when the interpreter finalises aborts the process: leave

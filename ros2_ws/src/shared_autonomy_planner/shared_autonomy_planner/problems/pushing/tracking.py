@@ -145,6 +145,32 @@ class CycleResult:
     tracking_error_m: float    # box position from the reference at the progress
     event: TrackingEvent | None
     reason: str = ''
+    replan: 'ReplanRequest | None' = None   # a deferred re-plan to solve (no horizon)
+
+
+@dataclass(frozen=True)
+class ReplanRequest:
+    """A re-plan of the rest of the push, asked for by a cycle with ``defer_replan``:
+    ``PushTracker.solve_replan`` solves it (on any thread), ``finish_replan`` hands its
+    plan over to the tracking (on the loop's)."""
+
+    time_s: float
+    kind: str
+    detail: str
+    scenario: object           # the scenario from the measured state, the remaining horizon
+    remaining: PushTrajectory  # the reference's rest after a free re-approach
+    allowed: bool              # fewer than max_replans so far: a plan may be solved
+
+
+@dataclass(frozen=True)
+class ReplanResult:
+    """What ``PushTracker.solve_replan`` found for a request."""
+
+    request: ReplanRequest
+    outcome: str               # 'C4' | 'C2' | 'failed'
+    plan: object               # the successful PushPlan, or None
+    time_s: float              # s the solves took
+    built: int                 # problem shapes and solvers it had to build
 
 
 @dataclass
@@ -337,7 +363,7 @@ class PushTracker:
         return -offset * (rotation @ FACE_NORMALS[face])
 
     def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None,
-              executed=True) -> CycleResult:
+              executed=True, defer_replan=False) -> CycleResult:
         """One control cycle at clock ``now_s`` from the measured box and pusher.
 
         ``executed``: the executor carried out the last horizon (the node: it published
@@ -347,6 +373,11 @@ class PushTracker:
         ``before_replan``: called (without arguments) when an event is about to re-plan,
         so that an executor can stop the pusher first: the re-plan starts from the state
         measured now, and a pusher that goes on meanwhile moves the box away from it.
+
+        ``defer_replan``: an event's re-plan is not solved in this cycle; the result
+        carries its ``ReplanRequest`` (``replan``) and no horizon, the executor solves it
+        with ``solve_replan`` off its loop and hands the plan over with ``finish_replan``
+        (docs/decisions/0039). Cycles meanwhile are the executor's (the pusher holds).
         """
         if self._reference is None:
             raise InputError('tracking has no reference: call start(plan) first')
@@ -358,7 +389,8 @@ class PushTracker:
         self._measured = (self._measured + [box_pose[:2].copy()])[-self.tracking.noise_window:]
         learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
         shift = self.face_shift(box_pose, pusher_xy)
-        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, before_replan)
+        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, before_replan,
+                             defer_replan)
         if learned is not None and result.event is None:
             result = replace(result, event=learned)
         if result.solution is not None and np.any(shift):
@@ -367,7 +399,7 @@ class PushTracker:
                                                       pusher_xy=solution.pusher_xy - shift))
         return result
 
-    def _cycle(self, now_s, box_pose, pusher_xy, replan, before_replan):
+    def _cycle(self, now_s, box_pose, pusher_xy, replan, before_replan, defer_replan=False):
         """A cycle from the (shifted) pusher; the solution is in the model's frame."""
         self._progress = self._advance(box_pose, pusher_xy)
         error_m, error_yaw = self._tracking_error(box_pose)
@@ -398,14 +430,13 @@ class PushTracker:
         if kind is not None and replan:
             if before_replan is not None:
                 before_replan()
-            event = self._replan(now_s, kind, detail, box_pose, pusher_xy)
-            if event.replan == 'failed' and kind in ('stalled', 'solve_failed') and \
-                    self.record.replans <= self.tracking.max_replans:
-                # a stall is not a danger: when its re-plan fails the reference is kept; a
-                # failed solve neither (the executor's limit of failed cycles ends the push)
-                event = replace(event, replan='kept')
-                self.record.events[-1] = event
-            elif event.replan == 'failed':
+            request = self._replan_request(now_s, kind, detail, box_pose, pusher_xy)
+            if defer_replan:
+                return CycleResult(ok=False, at_goal=False, progress=self._progress,
+                                   solution=None, tracking_error_m=error_m, event=event,
+                                   reason=f'{kind} ({detail}): re-planning', replan=request)
+            event = self._adopt(self.solve_replan(request))
+            if event.replan == 'failed':
                 return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                    solution=None, tracking_error_m=error_m, event=event,
                                    reason=f'{kind} ({detail}) and the re-plan failed')
@@ -707,11 +738,8 @@ class PushTracker:
         self.record.events.append(event)
         return event
 
-    def _replan(self, now_s, kind, detail, box_pose, pusher_xy):
-        """Re-plan the rest of the push from the measured state; the new plan is tracked."""
-        import time
-
-        started = time.perf_counter()
+    def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
+        """The re-plan of the rest of the push from the measured state (not solved yet)."""
         remaining = self._remaining_motion(box_pose, pusher_xy)
         scenario = replace(
             self.scenario,
@@ -719,21 +747,58 @@ class PushTracker:
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
-        outcome, builds = 'failed', self.planner.builds
-        if self.record.replans < self.tracking.max_replans:
+        return ReplanRequest(time_s=float(now_s), kind=kind, detail=detail,
+                             scenario=scenario, remaining=remaining,
+                             allowed=self.record.replans < self.tracking.max_replans)
+
+    def solve_replan(self, request) -> ReplanResult:
+        """Solve ``request`` (C4, then C2 when it fails) with the tracker's own planner;
+        it touches nothing else of the tracker, so it may run on another thread than the
+        cycles, one re-plan at a time."""
+        import time
+
+        started = time.perf_counter()
+        outcome, plan, builds = 'failed', None, self.planner.builds
+        if request.allowed:
             for name in self.tracking.replan_conditions:
                 try:
-                    plan = self.planner.plan(scenario, remaining, condition_from_name(name))
+                    plan = self.planner.plan(request.scenario, request.remaining,
+                                             condition_from_name(name))
                 except (InputError, SolveError, RuntimeError):
                     continue   # CasADi raises RuntimeError when an evaluation fails
                 if plan.success:
-                    self._follow(plan.trajectory)   # the box's face offsets stay
                     outcome = name
                     break
-        event = TrackingEvent(time_s=float(now_s), kind=kind, detail=detail, replan=outcome,
-                              replan_time_s=time.perf_counter() - started,
-                              built=self.planner.builds - builds)
+        return ReplanResult(request=request, outcome=outcome,
+                            plan=plan if outcome != 'failed' else None,
+                            time_s=time.perf_counter() - started,
+                            built=self.planner.builds - builds)
+
+    def finish_replan(self, result) -> TrackingEvent:
+        """Hand a deferred re-plan's ``result`` over: its plan is tracked from its start
+        (the state measured when it was asked for; the pusher held since), the event is
+        recorded. 'failed' ends the push; a stall's or a failed solve's failed re-plan
+        keeps the reference ('kept')."""
+        event = self._adopt(result)
+        # the cycles while it was solved were the executor's holds, not late cycles
+        self._last_cycle_s = None
+        return event
+
+    def _adopt(self, result):
+        """Track ``result``'s plan (if any) and record its event."""
+        request = result.request
+        if result.plan is not None:
+            self._follow(result.plan.trajectory)   # the box's face offsets stay
+        event = TrackingEvent(time_s=request.time_s, kind=request.kind,
+                              detail=request.detail, replan=result.outcome,
+                              replan_time_s=result.time_s, built=result.built)
         self.record.events.append(event)
+        if event.replan == 'failed' and request.kind in ('stalled', 'solve_failed') and \
+                self.record.replans <= self.tracking.max_replans:
+            # a stall is not a danger: when its re-plan fails the reference is kept; a
+            # failed solve neither (the executor's limit of failed cycles ends the push)
+            event = replace(event, replan='kept')
+            self.record.events[-1] = event
         return event
 
     def _remaining_motion(self, box_pose, pusher_xy):

@@ -1,0 +1,90 @@
+"""A re-plan deferred off the control loop (decision 0039): the cycle that finds the event
+asks for it and solves no horizon, ``solve_replan`` solves it (here on another thread),
+``finish_replan`` hands its plan over; the outcome is the one of the re-plan solved in
+the cycle."""
+
+import threading
+
+import numpy as np
+import pytest
+from straight_push import STRAIGHT, straight_reference
+
+from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
+from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.problems.pushing.tracking import PushTracker
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    return load_push_scenario(STRAIGHT)
+
+
+@pytest.fixture(scope='module')
+def reference(scenario):
+    return straight_reference(scenario)
+
+
+def kicked(reference, knot=4):
+    """The reference's box at ``knot`` moved 15 mm sideways, its pusher where it was."""
+    box = reference.box_pose[knot].copy()
+    box[1] += 0.015
+    return box, reference.pusher_xy[knot].copy()
+
+
+def test_a_deferred_replan_is_asked_for_solved_elsewhere_and_handed_over(scenario,
+                                                                         reference):
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    box, pusher = kicked(reference)
+    # the first cycle on a reference fires a tracking error at once
+    asked = tracker.cycle(0.0, box, pusher, defer_replan=True)
+    request = asked.replan
+    assert request is not None and request.kind == 'tracking_error', asked
+    assert asked.solution is None and not asked.ok and asked.event is None
+    # nothing is recorded or changed before the hand-over
+    assert tracker.record.events == [] and tracker.reference is reference
+    np.testing.assert_allclose(request.scenario.box.start, box)
+    np.testing.assert_allclose(request.remaining.box_pose[0], box)
+
+    results = []
+    worker = threading.Thread(target=lambda: results.append(tracker.solve_replan(request)))
+    worker.start()
+    worker.join()
+    result = results[0]
+    assert result.outcome in ('C4', 'C2') and result.plan is not None, result.outcome
+    assert result.time_s > 0.0
+    assert tracker.record.events == []   # solving touches no tracking state
+    event = tracker.finish_replan(result)
+    assert event.kind == 'tracking_error' and event.replan == result.outcome
+    assert tracker.record.events == [event] and tracker.record.replans == 1
+    assert tracker.reference is result.plan.trajectory and tracker.progress == 0.0
+    # the next cycle, from the state the re-plan started at, tracks the new plan
+    after = tracker.cycle(0.05, box, pusher, defer_replan=True)
+    assert after.ok and after.replan is None and after.solution is not None, after.reason
+
+
+def test_the_cycle_that_solves_its_replan_gives_the_same_outcome(scenario, reference):
+    box, pusher = kicked(reference)
+    inline = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    inline.start(reference)
+    solved = inline.cycle(0.0, box, pusher)
+    assert solved.replan is None and solved.event is not None and solved.ok, solved.reason
+    deferred = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8), mpc=inline.mpc)
+    deferred.start(reference)
+    event = deferred.finish_replan(deferred.solve_replan(
+        deferred.cycle(0.0, box, pusher, defer_replan=True).replan))
+    assert (event.kind, event.replan) == (solved.event.kind, solved.event.replan)
+    np.testing.assert_allclose(deferred.reference.box_pose, inline.reference.box_pose,
+                               atol=1e-6)
+
+
+def test_a_failed_deferred_replan_of_a_kick_ends_the_push(scenario, reference):
+    # the box thrown out of the workspace: no plan of the rest exists
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    box = reference.box_pose[4].copy()
+    box[1] -= 0.25
+    request = tracker.cycle(0.0, box, reference.pusher_xy[4], defer_replan=True).replan
+    assert request is not None
+    event = tracker.finish_replan(tracker.solve_replan(request))
+    assert event.replan == 'failed' and tracker.reference is reference
