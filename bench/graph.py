@@ -35,7 +35,7 @@ rate; rows of other solvers and rates are kept).
     python bench/graph.py --fresh-starts 5 [--replays 2] --conditions C4 [--execution mpc]
                           [--timeout 600]
     python bench/graph.py --runs 10 --conditions C4 --execution mpc --mpc-solver rti \
-        --mpc-rate 20 [--timeout 300]
+        --mpc-rate 20 [--timeout 300] [--output FILE]
 """
 
 import argparse
@@ -119,7 +119,9 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout,
                       f'{row["loop_rate_hz"]:.1f} Hz, solve p50/p95 '
                       f'{row["loop_solve_p50_s"]:.3f}/{row["loop_solve_p95_s"]:.3f} s, late '
                       f'{row["late_cycles"]}, failed {row["failed_cycles"]}, re-plans '
-                      f'{row["replan_events"]}, box to goal '
+                      f'{row["replan_events"]} ({row["replan_time_s"]:.2f} s), horizons '
+                      f'{row["horizon_rate_hz"]:.1f} Hz, cycle p95/max '
+                      f'{row["cycle_p95_s"]:.3f}/{row["cycle_max_s"]:.3f} s, box to goal '
                       f'{1000 * row["box_to_goal_m"]:.1f} mm {row["failure_reason"][:80]}',
                       flush=True)
                 continue
@@ -196,6 +198,13 @@ def loop_figures(watcher, scenario):
         'late_cycles': int(number('late_cycles')) if values.get('late_cycles') else 0,
         'failed_cycles': int(number('failed_cycles')) if values.get('failed_cycles') else 0,
         'replan_events': int(number('replan_events')) if values.get('replan_events') else 0,
+        # figures a planner before decision 0039 does not report: nan
+        'horizon_rate_hz': number('horizon_rate_hz'),
+        'cycle_p95_s': number('cycle_p95_s'),
+        'cycle_max_s': number('cycle_max_s'),
+        'hold_cycles': number('hold_cycles'),
+        'skipped_cycles': number('skipped_cycles'),
+        'replan_time_s': number('replan_time_s'),
         'events': values.get('events', ''),
         'box_to_goal_m': math.dist(box, goal[:2]) if box else float('nan'),
     }
@@ -220,6 +229,10 @@ def summarise_loop(condition, solver, rate, measurements):
         'failed_cycles': sum(m['failed_cycles'] for m in measurements),
         'replan_events': sum(m['replan_events'] for m in measurements),
         'box_to_goal_m_p50': percentile(values('box_to_goal_m'), 50),
+        'horizon_rate_hz_p50': percentile(values('horizon_rate_hz'), 50),
+        'horizon_rate_hz_min': min(values('horizon_rate_hz'), default=float('nan')),
+        'cycle_p95_s_median': percentile(values('cycle_p95_s'), 50),
+        'replan_time_s': sum(values('replan_time_s')),
         'load_average_1min_end': round(os.getloadavg()[0], 2),
         'measurements': measurements,
     }
@@ -247,15 +260,18 @@ def mpc_runs(arguments, scenario, session, out_dir):
         rows.append(row)
     print(f'\n{"condition":<9} {"solver":<7} {"rate":>5} {"reached":>8} {"loop Hz p50":>11} '
           f'{"min":>6} {"solve p50":>9} {"p95":>7} {"late":>5} {"failed":>6} {"replans":>7} '
-          f'{"to goal mm":>10}')
+          f'{"to goal mm":>10} {"horizons Hz":>11} {"min":>6} {"cycle p95":>9} '
+          f'{"replan s":>8}')
     for row in rows:
         print(f'{row["condition"]:<9} {row["mpc_solver"]:<7} {row["mpc_rate_hz"]:>5g} '
               f'{row["reached"]:>4}/{row["runs"]:<3} {row["loop_rate_hz_p50"]:>11.1f} '
               f'{row["loop_rate_hz_min"]:>6.1f} {row["loop_solve_p50_s_median"]:>9.3f} '
               f'{row["loop_solve_p95_s_median"]:>7.3f} {row["late_cycles"]:>5} '
               f'{row["failed_cycles"]:>6} {row["replan_events"]:>7} '
-              f'{1000 * row["box_to_goal_m_p50"]:>10.1f}')
-    write_rows(MPC_RESULTS, 'graph_mpc',
+              f'{1000 * row["box_to_goal_m_p50"]:>10.1f} {row["horizon_rate_hz_p50"]:>11.1f} '
+              f'{row["horizon_rate_hz_min"]:>6.1f} {row["cycle_p95_s_median"]:>9.3f} '
+              f'{row["replan_time_s"]:>8.2f}')
+    write_rows(arguments.output or MPC_RESULTS, 'graph_mpc',
                "warm graph runs with the planner's closed loop; the world and the model "
                "reset before each replay; loop figures from the planner's final status "
                "(solve times wall, s, under the machine's load)",
@@ -278,7 +294,7 @@ def write_rows(path, benchmark, note, session, rows, key):
         'session': str(session.relative_to(REPO_ROOT)),
         'conditions': kept + rows,
     }, indent=2) + '\n')
-    print(f'\nwrote {path.relative_to(REPO_ROOT)}')
+    print(f'\nwrote {path}')
 
 
 def real_time_factor(watcher, timeout, group):
@@ -399,6 +415,9 @@ def main(argv=None):
                         help="the planner's mpc_solver (warm mpc runs)")
     parser.add_argument('--mpc-rate', type=float, default=20.0,
                         help="the planner's mpc_rate, Hz (warm mpc runs)")
+    parser.add_argument('--output', type=Path, default=None,
+                        help='warm mpc runs: the JSON to write (default '
+                             'bench/results/graph_mpc.json), and its logs beside it')
     arguments = parser.parse_args(argv)
     if arguments.runs < 1 or arguments.replays < 1 or arguments.fresh_starts < 0 \
             or not 0.0 < arguments.mpc_rate <= 200.0:
@@ -409,7 +428,8 @@ def main(argv=None):
 
     scenario = load_push_scenario(DEFAULT_SCENARIO)
     session = scenario.operator.session.resolve()
-    out_dir = REPO_ROOT / 'out' / 'bench_graph'
+    out_dir = REPO_ROOT / 'out' / 'bench_graph' if arguments.output is None else \
+        arguments.output.parent / f'{arguments.output.stem}_logs'
     out_dir.mkdir(parents=True, exist_ok=True)
     if arguments.fresh_starts:
         return fresh_starts(arguments, scenario, session, out_dir)

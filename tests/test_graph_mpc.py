@@ -8,6 +8,7 @@ takes seconds.
 """
 
 import math
+import re
 import threading
 import time
 
@@ -191,8 +192,13 @@ KICK_WORLD = {'disturbances': [{'t': 3.5, 'dx': 0.0, 'dy': 0.015, 'dyaw': 0.1}]}
 
 @pytest.mark.parametrize('mpc_graph', [(STRAIGHT, KICK_WORLD, MPC_SLOW)], indirect=True)
 def test_a_kick_during_the_push_is_reported_as_a_replan_and_recovered(mpc_graph):
+    from trajectory_msgs.msg import JointTrajectory
+
     graph = mpc_graph
     scenario = graph.scenario
+    arm = []   # points of each /arm_controller/joint_trajectory, in arrival order
+    graph.watcher.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
+                                      lambda message: arm.append(len(message.points)), 10)
     graph.demonstrate(straight_reference(scenario))
     graph.wait(graph.watcher.planner_finished, RUN_TIMEOUT_S, 'the end of the push')
     result = graph.watcher.planner_result()
@@ -205,6 +211,15 @@ def test_a_kick_during_the_push_is_reported_as_a_replan_and_recovered(mpc_graph)
     # a tracking status during the loop said so too
     assert any(int(values.get('replan_events') or 0) >= 1 for values in graph.statuses()
                if values.get('stage') == 'tracking')
+    # the re-plan (its first, which builds its problem) was solved off the loop
+    # (decision 0039): the loop went on cycling while the arm held, each event says
+    # how long its re-plan took, and horizons came again after the hold
+    assert float(result['replan_time_s']) > 0.0, result
+    assert int(result['hold_cycles']) >= 1, result
+    took = re.search(r'\), (\d+\.\d+) s: C[24]$', first)
+    assert took and float(took.group(1)) > 0.0, result['events']
+    holds = [index for index, points in enumerate(arm) if points == 1]
+    assert holds and any(points > 1 for points in arm[holds[0] + 1:]), arm
     time.sleep(0.5)
     position, yaw = box_goal_error(graph)
     assert position <= scenario.goal.position_tolerance, (position, result)

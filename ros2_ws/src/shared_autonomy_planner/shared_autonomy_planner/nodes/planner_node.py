@@ -424,7 +424,6 @@ class PlannerNode(Node):
         while not self._loop_stop.is_set():
             now = time.monotonic()
             figures.cycles += 1
-            tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
             box = self._box_pose or self._scenario.box.start
             if replanning is not None and not replanning.done.is_set():
                 # the arm holds for the re-plan; a box at the goal meanwhile ends the push
@@ -448,6 +447,7 @@ class PlannerNode(Node):
                                       f'{event.kind} ({event.detail}) and the re-plan '
                                       'failed')
                     return
+            tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
             try:
                 cycle = tracker.cycle(now - figures.started, box, tool, executed=published,
                                       defer_replan=True)
@@ -537,8 +537,9 @@ class PlannerNode(Node):
             replan_events=record.replans,
             replan_time_s=sum(event.replan_time_s for event in record.events),
             replanning=replanning,
-            events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}; '
-                             f'{e.replan_time_s:.2f} s): {e.replan}' for e in record.events),
+            # each with its re-plan's duration
+            events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}), '
+                             f'{e.replan_time_s:.2f} s: {e.replan}' for e in record.events),
             tracking_error_m=cycle.tracking_error_m if cycle is not None else
             record.max_tracking_error_m,
             failure_reason=reason)
