@@ -88,3 +88,21 @@ def test_a_failed_deferred_replan_of_a_kick_ends_the_push(scenario, reference):
     assert request is not None
     event = tracker.finish_replan(tracker.solve_replan(request))
     assert event.replan == 'failed' and tracker.reference is reference
+
+
+def test_a_plan_handed_over_after_the_box_moved_on_is_stale_and_dropped(scenario,
+                                                                       reference):
+    # the executor tracked the reference while the re-plan was solved: the box went on
+    # 1 cm meanwhile, so the plan from where it was asked for is dropped
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    box, pusher = kicked(reference)
+    result = tracker.solve_replan(tracker.cycle(0.0, box, pusher, defer_replan=True).replan)
+    assert result.plan is not None, result.outcome
+    moved = box + np.array([0.01, 0.0, 0.0])
+    event = tracker.finish_replan(result, moved)
+    assert event.replan == 'stale' and tracker.reference is reference
+    assert tracker.record.replans == 1
+    # a box still where the re-plan started takes the plan
+    still = tracker.finish_replan(result, box + np.array([0.002, 0.0, 0.0]))
+    assert still.replan == result.outcome and tracker.reference is result.plan.trajectory

@@ -110,6 +110,9 @@ PARAMETERS = {
     'max_start_yaw_rad': (0.5, 'the same for the box yaw (rad)'),
 }
 EXECUTIONS = ('open_loop', 'mpc')
+# events whose re-plan the loop tracks the reference through instead of holding the arm: a
+# stalled box does not move, so the state the re-plan starts from stays (decision 0039)
+TRACKED_REPLANS = ('stalled',)
 STATUS_NAME = 'planner'
 
 
@@ -425,7 +428,7 @@ class PlannerNode(Node):
             now = time.monotonic()
             figures.cycles += 1
             box = self._box_pose or self._scenario.box.start
-            if replanning is not None and not replanning.done.is_set():
+            if replanning is not None and replanning.hold and not replanning.done.is_set():
                 # the arm holds for the re-plan; a box at the goal meanwhile ends the push
                 figures.hold_cycles += 1
                 if tracker.at_goal(np.asarray(box, float)):
@@ -437,8 +440,10 @@ class PlannerNode(Node):
                 next_cycle = _next_cycle(next_cycle, period, figures)
                 self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
                 continue
-            if replanning is not None:
-                event = tracker.finish_replan(replanning.result)
+            if replanning is not None and replanning.done.is_set():
+                # a re-plan tracked through is checked against the box measured now
+                event = tracker.finish_replan(replanning.result,
+                                              None if replanning.hold else box)
                 replanning = None
                 if event.replan == 'failed':
                     # the rest of the push could not be planned again: tracking cannot go on
@@ -449,8 +454,9 @@ class PlannerNode(Node):
                     return
             tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
             try:
+                # one re-plan at a time: while one is solved, events are not acted on
                 cycle = tracker.cycle(now - figures.started, box, tool, executed=published,
-                                      defer_replan=True)
+                                      replan=replanning is None, defer_replan=True)
             except (InputError, SolveError) as error:
                 cycle, reason = None, f'mpc cycle failed: {error}'
             if cycle is not None and cycle.at_goal:
@@ -458,11 +464,15 @@ class PlannerNode(Node):
                 self._loop_status(True, 'goal reached', 'done', figures, '')
                 return
             if cycle is not None and cycle.replan is not None:
-                # stop the arm first: the re-plan starts from the state measured now, and
-                # a pusher that goes on meanwhile moves the box away from it
-                self._hold(kinematics)
-                published = False
-                replanning = _Replan(tracker, cycle.replan, self._replan_lock)
+                hold = cycle.replan.kind not in TRACKED_REPLANS
+                if hold:
+                    # stop the arm first: the re-plan starts from the state measured now,
+                    # and a pusher that goes on meanwhile moves the box away from it
+                    self._hold(kinematics)
+                    published = False
+                # otherwise the previous horizon runs on, and the next cycles track the
+                # reference until the re-plan is handed over
+                replanning = _Replan(tracker, cycle.replan, self._replan_lock, hold)
                 next_cycle = _next_cycle(next_cycle, period, figures)
                 self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
                 continue
@@ -501,7 +511,9 @@ class PlannerNode(Node):
                                   f'{in_row} cycles in a row without a trajectory: {reason}')
                 return
             if figures.cycles % max(1, int(self._mpc_rate)) == 0:
-                self._loop_status(True, 'tracking', 'tracking', figures, '', cycle=cycle)
+                self._loop_status(True, 'tracking', 'tracking', figures, '', cycle=cycle,
+                                  replanning=replanning.request.kind
+                                  if replanning is not None else '')
             next_cycle = _next_cycle(next_cycle, period, figures)
             self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
 
@@ -620,8 +632,9 @@ class _Replan:
     time: ``lock``, the tracker's planner is not shared); ``done`` is set with
     ``result`` (a tracking.ReplanResult) when it ends."""
 
-    def __init__(self, tracker, request, lock):
+    def __init__(self, tracker, request, lock, hold):
         self.request = request
+        self.hold = hold   # the arm holds meanwhile (else the loop tracks the reference)
         self.result = None
         self.done = threading.Event()
         self._tracker, self._lock = tracker, lock

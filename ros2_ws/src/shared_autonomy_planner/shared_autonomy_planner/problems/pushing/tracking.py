@@ -129,7 +129,8 @@ class TrackingEvent:
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
     #                            'kept' (a stall's or a failed solve's re-plan failed:
-    #                            the reference is kept)
+    #                            the reference is kept) | 'stale' (a deferred re-plan
+    #                            while the box moved on: dropped, the reference kept)
     replan_time_s: float
     built: int = 0             # problem shapes and solvers the re-plan had to build
 
@@ -774,11 +775,22 @@ class PushTracker:
                             time_s=time.perf_counter() - started,
                             built=self.planner.builds - builds)
 
-    def finish_replan(self, result) -> TrackingEvent:
+    def finish_replan(self, result, box_pose=None) -> TrackingEvent:
         """Hand a deferred re-plan's ``result`` over: its plan is tracked from its start
-        (the state measured when it was asked for; the pusher held since), the event is
-        recorded. 'failed' ends the push; a stall's or a failed solve's failed re-plan
-        keeps the reference ('kept')."""
+        (the state measured when it was asked for), the event is recorded. 'failed' ends
+        the push; a stall's or a failed solve's failed re-plan keeps the reference
+        ('kept'). ``box_pose``: the box measured now, when the executor went on tracking
+        the reference meanwhile; a box that moved farther from the plan's start than the
+        tracking bounds makes the plan stale: it is dropped and the reference kept
+        ('stale'; the events go on being checked on it)."""
+        if box_pose is not None and result.plan is not None:
+            start = np.asarray(result.request.scenario.box.start, float)
+            box_pose = np.asarray(box_pose, float)
+            moved = math.dist(start[:2], box_pose[:2])
+            turned = abs(math.remainder(float(box_pose[2]) - float(start[2]), math.tau))
+            if moved > self.tracking.tracking_position_m or \
+                    turned > self.tracking.tracking_yaw_rad:
+                result = replace(result, outcome='stale', plan=None)
         event = self._adopt(result)
         # the cycles while it was solved were the executor's holds, not late cycles
         self._last_cycle_s = None
