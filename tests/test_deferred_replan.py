@@ -106,3 +106,16 @@ def test_a_plan_handed_over_after_the_box_moved_on_is_stale_and_dropped(scenario
     # a box still where the re-plan started takes the plan
     still = tracker.finish_replan(result, box + np.array([0.002, 0.0, 0.0]))
     assert still.replan == result.outcome and tracker.reference is result.plan.trajectory
+
+
+def test_a_replan_in_a_contact_prepared_ahead_builds_nothing(scenario, reference):
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    shapes = tracker.replan_shapes()
+    assert [request.detail for request in shapes] == ['contact at 2']   # one contact
+    assert tracker.progress == 0.0
+    assert tracker.prepare_replan(shapes[0]) > 0
+    # a kick in the contact: its re-plan (from another state) finds the shape built
+    box, pusher = kicked(reference)
+    result = tracker.solve_replan(tracker.cycle(0.0, box, pusher, defer_replan=True).replan)
+    assert result.outcome == 'C4' and result.built == 0, (result.outcome, result.built)

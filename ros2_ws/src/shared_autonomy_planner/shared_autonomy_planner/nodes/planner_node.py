@@ -391,9 +391,29 @@ class PlannerNode(Node):
         self._tracker.start(plan.trajectory)
         # the status's loop figures (solve times, re-plans, events) are this push's only
         self._tracker.record = TrackerRecord()
+        # the re-plans of the reference's contacts are built meanwhile, on their own
+        # thread, one at a time with the re-plans (decision 0039)
+        threading.Thread(target=self._prepare_replans, args=(self._tracker.replan_shapes(),),
+                         name='planner-replan', daemon=True).start()
         self._loop = threading.Thread(target=self._run_loop, args=(kinematics, start_at),
                                       name='planner-mpc', daemon=True)
         self._loop.start()
+
+    def _prepare_replans(self, requests):
+        """Build the problems of ``requests`` (``PushTracker.replan_shapes``) one by one,
+        each under the re-plan lock; until the loop stops."""
+        built = 0
+        for request in requests:
+            if self._loop_stop.is_set() or self._stopping:
+                return
+            with self._replan_lock:
+                try:
+                    built += self._tracker.prepare_replan(request)
+                except Exception as error:  # noqa: BLE001 - the loop goes on without it
+                    self.get_logger().warning(f're-plan problem not built ahead: {error}')
+                    return
+        self.get_logger().info(f'{built} re-plan problems and solvers built ahead for '
+                               f'{len(requests)} contacts')
 
     def _stop_loop(self):
         if self._loop is not None:

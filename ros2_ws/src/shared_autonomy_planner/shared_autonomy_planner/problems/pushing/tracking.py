@@ -752,6 +752,42 @@ class PushTracker:
                              scenario=scenario, remaining=remaining,
                              allowed=self.record.replans < self.tracking.max_replans)
 
+    def replan_shapes(self) -> list:
+        """The re-plans of the reference's contacts as they would be asked for from the
+        reference's own state at each contact's start (``ReplanRequest``, time 0, kind
+        'prepare'), first contact first: ``prepare_replan`` builds their problems ahead,
+        so that a re-plan in a contact finds its shape built (a re-plan from a contact
+        has its shape whatever the measured state, unless it is the last contact's push
+        to the end). Call it before the cycles run (it moves the progress and puts it
+        back)."""
+        if self._reference is None:
+            raise InputError('tracking has no reference: call start(plan) first')
+        plan, saved, requests = self._reference, self._progress, []
+        faces = np.asarray(plan.face[:self._end])
+        starts = [k for k in range(len(faces)) if faces[k] >= 0 and
+                  (k == 0 or faces[k - 1] != faces[k])]
+        try:
+            for first in starts:
+                self._progress = float(first)
+                requests.append(self._replan_request(0.0, 'prepare', f'contact at {first}',
+                                                     plan.box_pose[first],
+                                                     plan.pusher_xy[first]))
+        finally:
+            self._progress = saved
+        return requests
+
+    def prepare_replan(self, request) -> int:
+        """Build the problem and solvers of ``request``'s first re-plan condition
+        without solving (on any thread, one re-plan at a time, as ``solve_replan``); how
+        many had to be built."""
+        before = self.planner.builds
+        try:
+            self.planner.prepare(request.scenario, request.remaining,
+                                 condition_from_name(self.tracking.replan_conditions[0]))
+        except (InputError, SolveError, RuntimeError):
+            pass   # the re-plan, when it comes, builds (and reports) it
+        return self.planner.builds - before
+
     def solve_replan(self, request) -> ReplanResult:
         """Solve ``request`` (C4, then C2 when it fails) with the tracker's own planner;
         it touches nothing else of the tracker, so it may run on another thread than the
