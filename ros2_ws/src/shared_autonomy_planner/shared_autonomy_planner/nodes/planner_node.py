@@ -165,6 +165,7 @@ class PlannerNode(Node):
         self._loop_plan_stats = None   # SolverStats of the plan the loop tracks
         self._loop_stop = threading.Event()
         self._replan_lock = threading.Lock()   # one re-plan at a time (the tracker's planner)
+        self._replan_waiting = threading.Event()   # a re-plan is asked for and not solved
 
         self._kinematics = None
         self._kinematics_ready = threading.Condition()
@@ -404,6 +405,9 @@ class PlannerNode(Node):
         each under the re-plan lock; until the loop stops."""
         built = 0
         for request in requests:
+            # a re-plan asked for goes first: the next shape waits until it is solved
+            while self._replan_waiting.is_set() and not self._loop_stop.is_set():
+                time.sleep(0.05)
             if self._loop_stop.is_set() or self._stopping:
                 return
             with self._replan_lock:
@@ -492,7 +496,8 @@ class PlannerNode(Node):
                     published = False
                 # otherwise the previous horizon runs on, and the next cycles track the
                 # reference until the re-plan is handed over
-                replanning = _Replan(tracker, cycle.replan, self._replan_lock, hold)
+                replanning = _Replan(tracker, cycle.replan, self._replan_lock, hold,
+                                     self._replan_waiting)
                 next_cycle = _next_cycle(next_cycle, period, figures)
                 self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
                 continue
@@ -652,22 +657,27 @@ class _Replan:
     time: ``lock``, the tracker's planner is not shared); ``done`` is set with
     ``result`` (a tracking.ReplanResult) when it ends."""
 
-    def __init__(self, tracker, request, lock, hold):
+    def __init__(self, tracker, request, lock, hold, waiting):
         self.request = request
         self.hold = hold   # the arm holds meanwhile (else the loop tracks the reference)
         self.result = None
         self.done = threading.Event()
-        self._tracker, self._lock = tracker, lock
+        self._tracker, self._lock, self._waiting = tracker, lock, waiting
+        self._asked = time.monotonic()
+        waiting.set()   # the problems built ahead wait (one being built is finished)
         threading.Thread(target=self._solve, name='planner-replan', daemon=True).start()
 
     def _solve(self):
         try:
             with self._lock:
-                self.result = self._tracker.solve_replan(self.request)
+                result = self._tracker.solve_replan(self.request)
+            # its time as the loop saw it: from the request, a build ahead finished first
+            self.result = replace(result, time_s=time.monotonic() - self._asked)
         except Exception as error:  # noqa: BLE001 - a re-plan must not end the loop
             self.result = ReplanResult(request=self.request, outcome='failed', plan=None,
                                        time_s=0.0, built=0)
             sys.stderr.write(f'planner: re-plan raised {type(error).__name__}: {error}\n')
+        self._waiting.clear()
         self.done.set()
 
 
