@@ -392,9 +392,11 @@ class PlannerNode(Node):
         self._tracker.start(plan.trajectory)
         # the status's loop figures (solve times, re-plans, events) are this push's only
         self._tracker.record = TrackerRecord()
-        # the re-plans of the reference's contacts are built meanwhile, on their own
-        # thread, one at a time with the re-plans (decision 0039)
-        threading.Thread(target=self._prepare_replans, args=(self._tracker.replan_shapes(),),
+        # the re-plan of the reference's first contact is built meanwhile, on the re-plan
+        # thread (decision 0039): its lost contact comes in the push's first seconds, and
+        # a build of a later contact's would hold up a re-plan asked for meanwhile
+        threading.Thread(target=self._prepare_replans,
+                         args=(self._tracker.replan_shapes()[:1],),
                          name='planner-replan', daemon=True).start()
         self._loop = threading.Thread(target=self._run_loop, args=(kinematics, start_at),
                                       name='planner-mpc', daemon=True)
