@@ -35,6 +35,8 @@ solver:
   warm_bound_push: 1.0e-4
   free_warm_start_point: true    # free modes from a seed: IPOPT warm_start_init_point
   warm_mult_bound_push: 1.0e-2   # its floor of the bound multipliers
+  mumps_permuting_scaling: 0     # IPOPT's MUMPS: MC64 permuting scaling off (default 7)
+  mumps_scaling: 0               # and its row/column scaling off (default 77; decision 0037)
   bonmin_algorithm: B-BB
   bonmin_node_max_iter: 500
 check:

@@ -20,8 +20,8 @@ from shared_autonomy_planner.errors import InputError
 SettingsT = TypeVar('SettingsT')  # a settings dataclass of sections
 
 
-def one_of(default: str, choices) -> str:
-    """A string setting (a dataclass field) that takes only ``choices``; ``default`` first.
+def one_of(default, choices):
+    """A string or integer setting (a dataclass field) that takes only ``choices``.
 
     The choices live in the field's metadata, so every reader of the settings
     (``settings_from_mapping``) refuses the same strings.
@@ -71,6 +71,9 @@ def _value_like(where, default, value, allowed):
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise InputError(f'{where}: expected a non-negative integer, got {value!r}')
+        if allowed is not None and value not in allowed:
+            raise InputError(f'{where}: expected one of {", ".join(map(str, allowed))}, '
+                             f'got {value!r}')
         return value
     if isinstance(default, float):
         if not _is_number(value) or value < 0:

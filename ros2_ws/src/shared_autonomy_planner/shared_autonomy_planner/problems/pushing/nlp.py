@@ -210,7 +210,9 @@ def solver_choice(plugin: str, treatment, solver) -> SolverChoice:
                      'warm_start_bound_frac': solver.warm_bound_push,
                      'warm_start_mult_bound_push': solver.warm_mult_bound_push})
     base = {'print_level': 0, 'sb': 'yes', 'tol': solver.ipopt_tol,
-            'max_iter': solver.ipopt_max_iter, 'obj_scaling_factor': solver.objective_scaling}
+            'max_iter': solver.ipopt_max_iter, 'obj_scaling_factor': solver.objective_scaling,
+            'mumps_permuting_scaling': solver.mumps_permuting_scaling,
+            'mumps_scaling': solver.mumps_scaling}
     return SolverChoice('ipopt', {'print_time': False, 'ipopt': base},
                         starts={'cold': {'ipopt': {'mu_init': solver.cold_mu_init}},
                                 'seed': {'ipopt': seed}, 'step': {'ipopt': warm}})

@@ -82,6 +82,12 @@ class SolverSettings:
     # multiplier to 1; the bound multipliers start at this floor (decision 0003)
     free_warm_start_point: bool = True
     warm_mult_bound_push: float = 1e-2
+    # MUMPS, IPOPT's linear solver: its permuting scaling (MC64, IPOPT's default 7: chosen
+    # by MUMPS) and its row/column scaling (default 77: automatic) cost more per KKT
+    # factorisation than they save here; 0 turns each off, same iterations and plans
+    # (decision 0037; docs/solvers.md)
+    mumps_permuting_scaling: int = one_of(0, (0, 1, 2, 3, 4, 5, 6, 7))
+    mumps_scaling: int = one_of(0, (0, 1, 3, 4, 7, 8, 77))
     # NLP-based branch and bound; bonmin's B-* algorithms
     bonmin_algorithm: str = one_of('B-BB', ('B-BB', 'B-OA', 'B-QG', 'B-Hyb', 'B-Ecp', 'B-iFP'))
     bonmin_node_max_iter: int = 500    # IPOPT iterations per branch-and-bound node
