@@ -138,7 +138,7 @@ def main() -> int:
         return 2
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    started = datetime.datetime.now(datetime.timezone.utc)
+    started = datetime.datetime.now(datetime.UTC)
     load_before = os.getloadavg()
     planners = {side: PushPlanner(settings) for side, settings in sides().items()}
     rows = []

@@ -383,6 +383,34 @@ def test_c4_from_a_human_seed_starts_its_constraint_multipliers_at_zero():
     assert free.starts['seed']['ipopt']['warm_start_init_point'] == 'yes'
 
 
+def test_ipopt_gets_the_mumps_settings_and_plans_c4_as_with_its_defaults(fig4_short,
+                                                                         demonstration):
+    """IPOPT's MUMPS runs without its permuting scaling and scaling (decision 0037): the
+    options come from the settings, and fig4_a's C4 plan is the one IPOPT's defaults (7,
+    77) give, in the same iterations."""
+    solver = PushSettings().solver
+    pattern = ((NO_FACE, ContactMode.NONE),) * 3 + ((1, ContactMode.STICK),) * 3
+    options = solver_choice('ipopt', FixedContacts(pattern), solver).options['ipopt']
+    assert (options['mumps_permuting_scaling'], options['mumps_scaling']) == (0, 0)
+    defaults = replace(PushSettings(), solver=replace(solver, mumps_permuting_scaling=7,
+                                                      mumps_scaling=77))
+    ours = plan_push(fig4_short, demonstration, condition_from_name('C4'))
+    theirs = plan_push(fig4_short, demonstration, condition_from_name('C4'),
+                       settings=defaults)
+    assert ours.success and theirs.success, (ours.failure_reason, theirs.failure_reason)
+    assert ours.stats.iterations == theirs.stats.iterations
+    np.testing.assert_allclose(ours.trajectory.pusher_xy, theirs.trajectory.pusher_xy,
+                               atol=1e-6)
+    np.testing.assert_array_equal(ours.trajectory.face, theirs.trajectory.face)
+
+
+def test_a_mumps_setting_outside_its_choices_is_refused(tmp_path):
+    path = tmp_path / 'settings.yaml'
+    path.write_text('solver: {mumps_scaling: 5}\n')
+    with pytest.raises(InputError, match='solver.mumps_scaling: expected one of 0, 1, 3'):
+        load_push_settings(path)
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(1200)
 def test_c4_on_a_wall_session_plans_with_zero_initial_multipliers():

@@ -20,7 +20,7 @@ from shared_autonomy_planner.errors import InputError
 SettingsT = TypeVar('SettingsT')  # a settings dataclass of sections
 
 
-def one_of(default, choices):
+def one_of(default: str | int, choices) -> str | int:
     """A string or integer setting (a dataclass field) that takes only ``choices``.
 
     The choices live in the field's metadata, so every reader of the settings
