@@ -83,7 +83,13 @@ def cases(skip_c1: bool, only) -> list:
         keyboard = load_push_scenario(REPO / note['scenario'])
         found.append((f'{path.name}:repair', keyboard,
                       load_operator_demonstration(keyboard, path), None))
-    return [case for case in found if not only or case[0] in only]
+    if not only:
+        return found
+    named = {case[0]: case for case in found}
+    unknown = [name for name in only if name not in named]
+    if unknown:
+        raise SystemExit(f'mumps_options: unknown case {unknown[0]!r}')
+    return [named[name] for name in only]
 
 
 def plan_once(planner, scenario, demonstration, condition):
@@ -130,7 +136,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--calls', type=int, default=3)
     parser.add_argument('--skip-c1', action='store_true', help='leave out C1 (slow)')
-    parser.add_argument('--only', nargs='*', default=None, help='case names, e.g. fig4_a:C4')
+    parser.add_argument('--only', nargs='*', default=None,
+                        help='case names in the order to run them, e.g. fig4_a:C4')
     parser.add_argument('--output', type=Path, default=RESULTS)
     options = parser.parse_args()
     if options.calls < 1:
@@ -153,7 +160,18 @@ def main() -> int:
               f'{ok:>5} {1e3 * row["pusher_path_difference_m"]:9.4f} '
               f'{default["cpu_s_median"]:8.3f} {chosen["cpu_s_median"]:8.3f} '
               f'{chosen["cpu_s_median"] / default["cpu_s_median"]:6.2f}', flush=True)
-    total = {side: sum(row[side]['cpu_s_median'] for row in rows) for side in planners}
+        write(options.output, started, load_before, options.calls, rows)
+    summary = write(options.output, started, load_before, options.calls, rows)
+    print(json.dumps(summary, indent=1))
+    print(f'wrote {options.output}')
+    return 0
+
+
+def write(output, started, load_before, calls, rows) -> dict:
+    """Write the results file with the rows so far (a long run keeps what it finished);
+    the summary."""
+    total = {side: sum(row[side]['cpu_s_median'] for row in rows)
+             for side in ('ipopt_defaults', 'settings')}
     summary = {
         'cases': len(rows),
         'same_iterations': sum(row['ipopt_defaults']['iterations']
@@ -168,19 +186,17 @@ def main() -> int:
         'cpu_ratio_settings_over_defaults': round(total['settings']
                                                   / total['ipopt_defaults'], 3),
     }
-    print(json.dumps(summary, indent=1))
     document = {
         'benchmark': 'mumps_options', 'machine': machine_description(),
         'started_utc': started.isoformat(timespec='seconds'),
         'load_average_before': [round(value, 2) for value in load_before],
-        'load_average_after': [round(value, 2) for value in os.getloadavg()],
-        'calls': options.calls, 'ipopt_defaults': IPOPT_DEFAULTS,
+        'load_average_now': [round(value, 2) for value in os.getloadavg()],
+        'calls': calls, 'ipopt_defaults': IPOPT_DEFAULTS,
         'settings': {key: getattr(PushSettings().solver, key) for key in IPOPT_DEFAULTS},
         'summary': summary, 'rows': rows}
-    options.output.parent.mkdir(parents=True, exist_ok=True)
-    options.output.write_text(json.dumps(document, indent=1) + '\n')
-    print(f'wrote {options.output}')
-    return 0
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(json.dumps(document, indent=1) + '\n')
+    return summary
 
 
 if __name__ == '__main__':
