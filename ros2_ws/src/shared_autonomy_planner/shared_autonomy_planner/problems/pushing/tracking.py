@@ -184,6 +184,7 @@ class PushTracker:
         self._reference = None
         self._progress = 0.0
         self._previous = None          # (solution, time it was solved at)
+        self._previous_progress = 0.0  # the progress that solution's horizon started at
         self._end = 0
         self._intervals, self._dt = 0, 0.0
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
@@ -242,6 +243,7 @@ class PushTracker:
         if not solution.stats.converged:
             return False
         self._previous = (solution, 0.0)
+        self._previous_progress = self._progress
         return True
 
     @property
@@ -435,6 +437,7 @@ class PushTracker:
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=f'mpc solve failed: {solution.stats.status}')
         self._previous = (solution, now_s)
+        self._previous_progress = self._progress
         self._failed_in_row = 0
         return CycleResult(ok=True, at_goal=False, progress=self._progress, solution=solution,
                            tracking_error_m=error_m, event=event)
@@ -465,7 +468,10 @@ class PushTracker:
         alone can stay in the free part (a box lagging the reference moves the
         world-frame pusher reference, not the contact point on the box), and a horizon
         whose first interval is free then holds a pusher that is where the contact needs
-        it, cycle after cycle (docs/decisions/0030)."""
+        it, cycle after cycle (docs/decisions/0030). A pusher on that face where the last
+        horizon starts the contact (within ``approach_done_m`` of that horizon's pusher at
+        the contact's first knot) has approached too: that horizon waits in the free
+        part for a contact the progress never reaches (docs/decisions/0035)."""
         plan, interval = self._reference, self._interval(progress)
         if progress >= self._end or plan.face[interval] >= 0:
             return progress
@@ -485,10 +491,31 @@ class PushTracker:
         # on the face where the horizon's contact rows allow it (its gap band): a pusher
         # farther out cannot start that contact in the first interval
         if not -self.tracking.touch_m <= gaps[face] <= self.mpc.settings.contact_gap_max or \
-                abs(coordinates[face]) > self.params.face_half_width(face) or \
-                abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m:
+                abs(coordinates[face]) > self.params.face_half_width(face):
+            return progress
+        if abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m and \
+                not self._horizon_waits(pusher_xy, start):
             return progress
         return max(progress, start - 0.5)
+
+    def _horizon_waits(self, pusher_xy, start):
+        """Whether the last solved horizon of this reference has the pusher at the first
+        knot of the contact that starts at reference interval ``start`` within
+        ``approach_done_m`` of ``pusher_xy``: that horizon only holds the pusher where it
+        is until the contact. Its first intervals are free, and only they are executed
+        before the next cycle, which finds the same progress and the same horizon
+        (fig4_a C4 in the grid's start_1.5cm: the box turned 0.1 rad from the re-planned
+        reference, the horizon pushes face 2 13 mm from the reference's contact point and
+        holds the pusher that is already there; docs/decisions/0035)."""
+        if self._previous is None:
+            return False
+        solution = self._previous[0]
+        positions = self._previous_progress + np.arange(len(solution.pusher_xy) - 1)
+        ahead = np.flatnonzero(self._intervals_at(positions) >= start)
+        if not len(ahead) or ahead[0] == 0:
+            return False
+        waiting = solution.pusher_xy[int(ahead[0])]
+        return math.dist(waiting, pusher_xy) <= self.tracking.approach_done_m
 
     def _at(self, positions):
         """Reference boxes and pushers at fractional knot positions (held past the end)."""
