@@ -655,9 +655,58 @@ def test_a_pusher_already_at_the_next_contact_pushes_instead_of_waiting(scenario
     pushed, progress = push(TrackingSettings())
     assert pushed > 0.003 and progress >= 13.5, (pushed, progress)
     # with approach_done_m of 0.1 mm the pusher, 1 mm from the contact point, has not
-    # approached: the progress stays in the free part and the box is never pushed
-    held, held_progress = push(TrackingSettings(approach_done_m=1e-4))
+    # approached (and with waiting_m 0 neither where the horizon waits, decision 0035):
+    # the progress stays in the free part and the box is never pushed
+    held, held_progress = push(TrackingSettings(approach_done_m=1e-4, waiting_m=0.0))
     assert held < 0.001 and held_progress < 13.5, (held, held_progress)
+
+
+def test_a_pusher_the_horizon_holds_where_it_starts_the_contact_pushes(scenario):
+    # fig4_a C4 in the grid's start_1.5cm world (docs/closed-loop.md, decision 0035): after
+    # the first push the box is turned 0.1 rad from the re-planned reference, the pusher
+    # on the next face 11 mm from the reference's contact point. The horizon starts that
+    # contact where the pusher already is (to turn the box back) and holds it there in
+    # its free first interval; the nearest knot stays in the free approach, cycle after
+    # cycle, until the time limit. A pusher where the last horizon starts the contact has
+    # approached: the push goes on
+    reference = two_face_reference(scenario, slide_m=0.01)
+    params = PushParams.from_scenario(scenario)
+    b, radius = params.half_size[1], params.pusher_radius
+    assert list(reference.face[12:15]) == [-1, -1, 1]
+
+    def push(tracking):
+        """(m the box moved, the progress) after 2 s of the loop from that state."""
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver='rti'),
+                              tracking=tracking)
+        world = PushWorld(scenario)
+        turn = 0.1
+        world.box_pose = reference.box_pose[14] + [0.0, 0.0, turn]
+        # on face 1 (in the contact rows' band), 11 mm from the reference's contact point
+        world.pusher_xy = world.box_pose[:2] + np.array(
+            [[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]]) @ [
+            -0.011, b + radius + 0.0005]
+        _, planned = face_gaps(reference.box_pose[14], reference.pusher_xy[14], params)
+        _, found = face_gaps(world.box_pose, world.pusher_xy, params)
+        assert abs(found[1] - planned[1]) > tracking.approach_done_m + 0.005
+        tracker.start(reference, 12.0)
+        start = world.box_pose.copy()
+        now, period = 0.0, 0.1
+        for _ in range(20):
+            box, pusher = world.measure()
+            cycle = tracker.cycle(now, box, pusher, replan=False)
+            assert cycle.ok, cycle.reason
+            path, at = cycle.solution.pusher_xy, period / cycle.solution.dt
+            world.step_to([np.interp(at, np.arange(len(path)), path[:, i]) for i in range(2)],
+                          period)
+            now += period
+        return math.dist(world.box_pose[:2], start[:2]), tracker.progress
+
+    pushed, progress = push(TrackingSettings())
+    assert pushed > 0.01 and progress >= 15.0, (pushed, progress)
+    # with waiting_m 0 (the rule off; the tracker before decision 0035) the held pusher
+    # has not approached: the progress stays in the free part, the box is hardly moved
+    held, held_progress = push(TrackingSettings(waiting_m=0.0))
+    assert held < 0.005 and held_progress < 14.0, (held, held_progress)
 
 
 def test_a_re_plan_near_the_end_pushes_the_box_to_the_references_end(scenario):

@@ -69,6 +69,9 @@ class TrackingSettings:
     touch_m: float = 0.002             # m: a pusher this near its scheduled face pushes now
     approach_done_m: float = 0.004     # m along the next contact's face from its contact
     #                                   point: a pusher on the face there has approached
+    waiting_m: float = 0.004           # m from where the last horizon starts the next
+    #                                   contact: a pusher on its face this near has
+    #                                   approached (that horizon waits; 0: off)
     progress_window: float = 3.0       # knots ahead of the last progress searched
     progress_resolution: float = 0.05  # knots between the candidates of the search
     reapproach_knots: int = 8          # free intervals of a re-plan's re-approach
@@ -109,7 +112,7 @@ class TrackingSettings:
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
-        for name in ('noise_factor', 'max_stall_shift_m'):
+        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -469,8 +472,8 @@ class PushTracker:
         world-frame pusher reference, not the contact point on the box), and a horizon
         whose first interval is free then holds a pusher that is where the contact needs
         it, cycle after cycle (docs/decisions/0030). A pusher on that face where the last
-        horizon starts the contact (within ``approach_done_m`` of that horizon's pusher at
-        the contact's first knot) has approached too: that horizon waits in the free
+        horizon starts the contact (within ``waiting_m`` of that horizon's pusher at the
+        contact's first knot) has approached too: that horizon waits in the free
         part for a contact the progress never reaches (docs/decisions/0035)."""
         plan, interval = self._reference, self._interval(progress)
         if progress >= self._end or plan.face[interval] >= 0:
@@ -501,13 +504,13 @@ class PushTracker:
     def _horizon_waits(self, pusher_xy, start):
         """Whether the last solved horizon of this reference has the pusher at the first
         knot of the contact that starts at reference interval ``start`` within
-        ``approach_done_m`` of ``pusher_xy``: that horizon only holds the pusher where it
+        ``waiting_m`` of ``pusher_xy``: that horizon only holds the pusher where it
         is until the contact. Its first intervals are free, and only they are executed
         before the next cycle, which finds the same progress and the same horizon
         (fig4_a C4 in the grid's start_1.5cm: the box turned 0.1 rad from the re-planned
         reference, the horizon pushes face 2 13 mm from the reference's contact point and
         holds the pusher that is already there; docs/decisions/0035)."""
-        if self._previous is None:
+        if self._previous is None or self.tracking.waiting_m <= 0.0:
             return False
         solution = self._previous[0]
         positions = self._previous_progress + np.arange(len(solution.pusher_xy) - 1)
@@ -515,7 +518,7 @@ class PushTracker:
         if not len(ahead) or ahead[0] == 0:
             return False
         waiting = solution.pusher_xy[int(ahead[0])]
-        return math.dist(waiting, pusher_xy) <= self.tracking.approach_done_m
+        return math.dist(waiting, pusher_xy) <= self.tracking.waiting_m
 
     def _at(self, positions):
         """Reference boxes and pushers at fractional knot positions (held past the end)."""
