@@ -7,8 +7,9 @@ and, at every control cycle, from the measured box pose and pusher position:
    reference knot nearest to the measured state (box position, yaw scaled by the box's
    half diagonal, pusher position), searched ahead of the last progress only, so it never
    goes back and cannot run ahead of a box that lags or slides; in a free part a pusher
-   already on the next contact's face at its contact point has approached, and the
-   progress moves on to that contact's first interval (``approach_done_m``);
+   already on the next contact's face at its contact point (``approach_done_m``), or
+   where the last horizon holds it until that contact starts (``waiting_m``), has
+   approached, and the progress moves on to that contact's first interval;
 2. cuts the horizon's reference and contact schedule from the reference at ``s`` (not at
    the clock), the last interval repeated past the plan's end, the goal as terminal cost;
 3. checks the events: *lost contact* (the schedule says the pusher is on a face now and it
