@@ -7,8 +7,9 @@ and, at every control cycle, from the measured box pose and pusher position:
    reference knot nearest to the measured state (box position, yaw scaled by the box's
    half diagonal, pusher position), searched ahead of the last progress only, so it never
    goes back and cannot run ahead of a box that lags or slides; in a free part a pusher
-   already on the next contact's face at its contact point has approached, and the
-   progress moves on to that contact's first interval (``approach_done_m``);
+   already on the next contact's face at its contact point (``approach_done_m``), or
+   where the last horizon holds it until that contact starts (``waiting_m``), has
+   approached, and the progress moves on to that contact's first interval;
 2. cuts the horizon's reference and contact schedule from the reference at ``s`` (not at
    the clock), the last interval repeated past the plan's end, the goal as terminal cost;
 3. checks the events: *lost contact* (the schedule says the pusher is on a face now and it
@@ -69,6 +70,9 @@ class TrackingSettings:
     touch_m: float = 0.002             # m: a pusher this near its scheduled face pushes now
     approach_done_m: float = 0.004     # m along the next contact's face from its contact
     #                                   point: a pusher on the face there has approached
+    waiting_m: float = 0.004           # m from where the last horizon starts the next
+    #                                   contact: a pusher on its face this near has
+    #                                   approached (that horizon waits; 0: off)
     progress_window: float = 3.0       # knots ahead of the last progress searched
     progress_resolution: float = 0.05  # knots between the candidates of the search
     reapproach_knots: int = 8          # free intervals of a re-plan's re-approach
@@ -109,7 +113,7 @@ class TrackingSettings:
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
-        for name in ('noise_factor', 'max_stall_shift_m'):
+        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -211,6 +215,7 @@ class PushTracker:
         self._reference = None
         self._progress = 0.0
         self._previous = None          # (solution, time it was solved at)
+        self._previous_progress = 0.0  # the progress that solution's horizon started at
         self._end = 0
         self._intervals, self._dt = 0, 0.0
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
@@ -269,6 +274,7 @@ class PushTracker:
         if not solution.stats.converged:
             return False
         self._previous = (solution, 0.0)
+        self._previous_progress = self._progress
         return True
 
     @property
@@ -467,6 +473,7 @@ class PushTracker:
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=f'mpc solve failed: {solution.stats.status}')
         self._previous = (solution, now_s)
+        self._previous_progress = self._progress
         self._failed_in_row = 0
         return CycleResult(ok=True, at_goal=False, progress=self._progress, solution=solution,
                            tracking_error_m=error_m, event=event)
@@ -497,7 +504,10 @@ class PushTracker:
         alone can stay in the free part (a box lagging the reference moves the
         world-frame pusher reference, not the contact point on the box), and a horizon
         whose first interval is free then holds a pusher that is where the contact needs
-        it, cycle after cycle (docs/decisions/0030)."""
+        it, cycle after cycle (docs/decisions/0030). A pusher on that face where the last
+        horizon starts the contact (within ``waiting_m`` of that horizon's pusher at the
+        contact's first knot) has approached too: that horizon waits in the free
+        part for a contact the progress never reaches (docs/decisions/0035)."""
         plan, interval = self._reference, self._interval(progress)
         if progress >= self._end or plan.face[interval] >= 0:
             return progress
@@ -517,10 +527,31 @@ class PushTracker:
         # on the face where the horizon's contact rows allow it (its gap band): a pusher
         # farther out cannot start that contact in the first interval
         if not -self.tracking.touch_m <= gaps[face] <= self.mpc.settings.contact_gap_max or \
-                abs(coordinates[face]) > self.params.face_half_width(face) or \
-                abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m:
+                abs(coordinates[face]) > self.params.face_half_width(face):
+            return progress
+        if abs(coordinates[face] - planned[face]) > self.tracking.approach_done_m and \
+                not self._horizon_waits(pusher_xy, start):
             return progress
         return max(progress, start - 0.5)
+
+    def _horizon_waits(self, pusher_xy, start):
+        """Whether the last solved horizon of this reference has the pusher at the first
+        knot of the contact that starts at reference interval ``start`` within
+        ``waiting_m`` of ``pusher_xy``: that horizon only holds the pusher where it
+        is until the contact. Its first intervals are free, and only they are executed
+        before the next cycle, which finds the same progress and the same horizon
+        (fig4_a C4 in the grid's start_1.5cm: the box turned 0.1 rad from the re-planned
+        reference, the horizon pushes face 2 13 mm from the reference's contact point and
+        holds the pusher that is already there; docs/decisions/0035)."""
+        if self._previous is None or self.tracking.waiting_m <= 0.0:
+            return False
+        solution = self._previous[0]
+        positions = self._previous_progress + np.arange(len(solution.pusher_xy) - 1)
+        ahead = np.flatnonzero(self._intervals_at(positions) >= start)
+        if not len(ahead) or ahead[0] == 0:
+            return False
+        waiting = solution.pusher_xy[int(ahead[0])]
+        return math.dist(waiting, pusher_xy) <= self.tracking.waiting_m
 
     def _at(self, positions):
         """Reference boxes and pushers at fractional knot positions (held past the end)."""
