@@ -1,18 +1,21 @@
 """Closed loop against open loop on the world grid, and the MPC's solve times.
 
-For each session and condition the plan is solved once on the nominal fig4_channel
-scenario; in every world of the grid (``pusher_sim.world_grid.robustness_worlds``, the
-grid bench/world.py uses) and under each physics (``model``: pusher_sim's ``BoxWorld``,
-the planner's quasi-static model; ``mujoco``: ``MujocoBoxWorld``) the same plan is
-executed open loop and tracked closed loop (``problems.pushing.tracking.PushTracker`` at
-``--rate`` Hz), in the same run, by the ROS-free loop of ``problems.pushing.closed_loop``.
-The world is the simulator's box world with the grid world's pose sensor (noise, delay),
-kicks and centre of mass (``SimWorld``); the tool tip is put where the pusher path says
-at the arm's pushing height (no arm: no IK, no joint-speed limits, no approach from
-above). ``--solver`` is the loop's MPC solver (fatrop, the core's default, rti or
-ipopt). Then the receding-horizon problem is solved with rti, fatrop and IPOPT on the
-same horizons (plan knots with the box a few mm off, seeded from the reference), for
-the solve-time percentiles and ratios.
+For each session and condition the plan is solved once on the session's nominal scenario
+(``scenario_of``: a keyboard session's session.yaml names it; the scripted fig4_a and
+fig4_b are fig4_channel's); C4 on a keyboard session (human_*) is planned with the
+repair ladder as the planner node does (``plan_with_repair``). In every world of the
+grid (``pusher_sim.world_grid.robustness_worlds``, the grid bench/world.py uses) and
+under each physics (``model``: pusher_sim's ``BoxWorld``, the planner's quasi-static
+model; ``mujoco``: ``MujocoBoxWorld``) the same plan is executed open loop and tracked
+closed loop (``problems.pushing.tracking.PushTracker`` at ``--rate`` Hz), in the same
+run, by the ROS-free loop of ``problems.pushing.closed_loop``. The world is the
+simulator's box world with the grid world's pose sensor (noise, delay), kicks and centre
+of mass (``SimWorld``); the tool tip is put where the pusher path says at the arm's
+pushing height (no arm: no IK, no joint-speed limits, no approach from above).
+``--solver`` is the loop's MPC solver (fatrop, the core's default, rti or ipopt). Then
+the receding-horizon problem is solved with rti, fatrop and IPOPT on the same horizons
+(plan knots with the box a few mm off, seeded from the reference), for the solve-time
+percentiles and ratios.
 
 Run from the repository root with env.sh sourced:
 
@@ -20,6 +23,7 @@ Run from the repository root with env.sh sourced:
                                 [--physics model mujoco] [--rate 10] [--jobs 2]
                                 [--intervals 10] [--solver rti] [--output FILE]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
+                                [--rows FILE.partial.jsonl]
 
 The defaults run the whole grid. The JSON says which part a run covered.
 
@@ -59,7 +63,11 @@ from shared_autonomy_planner.problems.pushing.mpc import (  # noqa: E402
     MPC_SOLVERS,
     MpcSettings,
 )
-from shared_autonomy_planner.problems.pushing.planner import plan_push  # noqa: E402
+from shared_autonomy_planner.problems.pushing.planner import (  # noqa: E402
+    plan_push,
+    PushPlanner,
+)
+from shared_autonomy_planner.problems.pushing.repair import plan_with_repair  # noqa: E402
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario  # noqa: E402
 from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
     percentile,
@@ -68,6 +76,8 @@ from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
+SESSION_DIR = REPO / 'data' / 'sessions'
+SCRIPTED_SESSIONS = {'fig4_a': SCENARIO, 'fig4_b': SCENARIO}   # no session.yaml: fig4's
 RESULTS = REPO / 'bench' / 'results' / 'closed_loop.json'
 ROBOT_CONFIG = REPO / 'config' / 'robot.yaml'
 SESSIONS = ('fig4_a', 'fig4_b')
@@ -132,21 +142,53 @@ class SimWorld:
         return self.box.goal_error().reached
 
 
+def scenario_of(session) -> Path:
+    """The scenario file ``session`` (a name under data/sessions) was recorded in: the
+    ``scenario`` of its session.yaml (the keyboard sessions), fig4_channel for the scripted
+    fig4_a and fig4_b; InputError (one line) for a session that is neither."""
+    note = SESSION_DIR / str(session) / 'session.yaml'
+    if note.is_file():
+        named = (yaml.safe_load(note.read_text()) or {}).get('scenario')
+        if not isinstance(named, str) or not (REPO / named).is_file():
+            raise InputError(f'{note}: scenario {named!r} is not a scenario file')
+        return REPO / named
+    if session in SCRIPTED_SESSIONS:
+        return SCRIPTED_SESSIONS[session]
+    known = sorted([*SCRIPTED_SESSIONS, *(p.parent.name for p in
+                                          SESSION_DIR.glob('*/session.yaml'))])
+    raise InputError(f'unknown session {session!r}; known: {", ".join(known)}')
+
+
+def plan_session(scenario, session, demonstration, condition):
+    """(success, trajectory, repair summary or None) of ``condition`` on ``session``:
+    C4 on a keyboard session through the repair ladder (the planner node's default),
+    anything else with ``plan_push``."""
+    if condition.name == 'C4' and session not in SCRIPTED_SESSIONS:
+        result = plan_with_repair(scenario, demonstration, planner=PushPlanner())
+        success = any(attempt.success for attempt in result.attempts)
+        return success, result.plan, result.summary()
+    plan = plan_push(scenario, demonstration, condition)
+    return plan.success, plan, None
+
+
 def tool_height() -> float:
     """The arm's pushing height above the table (config/robot.yaml's tool_height)."""
     return float(yaml.safe_load(ROBOT_CONFIG.read_text())['tool_height'])
 
 
-def solve_times(scenario, samples, intervals):
-    """Every MPC solver on the same horizons (seeded from the reference, no fallback)."""
+def solve_times(samples, intervals):
+    """Every MPC solver on the same horizons (seeded from the reference, no fallback);
+    each sample is (scenario file, reference, progress, box, pusher)."""
     times = {}
     if not samples:
         return times
     for solver in MPC_SOLVERS:
-        tracker = PushTracker(scenario, mpc_settings=MpcSettings(
+        trackers = {path: PushTracker(load_push_scenario(path), mpc_settings=MpcSettings(
             solver=solver, fallback_solver='', intervals=intervals))
+            for path in {sample[0] for sample in samples}}
         values, iterations, failures = [], [], 0
-        for reference, progress, box, pusher in samples:
+        for path, reference, progress, box, pusher in samples:
+            tracker = trackers[path]
             tracker.start(reference, progress)
             horizon = tracker.horizon_reference(box, pusher)
             solution = tracker.mpc.solve(box, pusher, horizon)
@@ -165,12 +207,14 @@ _trackers = {}   # per worker process: one built PushTracker serves every world
 
 def run_task(task):
     """Open and closed loop of one plan in one world of the grid under one physics."""
-    session, condition, physics, trajectory, world_name, rate, intervals, solver = task
-    scenario = load_push_scenario(SCENARIO)
-    if (intervals, solver) not in _trackers:
-        _trackers[(intervals, solver)] = PushTracker(
+    (session, condition, physics, trajectory, world_name, rate, intervals, solver,
+     scenario_path) = task
+    scenario = load_push_scenario(scenario_path)
+    key = (intervals, solver, str(scenario_path))
+    if key not in _trackers:
+        _trackers[key] = PushTracker(
             scenario, mpc_settings=MpcSettings(intervals=intervals, solver=solver))
-    tracker = _trackers[(intervals, solver)]
+    tracker = _trackers[key]
     grid_world = next(w for w in robustness_worlds(scenario) if w.name == world_name)
     world, height = grid_world.world, tool_height()
     opened = run_open_loop(SimWorld(scenario, world, physics, height), trajectory)
@@ -227,13 +271,14 @@ def run_grid(tasks, jobs, partial, rows) -> None:
     partial.unlink()
 
 
-def covered(rows, known) -> dict:
-    """Which part of the grid ``rows`` cover: the worlds run per plan and physics."""
+def covered(rows, known, sessions=SESSIONS, conditions=CONDITIONS) -> dict:
+    """Which part of the grid of ``sessions`` x ``conditions`` x physics ``rows``
+    cover: the worlds run per plan and physics."""
     parts = {}
     for row in rows:
         parts.setdefault(f"{row['session']} {row['condition']} {row['physics']}",
                          []).append(row['world'])
-    whole = len(SESSIONS) * len(CONDITIONS) * len(PHYSICS_BACKENDS)
+    whole = len(sessions) * len(conditions) * len(PHYSICS_BACKENDS)
     return {'worlds_by_plan_and_physics': parts, 'runs': len(rows),
             'grid_runs': whole * len(known),
             'full_grid': len(parts) == whole and all(sorted(worlds) == sorted(known)
@@ -273,36 +318,48 @@ def main(argv=None):
     except InputError as error:
         print(f'closed_loop: {error}', file=sys.stderr)
         return 2
+    try:
+        scenarios = {session: scenario_of(session) for session in options.sessions}
+        for name in options.conditions:
+            condition_from_name(name)
+    except InputError as error:
+        print(f'closed_loop: {error}', file=sys.stderr)
+        return 2
     started = datetime.datetime.now(datetime.UTC)
     machine = machine_description()
-    scenario = load_push_scenario(SCENARIO)
-    known = [w.name for w in robustness_worlds(scenario)]
+    known = [w.name for w in robustness_worlds(load_push_scenario(SCENARIO))]
     unknown = set(options.worlds or ()) - set(known)
     if unknown:
         print(f'closed_loop: unknown world {sorted(unknown)[0]!r}; known: {", ".join(known)}',
               file=sys.stderr)
         return 2
-    tasks, samples, plans = [], [], {}
+    tasks, samples, plans, repairs = [], [], {}, {}
     rng = np.random.default_rng(0)
     for session in options.sessions if options.rows is None else ():
+        scenario = load_push_scenario(scenarios[session])
         demonstration = demonstration_from_joy_samples(
-            read_joy_samples(REPO / 'data' / 'sessions' / session), scenario)
+            read_joy_samples(SESSION_DIR / session), scenario)
         for name in options.conditions:
-            plan = plan_push(scenario, demonstration, condition_from_name(name))
-            plans[f'{session} {name}'] = plan.success
-            print(f'plan {session} {name}: ok={plan.success}', flush=True)
-            if not plan.success:
+            success, plan, repair = plan_session(scenario, session, demonstration,
+                                                 condition_from_name(name))
+            plans[f'{session} {name}'] = success
+            if repair is not None:
+                repairs[f'{session} {name}'] = repair
+            print(f'plan {session} {name} ({scenario.name}): ok={success}'
+                  + (f'; {repair}' if repair else ''), flush=True)
+            if not success:
                 continue
             for physics in options.physics:
                 tasks += [(session, name, physics, plan.trajectory, world, options.rate,
-                           options.intervals, options.solver)
+                           options.intervals, options.solver, scenarios[session])
                           for world in (options.worlds or known)]
             # horizons near the plan, with the box a few mm off, for the solver comparison
             for _ in range(options.solve_samples):
                 index = int(rng.integers(0, plan.knots - 2))
                 offset = rng.normal(0.0, [0.003, 0.003, 0.02])
                 trajectory = plan.trajectory
-                samples.append((trajectory, float(index), trajectory.box_pose[index] + offset,
+                samples.append((scenarios[session], trajectory, float(index),
+                                trajectory.box_pose[index] + offset,
                                 trajectory.pusher_xy[index]))
     rows = []
     if options.rows is not None:
@@ -310,7 +367,7 @@ def main(argv=None):
     if options.rows is None:
         run_grid(tasks, options.jobs, options.output.with_suffix('.partial.jsonl'), rows)
     rng.shuffle(samples)
-    solves = solve_times(scenario, samples[:options.solve_samples], options.intervals)
+    solves = solve_times(samples[:options.solve_samples], options.intervals)
     print(f"\nopen loop reached {_rate(rows, 'open_reached')}, closed loop "
           f"{_rate(rows, 'mpc_reached')}")
     print('| physics | session | condition | open loop reached | closed loop reached | '
@@ -343,9 +400,12 @@ def main(argv=None):
         'finished_utc': datetime.datetime.now(datetime.UTC).isoformat(
             timespec='seconds'),
         'machine': dict(machine, load_average_1min_end=round(os.getloadavg()[0], 2)),
-        'covers': covered(rows, known),
+        'covers': covered(rows, known, options.sessions, options.conditions),
         'summarised_from': str(options.rows) if options.rows else None,
         'plans': plans, 'rate_hz': options.rate,
+        'scenarios': {session: str(path.relative_to(REPO))
+                      for session, path in scenarios.items()},
+        'repairs': repairs,
         'mpc': MpcSettings(intervals=options.intervals, solver=options.solver).__dict__,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
                  'the pushing height, no arm',
