@@ -46,6 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_description  # noqa: E402
 import yaml  # noqa: E402
 
+from pusher_sim.box_world import BoxWorld  # noqa: E402
 from pusher_sim.simulation import make_box_world  # noqa: E402
 from pusher_sim.world import PoseSensor  # noqa: E402
 from pusher_sim.world_grid import PHYSICS_BACKENDS, robustness_worlds  # noqa: E402
@@ -157,6 +158,23 @@ def scenario_of(session) -> Path:
     known = sorted([*SCRIPTED_SESSIONS, *(p.parent.name for p in
                                           SESSION_DIR.glob('*/session.yaml'))])
     raise InputError(f'unknown session {session!r}; known: {", ".join(known)}')
+
+
+def unfit_worlds(scenario) -> dict:
+    """The grid worlds (name -> why) that are not defined for ``scenario``: the world's
+    box at its start overlaps the pusher's start (the scaled or moved box swallows the
+    tool tip) or a wall."""
+    unfit = {}
+    for grid_world in robustness_worlds(scenario):
+        box = BoxWorld(grid_world.world.scenario_for(scenario))
+        overlap = box.tool_overlap(np.array([*scenario.pusher.start, 0.0]))
+        if overlap > 0.0:
+            unfit[grid_world.name] = (f'the pusher start is {1000 * overlap:.1f} mm inside '
+                                      'the box at its start')
+        elif box.wall_clearance() < 0.0:
+            unfit[grid_world.name] = (f'the box starts {-1000 * box.wall_clearance():.1f} '
+                                      'mm into a wall')
+    return unfit
 
 
 def plan_session(scenario, session, demonstration, condition):
@@ -334,6 +352,12 @@ def main(argv=None):
               file=sys.stderr)
         return 2
     tasks, samples, plans, repairs = [], [], {}, {}
+    skipped = {session: unfit_worlds(load_push_scenario(path))
+               for session, path in scenarios.items()}
+    skipped = {session: unfit for session, unfit in skipped.items() if unfit}
+    for session, unfit in skipped.items():
+        for world, why in unfit.items():
+            print(f'skip {session} {world}: {why}', flush=True)
     rng = np.random.default_rng(0)
     for session in options.sessions if options.rows is None else ():
         scenario = load_push_scenario(scenarios[session])
@@ -352,7 +376,8 @@ def main(argv=None):
             for physics in options.physics:
                 tasks += [(session, name, physics, plan.trajectory, world, options.rate,
                            options.intervals, options.solver, scenarios[session])
-                          for world in (options.worlds or known)]
+                          for world in (options.worlds or known)
+                          if world not in skipped.get(session, {})]
             # horizons near the plan, with the box a few mm off, for the solver comparison
             for _ in range(options.solve_samples):
                 index = int(rng.integers(0, plan.knots - 2))
@@ -364,6 +389,7 @@ def main(argv=None):
     rows = []
     if options.rows is not None:
         rows = [json.loads(line) for line in options.rows.read_text().splitlines() if line]
+        rows = [row for row in rows if row['world'] not in skipped.get(row['session'], {})]
     if options.rows is None:
         run_grid(tasks, options.jobs, options.output.with_suffix('.partial.jsonl'), rows)
     rng.shuffle(samples)
@@ -405,7 +431,7 @@ def main(argv=None):
         'plans': plans, 'rate_hz': options.rate,
         'scenarios': {session: str(path.relative_to(REPO))
                       for session, path in scenarios.items()},
-        'repairs': repairs,
+        'repairs': repairs, 'skipped_worlds': skipped,
         'mpc': MpcSettings(intervals=options.intervals, solver=options.solver).__dict__,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
                  'the pushing height, no arm',
