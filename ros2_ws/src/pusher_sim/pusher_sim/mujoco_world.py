@@ -41,6 +41,8 @@ TOOL_MASS_KG = 1000.0           # the contact solver moves the box, hardly the t
 PARKED_TOOL = (0.0, 0.0, 2.0)   # m: where the tool waits before the first step
 SETTLE_S = 0.3                  # s the box is left to settle on the table when placed
 STICK_SLIP_SHARE = 0.1          # slip below this share of the tool's speed counts as sticking
+VERTICAL_FRICTION_SHARE = 1e-3  # of the pusher-box friction, along the tool-box contact's
+#                                 vertical tangent (planar_tool_friction; docs/decisions/0036)
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,7 @@ class MujocoSettings:
     contact_solref: tuple = (0.005, 1.0)   # s, damping ratio of the contact spring
     contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
     penetration_limit_m: float = 0.005     # a deeper contact means the step went wrong
+    planar_tool_friction: bool = True      # the tool-box friction acts in the table plane
     gravity: float = 9.81                  # m/s^2
 
 
@@ -112,7 +115,7 @@ def cell_mjcf(scenario, com_offset=(0.0, 0.0), settings=MujocoSettings()) -> str
     </body>
   </worldbody>
   <contact>
-    <pair geom1="tool" geom2="box" condim="3"
+    <pair name="tool_box" geom1="tool" geom2="box" condim="3"
           friction="{friction_pusher_box:.9g} {friction_pusher_box:.9g} 0 0 0"/>
     {pairs_xml}
   </contact>
@@ -132,6 +135,9 @@ class MujocoBoxWorld(BoxWorld):
         self.data = mujoco.MjData(self.model)
         self._rest_z = float(scenario.box.height) / 2.0
         self.problems = 0          # steps that were not kept
+        self._tool_pair = self.model.pair('tool_box').id
+        self._tool_geom = self.model.geom('tool').id
+        self._vertical_first = None   # the tool-box friction's layout last set
         self.place(scenario.box.start)
         self._settle()
         self._last_tool = None
@@ -166,6 +172,7 @@ class MujocoBoxWorld(BoxWorld):
             self.model.opt.timestep = dt / substeps
             for index in range(substeps):
                 self._set_tool(previous + motion * (index / substeps), motion / dt)
+                self._aim_tool_friction()
                 mujoco.mj_step(self.model, self.data)
                 touched = touched or self._tool_touches()
             # NaN, MuJoCo's warning count and a deep contact all outlast the substep that
@@ -189,6 +196,46 @@ class MujocoBoxWorld(BoxWorld):
         return BoxStep(box_pose=self.box_pose.copy(), box_twist=twist,
                        in_contact=touched, face=face, mode=mode, tool_velocity=velocity,
                        tool_overlap_m=overlap, physics_problem=problem)
+
+    def _aim_tool_friction(self):
+        """With ``planar_tool_friction``, give the tool-box contact its friction along the
+        horizontal tangent only (a ``VERTICAL_FRICTION_SHARE`` of it along the vertical one).
+
+        The contact normal is horizontal; MuJoCo's contact frame (``mju_makeFrame``) takes
+        its first tangent from the world y axis when the normal's y component is below 0.5
+        and from the world z axis otherwise, so which of the pair's two coefficients is
+        the vertical one follows the normal: the last tool contact's, or before one the
+        normal of the box face nearest the tool. Under the isotropic elliptic cone the
+        box's vertical micro-motion on its soft feet (about 13 mm/s rms while pushed at
+        2 ms substeps) is the contact's dominant slip, MuJoCo aims the friction against
+        it, and the horizontal friction left is below what a sticking push needs: the
+        tool slides where the model, and a rigid quasi-static box on the same feet, stick
+        (docs/decisions/0036).
+        """
+        if not self.settings.planar_tool_friction:
+            return
+        normal = None
+        contacts = self.data.contact
+        for index in range(self.data.ncon):
+            if contacts.geom1[index] == self._tool_geom or \
+                    contacts.geom2[index] == self._tool_geom:
+                normal = contacts.frame[index][:2]
+                break
+        if normal is None:
+            tool = self.data.qpos[7:9]
+            pose = self._planar_pose()
+            gaps, _ = face_gaps(pose, tool, self.params)
+            face = min(range(4), key=lambda item: abs(gaps[item]))
+            angle = float(pose[2]) + face * math.pi / 2.0
+            normal = (math.cos(angle), math.sin(angle))
+        vertical_first = abs(float(normal[1])) >= 0.5
+        if vertical_first == self._vertical_first:
+            return
+        self._vertical_first = vertical_first
+        mu = float(self.scenario.friction.pusher_box)
+        vertical = VERTICAL_FRICTION_SHARE * mu
+        self.model.pair_friction[self._tool_pair, :2] = \
+            (vertical, mu) if vertical_first else (mu, vertical)
 
     def _set_box(self, pose, z):
         x, y, yaw = (float(value) for value in pose)
