@@ -453,6 +453,33 @@ def test_a_stalled_box_gives_a_stall_event(scenario, reference):
     assert all(cycle.event is None for cycle in cycles)
 
 
+def test_an_approach_the_box_blocks_gives_a_stall_event(scenario, reference):
+    # the grid's start_0.5cm world under MuJoCo (decision 0036): the box 5 mm off in x and
+    # y (7 mm from the reference, inside the tracking bound), the reference's approach
+    # ends inside it; the pusher stops on the face 5 mm from the contact point (so not
+    # approached) and the progress stays in the free part. That is a stall too
+    box = reference.box_pose[0] + [-0.005, 0.005, 0.0]
+    params = PushParams.from_scenario(scenario)
+    pusher = np.array([box[0] - params.half_size[0] - params.pusher_radius, 0.0])
+    tracker = PushTracker(scenario)
+    tracker.start(reference)
+    event, now, cycles = None, 0.0, []
+    while event is None and now < 3.0:
+        cycle = tracker.cycle(now, box, pusher)
+        cycles.append(cycle)
+        event, now = cycle.event, now + 0.1
+    assert event is not None and event.kind == 'stalled', event
+    assert 'approaching' in event.detail and event.time_s >= tracker.tracking.stall_s
+    assert all(c.tracking_error_m < tracker.tracking.tracking_position_m for c in cycles)
+    assert event.replan in ('C4', 'C2') and cycle.ok, cycle.reason
+    np.testing.assert_allclose(tracker.reference.box_pose[0], box, atol=1e-6)
+    # horizons the executor did not carry out are no stall, in a free part either
+    idle = PushTracker(scenario, mpc=tracker.mpc)
+    idle.start(reference)
+    assert all(idle.cycle(0.1 * step, box, pusher, executed=False).event is None
+               for step in range(20))
+
+
 @pytest.mark.parametrize('seed', [1, 2])
 def test_pose_noise_fires_no_event_on_the_nominal_world(scenario, reference, seed):
     # 2 mm and 0.02 rad of noise on the measured pose (the grid's pose_noise): no event

@@ -599,14 +599,18 @@ class PushTracker:
         return kind, detail
 
     def _stall(self, now_s, box_pose, pusher_xy):
-        """('stalled', detail) when, in a scheduled contact with the pusher on the face, the
-        progress has not advanced ``stall_knots`` for ``stall_s``."""
+        """('stalled', detail) when, in a scheduled contact with the pusher on the face or
+        in a free part before a contact (an approach the box blocks), the progress has not
+        advanced ``stall_knots`` for ``stall_s``."""
         tracking = self.tracking
         face = self._contact_face()
         anchor = self._stall_anchor
         if self._progress >= self._end - 1e-9:
             return self._stall_at_end(now_s, box_pose, pusher_xy)
-        on_face = False
+        # a free part before a contact is watched too: a box off the reference's start
+        # can stand where the reference's approach ends, and the horizon then holds the
+        # pusher at its face for good (docs/decisions/0036)
+        on_face = face < 0 and self._next_face() >= 0
         if face >= 0:
             gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
             on_face = abs(gaps[face]) <= tracking.lost_contact_m and \
@@ -618,8 +622,9 @@ class PushTracker:
         if now_s - anchor[0] < tracking.stall_s:
             return None, ''
         self._stall_anchor = (float(now_s), self._progress)
+        where = f'on face {face}' if face >= 0 else 'approaching'
         return 'stalled', (f'progress {self._progress - anchor[1]:.2f} knots in '
-                           f'{now_s - anchor[0]:.1f} s on face {face}')
+                           f'{now_s - anchor[0]:.1f} s {where}')
 
     def _stall_at_end(self, now_s, box_pose, pusher_xy):
         """('stalled', detail) when, past the reference's end (its last contact pushed on
