@@ -7,7 +7,7 @@ import pytest
 
 from pusher_sim.box_world import BoxWorld
 from pusher_sim.execution import cell_kinematics
-from pusher_sim.mujoco_world import MujocoBoxWorld
+from pusher_sim.mujoco_world import MujocoBoxWorld, MujocoSettings
 from pusher_sim.simulation import NextageSimulation
 from pusher_sim.world import Disturbance, load_world, PoseSensor, World, world_from_mapping
 from pusher_sim.world_grid import robustness_worlds
@@ -201,6 +201,37 @@ def test_mujoco_off_centre_push_turns_the_box_as_the_quasi_static_model_says(sce
     turn_model = model_poses[-1, 2] - model_poses[0, 2]
     assert np.sign(turn_mujoco) == np.sign(turn_model) != 0
     assert 0.3 < turn_mujoco / turn_model < 3.0   # same order of magnitude
+
+
+@pytest.mark.parametrize('quarter_turns', [0, 1, 2, 3])
+def test_mujoco_pushes_a_sticking_contact_near_the_cone_edge_as_the_model(scenario,
+                                                                        quarter_turns):
+    # the first push of the fig4_a C4 plan (decision 0036): the tool 11.5 mm off the +y
+    # face's centre moving along -y with a +x share; sticking needs 0.263 of the friction
+    # coefficient's 0.3 (the model's ellipsoidal limit surface and a rigid box on the
+    # cell's 16 feet agree). Turned by quarter turns about the box, so that both layouts
+    # of MuJoCo's contact frame (first tangent horizontal on the x faces, vertical on the
+    # y faces) are covered
+    x, y, _ = scenario.box.start
+    angle = quarter_turns * np.pi / 2
+    turn = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    contact = turn @ (-0.0115, scenario.box.size[1] / 2 + scenario.pusher.radius + 0.0002)
+    velocity = turn @ (0.0125, -0.0433)
+    start = np.array((x, y)) + contact
+    model_poses, _ = push_along(BoxWorld(scenario), start, velocity, 1.0)
+    planar = MujocoBoxWorld(scenario)
+    mujoco_poses, step = push_along(planar, start, velocity, 1.0)
+    model_move, mujoco_move = model_poses[-1] - model_poses[0], mujoco_poses[-1] - \
+        mujoco_poses[0]
+    assert model_move[2] < -0.02                  # the model turns it clockwise
+    assert mujoco_move[2] == pytest.approx(model_move[2], rel=0.3)
+    np.testing.assert_allclose(mujoco_move[:2], model_move[:2], atol=0.001)
+    assert step.in_contact and planar.problems == 0
+    # with the friction spread over both tangents (the cell before 0036) the box's
+    # vertical jitter takes the friction: the tool slides and the box turns the other way
+    isotropic = MujocoBoxWorld(scenario, settings=MujocoSettings(planar_tool_friction=False))
+    isotropic_poses, _ = push_along(isotropic, start, velocity, 1.0)
+    assert isotropic_poses[-1, 2] - isotropic_poses[0, 2] > 0.02
 
 
 def test_model_box_world_is_push_step_of_the_world_scenario(scenario):
