@@ -214,14 +214,12 @@ class MujocoBoxWorld(BoxWorld):
         """
         if not self.settings.planar_tool_friction:
             return
-        normal = None
         contacts = self.data.contact
-        for index in range(self.data.ncon):
-            if contacts.geom1[index] == self._tool_geom or \
-                    contacts.geom2[index] == self._tool_geom:
-                normal = contacts.frame[index][:2]
-                break
-        if normal is None:
+        touching = np.flatnonzero((contacts.geom1 == self._tool_geom)
+                                  | (contacts.geom2 == self._tool_geom))
+        if len(touching):
+            normal = contacts.frame[touching[0]][:2]
+        else:
             tool = self.data.qpos[7:9]
             pose = self._planar_pose()
             gaps, _ = face_gaps(pose, tool, self.params)
@@ -263,7 +261,7 @@ class MujocoBoxWorld(BoxWorld):
     def _tool_touches(self):
         """The tool pushed in the last substep: only its contact with the box acts on its
         joints."""
-        return bool(np.any(self.data.qfrc_constraint[6:9] != 0.0))
+        return bool(self.data.qfrc_constraint[6:9].any())
 
     def _problem(self, bad_acceleration_warnings):
         """Why the last substep cannot be kept, or ''."""
