@@ -47,6 +47,20 @@ def reference(scenario):
     return straight_reference(scenario)
 
 
+def track_without_replans(tracker, world, cycles, period=0.1) -> None:
+    """Run ``cycles`` loop cycles of ``period`` s: measure, solve (no re-plan), move the
+    world's pusher along the horizon for one period."""
+    now = 0.0
+    for _ in range(cycles):
+        box, pusher = world.measure()
+        cycle = tracker.cycle(now, box, pusher, replan=False)
+        assert cycle.ok, cycle.reason
+        path, at = cycle.solution.pusher_xy, period / cycle.solution.dt
+        world.step_to([np.interp(at, np.arange(len(path)), path[:, i]) for i in range(2)],
+                      period)
+        now += period
+
+
 def test_face_as_input_functions_equal_the_fixed_face_ones():
     params = PushParams(half_size=(0.045, 0.06), limit_radius=0.04, mu_p=0.3,
                         pusher_radius=0.008)
@@ -668,15 +682,7 @@ def test_a_pusher_already_at_the_next_contact_pushes_instead_of_waiting(scenario
         world.pusher_xy = world.box_pose[:2] + [-0.001, b + radius + 0.0005]
         tracker.start(reference, 12.0)
         start = world.box_pose.copy()
-        now, period = 0.0, 0.1
-        for _ in range(15):
-            box, pusher = world.measure()
-            cycle = tracker.cycle(now, box, pusher, replan=False)
-            assert cycle.ok, cycle.reason
-            path, at = cycle.solution.pusher_xy, period / cycle.solution.dt
-            world.step_to([np.interp(at, np.arange(len(path)), path[:, i]) for i in range(2)],
-                          period)
-            now += period
+        track_without_replans(tracker, world, cycles=15)
         return math.dist(world.box_pose[:2], start[:2]), tracker.progress
 
     pushed, progress = push(TrackingSettings())
@@ -717,15 +723,7 @@ def test_a_pusher_the_horizon_holds_where_it_starts_the_contact_pushes(scenario)
         assert abs(found[1] - planned[1]) > tracking.approach_done_m + 0.005
         tracker.start(reference, 12.0)
         start = world.box_pose.copy()
-        now, period = 0.0, 0.1
-        for _ in range(20):
-            box, pusher = world.measure()
-            cycle = tracker.cycle(now, box, pusher, replan=False)
-            assert cycle.ok, cycle.reason
-            path, at = cycle.solution.pusher_xy, period / cycle.solution.dt
-            world.step_to([np.interp(at, np.arange(len(path)), path[:, i]) for i in range(2)],
-                          period)
-            now += period
+        track_without_replans(tracker, world, cycles=20)
         return math.dist(world.box_pose[:2], start[:2]), tracker.progress
 
     pushed, progress = push(TrackingSettings())
