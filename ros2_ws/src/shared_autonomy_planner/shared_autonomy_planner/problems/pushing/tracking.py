@@ -38,6 +38,7 @@ and, at every control cycle, from the measured box pose and pusher position:
 
 from dataclasses import dataclass, field, replace
 import math
+import time
 
 import numpy as np
 
@@ -214,8 +215,8 @@ class PushTracker:
         self.planner = PushPlanner(self.settings)
         self._reference = None
         self._progress = 0.0
-        self._previous = None          # (solution, time it was solved at)
-        self._previous_progress = 0.0  # the progress that solution's horizon started at
+        self._previous = None          # (solution, time it was solved at, the progress
+        #                                its horizon started at)
         self._end = 0
         self._intervals, self._dt = 0, 0.0
         self._offsets = np.zeros(4)    # m the real faces lie outside the model's (box frame)
@@ -273,8 +274,7 @@ class PushTracker:
             return False
         if not solution.stats.converged:
             return False
-        self._previous = (solution, 0.0)
-        self._previous_progress = self._progress
+        self._previous = (solution, 0.0, self._progress)
         return True
 
     @property
@@ -451,7 +451,7 @@ class PushTracker:
         horizon = self.horizon_reference(box_pose, pusher_xy)
         warm = None
         if self._previous is not None:
-            solution, solved_at = self._previous
+            solution, solved_at, _ = self._previous
             warm = solution.shifted((now_s - solved_at) / solution.dt)
         try:
             solution = self.mpc.solve(box_pose, pusher_xy, horizon, warm=warm)
@@ -472,8 +472,7 @@ class PushTracker:
             return CycleResult(ok=False, at_goal=False, progress=self._progress,
                                solution=None, tracking_error_m=error_m, event=event,
                                reason=f'mpc solve failed: {solution.stats.status}')
-        self._previous = (solution, now_s)
-        self._previous_progress = self._progress
+        self._previous = (solution, now_s, self._progress)
         self._failed_in_row = 0
         return CycleResult(ok=True, at_goal=False, progress=self._progress, solution=solution,
                            tracking_error_m=error_m, event=event)
@@ -545,8 +544,8 @@ class PushTracker:
         holds the pusher that is already there; docs/decisions/0035)."""
         if self._previous is None or self.tracking.waiting_m <= 0.0:
             return False
-        solution = self._previous[0]
-        positions = self._previous_progress + np.arange(len(solution.pusher_xy) - 1)
+        solution, _, started_at = self._previous
+        positions = started_at + np.arange(len(solution.pusher_xy) - 1)
         ahead = np.flatnonzero(self._intervals_at(positions) >= start)
         if not len(ahead) or ahead[0] == 0:
             return False
@@ -828,8 +827,6 @@ class PushTracker:
         """Solve ``request`` (C4, then C2 when it fails) with the tracker's own planner;
         it touches nothing else of the tracker, so it may run on another thread than the
         cycles, one re-plan at a time."""
-        import time
-
         started = time.perf_counter()
         outcome, plan, builds = 'failed', None, self.planner.builds
         if request.allowed:
