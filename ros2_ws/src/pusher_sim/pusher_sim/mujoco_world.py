@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from pusher_sim.box_world import BoxStep, BoxWorld
-from shared_autonomy_planner.problems.pushing.physics import face_gaps
+from shared_autonomy_planner.problems.pushing.physics import face_gaps, FACE_NORMALS, rotation
 from shared_autonomy_planner.trajectories import ContactMode
 
 FOOT_GRID = 4                   # feet per side of the box base
@@ -224,8 +224,7 @@ class MujocoBoxWorld(BoxWorld):
             pose = self._planar_pose()
             gaps, _ = face_gaps(pose, tool, self.params)
             face = min(range(4), key=lambda item: abs(gaps[item]))
-            angle = float(pose[2]) + face * math.pi / 2.0
-            normal = (math.cos(angle), math.sin(angle))
+            normal = rotation(float(pose[2])) @ FACE_NORMALS[face]
         vertical_first = abs(float(normal[1])) >= 0.5
         if vertical_first == self._vertical_first:
             return
