@@ -44,6 +44,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_description  # noqa: E402
+from sessions import scenario_of, SCRIPTED_SESSIONS, SESSION_DIR  # noqa: E402
 import yaml  # noqa: E402
 
 from pusher_sim.box_world import BoxWorld  # noqa: E402
@@ -77,8 +78,6 @@ from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'config' / 'scenarios' / 'fig4_channel.yaml'
-SESSION_DIR = REPO / 'data' / 'sessions'
-SCRIPTED_SESSIONS = {'fig4_a': SCENARIO, 'fig4_b': SCENARIO}   # no session.yaml: fig4's
 RESULTS = REPO / 'bench' / 'results' / 'closed_loop.json'
 ROBOT_CONFIG = REPO / 'config' / 'robot.yaml'
 SESSIONS = ('fig4_a', 'fig4_b')
@@ -141,23 +140,6 @@ class SimWorld:
     def reached(self) -> bool:
         """The true box is within the goal tolerance."""
         return self.box.goal_error().reached
-
-
-def scenario_of(session) -> Path:
-    """The scenario file ``session`` (a name under data/sessions) was recorded in: the
-    ``scenario`` of its session.yaml (the keyboard sessions), fig4_channel for the scripted
-    fig4_a and fig4_b; InputError (one line) for a session that is neither."""
-    note = SESSION_DIR / str(session) / 'session.yaml'
-    if note.is_file():
-        named = (yaml.safe_load(note.read_text()) or {}).get('scenario')
-        if not isinstance(named, str) or not (REPO / named).is_file():
-            raise InputError(f'{note}: scenario {named!r} is not a scenario file')
-        return REPO / named
-    if session in SCRIPTED_SESSIONS:
-        return SCRIPTED_SESSIONS[session]
-    known = sorted([*SCRIPTED_SESSIONS, *(p.parent.name for p in
-                                          SESSION_DIR.glob('*/session.yaml'))])
-    raise InputError(f'unknown session {session!r}; known: {", ".join(known)}')
 
 
 def unfit_worlds(scenario) -> dict:

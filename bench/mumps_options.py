@@ -34,7 +34,7 @@ import time  # noqa: E402
 
 from machine import machine_description  # noqa: E402
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+from sessions import scenario_of  # noqa: E402
 
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.experiments import push as study  # noqa: E402
@@ -79,8 +79,7 @@ def cases(skip_c1: bool, only) -> list:
             found.append((f'{session}:{name}', scenario, demonstration,
                           condition_from_name(preset, **switches)))
     for path in sorted((REPO / 'data' / 'sessions').glob('human_*')):
-        note = yaml.safe_load((path / 'session.yaml').read_text())
-        keyboard = load_push_scenario(REPO / note['scenario'])
+        keyboard = load_push_scenario(scenario_of(path.name))
         found.append((f'{path.name}:repair', keyboard,
                       load_operator_demonstration(keyboard, path), None))
     if not only:
