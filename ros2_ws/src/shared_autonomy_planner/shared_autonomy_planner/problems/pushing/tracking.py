@@ -369,17 +369,13 @@ class PushTracker:
         rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
         return -offset * (rotation @ FACE_NORMALS[face])
 
-    def cycle(self, now_s, box_pose, pusher_xy, replan=True, before_replan=None,
-              executed=True, defer_replan=False) -> CycleResult:
+    def cycle(self, now_s, box_pose, pusher_xy, replan=True, executed=True,
+              defer_replan=False) -> CycleResult:
         """One control cycle at clock ``now_s`` from the measured box and pusher.
 
         ``executed``: the executor carried out the last horizon (the node: it published
         its trajectory). A pusher that was not commanded is not pushing, so a box that
         did not move is no stall: the stall clock starts again.
-
-        ``before_replan``: called (without arguments) when an event is about to re-plan,
-        so that an executor can stop the pusher first: the re-plan starts from the state
-        measured now, and a pusher that goes on meanwhile moves the box away from it.
 
         ``defer_replan``: an event's re-plan is not solved in this cycle; the result
         carries its ``ReplanRequest`` (``replan``) and no horizon, the executor solves it
@@ -396,8 +392,7 @@ class PushTracker:
         self._measured = (self._measured + [box_pose[:2].copy()])[-self.tracking.noise_window:]
         learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
         shift = self.face_shift(box_pose, pusher_xy)
-        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, before_replan,
-                             defer_replan)
+        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan)
         if learned is not None and result.event is None:
             result = replace(result, event=learned)
         if result.solution is not None and np.any(shift):
@@ -406,7 +401,7 @@ class PushTracker:
                                                       pusher_xy=solution.pusher_xy - shift))
         return result
 
-    def _cycle(self, now_s, box_pose, pusher_xy, replan, before_replan, defer_replan=False):
+    def _cycle(self, now_s, box_pose, pusher_xy, replan, defer_replan=False):
         """A cycle from the (shifted) pusher; the solution is in the model's frame."""
         self._progress = self._advance(box_pose, pusher_xy)
         error_m, error_yaw = self._tracking_error(box_pose)
@@ -435,8 +430,6 @@ class PushTracker:
             self.record.events.append(event)
             kind = None   # the shifted face is used from the next cycle on
         if kind is not None and replan:
-            if before_replan is not None:
-                before_replan()
             request = self._replan_request(now_s, kind, detail, box_pose, pusher_xy)
             if defer_replan:
                 return CycleResult(ok=False, at_goal=False, progress=self._progress,
