@@ -30,6 +30,7 @@ real-time-iteration MPC uses (docs/decisions/0018).
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+import threading
 import time
 
 import casadi as ca
@@ -398,6 +399,9 @@ def _stagewise_layout(builder) -> _Layout:
 _WALL_TIME_OPTIONS = {'ipopt': 'max_wall_time', 'bonmin': 'time_limit'}
 
 
+_NLPSOL_LOCK = threading.Lock()   # one nlpsol created at a time, process-wide
+
+
 def _wall_time_options(plugin: str, time_limit_s: float) -> dict:
     """Plugin options that make the solver stop itself after ``time_limit_s`` (0: none)."""
     if not time_limit_s or plugin not in _WALL_TIME_OPTIONS:
@@ -529,8 +533,11 @@ class BuiltProblem:
             options = _merged(options, _wall_time_options(self.choice.plugin, time_limit_s))
             if any(self._discrete):
                 options['discrete'] = self._discrete
-            self._solvers[key] = ca.nlpsol(f'{self.name}_{start}', self.choice.plugin,
-                                           self._nlp, options)
+            # CasADi's nlpsol (its plugin loading) is not safe from two threads at once:
+            # the planner node builds a re-plan's solvers beside its worker's (decision 0039)
+            with _NLPSOL_LOCK:
+                self._solvers[key] = ca.nlpsol(f'{self.name}_{start}', self.choice.plugin,
+                                               self._nlp, options)
         return self._solvers[key]
 
     def _structure_options(self) -> dict:
