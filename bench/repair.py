@@ -33,8 +33,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'repair.json'
 
 from machine import machine_description  # noqa: E402
+from sessions import scenario_of, session_note, SESSION_DIR  # noqa: E402
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
 
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.problems.pushing.cli import (  # noqa: E402
@@ -53,11 +53,12 @@ from shared_autonomy_planner.problems.pushing.settings import (  # noqa: E402
 
 
 def sessions(only):
-    for path in sorted((REPO_ROOT / 'data' / 'sessions').glob('human_*')):
+    """The keyboard sessions (``only``: those named, all when empty) as (directory, the
+    facts of its session.yaml)."""
+    for path in sorted(SESSION_DIR.glob('human_*')):
         if only and path.name not in only:
             continue
-        note = yaml.safe_load((path / 'session.yaml').read_text())
-        yield path, note
+        yield path, session_note(path.name)
 
 
 def settings_of(shift_seed, uniform_time=False, box_rollout=None) -> PushSettings:
@@ -82,7 +83,7 @@ def settings_of(shift_seed, uniform_time=False, box_rollout=None) -> PushSetting
 def run_one(path, note, settings):
     """Plan one session with the ladder (and plain C4 when the ladder's first attempt is
     not it); the row of the JSON."""
-    scenario = load_push_scenario(REPO_ROOT / note['scenario'])
+    scenario = load_push_scenario(scenario_of(path.name))
     demonstration = load_operator_demonstration(scenario, path)
     started = time.perf_counter()
     result = plan_with_repair(scenario, demonstration, planner=PushPlanner(settings))
