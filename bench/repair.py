@@ -33,8 +33,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS = REPO_ROOT / 'bench' / 'results' / 'repair.json'
 
 from machine import machine_description  # noqa: E402
-from sessions import scenario_of, session_note, SESSION_DIR  # noqa: E402
 import numpy as np  # noqa: E402
+from sessions import scenario_of, SESSION_DIR, session_note  # noqa: E402
 
 from shared_autonomy_planner.conditions import condition_from_name  # noqa: E402
 from shared_autonomy_planner.problems.pushing.cli import (  # noqa: E402

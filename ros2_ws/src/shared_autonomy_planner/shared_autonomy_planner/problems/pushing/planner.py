@@ -5,6 +5,7 @@ the one-call form with a planner of its own.
 """
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 import math
 
 import numpy as np
@@ -62,7 +63,14 @@ class HumanReference:
     demonstration, however many plans are made from it (the repair ladder's)."""
 
     trajectory: PushTrajectory  # the demonstration at the knots: seed and regulariser
-    pattern: tuple              # z_H: (face, ContactMode) per interval, read from it
+    scenario: object            # the scenario it was read for
+    params: object              # that scenario's PushParams
+
+    @cached_property
+    def pattern(self) -> tuple:
+        """z_H: (face, ContactMode) per interval, read from the knots when first asked for
+        (only plans under fixed modes and the repair ladder's patterns need it)."""
+        return _mode_pattern(self.trajectory, self.scenario, self.params)
 
 
 class PushPlanner:
@@ -191,11 +199,11 @@ class PushPlanner:
 
     def human_reference(self, scenario, demonstration) -> HumanReference:
         """``demonstration`` (a ``PushTrajectory``) as ``plan`` reads it for ``scenario``:
-        at the knots (``_reference``) and its z_H (``_mode_pattern``). ``plan`` and
-        ``prepare`` take the result in place of the demonstration."""
+        at the knots (``_reference``) and its z_H (``_mode_pattern``, read on first use).
+        ``plan`` and ``prepare`` take the result in place of the demonstration."""
         params = PushParams.from_scenario(scenario, self.settings.check.contact_gap_tol)
-        reference = _reference(demonstration, scenario, self.settings)
-        return HumanReference(reference, _mode_pattern(reference, scenario, params))
+        return HumanReference(_reference(demonstration, scenario, self.settings), scenario,
+                              params)
 
     def _relaxations(self, nlp, condition):
         """The homotopy's relaxations of a plan (one step for exact treatments)."""
