@@ -1,9 +1,9 @@
 """bench/closed_loop.py's session -> scenario lookup and the grid worlds it skips."""
 
-import importlib.util
 from pathlib import Path
 
 import pytest
+from script_module import script_module
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
@@ -14,11 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope='module')
 def bench():
     """bench/closed_loop.py as a module (it imports bench/machine.py by its own path)."""
-    spec = importlib.util.spec_from_file_location('closed_loop_bench',
-                                                  REPO / 'bench' / 'closed_loop.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_module('bench/closed_loop.py', 'closed_loop_bench')
 
 
 def test_a_keyboard_session_resolves_to_its_own_scenario(bench):

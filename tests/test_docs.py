@@ -1,10 +1,10 @@
 """The docs stay true: generated parts equal the code and results, links stay inside."""
 
-import importlib.util
 from pathlib import Path
 import re
 
 import pytest
+from script_module import script_module
 
 REPO = Path(__file__).resolve().parents[1]
 README_MAX_LINES = 250
@@ -12,11 +12,7 @@ LINK = re.compile(r'\]\(([^)#\s]+)(?:#[^)]*)?\)')
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location('generate_docs',
-                                                  REPO / 'scripts' / 'generate_docs.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_module('scripts/generate_docs.py', 'generate_docs')
 
 
 def _documents():
