@@ -45,6 +45,7 @@ from shared_autonomy_planner.problems.pushing.cli import load_operator_demonstra
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner, solver_name
 from shared_autonomy_planner.problems.pushing.repair import plan_with_repair
+from shared_autonomy_planner.problems.pushing.replan_worker import ReplanWorker
 from shared_autonomy_planner.problems.pushing.scenario import (
     demonstration_start_mismatch,
     load_push_scenario,
@@ -103,6 +104,9 @@ PARAMETERS = {
                                              "plan's dt each)"),
     'mpc_solver': ('rti', 'rti (a few SQP steps a cycle; decisions 0018, 0025), fatrop '
                           '(stage-wise interior point, to convergence) or ipopt'),
+    'mpc_replan_process': (True, 'solve the loop\'s re-plans in a worker process started '
+                                 'with the node (decision 0040); false: on a thread of '
+                                 'the node (decision 0039)'),
     'mpc_max_failed': (5, 'cycles in a row without a trajectory (failed, or solved later '
                           'than half the horizon) that stop the arm'),
     'max_start_offset_m': (0.05, 'a demonstration whose box started farther than this from '
@@ -160,6 +164,10 @@ class PlannerNode(Node):
         # the receding-horizon shapes are built now, not at the first demonstration
         self._tracker = PushTracker(self._scenario, self._settings, mpc_settings) \
             if self._execution == 'mpc' else None
+        # re-plans in their own process, started now (its imports take seconds), so that
+        # they share neither the loop's interpreter lock nor its CasADi (decision 0040)
+        self._replan_worker = ReplanWorker(self._settings, self._tracker.tracking) \
+            if self._tracker is not None and parameters['mpc_replan_process'] else None
         self._box_pose = None
         self._loop = None
         self._loop_plan_stats = None   # SolverStats of the plan the loop tracks
@@ -414,7 +422,9 @@ class PlannerNode(Node):
                 return
             with self._replan_lock:
                 try:
-                    built += self._tracker.prepare_replan(request)
+                    built += self._replan_worker.prepare(request) \
+                        if self._replan_worker is not None else \
+                        self._tracker.prepare_replan(request)
                 except Exception as error:  # noqa: BLE001 - the loop goes on without it
                     self.get_logger().warning(f're-plan problem not built ahead: {error}')
                     return
@@ -481,8 +491,10 @@ class PlannerNode(Node):
             tool = kinematics.tool_in_table(self._joint_positions)[:2, 3]
             try:
                 # one re-plan at a time: while one is solved, events are not acted on
+                # nor are faces learned: a stall's re-plan tracked through (decision 0040)
                 cycle = tracker.cycle(now - figures.started, box, tool, executed=published,
-                                      replan=replanning is None, defer_replan=True)
+                                      replan=replanning is None, defer_replan=True,
+                                      learn_faces=replanning is None)
             except (InputError, SolveError) as error:
                 cycle, reason = None, f'mpc cycle failed: {error}'
             if cycle is not None and cycle.at_goal:
@@ -498,7 +510,9 @@ class PlannerNode(Node):
                     published = False
                 # otherwise the previous horizon runs on, and the next cycles track the
                 # reference until the re-plan is handed over
-                replanning = _Replan(tracker, cycle.replan, self._replan_lock, hold,
+                solve = self._replan_worker.solve if self._replan_worker is not None \
+                    else tracker.solve_replan
+                replanning = _Replan(solve, cycle.replan, self._replan_lock, hold,
                                      self._replan_waiting)
                 next_cycle = _next_cycle(next_cycle, period, figures)
                 self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
@@ -625,6 +639,8 @@ class PlannerNode(Node):
         self._stopping = True
         self._stop_loop()
         self._worker.join(timeout=2.0)
+        if self._replan_worker is not None:
+            self._replan_worker.close()
         return super().destroy_node()
 
 
@@ -655,16 +671,17 @@ def _next_cycle(scheduled, period, figures):
 
 
 class _Replan:
-    """One deferred re-plan of the loop, solved on its own thread (re-plans one at a
-    time: ``lock``, the tracker's planner is not shared); ``done`` is set with
-    ``result`` (a tracking.ReplanResult) when it ends."""
+    """One deferred re-plan of the loop, solved on its own thread by ``solve``
+    (``ReplanWorker.solve``, which waits for the worker process, or
+    ``PushTracker.solve_replan``; re-plans one at a time: ``lock``); ``done`` is set
+    with ``result`` (a tracking.ReplanResult) when it ends."""
 
-    def __init__(self, tracker, request, lock, hold, waiting):
+    def __init__(self, solve, request, lock, hold, waiting):
         self.request = request
         self.hold = hold   # the arm holds meanwhile (else the loop tracks the reference)
         self.result = None
         self.done = threading.Event()
-        self._tracker, self._lock, self._waiting = tracker, lock, waiting
+        self._solve_request, self._lock, self._waiting = solve, lock, waiting
         self._asked = time.monotonic()
         waiting.set()   # the problems built ahead wait (one being built is finished)
         threading.Thread(target=self._solve, name='planner-replan', daemon=True).start()
@@ -672,7 +689,7 @@ class _Replan:
     def _solve(self):
         try:
             with self._lock:
-                result = self._tracker.solve_replan(self.request)
+                result = self._solve_request(self.request)
             # its time as the loop saw it: from the request, a build ahead finished first
             self.result = replace(result, time_s=time.monotonic() - self._asked)
         except Exception as error:  # noqa: BLE001 - a re-plan must not end the loop

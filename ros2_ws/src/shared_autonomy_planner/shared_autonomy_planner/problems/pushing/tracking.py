@@ -370,7 +370,7 @@ class PushTracker:
         return -offset * (rotation @ FACE_NORMALS[face])
 
     def cycle(self, now_s, box_pose, pusher_xy, replan=True, executed=True,
-              defer_replan=False) -> CycleResult:
+              defer_replan=False, learn_faces=True) -> CycleResult:
         """One control cycle at clock ``now_s`` from the measured box and pusher.
 
         ``executed``: the executor carried out the last horizon (the node: it published
@@ -381,6 +381,12 @@ class PushTracker:
         carries its ``ReplanRequest`` (``replan``) and no horizon, the executor solves it
         with ``solve_replan`` off its loop and hands the plan over with ``finish_replan``
         (docs/decisions/0039). Cycles meanwhile are the executor's (the pusher holds).
+
+        ``learn_faces``: a ``face_outside`` may be found (and its offset learned). The
+        node passes False while a stall's re-plan is solved and the loop tracks the
+        reference meanwhile: a pusher catching up on a stalled box then looks like one
+        pushing a face outside the model's, and the offset it would learn keeps the real
+        pusher off the real face for the rest of the push (docs/decisions/0040).
         """
         if self._reference is None:
             raise InputError('tracking has no reference: call start(plan) first')
@@ -390,7 +396,8 @@ class PushTracker:
             return CycleResult(ok=True, at_goal=True, progress=self._progress, solution=None,
                                tracking_error_m=0.0, event=None)
         self._measured = (self._measured + [box_pose[:2].copy()])[-self.tracking.noise_window:]
-        learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
+        learned = self._learn_outside_face(now_s, box_pose, pusher_xy) if learn_faces \
+            else None
         shift = self.face_shift(box_pose, pusher_xy)
         result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan)
         if learned is not None and result.event is None:
@@ -808,34 +815,13 @@ class PushTracker:
         """Build the problem and solvers of ``request``'s first re-plan condition
         without solving (on any thread, one re-plan at a time, as ``solve_replan``); how
         many had to be built."""
-        before = self.planner.builds
-        try:
-            self.planner.prepare(request.scenario, request.remaining,
-                                 condition_from_name(self.tracking.replan_conditions[0]))
-        except (InputError, SolveError, RuntimeError):
-            pass   # the re-plan, when it comes, builds (and reports) it
-        return self.planner.builds - before
+        return prepare_replan(self.planner, self.tracking, request)
 
     def solve_replan(self, request) -> ReplanResult:
         """Solve ``request`` (C4, then C2 when it fails) with the tracker's own planner;
         it touches nothing else of the tracker, so it may run on another thread than the
-        cycles, one re-plan at a time."""
-        started = time.perf_counter()
-        outcome, plan, builds = 'failed', None, self.planner.builds
-        if request.allowed:
-            for name in self.tracking.replan_conditions:
-                try:
-                    plan = self.planner.plan(request.scenario, request.remaining,
-                                             condition_from_name(name))
-                except (InputError, SolveError, RuntimeError):
-                    continue   # CasADi raises RuntimeError when an evaluation fails
-                if plan.success:
-                    outcome = name
-                    break
-        return ReplanResult(request=request, outcome=outcome,
-                            plan=plan if outcome != 'failed' else None,
-                            time_s=time.perf_counter() - started,
-                            built=self.planner.builds - builds)
+        cycles, one re-plan at a time (or in another process: ``replan_worker``)."""
+        return solve_replan(self.planner, self.tracking, request)
 
     def finish_replan(self, result, box_pose=None) -> TrackingEvent:
         """Hand a deferred re-plan's ``result`` over: its plan is tracked from its start
@@ -954,6 +940,41 @@ class PushTracker:
                 np.vstack([pushers, plan.pusher_xy[stop + 1:]]),
                 np.concatenate([faces, plan.face[stop + 1:]]),
                 np.concatenate([modes, plan.mode[stop + 1:]]))
+
+
+def prepare_replan(planner, tracking, request) -> int:
+    """Build with ``planner`` (a ``PushPlanner``) the problem and solvers of ``request``'s
+    first re-plan condition (``tracking.replan_conditions``) without solving; how many had
+    to be built (a failure builds nothing: the re-plan, when it comes, reports it)."""
+    before = planner.builds
+    try:
+        planner.prepare(request.scenario, request.remaining,
+                        condition_from_name(tracking.replan_conditions[0]))
+    except (InputError, SolveError, RuntimeError):
+        pass   # the re-plan, when it comes, builds (and reports) it
+    return planner.builds - before
+
+
+def solve_replan(planner, tracking, request) -> ReplanResult:
+    """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
+    then C2 when it fails) until one succeeds; 'failed' when none does or the request is
+    not ``allowed``."""
+    started = time.perf_counter()
+    outcome, plan, builds = 'failed', None, planner.builds
+    if request.allowed:
+        for name in tracking.replan_conditions:
+            try:
+                plan = planner.plan(request.scenario, request.remaining,
+                                    condition_from_name(name))
+            except (InputError, SolveError, RuntimeError):
+                continue   # CasADi raises RuntimeError when an evaluation fails
+            if plan.success:
+                outcome = name
+                break
+    return ReplanResult(request=request, outcome=outcome,
+                        plan=plan if outcome != 'failed' else None,
+                        time_s=time.perf_counter() - started,
+                        built=planner.builds - builds)
 
 
 def percentile(values, q) -> float:
