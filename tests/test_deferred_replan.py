@@ -3,13 +3,16 @@ asks for it and solves no horizon, ``solve_replan`` solves it (here on another t
 ``finish_replan`` hands its plan over; the outcome is the one of the re-plan solved in
 the cycle."""
 
+import os
 import threading
 
 import numpy as np
 import pytest
 from straight_push import STRAIGHT, straight_reference
 
+from shared_autonomy_planner.errors import SolveError
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
+from shared_autonomy_planner.problems.pushing.replan_worker import ReplanWorker
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import PushTracker
 
@@ -119,3 +122,56 @@ def test_a_replan_in_a_contact_prepared_ahead_builds_nothing(scenario, reference
     box, pusher = kicked(reference)
     result = tracker.solve_replan(tracker.cycle(0.0, box, pusher, defer_replan=True).replan)
     assert result.outcome == 'C4' and result.built == 0, (result.outcome, result.built)
+
+
+def test_a_replan_solved_in_the_worker_process_is_the_one_solved_here(scenario, reference):
+    # decision 0040: the node's re-plans are solved in a persistent process of their own
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    box, pusher = kicked(reference)
+    request = tracker.cycle(0.0, box, pusher, defer_replan=True).replan
+    here = tracker.solve_replan(request)
+    worker = ReplanWorker(tracker.settings, tracker.tracking)
+    try:
+        assert worker.pid != os.getpid() and worker.is_alive()
+        # the contact's shape is built there once: the re-plan then builds nothing
+        assert worker.prepare(tracker.replan_shapes()[0]) > 0
+        there = worker.solve(request)
+        assert there.built == 0 and there.outcome == here.outcome, there.outcome
+        np.testing.assert_allclose(there.plan.trajectory.box_pose,
+                                   here.plan.trajectory.box_pose, atol=1e-6)
+        # a request the worker cannot read is refused with a one-line error; it goes on
+        with pytest.raises(SolveError, match='re-plan worker'):
+            worker.solve(None)
+        assert worker.solve(request).outcome == here.outcome
+    finally:
+        worker.close()
+    assert not worker.is_alive()
+    event = tracker.finish_replan(there)
+    assert event.replan == here.outcome and tracker.reference is there.plan.trajectory
+
+
+def pushed_outside(reference, cycles, gap=0.004):
+    """Measurements of ``cycles`` cycles of the contact: the reference's box, its pusher
+    ``gap`` m farther out of face 2 (-x): a pusher pushing a face outside the model's."""
+    return [(reference.box_pose[k].copy(), reference.pusher_xy[k] - np.array([gap, 0.0]))
+            for k in range(4, 4 + cycles)]
+
+
+@pytest.mark.parametrize('learn', [True, False])
+def test_no_face_is_learned_while_a_stalls_replan_is_tracked_through(scenario, reference,
+                                                                     learn):
+    # decision 0040: the loop tracking the reference during a stall's re-plan (events not
+    # acted on) learns no face offset, which the re-plan's plan would not know of
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    events = []
+    for i, (box, pusher) in enumerate(pushed_outside(reference, 4)):
+        cycle = tracker.cycle(0.2 * i, box, pusher, replan=False, defer_replan=True,
+                              learn_faces=learn)
+        events += [cycle.event.kind] if cycle.event is not None else []
+    if learn:
+        assert events == ['face_outside'], events
+        assert tracker.face_offsets[2] == pytest.approx(0.0049, abs=0.001)
+    else:
+        assert events == [] and not np.any(tracker.face_offsets)

@@ -104,7 +104,7 @@ PARAMETERS = {
                                              "plan's dt each)"),
     'mpc_solver': ('rti', 'rti (a few SQP steps a cycle; decisions 0018, 0025), fatrop '
                           '(stage-wise interior point, to convergence) or ipopt'),
-    'mpc_replan_process': (True, 'solve the loop\'s re-plans in a worker process started '
+    'mpc_replan_process': (True, "solve the loop's re-plans in a worker process started "
                                  'with the node (decision 0040); false: on a thread of '
                                  'the node (decision 0039)'),
     'mpc_max_failed': (5, 'cycles in a row without a trajectory (failed, or solved later '

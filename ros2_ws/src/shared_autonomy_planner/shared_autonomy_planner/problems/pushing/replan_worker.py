@@ -21,7 +21,11 @@ import threading
 
 from shared_autonomy_planner.errors import SolveError
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
-from shared_autonomy_planner.problems.pushing.tracking import prepare_replan, solve_replan
+from shared_autonomy_planner.problems.pushing.tracking import (
+    prepare_replan,
+    ReplanResult,
+    solve_replan,
+)
 
 _PARENT_CHECK_S = 1.0   # s between the idle worker's checks that its parent is alive
 
@@ -58,7 +62,7 @@ class ReplanWorker:
         """Build ``request``'s problem and solvers in the worker; how many it built."""
         return self._ask('prepare', request)
 
-    def solve(self, request):
+    def solve(self, request) -> ReplanResult:
         """Solve ``request`` in the worker: its ``tracking.ReplanResult``."""
         return self._ask('solve', request)
 
