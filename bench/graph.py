@@ -21,7 +21,9 @@ before it is ready), and the same figure for the later replays into the same gra
 ratio first / later, measured minutes apart in one graph, is what the load cancels out of.
 Between replays the world and the model are reset (``reset_cycle``), as an operator does.
 ``--execution mpc`` runs the planner's closed loop (the first arm trajectory is then its
-approach). Writes bench/results/graph_fresh.json.
+approach). Writes bench/results/graph_fresh.json (``--output`` for elsewhere). Each run
+also has the planner thread's CPU seconds of the plan and of the IK (``plan_cpu_s``,
+``arm_cpu_s``), which the machine's load changes far less than their wall times.
 
 With ``--execution mpc`` and warm runs the planner runs its closed loop at ``--mpc-rate``
 with ``--mpc-solver``; as in every mode, the world and the model are reset before each
@@ -170,6 +172,10 @@ def measure(watcher):
         else None,
         'plan_push_time_s': float(planned['plan_time_s']) if done else None,
         'arm_ik_time_s': float(planned['arm_time_s']) if done else None,
+        # the planner thread's CPU (a planner before decision 0041 reports none: nan)
+        'plan_cpu_s': float(planned.get('plan_cpu_s') or 'nan') if done else None,
+        'arm_cpu_s': float(planned.get('arm_cpu_s') or 'nan') if done else None,
+        'planner_latency_s': float(planned.get('latency_s') or 'nan') if done else None,
         'end_to_demonstration_s': watcher.demonstration_time - end,
         'demonstration_to_trajectory_s': first - watcher.demonstration_time if done else None,
         'end_to_trajectory_s': first - end if done else float('nan'),
@@ -393,7 +399,7 @@ def fresh_starts(arguments, scenario, session, out_dir):
               f'{row["later_trajectory_p50_s"]:>9.3f} {row["first_over_later_p50"]:>11.2f} '
               f'{row["solve_time_p50_s"]:>9.3f} '
               f'{row["plan_push_time_p50_s"]:>8.3f} {row["built_for_plan_max"]!s:>5}')
-    write_rows(FRESH_RESULTS, 'graph_fresh',
+    write_rows(arguments.output or FRESH_RESULTS, 'graph_fresh',
                "each start is a new graph (nextage_sim, heuristic_model, planner); times "
                "in s at this process's subscribers, end of input -> first arm trajectory",
                session, rows, ('condition', 'execution'))
@@ -416,8 +422,9 @@ def main(argv=None):
     parser.add_argument('--mpc-rate', type=float, default=20.0,
                         help="the planner's mpc_rate, Hz (warm mpc runs)")
     parser.add_argument('--output', type=Path, default=None,
-                        help='warm mpc runs: the JSON to write (default '
-                             'bench/results/graph_mpc.json), and its logs beside it')
+                        help='fresh starts and warm mpc runs: the JSON to write (default '
+                             'bench/results/graph_fresh.json or graph_mpc.json), and its '
+                             'logs beside it')
     arguments = parser.parse_args(argv)
     if arguments.runs < 1 or arguments.replays < 1 or arguments.fresh_starts < 0 \
             or not 0.0 < arguments.mpc_rate <= 200.0:

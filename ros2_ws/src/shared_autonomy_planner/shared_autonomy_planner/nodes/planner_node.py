@@ -302,7 +302,7 @@ class PlannerNode(Node):
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
-        started = time.monotonic()
+        started, started_cpu = time.monotonic(), time.thread_time()
         self._builds_before_plan = self._planner.builds
         self._stop_loop()
         self._repair_text = ''
@@ -326,7 +326,7 @@ class PlannerNode(Node):
             else:
                 plan = self._planner.plan(scenario, demonstration,
                                           self._condition, solver=self._solver or None)
-            plan_time = time.monotonic() - started
+            plan_time, plan_cpu = time.monotonic() - started, time.thread_time() - started_cpu
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
             self._fail(f'solve failed: {error}', stats)
@@ -343,7 +343,7 @@ class PlannerNode(Node):
             self._fail('no /robot_description received: cannot map the plan to the arm',
                        plan.stats)
             return
-        arm_started = time.monotonic()
+        arm_started, arm_started_cpu = time.monotonic(), time.thread_time()
         try:
             arm_motion = arm_motion_for_push(kinematics, plan.trajectory, self._joint_positions,
                                              self._motion_settings)
@@ -376,7 +376,10 @@ class PlannerNode(Node):
                              ik_max_error_m=arm_motion.max_position_error_m,
                              time_scale=arm_motion.time_scale,
                              plan_time_s=plan_time,
+                             # this thread's CPU: what the machine's load leaves out
+                             plan_cpu_s=plan_cpu,
                              arm_time_s=time.monotonic() - arm_started,
+                             arm_cpu_s=time.thread_time() - arm_started_cpu,
                              latency_s=latency)
         self.get_logger().info(
             f'{self._condition.name}: {plan.stats.iterations} iterations, '
