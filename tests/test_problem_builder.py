@@ -92,6 +92,21 @@ def test_prepare_creates_the_solver_and_the_last_stats_say_how_the_solve_went():
     assert rows is built.constraint_indices('goal') and not rows.flags.writeable
 
 
+
+def test_first_calls_count_each_solvers_first_solve_once():
+    # prepared is not called: a solver's first call is its first solve (decision 0041)
+    built = _declare(False).build(SolverChoice('ipopt', {'print_time': False, 'ipopt': {
+        'print_level': 0, 'sb': 'yes'}}, starts={'seed': {'ipopt': {'mu_init': 1e-3}}}))
+    built.prepare_solver('cold')
+    assert built.first_calls == 0
+    built.solve(PARAMETERS, _seed())
+    assert built.first_calls == 1
+    built.solve(PARAMETERS, _seed())
+    assert built.first_calls == 1          # the same solver again
+    built.solve(PARAMETERS, _seed(), warm_start='seed')
+    built.solve(PARAMETERS, _seed(), time_limit_s=5.0)
+    assert built.first_calls == 3          # another start profile, another time limit
+
 def _violation(solution):
     """The largest violation of _declare(False)'s rows at ``solution``, by hand."""
     x, u, dt = solution['x'][:, 0], solution['u'][:, 0], PARAMETERS['dt']

@@ -9,7 +9,9 @@ on a worker thread, so the node keeps answering while IPOPT works. Before its fi
 'ready' status the worker builds the problem and the solvers of the scenario's operator
 demonstration (its session or demonstration file; in mpc also the receding-horizon
 solvers), so that a first demonstration like it is not kept waiting by a build
-(decision 0014).
+(decision 0014); then, with ``warm_up``, it plans that demonstration once without
+publishing it and says 'ready' again with ``warm`` true, so that the first demonstration
+meets no solver's first call either (decision 0041).
 """
 
 from dataclasses import replace
@@ -105,6 +107,9 @@ PARAMETERS = {
                           '(stage-wise interior point, to convergence) or ipopt'),
     'mpc_max_failed': (5, 'cycles in a row without a trajectory (failed, or solved later '
                           'than half the horizon) that stop the arm'),
+    'warm_up': (True, "after the start-up build, plan the operator demonstration once "
+                      "(unpublished, with its IK) so that the first demonstration meets no "
+                      "solver's first call (decision 0041)"),
     'max_start_offset_m': (0.05, 'a demonstration whose box started farther than this from '
                                  'the measured box (/box/pose) is refused (m)'),
     'max_start_yaw_rad': (0.5, 'the same for the box yaw (rad)'),
@@ -155,6 +160,7 @@ class PlannerNode(Node):
         require(all(math.isfinite(value) and value > 0.0 for value in self._max_start_offset),
                 'max_start_offset_m and max_start_yaw_rad must be positive')
         self._mpc_max_failed = int(parameters['mpc_max_failed'])
+        self._warm_up = bool(parameters['warm_up'])
         mpc_settings = MpcSettings(intervals=int(parameters['mpc_intervals']),
                                    solver=str(parameters['mpc_solver']))
         # the receding-horizon shapes are built now, not at the first demonstration
@@ -177,6 +183,8 @@ class PlannerNode(Node):
         self._stopping = False
         self._prebuilt = (0, '')          # built at start-up: how many, and what
         self._builds_before_plan = None   # the planner's build count when this plan began
+        self._first_solves_before_plan = None   # and its count of solvers' first calls
+        self._warm = ('false', '')        # warmed up at start-up, and how (decision 0041)
 
         self._plan_publisher = self.create_publisher(JointTrajectory, 'planner/plan', EVENT_QOS)
         self._arm_publisher = self.create_publisher(
@@ -270,10 +278,13 @@ class PlannerNode(Node):
 
         The fixed modes of C4 are part of a problem's shape, so only a demonstration with
         the operator's contact pattern finds its problem built; any other is built when
-        it arrives (its status says so in ``built_for_plan``).
+        it arrives (its status says so in ``built_for_plan``). With ``warm_up`` the
+        built problem is then solved once (``_warm_up_plan``) and 'ready' is said again
+        with ``warm`` true; the executor serves every topic meanwhile.
         """
         started = time.monotonic()
         parts = []
+        prepared = None   # (the demonstration,) whose problem was built
         try:
             if self._tracker is not None:
                 self._tracker.mpc.prepare()
@@ -289,6 +300,7 @@ class PlannerNode(Node):
                     demonstration = demonstration.starting_at_zero()
                 self._planner.prepare(self._scenario_now(), demonstration, condition,
                                       self._solver or None)
+                prepared = (demonstration,)
                 source = 'the straight seed' if demonstration is None else \
                     'the operator demonstration'
                 parts.append(f'the {condition.name} problem of {source}')
@@ -299,11 +311,50 @@ class PlannerNode(Node):
         self._prebuilt = (self._planner.builds, text)
         self.get_logger().info(f'built at start-up: {text}')
         self._publish_status(True, 'ready', stage='ready')
+        if self._warm_up and prepared is not None and self._pending.empty():
+            self._warm_up_plan(prepared[0])
+            self._publish_status(True, 'ready', stage='ready')
+
+    def _warm_up_plan(self, demonstration):
+        """Plan ``demonstration`` (the operator's, or None for a straight seed) as a
+        demonstration would be, without publishing, then its arm motion when the robot
+        description is there: the solvers' first calls, the IK's and the messages' first
+        uses happen now, not at the first demonstration (decision 0041)."""
+        started = time.monotonic()
+        try:
+            if self._repair:
+                plan = plan_with_repair(self._scenario_now(), demonstration,
+                                        solver=self._solver or None,
+                                        condition=self._condition,
+                                        planner=self._planner).plan
+            else:
+                plan = self._planner.plan(self._scenario_now(), demonstration,
+                                          self._condition, solver=self._solver or None)
+            joint_trajectory_message(plan.trajectory.to_joint_trajectory(), frame_id='table')
+            parts = [f'plan {"solved" if plan.success else "not solved"} '
+                     f'({plan.stats.iterations} iterations)']
+            with self._kinematics_ready:
+                kinematics = self._kinematics
+            if kinematics is not None and plan.success:
+                motion = arm_motion_for_push(kinematics, plan.trajectory,
+                                             dict(kinematics.home_positions),
+                                             self._motion_settings)
+                joint_trajectory_message(arm_joint_trajectory(
+                    motion.joint_names, motion.times, motion.positions, motion.velocities))
+                parts.append('arm motion')
+            self._warm = ('true', f'{" and ".join(parts)} in '
+                                  f'{time.monotonic() - started:.2f} s')
+        except (InputError, SolveError, KinematicsError, RuntimeError) as error:
+            self._warm = ('false', f'warm-up failed: {error}')
+            self.get_logger().warning(f'no warm-up plan at start-up: {error}')
+            return
+        self.get_logger().info(f'warmed up: {self._warm[1]}')
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
         started, started_cpu = time.monotonic(), time.thread_time()
         self._builds_before_plan = self._planner.builds
+        self._first_solves_before_plan = self._planner.first_solves
         self._stop_loop()
         self._repair_text = ''
         try:
@@ -616,6 +667,12 @@ class PlannerNode(Node):
             # plan problems and solvers this plan had to build (0: it found them built)
             'built_for_plan': '' if self._builds_before_plan is None or stage == 'ready'
             else self._planner.builds - self._builds_before_plan,
+            # the start-up warm-up plan ('true' once it solved) and what it did
+            'warm': self._warm[0],
+            'warm_up': self._warm[1],
+            # solvers this plan called for the first time (0: the warm-up had called them)
+            'first_solves_for_plan': '' if self._first_solves_before_plan is None
+            or stage == 'ready' else self._planner.first_solves - self._first_solves_before_plan,
             **extra,
         }
         array = DiagnosticArray()

@@ -475,6 +475,8 @@ class BuiltProblem:
         self._nlp = {'x': self._x, 'p': self._p, 'f': objective,
                      'g': ca.vertcat(*layout.rows) if layout.rows else ca.SX(0, 1)}
         self._solvers: dict[tuple[str, float], ca.Function] = {}
+        self._called: set[tuple[str, float]] = set()   # solvers that have run once
+        self.first_calls = 0   # solves that were their solver's first call
         self._row_groups: dict[str, list[tuple[int, slice]]] = {}
         self._row_indices: dict[str, np.ndarray] = {}   # constraint_indices, computed once
         self._last_stats: dict = {}
@@ -701,6 +703,10 @@ class BuiltProblem:
                 raise ProblemError(f'{self.name}: multipliers of another problem')
             arguments.update(lam_x0=multipliers.variables, lam_g0=multipliers.constraints)
         solver = self._solver(warm_start, float(time_limit_s))
+        if (warm_start, float(time_limit_s)) not in self._called:
+            # a solver's first call is the one that meets its first-time costs
+            self._called.add((warm_start, float(time_limit_s)))
+            self.first_calls += 1
         started = time.perf_counter()
         result = solver(**arguments)
         elapsed = time.perf_counter() - started

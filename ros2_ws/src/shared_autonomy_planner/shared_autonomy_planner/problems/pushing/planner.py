@@ -79,6 +79,7 @@ class PushPlanner:
         self._built: dict = {}
         self._rollout_solvers: dict = {}
         self.builds = 0          # problem shapes and solvers built so far
+        self.first_solves = 0    # solves that were their solver's first call (decision 0041)
 
     @property
     def shapes_built(self) -> int:
@@ -124,11 +125,12 @@ class PushPlanner:
         guess = nlp.initial_guess(seed.box_pose, seed.pusher_xy, seed.pusher_velocity,
                                   forces)
         relaxations = self._relaxations(nlp, condition)
-        solvers = nlp.problem.solvers_built
+        solvers, first_calls = nlp.problem.solvers_built, nlp.problem.first_calls
         solution = nlp.solve(scenario, guess, relaxations=relaxations,
                              reference=reference if condition.regularise else None,
                              warm=condition.seed == Seed.HUMAN, time_limit_s=time_limit_s)
         self.builds += nlp.problem.solvers_built - solvers
+        self.first_solves += nlp.problem.first_calls - first_calls
         face, mode, forces = nlp.treatment.contacts(solution.box_pose, solution.pusher_xy,
                                                     solution.pusher_velocity,
                                                     solution.forces, params)
