@@ -2,12 +2,15 @@
 
 from dataclasses import asdict, replace
 import json
+import math
 from pathlib import Path
 import subprocess
 
 import casadi as ca
 import numpy as np
 import pytest
+from straight_push import STRAIGHT as SHORT_STRAIGHT
+from straight_push import straight_reference
 import yaml
 
 from shared_autonomy_planner.conditions import condition_from_name
@@ -38,7 +41,10 @@ from shared_autonomy_planner.problems.pushing.planner import (
     PushPlanner,
     speed_retimed,
 )
-from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
+from shared_autonomy_planner.problems.pushing.scenario import (
+    box_circle_distance,
+    load_push_scenario,
+)
 from shared_autonomy_planner.problems.pushing.settings import (
     CheckSettings,
     load_push_settings,
@@ -532,3 +538,29 @@ def test_a_demonstration_within_the_speed_limit_is_scaled_by_one_factor_bit_for_
         slow.resampled(longer.horizon.knots, duration=9.0).pusher_xy)
     # onto the 2 s horizon one factor would take the snap to 0.3 m/s: it is retimed
     assert speed_retimed(slow, 2.0, scenario.pusher.max_speed) is not None
+
+
+def test_a_plan_from_a_box_inside_a_walls_margin_comes_no_nearer_to_the_wall():
+    # a re-plan starts from the measured box, and a box the world left touching a wall
+    # (the held-out start_1cm: 0.5 mm into a channel corner's circle, the NLP's margin
+    # 1 mm beyond it) is inside the wall rows' margin. The re-plan's free re-approach holds
+    # the box there for its first knots, so rows asking it out of the margin made every
+    # such re-plan infeasible (decision 0044). Here a circle 0.5 mm above the box's top
+    # face at the start: the plan comes no nearer to it than the start, and is checked
+    half = 0.045
+    wall = {'center': [0.40, half + 0.010 + 0.0005], 'radius': 0.010}
+    scenario = load_push_scenario({**SHORT_STRAIGHT, 'obstacles': [wall]})
+    margin = PushSettings().problem.clearance_margin
+    distance = box_circle_distance(scenario.box.start, [half, half], wall['center']) \
+        - wall['radius']
+    assert 0.0 < distance < margin
+    plan = PushPlanner().plan(scenario, straight_reference(scenario), condition_from_name('C4'))
+    assert plan.success, plan.failure_reason
+    boxes = plan.trajectory.box_pose
+    # the free approach holds the box at its start, inside the margin (a bound of 0 on
+    # those knots' rows had no feasible point), and the push keeps the start's distance
+    np.testing.assert_allclose(boxes[1], scenario.box.start, atol=1e-6)
+    nearest = min(box_circle_distance(box, [half, half], wall['center'])
+                  for box in boxes) - wall['radius']
+    assert nearest > distance - 1e-4
+    assert math.dist(boxes[-1][:2], scenario.goal.pose[:2]) <= scenario.goal.position_tolerance

@@ -51,6 +51,7 @@ from shared_autonomy_planner.solvers.stats import SolverStats
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 # a pushing interval's midpoint lies on the face only to first order when the box turns
 _MIDPOINT_SLACK = 1e-3               # in units of the (dimensionless) box clearance
+_WALL_SLACK = 1e-6                   # below a wall row the fixed start already violates
 SOLVERS = ('ipopt', 'fatrop')        # for the continuous treatments; binary is bonmin's
 
 
@@ -282,6 +283,42 @@ class PushNlp:
                     left_out = min(left_out, float(np.min(distances[k, outside])))
         return chosen, left_out
 
+    def start_wall_bounds(self, scenario, selection) -> dict:
+        """The bounds of the wall rows (``{'wall_i': (lower, upper)}``, for
+        ``ProblemBuilder.solve``'s ``constraint_bounds``) when the fixed start (box or
+        pusher) is inside a wall circle's margin: every knot's row of that circle gets the
+        start's own value (less 1e-6) as its lower bound instead of 0, so the push may come
+        no nearer to that wall than it starts, instead of having to be out of its margin
+        at the first knot, which a box held by a free approach cannot be (a re-plan from a
+        measured box that touches a wall; the receding-horizon problem's rule, decisions
+        0031 and 0044). Empty when the start is outside every margin (the rows keep 0).
+        ``selection``: the circles of each knot's slots (``wall_selection``)."""
+        centers, radii = scenario.obstacle_arrays()
+        if not len(radii):
+            return {}
+        start_q = np.asarray(scenario.box.start, float)
+        start_p = np.asarray(scenario.pusher.start, float)
+        grown = radii + self.settings.problem.clearance_margin
+        pusher_rows = np.sum((centers - start_p) ** 2, axis=1) \
+            - (grown + self.params.pusher_radius) ** 2
+        box_rows = np.array([float(self.model.box_clearance(start_q, center, radius))
+                             for center, radius in zip(centers, grown, strict=True)])
+        rows = np.column_stack([pusher_rows, box_rows])
+        if np.all(rows >= 0.0):
+            return {}
+        lower = np.minimum(rows - _WALL_SLACK, 0.0)
+        intervals, slots = self.shape.intervals, self.shape.slots
+        bounds = {}
+        for index in range(slots):
+            # rows of stages 1..K, (pusher, box) each; a parked slot keeps 0
+            low = np.zeros((intervals, 2))
+            for k in range(1, intervals + 1):
+                if index < len(selection[k]):
+                    low[k - 1] = lower[selection[k][index]]
+            if np.any(low < 0.0):
+                bounds[f'wall_{index}'] = (low.ravel(), np.inf)
+        return bounds
+
     def parameters(self, scenario, relaxation, reference=None, selection=None) -> dict:
         """The parameters by name: dt, speed limit, the wall slots of ``selection`` (all
         circles when None), the relaxation and the regulariser's reference."""
@@ -356,6 +393,7 @@ class PushNlp:
                 solution = self.problem.solve(
                     self.parameters(scenario, relaxation, reference, selection), guess,
                     warm_start=start, multipliers=multipliers, bounds=bounds,
+                    constraint_bounds=self.start_wall_bounds(scenario, selection),
                     time_limit_s=time_limit_s)
             stats = solution.stats
             total_iterations += max(stats.iterations, 0)
