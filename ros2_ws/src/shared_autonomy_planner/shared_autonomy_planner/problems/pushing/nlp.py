@@ -11,7 +11,8 @@ the timing is not left free), plus, when it is on, the regulariser
 ``sum (xi_x ||x_k - x_H,k||^2 + xi_u ||u_k - u_H,k||^2) dt``. Everywhere: pusher speed
 ``||u_k|| <= v_max``, pusher inside the workspace (bounds), pusher outside the box and
 box and pusher clear of every wall circle (smooth superellipse outline of the grown
-box), start fixed, final box pose inside the goal box.
+box; a start inside a circle's margin: no nearer to it than the start,
+``PushNlp.start_wall_bounds``), start fixed, final box pose inside the goal box.
 
 Contact: one of the four treatments of contact.py (free, fixed, fixed faces, binary)
 declares the force variables and contact rows of each interval; this module has no branch
