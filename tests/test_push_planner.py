@@ -540,20 +540,26 @@ def test_a_demonstration_within_the_speed_limit_is_scaled_by_one_factor_bit_for_
     assert speed_retimed(slow, 2.0, scenario.pusher.max_speed) is not None
 
 
-def test_a_plan_from_a_box_inside_a_walls_margin_comes_no_nearer_to_the_wall():
+@pytest.mark.parametrize('lift', [0.0, 0.0015])
+def test_a_plan_from_a_box_inside_a_walls_margin_comes_no_nearer_to_the_wall(lift):
     # a re-plan starts from the measured box, and a box the world left touching a wall
     # (the held-out start_1cm: 0.5 mm into a channel corner's circle, the NLP's margin
     # 1 mm beyond it) is inside the wall rows' margin. The re-plan's free re-approach holds
     # the box there for its first knots, so rows asking it out of the margin made every
     # such re-plan infeasible (decision 0044). Here a circle 0.5 mm above the box's top
-    # face at the start: the plan comes no nearer to it than the start, and is checked
+    # face at the start, or, the box measured 1.5 mm higher, 1 mm into it (beyond the
+    # check's 0.5 mm tolerance; the check counts only the overlap beyond the start's; a
+    # scenario file may not start so, a re-plan's scenario does): the plan comes no
+    # nearer to it than the start, and is checked
     half = 0.045
     wall = {'center': [0.40, half + 0.010 + 0.0005], 'radius': 0.010}
     scenario = load_push_scenario({**SHORT_STRAIGHT, 'obstacles': [wall]})
+    start = (scenario.box.start[0], scenario.box.start[1] + lift, scenario.box.start[2])
+    scenario = replace(scenario, box=replace(scenario.box, start=start))
     margin = PushSettings().problem.clearance_margin
     distance = box_circle_distance(scenario.box.start, [half, half], wall['center']) \
         - wall['radius']
-    assert 0.0 < distance < margin
+    assert distance == pytest.approx(0.0005 - lift) and distance < margin
     plan = PushPlanner().plan(scenario, straight_reference(scenario), condition_from_name('C4'))
     assert plan.success, plan.failure_reason
     boxes = plan.trajectory.box_pose

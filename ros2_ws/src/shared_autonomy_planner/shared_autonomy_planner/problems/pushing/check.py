@@ -102,13 +102,20 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
     centers, radii = scenario.obstacle_arrays()
     walls = list(zip(centers.tolist(), radii.tolist(), strict=True))
     box_overlap, wall_box, wall_pusher = 0.0, 0.0, 0.0
+    # a start that already overlaps a wall (a re-plan from a measured box the world left
+    # touching one) counts only the overlap beyond the start's own (docs/decisions/0044)
+    start_box, start_pusher = box[0].tolist(), pusher[0].tolist()
+    overlaps = [(max(0.0, radius - box_circle_distance(start_box, half, center)),
+                 max(0.0, radius + params.pusher_radius - math.dist(start_pusher, center)))
+                for center, radius in walls]
     for box_k, pusher_k in zip(box.tolist(), pusher.tolist(), strict=True):
         box_overlap = max(box_overlap, params.pusher_radius
                           - box_circle_distance(box_k, half, pusher_k))
-        for center, radius in walls:
-            wall_box = max(wall_box, radius - box_circle_distance(box_k, half, center))
+        for (center, radius), (box_start, pusher_start) in zip(walls, overlaps, strict=True):
+            wall_box = max(wall_box, radius - box_circle_distance(box_k, half, center)
+                           - box_start)
             wall_pusher = max(wall_pusher, radius + params.pusher_radius
-                              - math.dist(pusher_k, center))
+                              - math.dist(pusher_k, center) - pusher_start)
     add('pusher_box_overlap', box_overlap, settings.clearance_tol)
     add('box_wall_overlap', wall_box, settings.clearance_tol)
     add('pusher_wall_overlap', wall_pusher, settings.clearance_tol)
