@@ -10,8 +10,9 @@ from its planned knot and compared with the planned next box pose (the transcrip
 own error), and the whole planned pusher path is rolled out open loop from the start
 (what the simulator executes): the rollout's final box must be inside the goal
 tolerance, and so must the planned final box. Forces are checked against the friction
-cone, clearances against the exact box rectangle and the wall circles, the pusher
-against the workspace and its speed limit.
+cone, clearances against the exact box rectangle and the wall circles (a wall overlap
+beyond the start's own: a re-plan may start from a measured box that touches a wall), the
+pusher against the workspace and its speed limit.
 """
 
 from dataclasses import asdict, dataclass
