@@ -10,8 +10,9 @@ from its planned knot and compared with the planned next box pose (the transcrip
 own error), and the whole planned pusher path is rolled out open loop from the start
 (what the simulator executes): the rollout's final box must be inside the goal
 tolerance, and so must the planned final box. Forces are checked against the friction
-cone, clearances against the exact box rectangle and the wall circles, the pusher
-against the workspace and its speed limit.
+cone, clearances against the exact box rectangle and the wall circles (a wall overlap
+beyond the start's own: a re-plan may start from a measured box that touches a wall), the
+pusher against the workspace and its speed limit.
 """
 
 from dataclasses import asdict, dataclass
@@ -102,13 +103,20 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
     centers, radii = scenario.obstacle_arrays()
     walls = list(zip(centers.tolist(), radii.tolist(), strict=True))
     box_overlap, wall_box, wall_pusher = 0.0, 0.0, 0.0
+    # a start that already overlaps a wall (a re-plan from a measured box the world left
+    # touching one) counts only the overlap beyond the start's own (docs/decisions/0044)
+    start_box, start_pusher = box[0].tolist(), pusher[0].tolist()
+    overlaps = [(max(0.0, radius - box_circle_distance(start_box, half, center)),
+                 max(0.0, radius + params.pusher_radius - math.dist(start_pusher, center)))
+                for center, radius in walls]
     for box_k, pusher_k in zip(box.tolist(), pusher.tolist(), strict=True):
         box_overlap = max(box_overlap, params.pusher_radius
                           - box_circle_distance(box_k, half, pusher_k))
-        for center, radius in walls:
-            wall_box = max(wall_box, radius - box_circle_distance(box_k, half, center))
+        for (center, radius), (box_start, pusher_start) in zip(walls, overlaps, strict=True):
+            wall_box = max(wall_box, radius - box_circle_distance(box_k, half, center)
+                           - box_start)
             wall_pusher = max(wall_pusher, radius + params.pusher_radius
-                              - math.dist(pusher_k, center))
+                              - math.dist(pusher_k, center) - pusher_start)
     add('pusher_box_overlap', box_overlap, settings.clearance_tol)
     add('box_wall_overlap', wall_box, settings.clearance_tol)
     add('pusher_wall_overlap', wall_pusher, settings.clearance_tol)
