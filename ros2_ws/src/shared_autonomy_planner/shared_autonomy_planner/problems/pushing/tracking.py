@@ -95,6 +95,9 @@ class TrackingSettings:
     outside_min_m: float = 0.003       # m: a gap at least this large, and
     outside_spread_m: float = 0.0015   # m: spread at most this much over those cycles,
     outside_travel_m: float = 0.002    # m: while the pusher moved this far into the face
+    inside_cycles: int = 3             # cycles of a pusher inside the model's face: the
+    #                                   real face is inside (a smaller box; 0: never)
+    inside_min_m: float = 0.002        # m inside the model's face at least (plus 3 noise)
     noise_window: int = 10             # measured box positions the noise is estimated from
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
@@ -105,7 +108,8 @@ class TrackingSettings:
                      'tracking_yaw_rad', 'progress_window', 'progress_resolution',
                      'max_face_shift_m', 'stall_s',
                      'stall_knots', 'stall_shift_step_m', 'stall_end_m',
-                     'outside_min_m', 'outside_spread_m', 'outside_travel_m'):
+                     'outside_min_m', 'outside_spread_m', 'outside_travel_m',
+                     'inside_min_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise InputError(f'{name} must be a positive number, got {value}')
@@ -119,9 +123,9 @@ class TrackingSettings:
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
         if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3 or \
-                self.failed_solves < 0:
+                self.failed_solves < 0 or self.inside_cycles < 0:
             raise InputError('event_cycles must be >= 1, outside_cycles >= 2, '
-                             'noise_window >= 3 and failed_solves >= 0')
+                             'noise_window >= 3, failed_solves >= 0 and inside_cycles >= 0')
 
 
 @dataclass(frozen=True)
@@ -228,6 +232,8 @@ class PushTracker:
         self._stall_anchor = None      # (time, progress) the stall clock runs from
         self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
+        self._inside_history = []      # (face, depth inside the model's face) of the last
+        #                                cycles in a scheduled contact
         self._measured = []            # the last measured box positions (noise estimate)
 
     @property
@@ -306,6 +312,7 @@ class PushTracker:
         self._failed_in_row = 0
         self._stall_anchor = None
         self._contact_history = []
+        self._inside_history = []
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
         contacts = np.flatnonzero(np.asarray(plan.face[:intervals]) >= 0)
@@ -391,6 +398,8 @@ class PushTracker:
                                tracking_error_m=0.0, event=None)
         self._measured = (self._measured + [box_pose[:2].copy()])[-self.tracking.noise_window:]
         learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
+        inside = self._learn_inside_face(now_s, box_pose, pusher_xy)
+        learned = learned if learned is not None else inside
         shift = self.face_shift(box_pose, pusher_xy)
         result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan)
         if learned is not None and result.event is None:
@@ -703,7 +712,9 @@ class PushTracker:
         held there pushes nothing (the box is not larger along this face), so the face
         is the model's; whether an offset was dropped."""
         face = self._contact_face()
-        if face < 0 or self._found[face] or self._offsets[face] == 0.0:
+        # only a face assumed outside: one assumed inside (a smaller box) pushes nothing
+        # when it is farther inside still, and the model's face is farther out
+        if face < 0 or self._found[face] or self._offsets[face] <= 0.0:
             return False
         self._offsets[face] = 0.0
         self._found[face] = True
@@ -764,6 +775,52 @@ class PushTracker:
         event = TrackingEvent(time_s=float(now_s), kind='face_outside',
                               detail=f'pusher pushes {1000 * np.mean(found):.1f} mm outside '
                                      f'face {face}', replan='face_shift', replan_time_s=0.0)
+        self.record.events.append(event)
+        return event
+
+    def _learn_inside_face(self, now_s, box_pose, pusher_xy):
+        """A ``face_inside`` event (and the face's offset, negative) when the pusher has
+        been found inside the model's box on the scheduled face, within its ends, in the
+        last ``inside_cycles`` cycles, at a depth of at least ``inside_min_m`` plus 3
+        noise levels beyond the offset known, spread by at most ``outside_spread_m``: a
+        pusher cannot be inside the real box, so the real face lies that much inside the
+        model's (a smaller box). ``face_shift`` moves such a pusher out for the cycle it
+        is found in; the offset keeps it for the rest of the push, so that an approach
+        to this face (a re-plan's re-approach) ends on the real face, not on the model's
+        face outside it, where the horizon's contact pushes nothing (docs/decisions/0043).
+        The faces not found yet get the same scale (a box smaller all round), as for a
+        face found outside. None otherwise."""
+        tracking = self.tracking
+        face = self._contact_face() if self._reference is not None else -1
+        if face < 0 or tracking.inside_cycles == 0:
+            self._inside_history = []
+            return None
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        if abs(coordinates[face]) > self.params.face_half_width(face):
+            self._inside_history = []
+            return None
+        history = [entry for entry in self._inside_history if entry[0] == face]
+        history.append((face, -float(gaps[face])))
+        self._inside_history = history = history[-tracking.inside_cycles:]
+        if len(history) < tracking.inside_cycles:
+            return None
+        depths = np.array([entry[1] for entry in history])
+        # inside the offset found on this face (an assumed one is confirmed or replaced)
+        beyond = depths + (self._offsets[face] if self._found[face] else 0.0)
+        if np.min(beyond) < tracking.inside_min_m + 3.0 * self.noise_m or \
+                np.ptp(depths) > tracking.outside_spread_m or \
+                np.max(depths) > tracking.max_face_shift_m:
+            return None
+        self._offsets[face] = -float(np.mean(depths))
+        self._found[face] = True
+        scale = self._offsets[face] / self.params.face_depth(face)
+        for other in range(4):
+            if not self._found[other]:
+                self._offsets[other] = scale * self.params.face_depth(other)
+        self._inside_history = []
+        event = TrackingEvent(time_s=float(now_s), kind='face_inside',
+                              detail=f'pusher {1000 * np.mean(depths):.1f} mm inside face '
+                                     f'{face}', replan='face_shift', replan_time_s=0.0)
         self.record.events.append(event)
         return event
 
