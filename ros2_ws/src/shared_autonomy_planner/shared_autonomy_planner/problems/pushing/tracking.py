@@ -83,6 +83,8 @@ class TrackingSettings:
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
+    stall_replan_from_progress: bool = True   # a stall in the middle of a contact
+    #                                   re-plans from the progress, not the contact's start
     event_cycles: int = 3              # cycles in a row a condition holds: an event
     failed_solves: int = 2             # horizons in a row not solved: re-plan (0: never)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
@@ -826,7 +828,8 @@ class PushTracker:
 
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
         """The re-plan of the rest of the push from the measured state (not solved yet)."""
-        remaining = self._remaining_motion(box_pose, pusher_xy)
+        remaining = self._remaining_motion(box_pose, pusher_xy,
+                                           from_progress=self._stalled_in_contact(kind))
         scenario = replace(
             self.scenario,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
@@ -932,7 +935,16 @@ class PushTracker:
             self.record.events[-1] = event
         return event
 
-    def _remaining_motion(self, box_pose, pusher_xy):
+    def _stalled_in_contact(self, kind):
+        """Whether a re-plan of ``kind`` is a stall in the middle of a contact (past its
+        first knots) that ``stall_replan_from_progress`` re-plans from the progress."""
+        if kind != 'stalled' or not self.tracking.stall_replan_from_progress or \
+                self._progress >= self._end:
+            return False
+        plan, knot = self._reference, int(math.floor(self._progress))
+        return plan.face[knot] >= 0 and knot > 0 and plan.face[knot - 1] == plan.face[knot]
+
+    def _remaining_motion(self, box_pose, pusher_xy, from_progress=False):
         """The reference from the start of the contact the progress is in, moved rigidly
         onto the measured box, after a free re-approach from the measured pusher to its
         first point. In the last contact, when that rigid replay would end farther from
@@ -943,8 +955,8 @@ class PushTracker:
         tracking = self.tracking
         first = min(int(math.floor(self._progress)), self._end - 1)
         # start the remaining motion at the beginning of the contact we are in
-        while first > 0 and plan.face[first - 1] >= 0 and plan.face[first - 1] == \
-                plan.face[first]:
+        while not from_progress and first > 0 and plan.face[first - 1] >= 0 and \
+                plan.face[first - 1] == plan.face[first]:
             first -= 1
         box = plan.box_pose[first:].copy()
         pusher = plan.pusher_xy[first:].copy()
