@@ -777,3 +777,93 @@ def test_a_re_plan_near_the_end_pushes_the_box_to_the_references_end(scenario):
                                    reference.pusher_xy[first:] + (moved - reference.box_pose[
                                        first:])[:, :2], atol=1e-12)
         np.testing.assert_array_equal(remaining.face[knots:], reference.face[first:])
+
+
+def test_a_face_found_inside_moves_every_face_still_to_come(scenario):
+    # the held-out sessions in the grid's size_x0.9 (docs/decisions/0043): on a box
+    # smaller than the model's the pusher pushes face 2 inside the model's box (face_shift
+    # moves it out for that cycle), and a re-approach to the next face ended on the
+    # model's face, outside the real one, where the horizon's contact pushed nothing and
+    # every re-plan stalled again. Found inside on one face in 3 cycles, the offset is
+    # kept, every face not found yet is assumed inside by the same scale, and the free
+    # part's pusher is shifted so that the approach ends on the real face
+    reference = two_face_reference(scenario)
+    params = PushParams.from_scenario(scenario)
+    a, radius = params.half_size[0], params.pusher_radius
+    inside = 0.004   # the real face 2 is 4 mm inside the model's: the pusher pushes there
+
+    def learn(tracking):
+        tracker = PushTracker(scenario, tracking=tracking)
+        tracker.start(reference, 3.0)
+        events, now = [], 0.0
+        for step in range(5):
+            box = reference.box_pose[3] + [0.001 * step, 0.0, 0.0]
+            cycle = tracker.cycle(now, box, box[:2] + [-(a + radius - inside), 0.0],
+                                  replan=False)
+            events += [cycle.event] if cycle.event is not None else []
+            now += 0.1
+        return tracker, events
+
+    tracker, events = learn(TrackingSettings())
+    assert [event.kind for event in events] == ['face_inside'], events
+    assert events[0].replan == 'face_shift' and tracker.record.replans == 0
+    np.testing.assert_allclose(tracker.face_offsets, [-inside] * 4, atol=2e-4)
+    assert list(tracker.assumed_faces) == [True, True, False, True]
+    # in the free move before face 1 the model sees the pusher shifted out by face 1's
+    # offset: the approach that ends on the model's face ends on the real face 1
+    now = 0.5
+    for knot in (5, 7, 9, 11):
+        pusher = reference.pusher_xy[knot] + ([inside, 0.0] if knot < 8 else [0.0, 0.0])
+        tracker.cycle(now, reference.box_pose[knot], pusher, replan=False)
+        now += 0.1
+    box, pusher = reference.box_pose[11], reference.pusher_xy[11]
+    assert 8.0 <= tracker.progress < 13.0, tracker.progress
+    np.testing.assert_allclose(tracker.face_shift(box, pusher), [0.0, inside], atol=2e-4)
+    # a stall on the face assumed inside does not drop its offset (that is for a face
+    # assumed outside, a box larger all round)
+    box, pusher = reference.box_pose[15], reference.pusher_xy[15] + [0.0, -inside]
+    stalls = []
+    for _ in range(20):
+        cycle = tracker.cycle(now, box, pusher, replan=False)
+        stalls += [cycle.event] if cycle.event is not None else []
+        now += 0.1
+    assert tracker.face_offsets[1] < -0.003, (tracker.face_offsets, stalls)
+    # without it (inside_cycles 0) nothing is kept: the approach ends on the model's face
+    off, events = learn(TrackingSettings(inside_cycles=0))
+    assert not events and not np.any(off.face_offsets)
+    np.testing.assert_allclose(off.face_shift(reference.box_pose[11],
+                                              reference.pusher_xy[11]), [0.0, 0.0])
+    # a noisy pusher inside by less than inside_min_m is no smaller box
+    _, events = learn(TrackingSettings(inside_min_m=0.005))
+    assert not events
+
+
+def test_a_stall_in_the_middle_of_a_contact_re_plans_from_the_progress(scenario,
+                                                                       reference):
+    # human_fig4_b in size_x0.9 (docs/decisions/0043): the smaller box turned faster than
+    # the model, its yaw ran a knot ahead of its position, the horizon waited and the
+    # progress stalled in the middle of the contact. The re-plan replayed the whole
+    # contact from its start on the measured box, pushed and turned the box the
+    # contact's length again and stalled again; from the progress it pushes the rest
+    box, pusher = reference.box_pose[4], reference.pusher_xy[4]
+    faces = np.asarray(reference.face)
+    first = int(np.flatnonzero(faces >= 0)[0])
+    assert first < 4 and faces[4] == faces[first]
+    intervals = len(reference.times) - 1
+
+    def stalled_request(tracking):
+        tracker = PushTracker(scenario, tracking=tracking)
+        tracker.start(reference, 4.0)
+        for step in range(40):
+            cycle = tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
+            if cycle.replan is not None:
+                return cycle.replan
+        raise AssertionError('no stall')
+
+    request = stalled_request(TrackingSettings())
+    assert request.kind == 'stalled'
+    reapproach = TrackingSettings().reapproach_knots
+    assert len(request.remaining.times) - 1 == reapproach + intervals - 4
+    np.testing.assert_allclose(request.remaining.box_pose[reapproach], box, atol=1e-9)
+    replay = stalled_request(TrackingSettings(stall_replan_from_progress=False))
+    assert len(replay.remaining.times) - 1 == reapproach + intervals - first

@@ -29,7 +29,11 @@ and, at every control cycle, from the measured box pose and pusher position:
    pusher that moves into the scheduled face while its gap to the model's face stays the
    same (``face_outside``: it pushes a real face outside the model's) moves the model's
    face outwards by that gap, and every face not found yet by the same scale (a box
-   larger all round; a stall on such an assumed face drops it). These face offsets are
+   larger all round; a stall on such an assumed face drops it); a pusher found inside
+   the model's face in ``inside_cycles`` cycles (``face_inside``: a smaller box) moves
+   it inwards by that depth, the faces not found yet by the same scale. A stall in the
+   middle of a contact re-plans from the progress (``stall_replan_from_progress``), not
+   from the contact's start. These face offsets are
    the box's, kept for the rest of the push; in a free part the pusher is shifted by the
    offset of the next contact's face;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
@@ -136,7 +140,7 @@ class TrackingEvent:
 
     time_s: float
     kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' |
-    #                            'solve_failed' | 'face_outside'
+    #                            'solve_failed' | 'face_outside' | 'face_inside'
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
     #                            'kept' (a stall's or a failed solve's re-plan failed:
