@@ -29,7 +29,11 @@ and, at every control cycle, from the measured box pose and pusher position:
    pusher that moves into the scheduled face while its gap to the model's face stays the
    same (``face_outside``: it pushes a real face outside the model's) moves the model's
    face outwards by that gap, and every face not found yet by the same scale (a box
-   larger all round; a stall on such an assumed face drops it). These face offsets are
+   larger all round; a stall on such an assumed face drops it); a pusher found inside
+   the model's face in ``inside_cycles`` cycles (``face_inside``: a smaller box) moves
+   it inwards by that depth, the faces not found yet by the same scale. A stall in the
+   middle of a contact re-plans from the progress (``stall_replan_from_progress``), not
+   from the contact's start. These face offsets are
    the box's, kept for the rest of the push; in a free part the pusher is shifted by the
    offset of the next contact's face;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
@@ -83,6 +87,8 @@ class TrackingSettings:
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
+    stall_replan_from_progress: bool = True   # a stall in the middle of a contact
+    #                                   re-plans from the progress, not the contact's start
     event_cycles: int = 3              # cycles in a row a condition holds: an event
     failed_solves: int = 2             # horizons in a row not solved: re-plan (0: never)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
@@ -95,6 +101,9 @@ class TrackingSettings:
     outside_min_m: float = 0.003       # m: a gap at least this large, and
     outside_spread_m: float = 0.0015   # m: spread at most this much over those cycles,
     outside_travel_m: float = 0.002    # m: while the pusher moved this far into the face
+    inside_cycles: int = 3             # cycles of a pusher inside the model's face: the
+    #                                   real face is inside (a smaller box; 0: never)
+    inside_min_m: float = 0.002        # m inside the model's face at least (plus 3 noise)
     noise_window: int = 10             # measured box positions the noise is estimated from
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
@@ -105,7 +114,8 @@ class TrackingSettings:
                      'tracking_yaw_rad', 'progress_window', 'progress_resolution',
                      'max_face_shift_m', 'stall_s',
                      'stall_knots', 'stall_shift_step_m', 'stall_end_m',
-                     'outside_min_m', 'outside_spread_m', 'outside_travel_m'):
+                     'outside_min_m', 'outside_spread_m', 'outside_travel_m',
+                     'inside_min_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise InputError(f'{name} must be a positive number, got {value}')
@@ -119,9 +129,9 @@ class TrackingSettings:
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
         if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3 or \
-                self.failed_solves < 0:
+                self.failed_solves < 0 or self.inside_cycles < 0:
             raise InputError('event_cycles must be >= 1, outside_cycles >= 2, '
-                             'noise_window >= 3 and failed_solves >= 0')
+                             'noise_window >= 3, failed_solves >= 0 and inside_cycles >= 0')
 
 
 @dataclass(frozen=True)
@@ -130,7 +140,7 @@ class TrackingEvent:
 
     time_s: float
     kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' |
-    #                            'solve_failed' | 'face_outside'
+    #                            'solve_failed' | 'face_outside' | 'face_inside'
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
     #                            'kept' (a stall's or a failed solve's re-plan failed:
@@ -228,6 +238,8 @@ class PushTracker:
         self._stall_anchor = None      # (time, progress) the stall clock runs from
         self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
+        self._inside_history = []      # (face, depth inside the model's face) of the last
+        #                                cycles in a scheduled contact
         self._measured = []            # the last measured box positions (noise estimate)
 
     @property
@@ -306,6 +318,7 @@ class PushTracker:
         self._failed_in_row = 0
         self._stall_anchor = None
         self._contact_history = []
+        self._inside_history = []
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
         contacts = np.flatnonzero(np.asarray(plan.face[:intervals]) >= 0)
@@ -382,11 +395,11 @@ class PushTracker:
         with ``solve_replan`` off its loop and hands the plan over with ``finish_replan``
         (docs/decisions/0039). Cycles meanwhile are the executor's (the pusher holds).
 
-        ``learn_faces``: a ``face_outside`` may be found (and its offset learned). The
-        node passes False while a stall's re-plan is solved and the loop tracks the
-        reference meanwhile: a pusher catching up on a stalled box then looks like one
-        pushing a face outside the model's, and the offset it would learn keeps the real
-        pusher off the real face for the rest of the push (docs/decisions/0040).
+        ``learn_faces``: a ``face_outside`` or ``face_inside`` may be found (and its offset
+        learned). The node passes False while a stall's re-plan is solved and the loop
+        tracks the reference meanwhile: a pusher catching up on a stalled box then looks
+        like one pushing a face outside the model's, and the offset it would learn keeps
+        the real pusher off the real face for the rest of the push (docs/decisions/0040).
         """
         if self._reference is None:
             raise InputError('tracking has no reference: call start(plan) first')
@@ -396,8 +409,11 @@ class PushTracker:
             return CycleResult(ok=True, at_goal=True, progress=self._progress, solution=None,
                                tracking_error_m=0.0, event=None)
         self._measured = (self._measured + [box_pose[:2].copy()])[-self.tracking.noise_window:]
-        learned = self._learn_outside_face(now_s, box_pose, pusher_xy) if learn_faces \
-            else None
+        learned = inside = None
+        if learn_faces:
+            learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
+            inside = self._learn_inside_face(now_s, box_pose, pusher_xy)
+        learned = learned if learned is not None else inside
         shift = self.face_shift(box_pose, pusher_xy)
         result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan)
         if learned is not None and result.event is None:
@@ -710,7 +726,9 @@ class PushTracker:
         held there pushes nothing (the box is not larger along this face), so the face
         is the model's; whether an offset was dropped."""
         face = self._contact_face()
-        if face < 0 or self._found[face] or self._offsets[face] == 0.0:
+        # only a face assumed outside: one assumed inside (a smaller box) pushes nothing
+        # when it is farther inside still, and the model's face is farther out
+        if face < 0 or self._found[face] or self._offsets[face] <= 0.0:
             return False
         self._offsets[face] = 0.0
         self._found[face] = True
@@ -774,9 +792,56 @@ class PushTracker:
         self.record.events.append(event)
         return event
 
+    def _learn_inside_face(self, now_s, box_pose, pusher_xy):
+        """A ``face_inside`` event (and the face's offset, negative) when the pusher has
+        been found inside the model's box on the scheduled face, within its ends, in the
+        last ``inside_cycles`` cycles, at a depth of at least ``inside_min_m`` plus 3
+        noise levels beyond the offset known, spread by at most ``outside_spread_m``: a
+        pusher cannot be inside the real box, so the real face lies that much inside the
+        model's (a smaller box). ``face_shift`` moves such a pusher out for the cycle it
+        is found in; the offset keeps it for the rest of the push, so that an approach
+        to this face (a re-plan's re-approach) ends on the real face, not on the model's
+        face outside it, where the horizon's contact pushes nothing (docs/decisions/0043).
+        The faces not found yet get the same scale (a box smaller all round), as for a
+        face found outside. None otherwise."""
+        tracking = self.tracking
+        face = self._contact_face() if self._reference is not None else -1
+        if face < 0 or tracking.inside_cycles == 0:
+            self._inside_history = []
+            return None
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        if abs(coordinates[face]) > self.params.face_half_width(face):
+            self._inside_history = []
+            return None
+        history = [entry for entry in self._inside_history if entry[0] == face]
+        history.append((face, -float(gaps[face])))
+        self._inside_history = history = history[-tracking.inside_cycles:]
+        if len(history) < tracking.inside_cycles:
+            return None
+        depths = np.array([entry[1] for entry in history])
+        # inside the offset found on this face (an assumed one is confirmed or replaced)
+        beyond = depths + (self._offsets[face] if self._found[face] else 0.0)
+        if np.min(beyond) < tracking.inside_min_m + 3.0 * self.noise_m or \
+                np.ptp(depths) > tracking.outside_spread_m or \
+                np.max(depths) > tracking.max_face_shift_m:
+            return None
+        self._offsets[face] = -float(np.mean(depths))
+        self._found[face] = True
+        scale = self._offsets[face] / self.params.face_depth(face)
+        for other in range(4):
+            if not self._found[other]:
+                self._offsets[other] = scale * self.params.face_depth(other)
+        self._inside_history = []
+        event = TrackingEvent(time_s=float(now_s), kind='face_inside',
+                              detail=f'pusher {1000 * np.mean(depths):.1f} mm inside face '
+                                     f'{face}', replan='face_shift', replan_time_s=0.0)
+        self.record.events.append(event)
+        return event
+
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
         """The re-plan of the rest of the push from the measured state (not solved yet)."""
-        remaining = self._remaining_motion(box_pose, pusher_xy)
+        remaining = self._remaining_motion(box_pose, pusher_xy,
+                                           from_progress=self._stalled_in_contact(kind))
         scenario = replace(
             self.scenario,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
@@ -861,7 +926,16 @@ class PushTracker:
             self.record.events[-1] = event
         return event
 
-    def _remaining_motion(self, box_pose, pusher_xy):
+    def _stalled_in_contact(self, kind):
+        """Whether a re-plan of ``kind`` is a stall in the middle of a contact (past its
+        first knots) that ``stall_replan_from_progress`` re-plans from the progress."""
+        if kind != 'stalled' or not self.tracking.stall_replan_from_progress or \
+                self._progress >= self._end:
+            return False
+        plan, knot = self._reference, int(math.floor(self._progress))
+        return plan.face[knot] >= 0 and knot > 0 and plan.face[knot - 1] == plan.face[knot]
+
+    def _remaining_motion(self, box_pose, pusher_xy, from_progress=False):
         """The reference from the start of the contact the progress is in, moved rigidly
         onto the measured box, after a free re-approach from the measured pusher to its
         first point. In the last contact, when that rigid replay would end farther from
@@ -872,8 +946,8 @@ class PushTracker:
         tracking = self.tracking
         first = min(int(math.floor(self._progress)), self._end - 1)
         # start the remaining motion at the beginning of the contact we are in
-        while first > 0 and plan.face[first - 1] >= 0 and plan.face[first - 1] == \
-                plan.face[first]:
+        while not from_progress and first > 0 and plan.face[first - 1] >= 0 and \
+                plan.face[first - 1] == plan.face[first]:
             first -= 1
         box = plan.box_pose[first:].copy()
         pusher = plan.pusher_xy[first:].copy()
