@@ -777,3 +777,74 @@ def test_a_re_plan_near_the_end_pushes_the_box_to_the_references_end(scenario):
                                    reference.pusher_xy[first:] + (moved - reference.box_pose[
                                        first:])[:, :2], atol=1e-12)
         np.testing.assert_array_equal(remaining.face[knots:], reference.face[first:])
+
+
+def test_a_box_drifting_sideways_in_the_last_contact_re_plans_early(scenario):
+    # fig4_b C4 pose_noise (docs/decisions/0042): the last push moves the box on its
+    # friction cone's edge; a pose measured off makes it slide, and the box drifts
+    # sideways off the reference's path, within the tracking bound until the face that
+    # could correct it is under the channel's wall. A drift past drift_m in the last
+    # contact re-plans from the measured box; along the path, or in an earlier contact,
+    # the same offset is no drift
+    reference = two_face_reference(scenario)
+    tracker = PushTracker(scenario)
+    settings = tracker.tracking
+    assert 0.0 < settings.drift_m < settings.tracking_position_m
+
+    def cycles(tracker, progress, offset, count=5):
+        tracker.start(reference, progress)
+        at = int(progress)
+        box = reference.box_pose[at] + offset
+        pusher = reference.pusher_xy[at] + offset[:2]
+        # deferred: the cycle hands the re-plan over instead of solving it (the node's way)
+        return tracker, [tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
+                         for step in range(count)]
+
+    # face 1 pushes -y in the last contact (knots 14..20): 6 mm in x is sideways
+    sideways = np.array([0.006, 0.0, 0.0])
+    assert tracker.lateral_drift_m(reference.box_pose[16] + sideways) == 0.0  # no reference
+    tracker.start(reference, 5.0)   # the first contact: not the last
+    assert tracker.lateral_drift_m(reference.box_pose[5] + [0.0, 0.006, 0.0]) == 0.0
+    tracker.start(reference, 16.0)
+    assert tracker.lateral_drift_m(reference.box_pose[16] + sideways) == \
+        pytest.approx(0.006, abs=2e-4)
+    assert tracker.lateral_drift_m(reference.box_pose[16] + [0.0, 0.006, 0.0]) < 2e-4
+    tracker, found = cycles(tracker, 16.0, sideways, settings.event_cycles)
+    asked = [cycle.replan for cycle in found if cycle.replan is not None]
+    assert [request.kind for request in asked] == ['drift'], found
+    assert found[-1].replan is asked[0] and all(cycle.ok for cycle in found[:-1])
+    assert asked[0].time_s == pytest.approx(0.1 * (settings.event_cycles - 1))
+    assert 'sideways' in asked[0].detail and asked[0].allowed
+    assert all(cycle.tracking_error_m < settings.tracking_position_m for cycle in found)
+    np.testing.assert_allclose(asked[0].scenario.box.start,
+                               reference.box_pose[16] + sideways, atol=1e-9)
+    assert set(asked[0].remaining.face[asked[0].remaining.face >= 0]) == {1}
+    # the same offset along the push (a box lagging), in the first contact (face 2, +x:
+    # 6 mm in y is sideways there), or with drift_m 0: no event
+    for progress, offset, tracking in (
+            (16.0, np.array([0.0, 0.006, 0.0]), settings),
+            (5.0, np.array([0.0, 0.006, 0.0]), settings),
+            (16.0, sideways, replace(settings, drift_m=0.0))):
+        other = PushTracker(scenario, tracking=tracking, mpc=tracker.mpc)
+        _, found = cycles(other, progress, offset)
+        assert all(cycle.ok and cycle.replan is None and cycle.event is None
+                   for cycle in found), (progress, offset, tracking)
+    with pytest.raises(InputError, match='drift_m'):
+        TrackingSettings(drift_m=-0.001)
+
+
+def test_a_drifts_failed_re_plan_keeps_the_reference(scenario):
+    # a drift is within the tracking bounds: when no plan is found from it the reference
+    # is kept and tracked on, as after a stall, rather than ending the push
+    from shared_autonomy_planner.problems.pushing.tracking import ReplanResult
+
+    reference = two_face_reference(scenario)
+    tracker = PushTracker(scenario)
+    tracker.start(reference, 16.0)
+    box = reference.box_pose[16] + [0.006, 0.0, 0.0]
+    request = tracker._replan_request(1.0, 'drift', 'box 6 mm off', box,
+                                      reference.pusher_xy[16] + [0.006, 0.0])
+    event = tracker.finish_replan(ReplanResult(request=request, outcome='failed', plan=None,
+                                               time_s=0.1, built=0))
+    assert event.kind == 'drift' and event.replan == 'kept'
+    assert tracker.reference is reference and tracker.progress == 16.0

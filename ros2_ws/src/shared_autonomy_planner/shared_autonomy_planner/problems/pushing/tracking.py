@@ -15,11 +15,13 @@ and, at every control cycle, from the measured box pose and pusher position:
 3. checks the events: *lost contact* (the schedule says the pusher is on a face now and it
    is more than ``lost_contact_m`` off it, or off the face's ends), *tracking error*
    (the box more than ``tracking_position_m`` or ``tracking_yaw_rad`` from the reference
-   at ``s``) and *stalled* (in a scheduled contact, the pusher on the face and the
+   at ``s``), *drift* (in the reference's last contact, the box more than ``drift_m``
+   sideways off the reference's path) and *stalled* (in a scheduled contact, the pusher
+   on the face and the
    progress not advancing ``stall_knots`` in ``stall_s``); a condition must hold in
    ``event_cycles`` cycles in a row (one noisy measurement is not an event); and
    *solve_failed* (``failed_solves`` cycles in a row whose horizon was not solved). Lost
-   contact, tracking error and a failed solve re-plan the rest of the push from the
+   contact, tracking error, a drift and a failed solve re-plan the rest of the push from the
    measured state: C4 with the remaining modes of the reference after a free re-approach
    of ``reapproach_knots`` intervals (near the reference's end, the last contact pushes
    the measured box to the reference's end instead of its whole length again), C2 from
@@ -68,6 +70,9 @@ class TrackingSettings:
     lost_contact_m: float = 0.005      # m off the scheduled face: contact is lost
     tracking_position_m: float = 0.008  # m of box position from the reference at s
     tracking_yaw_rad: float = 0.15     # rad of box yaw from the reference at s
+    drift_m: float = 0.004             # m of box off the reference's path sideways in its
+    #                                   last contact: a drift, re-planned (0: off;
+    #                                   docs/decisions/0042)
     touch_m: float = 0.002             # m: a pusher this near its scheduled face pushes now
     approach_done_m: float = 0.004     # m along the next contact's face from its contact
     #                                   point: a pusher on the face there has approached
@@ -114,7 +119,7 @@ class TrackingSettings:
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
-        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m'):
+        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -129,11 +134,12 @@ class TrackingEvent:
     """One event of the loop: what happened, when, and what the re-plan did."""
 
     time_s: float
-    kind: str                  # 'lost_contact' | 'tracking_error' | 'stalled' |
-    #                            'solve_failed' | 'face_outside'
+    kind: str                  # 'lost_contact' | 'tracking_error' | 'drift' |
+    #                            'stalled' | 'solve_failed' | 'face_outside'
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
-    #                            'kept' (a stall's or a failed solve's re-plan failed:
+    #                            'kept' (a stall's, a drift's or a failed solve's
+    #                            re-plan failed:
     #                            the reference is kept) | 'stale' (a deferred re-plan
     #                            while the box moved on: dropped, the reference kept)
     replan_time_s: float
@@ -408,6 +414,8 @@ class PushTracker:
         self.record.max_tracking_error_m = max(self.record.max_tracking_error_m, error_m)
         event = None
         kind, detail = self._event(box_pose, pusher_xy, error_m, error_yaw)
+        if kind is None:
+            kind, detail = self._drift(box_pose)
         kind, detail = self._persistent(kind, detail, now_s)
         if kind is None:
             kind, detail = self._stall(now_s, box_pose, pusher_xy)
@@ -623,6 +631,40 @@ class PushTracker:
             where = 'off the face' if off_face else f'{1000 * gaps[face]:.0f} mm off the face'
             return 'lost_contact', f'pusher {where} {face}'
         return None, ''
+
+    def lateral_drift_m(self, box_pose) -> float:
+        """The measured box's distance (m) sideways from the reference's path at the
+        progress: across the reference box's motion over the next knot, in the last
+        contact of the reference only (a push whose end is the goal's approach); 0
+        elsewhere, past the end, with no reference, or where the reference box does not
+        move."""
+        if self._reference is None:
+            return 0.0
+        face = self._contact_face()
+        if face < 0 or np.any(np.asarray(
+                self._reference.face[self._interval(self._progress):self._end]) != face):
+            return 0.0
+        boxes, _ = self._at([self._progress, self._progress + 1.0])
+        along = boxes[1, :2] - boxes[0, :2]
+        length = float(np.hypot(*along))
+        if length < 1e-6:
+            return 0.0
+        offset = np.asarray(box_pose[:2], float) - boxes[0, :2]
+        return abs(float(along[0] * offset[1] - along[1] * offset[0])) / length
+
+    def _drift(self, box_pose):
+        """('drift', detail) when the box is more than ``drift_m`` (widened by the
+        measured noise) off the reference's path sideways in its last contact: a push on
+        the cone's edge that slides (less friction, a pose measured off) drifts across
+        while its face still has room beside the channel's wall, and by the time the
+        tracking bound fires no push reaches the goal (docs/decisions/0042)."""
+        tracking = self.tracking
+        if tracking.drift_m <= 0.0:
+            return None, ''
+        drift = self.lateral_drift_m(box_pose)
+        if drift <= tracking.drift_m + tracking.noise_factor * self.noise_m:
+            return None, ''
+        return 'drift', f"box {1000 * drift:.1f} mm off the reference's path sideways"
 
     def _persistent(self, kind, detail, now_s):
         """``kind`` once an event condition held in ``event_cycles`` cycles in a row; at
@@ -867,10 +909,12 @@ class PushTracker:
                               detail=request.detail, replan=result.outcome,
                               replan_time_s=result.time_s, built=result.built)
         self.record.events.append(event)
-        if event.replan == 'failed' and request.kind in ('stalled', 'solve_failed') and \
+        if event.replan == 'failed' and request.kind in ('stalled', 'drift',
+                                                          'solve_failed') and \
                 self.record.replans <= self.tracking.max_replans:
             # a stall is not a danger: when its re-plan fails the reference is kept; a
-            # failed solve neither (the executor's limit of failed cycles ends the push)
+            # drift neither (the box is still within the tracking bounds), a failed solve
+            # neither (the executor's limit of failed cycles ends the push)
             event = replace(event, replan='kept')
             self.record.events[-1] = event
         return event
