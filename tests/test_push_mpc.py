@@ -848,3 +848,9 @@ def test_a_drifts_failed_re_plan_keeps_the_reference(scenario):
                                                time_s=0.1, built=0))
     assert event.kind == 'drift' and event.replan == 'kept'
     assert tracker.reference is reference and tracker.progress == 16.0
+    # and the same drift does not ask again on that reference (fig4_b C2 friction_x0.5:
+    # five kept drifts 0.3 s apart used up the re-plans and failed the push)
+    found = [tracker.cycle(1.1 + 0.1 * step, box, reference.pusher_xy[16] + [0.006, 0.0],
+                           defer_replan=True) for step in range(5)]
+    assert all(cycle.replan is None and cycle.event is None for cycle in found), found
+    assert tracker.lateral_drift_m(box) > tracker.tracking.drift_m

@@ -235,6 +235,7 @@ class PushTracker:
         self._executed = True          # the executor carried out the last horizon
         self._contact_history = []     # (face, gap, coordinate, pusher) of the last cycles
         self._measured = []            # the last measured box positions (noise estimate)
+        self._drift_kept = False       # a drift's re-plan failed on this reference
 
     @property
     def reference(self) -> PushTrajectory | None:
@@ -312,6 +313,7 @@ class PushTracker:
         self._failed_in_row = 0
         self._stall_anchor = None
         self._contact_history = []
+        self._drift_kept = False
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
         contacts = np.flatnonzero(np.asarray(plan.face[:intervals]) >= 0)
@@ -657,9 +659,10 @@ class PushTracker:
         measured noise) off the reference's path sideways in its last contact: a push on
         the cone's edge that slides (less friction, a pose measured off) drifts across
         while its face still has room beside the channel's wall, and by the time the
-        tracking bound fires no push reaches the goal (docs/decisions/0042)."""
+        tracking bound fires no push reaches the goal (docs/decisions/0042). Once per
+        reference when its re-plan failed (the reference kept)."""
         tracking = self.tracking
-        if tracking.drift_m <= 0.0:
+        if tracking.drift_m <= 0.0 or self._drift_kept:
             return None, ''
         drift = self.lateral_drift_m(box_pose)
         if drift <= tracking.drift_m + tracking.noise_factor * self.noise_m:
@@ -917,6 +920,8 @@ class PushTracker:
             # neither (the executor's limit of failed cycles ends the push)
             event = replace(event, replan='kept')
             self.record.events[-1] = event
+            # the same drift would fire again in 3 cycles and use up the re-plans
+            self._drift_kept = self._drift_kept or request.kind == 'drift'
         return event
 
     def _remaining_motion(self, box_pose, pusher_xy):
