@@ -822,19 +822,25 @@ class PushTracker:
                 np.min(residual) < tracking.outside_min_m + 3.0 * self.noise_m or \
                 np.max(found) > tracking.max_face_shift_m:
             return None
-        self._offsets[face] = float(np.mean(found))
+        self._contact_history = []
+        return self._face_found(now_s, face, float(np.mean(found)), 'face_outside',
+                                f'pusher pushes {1000 * np.mean(found):.1f} mm outside '
+                                f'face {face}')
+
+    def _face_found(self, now_s, face, offset, kind, detail):
+        """Keep ``offset`` (m, outward positive) for ``face`` as found, give the faces not
+        found yet the same scale, and record the ``kind`` event (face_outside or
+        face_inside; no re-plan): a box found larger or smaller on one face is taken to
+        be so all round (scaled about the measured centre) until the other faces are
+        found themselves (a stall on an assumed outward face drops it, _drop_assumed)."""
+        self._offsets[face] = offset
         self._found[face] = True
-        # a box found larger on one face is taken to be larger all round (scaled about the
-        # measured centre): the faces still to come get the same scale until found
-        # themselves (a stall on an assumed face drops it, _drop_assumed)
-        scale = self._offsets[face] / self.params.face_depth(face)
+        scale = offset / self.params.face_depth(face)
         for other in range(4):
             if not self._found[other]:
                 self._offsets[other] = scale * self.params.face_depth(other)
-        self._contact_history = []
-        event = TrackingEvent(time_s=float(now_s), kind='face_outside',
-                              detail=f'pusher pushes {1000 * np.mean(found):.1f} mm outside '
-                                     f'face {face}', replan='face_shift', replan_time_s=0.0)
+        event = TrackingEvent(time_s=float(now_s), kind=kind, detail=detail,
+                              replan='face_shift', replan_time_s=0.0)
         self.record.events.append(event)
         return event
 
@@ -871,18 +877,9 @@ class PushTracker:
                 np.ptp(depths) > tracking.outside_spread_m or \
                 np.max(depths) > tracking.max_face_shift_m:
             return None
-        self._offsets[face] = -float(np.mean(depths))
-        self._found[face] = True
-        scale = self._offsets[face] / self.params.face_depth(face)
-        for other in range(4):
-            if not self._found[other]:
-                self._offsets[other] = scale * self.params.face_depth(other)
         self._inside_history = []
-        event = TrackingEvent(time_s=float(now_s), kind='face_inside',
-                              detail=f'pusher {1000 * np.mean(depths):.1f} mm inside face '
-                                     f'{face}', replan='face_shift', replan_time_s=0.0)
-        self.record.events.append(event)
-        return event
+        return self._face_found(now_s, face, -float(np.mean(depths)), 'face_inside',
+                                f'pusher {1000 * np.mean(depths):.1f} mm inside face {face}')
 
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
         """The re-plan of the rest of the push from the measured state (not solved yet)."""
