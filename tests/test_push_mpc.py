@@ -303,19 +303,25 @@ def test_horizons_not_solved_after_a_kick_re_plan_before_the_push_fails(fig4_kic
     # off the reference: no event condition holds, but the horizons cannot be solved
     # from there. Without the solve_failed event (decision 0019's rules) 5 failed
     # solves end the push with no event; with it the push is re-planned after 2 and
-    # reaches the goal
+    # reaches the goal. The drift event (decision 0042) sees this kick's box off the
+    # path sideways at 5.9 s, before the horizons fail: it is off in the first two runs,
+    # which show decision 0019's rule alone, and on in the third
     scenario, reference, spec = fig4_kicks
-    blind = PushTracker(scenario, tracking=TrackingSettings(failed_solves=0))
+    blind = PushTracker(scenario, tracking=TrackingSettings(failed_solves=0, drift_m=0.0))
     failed = run_closed_loop(PushWorld(scenario, spec), blind, reference, rate_hz=10.0)
     assert not failed.reached and failed.events == [], (failed.failure, failed.events)
     assert 'mpc solve failed' in failed.failure and failed.failed_cycles == 5
-    tracker = PushTracker(scenario, mpc=blind.mpc)
+    tracker = PushTracker(scenario, mpc=blind.mpc, tracking=TrackingSettings(drift_m=0.0))
     result = run_closed_loop(PushWorld(scenario, spec), tracker, reference, rate_hz=10.0)
     assert result.reached, (result.failure, result.position_error_m, result.events)
     first = result.events[0]
     assert first.kind == 'solve_failed' and first.replan in ('C4', 'C2'), result.events
     assert 5.0 < first.time_s < failed.duration_s
     assert result.failed_cycles < 5
+    drifting = PushTracker(scenario, mpc=blind.mpc)
+    caught = run_closed_loop(PushWorld(scenario, spec), drifting, reference, rate_hz=10.0)
+    assert caught.reached, (caught.failure, caught.position_error_m, caught.events)
+    assert caught.events[0].kind == 'drift' and caught.events[0].time_s < first.time_s
 
 
 def test_a_box_measured_inside_a_walls_margin_leaves_the_horizon_feasible(scenario):
