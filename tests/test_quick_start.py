@@ -122,7 +122,7 @@ def test_the_readme_quick_start_typed_into_key_joy_is_planned_and_executed_twice
                     scenario.box.start[:2], abs=0.01), cycle
                 wait(watcher.planner_finished, 1500.0, "the planner's answer")
                 status = watcher.planner_result()
-                assert status['stage'] == 'done', (cycle, status)
+                assert status['stage'] == 'done', (cycle, status.get('failure_reason'), status)
                 wait(watcher.execution_finished, 300.0, 'the arm to execute the push')
                 values = watcher.task_values
                 error = math.dist((float(values['box_x']), float(values['box_y'])),
