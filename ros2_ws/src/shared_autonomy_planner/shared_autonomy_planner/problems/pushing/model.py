@@ -7,6 +7,7 @@ the transcription so that the NLP reads as constraints on these named quantities
 """
 
 import casadi as ca
+import numpy as np
 
 from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS, FACE_TANGENTS
 
@@ -89,3 +90,14 @@ def symbolic_rotation(yaw) -> ca.SX:
     """The 2x2 rotation matrix of a symbolic yaw (rad)."""
     return ca.vertcat(ca.horzcat(ca.cos(yaw), -ca.sin(yaw)),
                       ca.horzcat(ca.sin(yaw), ca.cos(yaw)))
+
+
+WALL_SLACK = 1e-6   # below a wall row the state it is measured at already violates
+
+
+def no_nearer_lower_bounds(rows) -> np.ndarray:
+    """Lower bounds for wall clearance rows whose values at a given state are ``rows``: 0
+    (out of the margin) where that state is outside the margin, its own value less
+    ``WALL_SLACK`` where it is inside, so the motion may come no nearer to that wall than
+    the state is (decisions 0031 and 0044)."""
+    return np.minimum(np.asarray(rows, float) - WALL_SLACK, 0.0)

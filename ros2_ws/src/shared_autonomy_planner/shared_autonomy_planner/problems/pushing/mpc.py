@@ -55,7 +55,7 @@ import casadi as ca
 import numpy as np
 
 from shared_autonomy_planner.errors import InputError, SolveError
-from shared_autonomy_planner.problems.pushing.model import PushModel
+from shared_autonomy_planner.problems.pushing.model import no_nearer_lower_bounds, PushModel
 from shared_autonomy_planner.problems.pushing.physics import FACE_NORMALS
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
 from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
@@ -65,7 +65,6 @@ MPC_SOLVERS = ('rti', 'fatrop', 'ipopt')
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 _NX, _NU = 5, 4
 _INACTIVE = 100.0                    # bound of an inactive row (m, m^2, m/s, model force)
-_WALL_SLACK = 1e-6                   # below a wall row the measured state already violates
 
 
 @dataclass(frozen=True)
@@ -543,7 +542,7 @@ class PushMpc:
                                        parameters['radii'])).ravel()
         if np.all(now >= 0.0):
             return bounds
-        lower = np.minimum(now - _WALL_SLACK, 0.0)
+        lower = no_nearer_lower_bounds(now)
         return {**bounds, 'walls': (np.tile(lower, self.settings.intervals), np.inf)}
 
     def _row_bounds(self, schedule):

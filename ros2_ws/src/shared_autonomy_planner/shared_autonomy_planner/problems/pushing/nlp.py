@@ -45,6 +45,7 @@ import numpy as np
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.contact import ContactChoice, Interval, Physics
+from shared_autonomy_planner.problems.pushing.model import no_nearer_lower_bounds
 from shared_autonomy_planner.problems.pushing.scenario import box_circle_distances
 from shared_autonomy_planner.solvers.problem import ProblemBuilder, SolverChoice
 from shared_autonomy_planner.solvers.stats import SolverStats
@@ -52,7 +53,6 @@ from shared_autonomy_planner.solvers.stats import SolverStats
 _PARKED = np.array([-10.0, -10.0])   # m, where unused wall slots wait
 # a pushing interval's midpoint lies on the face only to first order when the box turns
 _MIDPOINT_SLACK = 1e-3               # in units of the (dimensionless) box clearance
-_WALL_SLACK = 1e-6                   # below a wall row the fixed start already violates
 SOLVERS = ('ipopt', 'fatrop')        # for the continuous treatments; binary is bonmin's
 
 
@@ -307,7 +307,7 @@ class PushNlp:
         rows = np.column_stack([pusher_rows, box_rows])
         if np.all(rows >= 0.0):
             return {}
-        lower = np.minimum(rows - _WALL_SLACK, 0.0)
+        lower = no_nearer_lower_bounds(rows)
         intervals, slots = self.shape.intervals, self.shape.slots
         bounds = {}
         for index in range(slots):
