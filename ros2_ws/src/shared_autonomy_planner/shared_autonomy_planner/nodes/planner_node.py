@@ -323,6 +323,17 @@ class PlannerNode(Node):
             self._warm_up_plan(prepared[0])
             self._publish_status(True, 'ready', stage='ready')
 
+    def _plan(self, scenario, demonstration):
+        """``demonstration`` planned for ``scenario`` under the node's condition and
+        solver: through the repair ladder with ``repair`` (the plan and the ladder's
+        result), else the one plan (and None)."""
+        if self._repair:
+            repaired = plan_with_repair(scenario, demonstration, solver=self._solver or None,
+                                        condition=self._condition, planner=self._planner)
+            return repaired.plan, repaired
+        return self._planner.plan(scenario, demonstration, self._condition,
+                                  solver=self._solver or None), None
+
     def _warm_up_plan(self, demonstration):
         """Plan ``demonstration`` (the operator's, or None for a straight seed) as a
         demonstration would be, without publishing, then its arm motion when the robot
@@ -330,14 +341,7 @@ class PlannerNode(Node):
         uses happen now, not at the first demonstration (decision 0041)."""
         started = time.monotonic()
         try:
-            if self._repair:
-                plan = plan_with_repair(self._scenario_now(), demonstration,
-                                        solver=self._solver or None,
-                                        condition=self._condition,
-                                        planner=self._planner).plan
-            else:
-                plan = self._planner.plan(self._scenario_now(), demonstration,
-                                          self._condition, solver=self._solver or None)
+            plan, _ = self._plan(self._scenario_now(), demonstration)
             joint_trajectory_message(plan.trajectory.to_joint_trajectory(), frame_id='table')
             parts = [f'plan {"solved" if plan.success else "not solved"} '
                      f'({plan.stats.iterations} iterations)']
@@ -373,18 +377,10 @@ class PlannerNode(Node):
             if mismatch:
                 self._fail(mismatch, None)
                 return
-            if self._repair:
-                repaired = plan_with_repair(scenario, demonstration,
-                                            solver=self._solver or None,
-                                            condition=self._condition,
-                                            planner=self._planner)
-                plan = repaired.plan
-                if repaired.to_dict() is not None or repaired.problems:
-                    # what changed, or what is wrong with the demonstration
-                    self._repair_text = repaired.summary()
-            else:
-                plan = self._planner.plan(scenario, demonstration,
-                                          self._condition, solver=self._solver or None)
+            plan, repaired = self._plan(scenario, demonstration)
+            if repaired is not None and (repaired.to_dict() is not None or repaired.problems):
+                # what changed, or what is wrong with the demonstration
+                self._repair_text = repaired.summary()
             plan_time, plan_cpu = time.monotonic() - started, time.thread_time() - started_cpu
         except (InputError, SolveError) as error:
             stats = getattr(error, 'stats', None)
