@@ -32,6 +32,7 @@ TIMEOUT = 60.0
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_joy_record_writes_the_metadata_rosbag2_writes_on_jazzy(
         storage, tmp_path, ros_context, ros_executor, child_env):
+    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Joy
 
@@ -52,6 +53,9 @@ def test_joy_record_writes_the_metadata_rosbag2_writes_on_jazzy(
         for index in range(5):
             publisher.publish(Joy(axes=[0.1 * index], buttons=[index % 2]))
             spin_until(ros_executor, lambda: False, 0.05)
+        # the recorder's side may match after ours (seen at CI load: 0 of 5 recorded);
+        # reliable delivery is done when the recorder has acknowledged all five
+        assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT))
         spin_until(ros_executor, lambda: False, 0.5)
     finally:
         code, output = stop_node(recorder, signal.SIGINT)

@@ -31,6 +31,7 @@ def make_node(ros_context, ros_executor, name):
 
 def publish_series(ros_executor, node, series):
     """Publish (gap_s, axes, buttons) on /joy with those gaps; return when each went out."""
+    from rclpy.duration import Duration
     from sensor_msgs.msg import Joy
 
     publisher = node.create_publisher(Joy, 'joy', 100)
@@ -44,6 +45,8 @@ def publish_series(ros_executor, node, series):
         message.axes = list(axes)
         message.buttons = list(buttons)
         publisher.publish(message)
+    # the recorder's side may match after ours: delivered once it acknowledged them all
+    assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT))
     spin_until(ros_executor, lambda: False, 0.5)
     node.destroy_publisher(publisher)
 
