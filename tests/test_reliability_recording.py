@@ -24,6 +24,7 @@ TIMEOUT = 60.0
 
 def publish_at(ros_executor, node, count, rate_hz):
     """Publish ``count`` /joy messages at ``rate_hz``, axes[2] = index."""
+    from rclpy.duration import Duration
     from sensor_msgs.msg import Joy
 
     publisher = node.create_publisher(Joy, 'joy', 1000)
@@ -39,6 +40,8 @@ def publish_at(ros_executor, node, count, rate_hz):
         message.axes = [0.0, 0.0, float(index)]
         message.buttons = [index % 2, 0]
         publisher.publish(message)
+    # the recorder's side may match after ours: delivered once it acknowledged them all
+    assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT))
     return publisher
 
 

@@ -43,6 +43,7 @@ def record_and_kill(tmp_path, ros_context, ros_executor, child_env, storage):
     Each message carries its index as a fourth axis (the model reads axes 0 to 2).
     Returns (bag directory, number of messages published).
     """
+    from rclpy.duration import Duration
     from sensor_msgs.msg import Joy
 
     samples = read_joy_samples(SESSION)
@@ -64,6 +65,8 @@ def record_and_kill(tmp_path, ros_context, ros_executor, child_env, storage):
             message.axes = [*axes, float(index)]
             message.buttons = list(buttons)
             publisher.publish(message)
+        # the recorder's side may match after ours: delivered once it acknowledged them all
+        assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT))
         spin_until(ros_executor, lambda: False, 1.5)   # the last flushes run
     finally:
         recorder.send_signal(signal.SIGKILL)
