@@ -67,6 +67,7 @@ class Graph:
         for node in self.nodes:
             self.executor.add_node(node)
         self._spinner = None
+        self._stop_spinning = threading.Event()
 
     def spin_until(self, predicate, timeout_s=60.0):
         # The executor spins in its own thread for the life of the graph: driving a
@@ -87,7 +88,8 @@ class Graph:
         from rclpy.executors import ExternalShutdownException
 
         try:
-            self.executor.spin()
+            while not self._stop_spinning.is_set():
+                self.executor.spin_once(timeout_sec=0.05)
         except ExternalShutdownException:
             pass
 
@@ -102,9 +104,13 @@ class Graph:
         return replay
 
     def close(self):
-        self.executor.shutdown(timeout_sec=2.0)
+        # The spinner stops before the executor is shut down: rclpy's shutdown destroys
+        # its guard condition at once, and a callback still dispatched by spin() then
+        # raised InvalidHandle in the spinner's thread (seen in a CI run).
+        self._stop_spinning.set()
         if self._spinner is not None:
-            self._spinner.join(timeout=5.0)
+            self._spinner.join(timeout=30.0)
+        self.executor.shutdown(timeout_sec=2.0)
         for node in reversed(self.nodes):
             node.destroy_node()
 
