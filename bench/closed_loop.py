@@ -32,6 +32,7 @@ Prints a table and writes bench/results/closed_loop.json.
 
 import argparse
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
 import datetime
 import json
 import math
@@ -234,6 +235,10 @@ def run_task(task):
            'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}' for e in closed.events],
            'replan_time_s': [e.replan_time_s for e in closed.events],
            'replan_built': [e.built for e in closed.events],
+           'replan_cpu_s': [e.replan_cpu_s for e in closed.events],
+           # per event, each condition tried: iterations, solver and attempt wall s, ...
+           'replan_attempts': [[asdict(attempt) for attempt in e.replan_attempts]
+                               for e in closed.events],
            'duration_s': closed.duration_s,
            'cycles': len(times), 'failed_cycles': closed.failed_cycles,
            'fallback_cycles': closed.fallback_cycles,
@@ -283,6 +288,58 @@ def covered(rows, known, sessions=SESSIONS, conditions=CONDITIONS) -> dict:
             'grid_runs': whole * len(known),
             'full_grid': len(parts) == whole and all(sorted(worlds) == sorted(known)
                                                      for worlds in parts.values())}
+
+
+def replan_figures(rows, longest=8) -> dict:
+    """The re-plans of ``rows`` (events that planned, not face shifts): p50 / p95 / max
+    of their wall and CPU s and of their solver iterations (every condition tried), how
+    many fell back to C2 or failed, and the ``longest`` of them with each attempt."""
+    replans = []
+    for row in rows:
+        for index, event in enumerate(row['events']):
+            if event.endswith(':face_shift'):
+                continue
+            attempts = (row.get('replan_attempts') or [[]] * len(row['events']))[index]
+            replans.append({
+                'run': f"{row['session']} {row['condition']} {row['physics']} "
+                       f"{row['world']}", 'event': event,
+                'wall_s': row['replan_time_s'][index],
+                'cpu_s': (row.get('replan_cpu_s') or [math.nan] * len(row['events']))[index],
+                'built': row['replan_built'][index],
+                'iterations': sum(max(a['iterations'], 0) for a in attempts)
+                if attempts else math.nan,
+                'attempts': attempts})
+    outcomes = [event['event'].rsplit(':', 1)[1] for event in replans]
+
+    def spread(key):
+        values = [event[key] for event in replans if math.isfinite(event[key])]
+        return {'p50': percentile(values, 50), 'p95': percentile(values, 95),
+                'max': max(values, default=math.nan)}
+
+    return {'replans': len(replans), 'wall_s': spread('wall_s'), 'cpu_s': spread('cpu_s'),
+            'iterations': spread('iterations'),
+            'solved_by': {name: outcomes.count(name) for name in sorted(set(outcomes))},
+            'with_builds': sum(event['built'] > 0 for event in replans),
+            'longest': sorted(replans, key=lambda event: -event['wall_s'])[:longest]}
+
+
+def print_replans(figures) -> None:
+    """The re-plan figures as a table and the longest re-plans, one line each."""
+    print(f"\nre-plans: {figures['replans']} (solved by {figures['solved_by']}; "
+          f"{figures['with_builds']} built a problem)")
+    print('| re-plan | p50 | p95 | max |')
+    print('|---|---|---|---|')
+    for key, what in (('wall_s', 'wall s'), ('cpu_s', 'CPU s'),
+                      ('iterations', 'iterations (all conditions tried)')):
+        values = figures[key]
+        print(f"| {what} | {values['p50']:.2f} | {values['p95']:.2f} | {values['max']:.2f} |")
+    for event in figures['longest']:
+        tried = '; '.join(
+            f"{a['condition']} {a['iterations']} it {a['wall_s']:.1f} s "
+            f"(solver {a['solve_s']:.1f} s, built {a['built']}) {a['outcome']}"
+            for a in event['attempts'])
+        print(f"  {event['wall_s']:6.1f} s ({event['cpu_s']:.1f} s CPU) {event['run']} "
+              f"{event['event']}: {tried}")
 
 
 def _rate(rows, key):
@@ -401,6 +458,8 @@ def main(argv=None):
     rti_ratios = {f'p{q}': solves['rti'][f'p{q}_s'] / solves['fatrop'][f'p{q}_s']
                   for q in (50, 95, 99)} if solves else {}
     print('rti/fatrop ratio ' + ', '.join(f'{k} {v:.2f}' for k, v in rti_ratios.items()))
+    replans = replan_figures(rows)
+    print_replans(replans)
     all_times = [t for row in rows for t in row['solve_times_s']]
     options.output.parent.mkdir(parents=True, exist_ok=True)
     options.output.write_text(json.dumps({
@@ -423,6 +482,7 @@ def main(argv=None):
         'loop_solve_p50_s': percentile(all_times, 50),
         'loop_solve_p95_s': percentile(all_times, 95),
         'loop_solve_p99_s': percentile(all_times, 99),
+        'replans': replans,
         'solve_times': solves, 'fatrop_ipopt_ratio': ratios, 'rti_fatrop_ratio': rti_ratios,
         'fatrop_ipopt_p50_ratio': ratios.get('p50')}, indent=1, default=str))
     return 0

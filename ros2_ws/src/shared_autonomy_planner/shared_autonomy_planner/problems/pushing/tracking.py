@@ -155,6 +155,8 @@ class TrackingEvent:
     #                            while the box moved on: dropped, the reference kept)
     replan_time_s: float
     built: int = 0             # problem shapes and solvers the re-plan had to build
+    replan_cpu_s: float = 0.0  # CPU s of the thread that solved the re-plan
+    replan_attempts: tuple = ()   # ReplanAttempt per condition tried, in order
 
 
 @dataclass(frozen=True)
@@ -186,6 +188,25 @@ class ReplanRequest:
 
 
 @dataclass(frozen=True)
+class ReplanAttempt:
+    """One condition's plan of a re-plan (``solve_replan`` tries them in turn)."""
+
+    condition: str             # 'C4' | 'C2'
+    outcome: str               # 'ok', the plan's failure reason or the error's line
+    iterations: int            # solver iterations (-1: the solver returned nothing)
+    solve_s: float             # wall s inside the solver calls
+    wall_s: float              # wall s of the attempt: build, seed, solve and check
+    built: int                 # problem shapes and solvers it had to build
+
+    def summary(self) -> str:
+        """One line: 'C4 3000 it 41.2 s (solver 40.9 s) failed: <reason>'."""
+        text = f'{self.condition} {self.iterations} it {self.wall_s:.2f} s (solver ' \
+               f'{self.solve_s:.2f} s'
+        text += f', {self.built} built)' if self.built else ')'
+        return text if self.outcome == 'ok' else f'{text} failed: {self.outcome}'
+
+
+@dataclass(frozen=True)
 class ReplanResult:
     """What ``PushTracker.solve_replan`` found for a request."""
 
@@ -194,6 +215,8 @@ class ReplanResult:
     plan: object               # the successful PushPlan, or None
     time_s: float              # s the solves took
     built: int                 # problem shapes and solvers it had to build
+    cpu_s: float = 0.0         # CPU s of the solving thread (time.thread_time)
+    attempts: tuple = ()       # ReplanAttempt per condition tried, in order
 
 
 @dataclass
@@ -959,7 +982,8 @@ class PushTracker:
             self._follow(result.plan.trajectory)   # the box's face offsets stay
         event = TrackingEvent(time_s=request.time_s, kind=request.kind,
                               detail=request.detail, replan=result.outcome,
-                              replan_time_s=result.time_s, built=result.built)
+                              replan_time_s=result.time_s, built=result.built,
+                              replan_cpu_s=result.cpu_s, replan_attempts=result.attempts)
         self.record.events.append(event)
         if event.replan == 'failed' and request.kind in ('stalled', 'drift',
                                                           'solve_failed') and \
@@ -1080,22 +1104,37 @@ def solve_replan(planner, tracking, request) -> ReplanResult:
     """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
     then C2 when it fails) until one succeeds; 'failed' when none does or the request is
     not ``allowed``."""
-    started = time.perf_counter()
-    outcome, plan, builds = 'failed', None, planner.builds
+    started, cpu = time.perf_counter(), time.thread_time()
+    outcome, plan, builds, attempts = 'failed', None, planner.builds, []
     if request.allowed:
         for name in tracking.replan_conditions:
+            tried, built = time.perf_counter(), planner.builds
             try:
                 plan = planner.plan(request.scenario, request.remaining,
                                     condition_from_name(name))
-            except (InputError, SolveError, RuntimeError):
-                continue   # CasADi raises RuntimeError when an evaluation fails
+            except (InputError, SolveError, RuntimeError) as error:
+                # CasADi raises RuntimeError when an evaluation fails
+                stats = getattr(error, 'stats', None)
+                attempts.append(ReplanAttempt(
+                    condition=name,
+                    outcome=f'{type(error).__name__}: {error}'.splitlines()[0],
+                    iterations=stats.iterations if stats is not None else -1,
+                    solve_s=stats.solve_time_s if stats is not None else 0.0,
+                    wall_s=time.perf_counter() - tried, built=planner.builds - built))
+                plan = None
+                continue
+            attempts.append(ReplanAttempt(
+                condition=name, outcome='ok' if plan.success else plan.failure_reason,
+                iterations=plan.stats.iterations, solve_s=plan.stats.solve_time_s,
+                wall_s=time.perf_counter() - tried, built=planner.builds - built))
             if plan.success:
                 outcome = name
                 break
     return ReplanResult(request=request, outcome=outcome,
                         plan=plan if outcome != 'failed' else None,
                         time_s=time.perf_counter() - started,
-                        built=planner.builds - builds)
+                        built=planner.builds - builds,
+                        cpu_s=time.thread_time() - cpu, attempts=tuple(attempts))
 
 
 def percentile(values, q) -> float:
