@@ -23,6 +23,7 @@ from shared_autonomy_planner.errors import SolveError
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.tracking import (
     prepare_replan,
+    replan_settings,
     ReplanResult,
     solve_replan,
 )
@@ -100,7 +101,7 @@ def _serve(connection) -> None:
         settings, tracking, parent = connection.recv()
     except (EOFError, OSError):
         return
-    planner = PushPlanner(settings)
+    planner = PushPlanner(replan_settings(settings, tracking))
     while True:
         if not connection.poll(_PARENT_CHECK_S):
             if os.getppid() != parent:

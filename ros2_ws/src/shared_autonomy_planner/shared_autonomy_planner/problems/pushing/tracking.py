@@ -113,6 +113,9 @@ class TrackingSettings:
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
     replan_conditions: tuple = ('C4', 'C2')
+    replan_max_iter: int = 300         # IPOPT iterations at most per solver call of a
+    #                                   re-plan (0: the planner's own ipopt_max_iter); a
+    #                                   capped C4 goes on to C2 (docs/decisions/0049)
 
     def __post_init__(self):
         for name in ('lost_contact_m', 'touch_m', 'approach_done_m', 'tracking_position_m',
@@ -133,6 +136,8 @@ class TrackingSettings:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
+        if self.replan_max_iter < 0:
+            raise InputError(f'replan_max_iter must be >= 0, got {self.replan_max_iter}')
         if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3 or \
                 self.failed_solves < 0 or self.inside_cycles < 0:
             raise InputError('event_cycles must be >= 1, outside_cycles >= 2, '
@@ -252,7 +257,7 @@ class PushTracker:
         self.record = TrackerRecord()
         # re-plans keep their problems: a re-plan from the same contact has the same shape
         # (the re-approach and the rest of the reference from the contact's start)
-        self.planner = PushPlanner(self.settings)
+        self.planner = PushPlanner(replan_settings(self.settings, self.tracking))
         self._reference = None
         self._progress = 0.0
         self._previous = None          # (solution, time it was solved at, the progress
@@ -1085,6 +1090,18 @@ class PushTracker:
                 np.vstack([pushers, plan.pusher_xy[stop + 1:]]),
                 np.concatenate([faces, plan.face[stop + 1:]]),
                 np.concatenate([modes, plan.mode[stop + 1:]]))
+
+
+def replan_settings(settings, tracking):
+    """The ``PushSettings`` a re-plan's planner solves with: ``settings`` with IPOPT's
+    iterations capped at ``tracking.replan_max_iter`` (0: as they are). A re-plan that
+    has not converged by then rarely does: on the grid the C4 re-plans that succeeded
+    took at most 44 iterations, the C2 ones at most 67 but one (841), while the failed
+    ones ran to 3000 (tens of seconds with the arm held; docs/decisions/0049)."""
+    if not tracking.replan_max_iter:
+        return settings
+    return replace(settings, solver=replace(settings.solver,
+                                            ipopt_max_iter=tracking.replan_max_iter))
 
 
 def prepare_replan(planner, tracking, request) -> int:
