@@ -23,7 +23,7 @@ Run from the repository root with env.sh sourced:
                                 [--physics model mujoco] [--rate 10] [--jobs 2]
                                 [--intervals 10] [--solver rti] [--output FILE]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
-                                [--rows FILE.partial.jsonl]
+                                [--rows FILE.partial.jsonl] [--replan-max-iter 300]
 
 The defaults run the whole grid. The JSON says which part a run covered.
 
@@ -75,6 +75,7 @@ from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
     percentile,
     PushTracker,
+    TrackingSettings,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -209,12 +210,13 @@ _trackers = {}   # per worker process: one built PushTracker serves every world
 def run_task(task):
     """Open and closed loop of one plan in one world of the grid under one physics."""
     (session, condition, physics, trajectory, world_name, rate, intervals, solver,
-     scenario_path) = task
+     scenario_path, replan_max_iter) = task
     scenario = load_push_scenario(scenario_path)
-    key = (intervals, solver, str(scenario_path))
+    key = (intervals, solver, str(scenario_path), replan_max_iter)
     if key not in _trackers:
         _trackers[key] = PushTracker(
-            scenario, mpc_settings=MpcSettings(intervals=intervals, solver=solver))
+            scenario, mpc_settings=MpcSettings(intervals=intervals, solver=solver),
+            tracking=TrackingSettings(replan_max_iter=replan_max_iter))
     tracker = _trackers[key]
     grid_world = next(w for w in robustness_worlds(scenario) if w.name == world_name)
     world, height = grid_world.world, tool_height()
@@ -361,14 +363,20 @@ def main(argv=None):
                         help='MPC horizon intervals')
     parser.add_argument('--solver', default=MpcSettings().solver,
                         help=f'MPC solver of the loop: {", ".join(MPC_SOLVERS)}')
+    parser.add_argument('--replan-max-iter', type=int,
+                        default=TrackingSettings().replan_max_iter,
+                        help="IPOPT iterations at most per solver call of a re-plan (0: the "
+                             "planner's ipopt_max_iter; decision 0049)")
     parser.add_argument('--output', type=Path, default=RESULTS)
     parser.add_argument('--rows', type=Path, default=None,
                         help='summarise the rows of an earlier run (its .partial.jsonl, '
                              "kept when a run is stopped) instead of running; the JSON's "
                              "start, end and load are then the summary's, the rows' own")
     options = parser.parse_args(argv)
-    if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1:
-        print('closed_loop: --rate must be positive and --jobs >= 1', file=sys.stderr)
+    if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1 or \
+            options.replan_max_iter < 0:
+        print('closed_loop: --rate must be positive, --jobs >= 1 and --replan-max-iter >= 0',
+              file=sys.stderr)
         return 2
     try:
         MpcSettings(intervals=options.intervals, solver=options.solver)
@@ -414,7 +422,8 @@ def main(argv=None):
                 continue
             for physics in options.physics:
                 tasks += [(session, name, physics, plan.trajectory, world, options.rate,
-                           options.intervals, options.solver, scenarios[session])
+                           options.intervals, options.solver, scenarios[session],
+                           options.replan_max_iter)
                           for world in (options.worlds or known)
                           if world not in skipped.get(session, {})]
             # horizons near the plan, with the box a few mm off, for the solver comparison
@@ -474,6 +483,7 @@ def main(argv=None):
                       for session, path in scenarios.items()},
         'repairs': repairs, 'skipped_worlds': skipped,
         'mpc': MpcSettings(intervals=options.intervals, solver=options.solver).__dict__,
+        'replan_max_iter': options.replan_max_iter,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
                  'the pushing height, no arm',
         'rows': [{k: v for k, v in row.items() if k != 'solve_times_s'} for row in rows],

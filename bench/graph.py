@@ -122,7 +122,8 @@ def run_condition(condition, scenario, session, runs, out_dir, timeout,
                       f'{row["loop_solve_p50_s"]:.3f}/{row["loop_solve_p95_s"]:.3f} s, late '
                       f'{row["late_cycles"]}, failed {row["failed_cycles"]}, re-plans '
                       f'{row["replan_events"]} ({row["replan_time_s"]:.2f} s), horizons '
-                      f'{row["horizon_rate_hz"]:.1f} Hz, cycle p95/max '
+                      f'{row["horizon_rate_hz"]:.1f} Hz, tracking '
+                      f'{row["tracking_rate_hz"]:.1f} Hz, cycle p95/max '
                       f'{row["cycle_p95_s"]:.3f}/{row["cycle_max_s"]:.3f} s, box to goal '
                       f'{1000 * row["box_to_goal_m"]:.1f} mm {row["failure_reason"][:80]}',
                       flush=True)
@@ -206,11 +207,15 @@ def loop_figures(watcher, scenario):
         'replan_events': int(number('replan_events')) if values.get('replan_events') else 0,
         # figures a planner before decision 0039 does not report: nan
         'horizon_rate_hz': number('horizon_rate_hz'),
+        # the tracking periods over the time the arm did not hold (decision 0049)
+        'tracking_rate_hz': number('tracking_rate_hz'),
         'cycle_p95_s': number('cycle_p95_s'),
         'cycle_max_s': number('cycle_max_s'),
         'hold_cycles': number('hold_cycles'),
         'skipped_cycles': number('skipped_cycles'),
         'replan_time_s': number('replan_time_s'),
+        'replan_cpu_s': number('replan_cpu_s'),
+        'replan_attempts': values.get('replan_attempts', ''),
         'events': values.get('events', ''),
         'box_to_goal_m': math.dist(box, goal[:2]) if box else float('nan'),
     }
@@ -237,6 +242,8 @@ def summarise_loop(condition, solver, rate, measurements):
         'box_to_goal_m_p50': percentile(values('box_to_goal_m'), 50),
         'horizon_rate_hz_p50': percentile(values('horizon_rate_hz'), 50),
         'horizon_rate_hz_min': min(values('horizon_rate_hz'), default=float('nan')),
+        'tracking_rate_hz_p50': percentile(values('tracking_rate_hz'), 50),
+        'tracking_rate_hz_min': min(values('tracking_rate_hz'), default=float('nan')),
         'cycle_p95_s_median': percentile(values('cycle_p95_s'), 50),
         'replan_time_s': sum(values('replan_time_s')),
         'load_average_1min_end': round(os.getloadavg()[0], 2),

@@ -10,11 +10,14 @@ import numpy as np
 import pytest
 from straight_push import STRAIGHT, straight_reference
 
-from shared_autonomy_planner.errors import SolveError
+from shared_autonomy_planner.errors import InputError, SolveError
 from shared_autonomy_planner.problems.pushing.mpc import MpcSettings
 from shared_autonomy_planner.problems.pushing.replan_worker import ReplanWorker
 from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
-from shared_autonomy_planner.problems.pushing.tracking import PushTracker
+from shared_autonomy_planner.problems.pushing.tracking import (
+    PushTracker,
+    TrackingSettings,
+)
 
 
 @pytest.fixture(scope='module')
@@ -64,6 +67,62 @@ def test_a_deferred_replan_is_asked_for_solved_elsewhere_and_handed_over(scenari
     # the next cycle, from the state the re-plan started at, tracks the new plan
     after = tracker.cycle(0.05, box, pusher, defer_replan=True)
     assert after.ok and after.replan is None and after.solution is not None, after.reason
+
+
+def test_a_replans_attempts_say_what_each_condition_did(scenario, reference):
+    # decision 0049: each condition tried, with its iterations and times, and the CPU
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8))
+    tracker.start(reference)
+    box, pusher = kicked(reference)
+    result = tracker.solve_replan(tracker.cycle(0.0, box, pusher, defer_replan=True).replan)
+    assert result.outcome == 'C4', [attempt.summary() for attempt in result.attempts]
+    (attempt,) = result.attempts
+    assert attempt.condition == 'C4' and attempt.outcome == 'ok'
+    assert attempt.iterations == result.plan.stats.iterations > 0
+    assert 0.0 < attempt.solve_s <= attempt.wall_s <= result.time_s
+    assert attempt.built == result.built > 0 and result.cpu_s > 0.0
+    event = tracker.finish_replan(result)
+    assert event.replan_attempts == result.attempts and event.replan_cpu_s == result.cpu_s
+
+
+def capped_request(scenario, reference, cap, mpc=None):
+    """A tracker whose re-plans stop at ``cap`` IPOPT iterations, and its kick's request."""
+    tracker = PushTracker(scenario, mpc_settings=MpcSettings(intervals=8), mpc=mpc,
+                          tracking=TrackingSettings(replan_max_iter=cap))
+    tracker.start(reference)
+    box, pusher = kicked(reference)
+    return tracker, tracker.cycle(0.0, box, pusher, defer_replan=True).replan
+
+
+def test_a_replan_stops_at_its_iteration_cap_and_goes_on_to_c2(scenario, reference):
+    # decision 0049: a re-plan that has not converged in replan_max_iter iterations stops
+    # there (in this process and in the worker's) and the next condition is tried
+    uncapped, request = capped_request(scenario, reference, 0)
+    assert uncapped.planner.settings.solver.ipopt_max_iter == \
+        uncapped.settings.solver.ipopt_max_iter
+    full = uncapped.solve_replan(request)
+    needed = full.attempts[0].iterations
+    assert full.outcome == 'C4' and needed >= 4, [a.summary() for a in full.attempts]
+    cap = needed // 2
+    tracker, request = capped_request(scenario, reference, cap, mpc=uncapped.mpc)
+    assert tracker.planner.settings.solver.ipopt_max_iter == cap
+    here = tracker.solve_replan(request)
+    first = here.attempts[0]
+    assert first.condition == 'C4' and 'Maximum_Iterations_Exceeded' in first.outcome, \
+        first.summary()
+    calls = 1 + tracker.settings.problem.wall_reselections
+    assert cap <= first.iterations <= cap * calls
+    assert [attempt.condition for attempt in here.attempts] == ['C4', 'C2']
+    assert here.outcome in ('C2', 'failed')
+    worker = ReplanWorker(tracker.settings, tracker.tracking)
+    try:
+        there = worker.solve(request)
+    finally:
+        worker.close()
+    assert [(a.condition, a.outcome, a.iterations) for a in there.attempts] == \
+        [(a.condition, a.outcome, a.iterations) for a in here.attempts]
+    with pytest.raises(InputError, match='replan_max_iter'):
+        TrackingSettings(replan_max_iter=-1)
 
 
 def test_the_cycle_that_solves_its_replan_gives_the_same_outcome(scenario, reference):

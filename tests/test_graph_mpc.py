@@ -216,6 +216,12 @@ def test_a_kick_during_the_push_is_reported_as_a_replan_and_recovered(mpc_graph)
     # how long its re-plan took, and horizons came again after the hold
     assert float(result['replan_time_s']) > 0.0, result
     assert int(result['hold_cycles']) >= 1, result
+    # the tracking periods' rate leaves the hold out, and each re-plan says what each
+    # condition it tried did (decision 0049)
+    assert float(result['tracking_rate_hz']) > 0.0, result
+    assert float(result['replan_cpu_s']) > 0.0, result
+    assert re.match(r'(tracking_error|lost_contact) at \d+\.\d s: C4 \d+ it ',
+                    result['replan_attempts']), result['replan_attempts']
     took = re.search(r'\), (\d+\.\d+) s: C[24]$', first)
     assert took and float(took.group(1)) > 0.0, result['events']
     holds = [index for index, points in enumerate(arm) if points == 1]

@@ -527,6 +527,7 @@ class PlannerNode(Node):
                 self._loop_stop.wait(max(0.0, next_cycle - time.monotonic()))
                 continue
             if replanning is not None and replanning.done.is_set():
+                figures.release(now)
                 # a re-plan tracked through is checked against the box measured now
                 event = tracker.finish_replan(replanning.result,
                                               None if replanning.hold else box)
@@ -557,6 +558,7 @@ class PlannerNode(Node):
                     # stop the arm first: the re-plan starts from the state measured now,
                     # and a pusher that goes on meanwhile moves the box away from it
                     self._hold(kinematics)
+                    figures.hold(now)
                     published = False
                 # otherwise the previous horizon runs on, and the next cycles track the
                 # reference until the re-plan is handed over
@@ -624,12 +626,11 @@ class PlannerNode(Node):
         elif stage == 'done':
             self.get_logger().info(f'closed loop: {message} after {figures.cycles} cycles, '
                                    f'{record.replans} re-plans, {len(record.events)} events')
-        duration = max(time.monotonic() - figures.started, 1e-9)
         self._publish_status(
             ok, message, self._loop_plan_stats, stage=stage, execution=self._execution,
-            loop_rate_hz=figures.cycles / duration,
-            # arm trajectories published per second (the holds of re-plans publish none)
-            horizon_rate_hz=figures.horizons / duration,
+            # every period, a re-plan's holds included; arm trajectories per second (the
+            # holds publish none); the tracking periods over the time not held
+            **figures.rates(time.monotonic()),
             solve_p50_s=percentile(times, 50), solve_p95_s=percentile(times, 95),
             # measurement to published trajectory, per tracking cycle
             cycle_p95_s=percentile(figures.cycle_times_s, 95),
@@ -639,6 +640,12 @@ class PlannerNode(Node):
             fallback_cycles=record.fallback_cycles,
             replan_events=record.replans,
             replan_time_s=sum(event.replan_time_s for event in record.events),
+            # the re-plans' solving thread's CPU s, and each condition each one tried
+            replan_cpu_s=sum(event.replan_cpu_s for event in record.events),
+            replan_attempts='; '.join(
+                f'{e.kind} at {e.time_s:.1f} s: '
+                + ', '.join(attempt.summary() for attempt in e.replan_attempts)
+                for e in record.events if e.replan_attempts),
             replanning=replanning,
             # each with its re-plan's duration
             events='; '.join(f'{e.kind} at {e.time_s:.1f} s ({e.detail}), '
@@ -711,6 +718,32 @@ class _LoopFigures:
         self.late = 0            # tracking cycles longer than the period
         self.skipped = 0         # periods that passed without a cycle (a cycle overran)
         self.cycle_times_s = []  # measurement to published trajectory, per tracking cycle
+        self.held_s = 0.0        # s the arm held for re-plans (ended holds)
+        self.holding_since = None   # clock of the hold under way, or None
+
+    def hold(self, now):
+        """A hold for a re-plan starts at ``now``."""
+        self.holding_since = now
+
+    def release(self, now):
+        """The hold under way (if any) ends at ``now``."""
+        if self.holding_since is not None:
+            self.held_s += now - self.holding_since
+            self.holding_since = None
+
+    def rates(self, now) -> dict:
+        """The status's rates at ``now``: ``loop_rate_hz`` (every period run, holds
+        included, over the push's time), ``horizon_rate_hz`` (arm trajectories over the
+        same time) and ``tracking_rate_hz`` (the periods that tracked, holds left out,
+        over the time the arm did not hold for a re-plan: what the loop ran at when it
+        ran)."""
+        duration = max(now - self.started, 1e-9)
+        held = self.held_s + (now - self.holding_since if self.holding_since is not None
+                              else 0.0)
+        return {'loop_rate_hz': self.cycles / duration,
+                'horizon_rate_hz': self.horizons / duration,
+                'tracking_rate_hz': (self.cycles - self.hold_cycles)
+                / max(duration - held, 1e-9)}
 
 
 def _next_cycle(scheduled, period, figures):

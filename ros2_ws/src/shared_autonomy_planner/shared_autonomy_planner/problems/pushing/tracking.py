@@ -64,6 +64,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
+from shared_autonomy_planner.problems.pushing.settings import PushSettings
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 
@@ -247,8 +248,6 @@ class PushTracker:
                  mpc=None):
         """``settings``: the planner's PushSettings (re-plans); ``mpc``: a built
         ``PushMpc`` to reuse (its shape must be this scenario's box and pusher)."""
-        from shared_autonomy_planner.problems.pushing.settings import PushSettings
-
         self.scenario = scenario
         self.settings = settings or PushSettings()
         self.tracking = tracking or TrackingSettings()
@@ -1092,7 +1091,7 @@ class PushTracker:
                 np.concatenate([modes, plan.mode[stop + 1:]]))
 
 
-def replan_settings(settings, tracking):
+def replan_settings(settings, tracking) -> PushSettings:
     """The ``PushSettings`` a re-plan's planner solves with: ``settings`` with IPOPT's
     iterations capped at ``tracking.replan_max_iter`` (0: as they are). A re-plan that
     has not converged by then rarely does: on the grid the C4 re-plans that succeeded
