@@ -23,7 +23,7 @@ Run from the repository root with env.sh sourced:
                                 [--physics model mujoco] [--rate 10] [--jobs 2]
                                 [--intervals 10] [--solver rti] [--output FILE]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
-                                [--rows FILE.partial.jsonl] [--replan-max-iter 300]
+                                [--rows FILE.partial.jsonl] [--replan-max-iter 1000]
 
 The defaults run the whole grid. The JSON says which part a run covered.
 

@@ -114,7 +114,7 @@ class TrackingSettings:
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
     replan_conditions: tuple = ('C4', 'C2')
-    replan_max_iter: int = 300         # IPOPT iterations at most per solver call of a
+    replan_max_iter: int = 1000        # IPOPT iterations at most per solver call of a
     #                                   re-plan (0: the planner's own ipopt_max_iter); a
     #                                   capped C4 goes on to C2 (docs/decisions/0049)
 
