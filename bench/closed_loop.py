@@ -75,6 +75,7 @@ from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
     percentile,
     PushTracker,
+    ReplanAttempt,
     TrackingSettings,
 )
 
@@ -336,10 +337,7 @@ def print_replans(figures) -> None:
         values = figures[key]
         print(f"| {what} | {values['p50']:.2f} | {values['p95']:.2f} | {values['max']:.2f} |")
     for event in figures['longest']:
-        tried = '; '.join(
-            f"{a['condition']} {a['iterations']} it {a['wall_s']:.1f} s "
-            f"(solver {a['solve_s']:.1f} s, built {a['built']}) {a['outcome']}"
-            for a in event['attempts'])
+        tried = '; '.join(ReplanAttempt(**attempt).summary() for attempt in event['attempts'])
         print(f"  {event['wall_s']:6.1f} s ({event['cpu_s']:.1f} s CPU) {event['run']} "
               f"{event['event']}: {tried}")
 
