@@ -205,7 +205,7 @@ class ReplanAttempt:
     built: int                 # problem shapes and solvers it had to build
 
     def summary(self) -> str:
-        """One line: 'C4 3000 it 41.2 s (solver 40.9 s) failed: <reason>'."""
+        """One line: 'C4 1000 it 14.02 s (solver 13.01 s, 2 built) failed: <reason>'."""
         text = f'{self.condition} {self.iterations} it {self.wall_s:.2f} s (solver ' \
                f'{self.solve_s:.2f} s'
         text += f', {self.built} built)' if self.built else ')'
@@ -1094,9 +1094,9 @@ class PushTracker:
 def replan_settings(settings, tracking) -> PushSettings:
     """The ``PushSettings`` a re-plan's planner solves with: ``settings`` with IPOPT's
     iterations capped at ``tracking.replan_max_iter`` (0: as they are). A re-plan that
-    has not converged by then rarely does: on the grid the C4 re-plans that succeeded
-    took at most 44 iterations, the C2 ones at most 67 but one (841), while the failed
-    ones ran to 3000 (tens of seconds with the arm held; docs/decisions/0049)."""
+    has not converged by then rarely does: on 24 worlds of the grid the C4 re-plans that
+    succeeded took at most 44 iterations, the C2 ones at most 67 but one (841), while
+    four failed C2 ones ran to 3000 (33-52 s each; docs/decisions/0049)."""
     if not tracking.replan_max_iter:
         return settings
     return replace(settings, solver=replace(settings.solver,
