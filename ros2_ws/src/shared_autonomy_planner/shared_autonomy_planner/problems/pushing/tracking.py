@@ -1128,22 +1128,17 @@ def solve_replan(planner, tracking, request) -> ReplanResult:
             try:
                 plan = planner.plan(request.scenario, request.remaining,
                                     condition_from_name(name))
+                stats, said = plan.stats, 'ok' if plan.success else plan.failure_reason
             except (InputError, SolveError, RuntimeError) as error:
                 # CasADi raises RuntimeError when an evaluation fails
-                stats = getattr(error, 'stats', None)
-                attempts.append(ReplanAttempt(
-                    condition=name,
-                    outcome=f'{type(error).__name__}: {error}'.splitlines()[0],
-                    iterations=stats.iterations if stats is not None else -1,
-                    solve_s=stats.solve_time_s if stats is not None else 0.0,
-                    wall_s=time.perf_counter() - tried, built=planner.builds - built))
-                plan = None
-                continue
+                plan, stats = None, getattr(error, 'stats', None)
+                said = f'{type(error).__name__}: {error}'.splitlines()[0]
             attempts.append(ReplanAttempt(
-                condition=name, outcome='ok' if plan.success else plan.failure_reason,
-                iterations=plan.stats.iterations, solve_s=plan.stats.solve_time_s,
+                condition=name, outcome=said,
+                iterations=stats.iterations if stats is not None else -1,
+                solve_s=stats.solve_time_s if stats is not None else 0.0,
                 wall_s=time.perf_counter() - tried, built=planner.builds - built))
-            if plan.success:
+            if plan is not None and plan.success:
                 outcome = name
                 break
     return ReplanResult(request=request, outcome=outcome,
