@@ -23,7 +23,7 @@ Run from the repository root with env.sh sourced:
                                 [--physics model mujoco] [--rate 10] [--jobs 2]
                                 [--intervals 10] [--solver rti] [--output FILE]
                                 [--worlds nominal friction_x0.5 ...] [--solve-samples 60]
-                                [--rows FILE.partial.jsonl]
+                                [--rows FILE.partial.jsonl] [--replan-max-iter 1000]
 
 The defaults run the whole grid. The JSON says which part a run covered.
 
@@ -32,6 +32,7 @@ Prints a table and writes bench/results/closed_loop.json.
 
 import argparse
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
 import datetime
 import json
 import math
@@ -74,6 +75,8 @@ from shared_autonomy_planner.problems.pushing.scenario import load_push_scenario
 from shared_autonomy_planner.problems.pushing.tracking import (  # noqa: E402
     percentile,
     PushTracker,
+    ReplanAttempt,
+    TrackingSettings,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -208,12 +211,13 @@ _trackers = {}   # per worker process: one built PushTracker serves every world
 def run_task(task):
     """Open and closed loop of one plan in one world of the grid under one physics."""
     (session, condition, physics, trajectory, world_name, rate, intervals, solver,
-     scenario_path) = task
+     scenario_path, replan_max_iter) = task
     scenario = load_push_scenario(scenario_path)
-    key = (intervals, solver, str(scenario_path))
+    key = (intervals, solver, str(scenario_path), replan_max_iter)
     if key not in _trackers:
         _trackers[key] = PushTracker(
-            scenario, mpc_settings=MpcSettings(intervals=intervals, solver=solver))
+            scenario, mpc_settings=MpcSettings(intervals=intervals, solver=solver),
+            tracking=TrackingSettings(replan_max_iter=replan_max_iter))
     tracker = _trackers[key]
     grid_world = next(w for w in robustness_worlds(scenario) if w.name == world_name)
     world, height = grid_world.world, tool_height()
@@ -234,6 +238,10 @@ def run_task(task):
            'events': [f'{e.kind}@{e.time_s:.1f}s:{e.replan}' for e in closed.events],
            'replan_time_s': [e.replan_time_s for e in closed.events],
            'replan_built': [e.built for e in closed.events],
+           'replan_cpu_s': [e.replan_cpu_s for e in closed.events],
+           # per event, each condition tried: iterations, solver and attempt wall s, ...
+           'replan_attempts': [[asdict(attempt) for attempt in e.replan_attempts]
+                               for e in closed.events],
            'duration_s': closed.duration_s,
            'cycles': len(times), 'failed_cycles': closed.failed_cycles,
            'fallback_cycles': closed.fallback_cycles,
@@ -285,6 +293,55 @@ def covered(rows, known, sessions=SESSIONS, conditions=CONDITIONS) -> dict:
                                                      for worlds in parts.values())}
 
 
+def replan_figures(rows, longest=8) -> dict:
+    """The re-plans of ``rows`` (events that planned, not face shifts): p50 / p95 / max
+    of their wall and CPU s and of their solver iterations (every condition tried), how
+    many fell back to C2 or failed, and the ``longest`` of them with each attempt."""
+    replans = []
+    for row in rows:
+        for index, event in enumerate(row['events']):
+            if event.endswith(':face_shift'):
+                continue
+            attempts = (row.get('replan_attempts') or [[]] * len(row['events']))[index]
+            replans.append({
+                'run': f"{row['session']} {row['condition']} {row['physics']} "
+                       f"{row['world']}", 'event': event,
+                'wall_s': row['replan_time_s'][index],
+                'cpu_s': (row.get('replan_cpu_s') or [math.nan] * len(row['events']))[index],
+                'built': row['replan_built'][index],
+                'iterations': sum(max(a['iterations'], 0) for a in attempts)
+                if attempts else math.nan,
+                'attempts': attempts})
+    outcomes = [event['event'].rsplit(':', 1)[1] for event in replans]
+
+    def spread(key):
+        values = [event[key] for event in replans if math.isfinite(event[key])]
+        return {'p50': percentile(values, 50), 'p95': percentile(values, 95),
+                'max': max(values, default=math.nan)}
+
+    return {'replans': len(replans), 'wall_s': spread('wall_s'), 'cpu_s': spread('cpu_s'),
+            'iterations': spread('iterations'),
+            'solved_by': {name: outcomes.count(name) for name in sorted(set(outcomes))},
+            'with_builds': sum(event['built'] > 0 for event in replans),
+            'longest': sorted(replans, key=lambda event: -event['wall_s'])[:longest]}
+
+
+def print_replans(figures) -> None:
+    """The re-plan figures as a table and the longest re-plans, one line each."""
+    print(f"\nre-plans: {figures['replans']} (solved by {figures['solved_by']}; "
+          f"{figures['with_builds']} built a problem)")
+    print('| re-plan | p50 | p95 | max |')
+    print('|---|---|---|---|')
+    for key, what in (('wall_s', 'wall s'), ('cpu_s', 'CPU s'),
+                      ('iterations', 'iterations (all conditions tried)')):
+        values = figures[key]
+        print(f"| {what} | {values['p50']:.2f} | {values['p95']:.2f} | {values['max']:.2f} |")
+    for event in figures['longest']:
+        tried = '; '.join(ReplanAttempt(**attempt).summary() for attempt in event['attempts'])
+        print(f"  {event['wall_s']:6.1f} s ({event['cpu_s']:.1f} s CPU) {event['run']} "
+              f"{event['event']}: {tried}")
+
+
 def _rate(rows, key):
     return f'{sum(row[key] for row in rows)}/{len(rows)}'
 
@@ -304,14 +361,20 @@ def main(argv=None):
                         help='MPC horizon intervals')
     parser.add_argument('--solver', default=MpcSettings().solver,
                         help=f'MPC solver of the loop: {", ".join(MPC_SOLVERS)}')
+    parser.add_argument('--replan-max-iter', type=int,
+                        default=TrackingSettings().replan_max_iter,
+                        help="IPOPT iterations at most per solver call of a re-plan (0: the "
+                             "planner's ipopt_max_iter; decision 0049)")
     parser.add_argument('--output', type=Path, default=RESULTS)
     parser.add_argument('--rows', type=Path, default=None,
                         help='summarise the rows of an earlier run (its .partial.jsonl, '
                              "kept when a run is stopped) instead of running; the JSON's "
                              "start, end and load are then the summary's, the rows' own")
     options = parser.parse_args(argv)
-    if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1:
-        print('closed_loop: --rate must be positive and --jobs >= 1', file=sys.stderr)
+    if not math.isfinite(options.rate) or options.rate <= 0.0 or options.jobs < 1 or \
+            options.replan_max_iter < 0:
+        print('closed_loop: --rate must be positive, --jobs >= 1 and --replan-max-iter >= 0',
+              file=sys.stderr)
         return 2
     try:
         MpcSettings(intervals=options.intervals, solver=options.solver)
@@ -357,7 +420,8 @@ def main(argv=None):
                 continue
             for physics in options.physics:
                 tasks += [(session, name, physics, plan.trajectory, world, options.rate,
-                           options.intervals, options.solver, scenarios[session])
+                           options.intervals, options.solver, scenarios[session],
+                           options.replan_max_iter)
                           for world in (options.worlds or known)
                           if world not in skipped.get(session, {})]
             # horizons near the plan, with the box a few mm off, for the solver comparison
@@ -401,6 +465,8 @@ def main(argv=None):
     rti_ratios = {f'p{q}': solves['rti'][f'p{q}_s'] / solves['fatrop'][f'p{q}_s']
                   for q in (50, 95, 99)} if solves else {}
     print('rti/fatrop ratio ' + ', '.join(f'{k} {v:.2f}' for k, v in rti_ratios.items()))
+    replans = replan_figures(rows)
+    print_replans(replans)
     all_times = [t for row in rows for t in row['solve_times_s']]
     options.output.parent.mkdir(parents=True, exist_ok=True)
     options.output.write_text(json.dumps({
@@ -415,6 +481,7 @@ def main(argv=None):
                       for session, path in scenarios.items()},
         'repairs': repairs, 'skipped_worlds': skipped,
         'mpc': MpcSettings(intervals=options.intervals, solver=options.solver).__dict__,
+        'replan_max_iter': options.replan_max_iter,
         'world': 'SimWorld: pusher_sim box world, pose sensor, kicks; tool on the path at '
                  'the pushing height, no arm',
         'rows': [{k: v for k, v in row.items() if k != 'solve_times_s'} for row in rows],
@@ -423,6 +490,7 @@ def main(argv=None):
         'loop_solve_p50_s': percentile(all_times, 50),
         'loop_solve_p95_s': percentile(all_times, 95),
         'loop_solve_p99_s': percentile(all_times, 99),
+        'replans': replans,
         'solve_times': solves, 'fatrop_ipopt_ratio': ratios, 'rti_fatrop_ratio': rti_ratios,
         'fatrop_ipopt_p50_ratio': ratios.get('p50')}, indent=1, default=str))
     return 0

@@ -64,6 +64,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
+from shared_autonomy_planner.problems.pushing.settings import PushSettings
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
 
@@ -113,6 +114,9 @@ class TrackingSettings:
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
     replan_conditions: tuple = ('C4', 'C2')
+    replan_max_iter: int = 1000        # IPOPT iterations at most per solver call of a
+    #                                   re-plan (0: the planner's own ipopt_max_iter); a
+    #                                   capped C4 goes on to C2 (docs/decisions/0049)
 
     def __post_init__(self):
         for name in ('lost_contact_m', 'touch_m', 'approach_done_m', 'tracking_position_m',
@@ -133,6 +137,8 @@ class TrackingSettings:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
+        if self.replan_max_iter < 0:
+            raise InputError(f'replan_max_iter must be >= 0, got {self.replan_max_iter}')
         if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3 or \
                 self.failed_solves < 0 or self.inside_cycles < 0:
             raise InputError('event_cycles must be >= 1, outside_cycles >= 2, '
@@ -155,6 +161,8 @@ class TrackingEvent:
     #                            while the box moved on: dropped, the reference kept)
     replan_time_s: float
     built: int = 0             # problem shapes and solvers the re-plan had to build
+    replan_cpu_s: float = 0.0  # CPU s of the thread that solved the re-plan
+    replan_attempts: tuple = ()   # ReplanAttempt per condition tried, in order
 
 
 @dataclass(frozen=True)
@@ -186,6 +194,25 @@ class ReplanRequest:
 
 
 @dataclass(frozen=True)
+class ReplanAttempt:
+    """One condition's plan of a re-plan (``solve_replan`` tries them in turn)."""
+
+    condition: str             # 'C4' | 'C2'
+    outcome: str               # 'ok', the plan's failure reason or the error's line
+    iterations: int            # solver iterations (-1: the solver returned nothing)
+    solve_s: float             # wall s inside the solver calls
+    wall_s: float              # wall s of the attempt: build, seed, solve and check
+    built: int                 # problem shapes and solvers it had to build
+
+    def summary(self) -> str:
+        """One line: 'C4 1000 it 14.02 s (solver 13.01 s, 2 built) failed: <reason>'."""
+        text = f'{self.condition} {self.iterations} it {self.wall_s:.2f} s (solver ' \
+               f'{self.solve_s:.2f} s'
+        text += f', {self.built} built)' if self.built else ')'
+        return text if self.outcome == 'ok' else f'{text} failed: {self.outcome}'
+
+
+@dataclass(frozen=True)
 class ReplanResult:
     """What ``PushTracker.solve_replan`` found for a request."""
 
@@ -194,6 +221,8 @@ class ReplanResult:
     plan: object               # the successful PushPlan, or None
     time_s: float              # s the solves took
     built: int                 # problem shapes and solvers it had to build
+    cpu_s: float = 0.0         # CPU s of the solving thread (time.thread_time)
+    attempts: tuple = ()       # ReplanAttempt per condition tried, in order
 
 
 @dataclass
@@ -219,8 +248,6 @@ class PushTracker:
                  mpc=None):
         """``settings``: the planner's PushSettings (re-plans); ``mpc``: a built
         ``PushMpc`` to reuse (its shape must be this scenario's box and pusher)."""
-        from shared_autonomy_planner.problems.pushing.settings import PushSettings
-
         self.scenario = scenario
         self.settings = settings or PushSettings()
         self.tracking = tracking or TrackingSettings()
@@ -229,7 +256,7 @@ class PushTracker:
         self.record = TrackerRecord()
         # re-plans keep their problems: a re-plan from the same contact has the same shape
         # (the re-approach and the rest of the reference from the contact's start)
-        self.planner = PushPlanner(self.settings)
+        self.planner = PushPlanner(replan_settings(self.settings, self.tracking))
         self._reference = None
         self._progress = 0.0
         self._previous = None          # (solution, time it was solved at, the progress
@@ -959,7 +986,8 @@ class PushTracker:
             self._follow(result.plan.trajectory)   # the box's face offsets stay
         event = TrackingEvent(time_s=request.time_s, kind=request.kind,
                               detail=request.detail, replan=result.outcome,
-                              replan_time_s=result.time_s, built=result.built)
+                              replan_time_s=result.time_s, built=result.built,
+                              replan_cpu_s=result.cpu_s, replan_attempts=result.attempts)
         self.record.events.append(event)
         if event.replan == 'failed' and request.kind in ('stalled', 'drift',
                                                           'solve_failed') and \
@@ -1063,6 +1091,18 @@ class PushTracker:
                 np.concatenate([modes, plan.mode[stop + 1:]]))
 
 
+def replan_settings(settings, tracking) -> PushSettings:
+    """The ``PushSettings`` a re-plan's planner solves with: ``settings`` with IPOPT's
+    iterations capped at ``tracking.replan_max_iter`` (0: as they are). A re-plan that
+    has not converged by then rarely does: on 24 worlds of the grid the C4 re-plans that
+    succeeded took at most 44 iterations, the C2 ones at most 67 but one (841), while
+    four failed C2 ones ran to 3000 (33-52 s each; docs/decisions/0049)."""
+    if not tracking.replan_max_iter:
+        return settings
+    return replace(settings, solver=replace(settings.solver,
+                                            ipopt_max_iter=tracking.replan_max_iter))
+
+
 def prepare_replan(planner, tracking, request) -> int:
     """Build with ``planner`` (a ``PushPlanner``) the problem and solvers of ``request``'s
     first re-plan condition (``tracking.replan_conditions``) without solving; how many had
@@ -1080,22 +1120,32 @@ def solve_replan(planner, tracking, request) -> ReplanResult:
     """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
     then C2 when it fails) until one succeeds; 'failed' when none does or the request is
     not ``allowed``."""
-    started = time.perf_counter()
-    outcome, plan, builds = 'failed', None, planner.builds
+    started, cpu = time.perf_counter(), time.thread_time()
+    outcome, plan, builds, attempts = 'failed', None, planner.builds, []
     if request.allowed:
         for name in tracking.replan_conditions:
+            tried, built = time.perf_counter(), planner.builds
             try:
                 plan = planner.plan(request.scenario, request.remaining,
                                     condition_from_name(name))
-            except (InputError, SolveError, RuntimeError):
-                continue   # CasADi raises RuntimeError when an evaluation fails
-            if plan.success:
+                stats, said = plan.stats, 'ok' if plan.success else plan.failure_reason
+            except (InputError, SolveError, RuntimeError) as error:
+                # CasADi raises RuntimeError when an evaluation fails
+                plan, stats = None, getattr(error, 'stats', None)
+                said = f'{type(error).__name__}: {error}'.splitlines()[0]
+            attempts.append(ReplanAttempt(
+                condition=name, outcome=said,
+                iterations=stats.iterations if stats is not None else -1,
+                solve_s=stats.solve_time_s if stats is not None else 0.0,
+                wall_s=time.perf_counter() - tried, built=planner.builds - built))
+            if plan is not None and plan.success:
                 outcome = name
                 break
     return ReplanResult(request=request, outcome=outcome,
                         plan=plan if outcome != 'failed' else None,
                         time_s=time.perf_counter() - started,
-                        built=planner.builds - builds)
+                        built=planner.builds - builds,
+                        cpu_s=time.thread_time() - cpu, attempts=tuple(attempts))
 
 
 def percentile(values, q) -> float:
