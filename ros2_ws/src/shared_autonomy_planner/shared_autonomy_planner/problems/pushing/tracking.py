@@ -94,6 +94,11 @@ class TrackingSettings:
     max_replans: int = 6               # per push; more: the push failed
     stall_replan_from_progress: bool = True   # a stall in the middle of a contact
     #                                   re-plans from the progress, not the contact's start
+    stall_done_m: float = 0.001        # m: a stall in a contact whose rest moves the
+    #                                   reference's box less than this (position, and yaw
+    #                                   times the half diagonal) before a later contact
+    #                                   re-plans from that contact's end (0: off;
+    #                                   docs/decisions/0047)
     event_cycles: int = 3              # cycles in a row a condition holds: an event
     failed_solves: int = 2             # horizons in a row not solved: re-plan (0: never)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
@@ -129,7 +134,8 @@ class TrackingSettings:
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
-        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m'):
+        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m',
+                     'stall_done_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -884,7 +890,8 @@ class PushTracker:
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
         """The re-plan of the rest of the push from the measured state (not solved yet)."""
         remaining = self._remaining_motion(box_pose, pusher_xy,
-                                           from_progress=self._stalled_in_contact(kind))
+                                           from_progress=self._stalled_in_contact(kind),
+                                           skip_done=kind == 'stalled')
         scenario = replace(
             self.scenario,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
@@ -982,10 +989,34 @@ class PushTracker:
         plan, knot = self._reference, int(math.floor(self._progress))
         return plan.face[knot] >= 0 and knot > 0 and plan.face[knot - 1] == plan.face[knot]
 
-    def _remaining_motion(self, box_pose, pusher_xy, from_progress=False):
-        """The reference from the start of the contact the progress is in, moved rigidly
-        onto the measured box, after a free re-approach from the measured pusher to its
-        first point. In the last contact, when that rigid replay would end farther from
+    def _done_contact_end(self, first):
+        """``first``, or the knot after the contact the progress is in when the rest of
+        that contact moves the reference's box less than ``stall_done_m`` (position, and
+        yaw times the box's half diagonal) and a later contact follows: nothing is left
+        to push there. A re-plan of that rest keeps a contact that holds the pusher on the
+        face with the box still; the progress cannot pass it (the box does not move), and
+        the loop stalls there again, re-plan after re-plan (human_fig4_b in friction_x0.5:
+        five stalls on face 1, then the re-plan limit; docs/decisions/0047)."""
+        plan, done = self._reference, self.tracking.stall_done_m
+        face = self._contact_face()
+        if done <= 0.0 or face < 0:
+            return first
+        stop = self._interval(self._progress)
+        while stop < self._end and plan.face[stop] == face:
+            stop += 1
+        if not np.any(np.asarray(plan.face[stop:self._end]) >= 0):
+            return first   # the last contact: its end push (_push_to_end) is the re-plan's
+        boxes, _ = self._at([self._progress, float(stop)])
+        scale = float(np.hypot(*self.params.half_size))
+        moved = max(math.dist(boxes[0, :2], boxes[1, :2]),
+                    scale * abs(math.remainder(float(boxes[1, 2] - boxes[0, 2]), math.tau)))
+        return stop if moved < done else first
+
+    def _remaining_motion(self, box_pose, pusher_xy, from_progress=False, skip_done=False):
+        """The reference from the start of the contact the progress is in (from the
+        progress with ``from_progress``; after that contact with ``skip_done`` when it
+        has nothing left to push, ``_done_contact_end``), moved rigidly onto the measured
+        box, after a free re-approach from the measured pusher to its first point. In the last contact, when that rigid replay would end farther from
         the reference's end than the measured box is (a re-plan near the end), the
         contact instead pushes the measured box to the reference's end
         (``_push_to_end``)."""
@@ -996,6 +1027,8 @@ class PushTracker:
         while not from_progress and first > 0 and plan.face[first - 1] >= 0 and \
                 plan.face[first - 1] == plan.face[first]:
             first -= 1
+        if skip_done:
+            first = self._done_contact_end(first)
         box = plan.box_pose[first:].copy()
         pusher = plan.pusher_xy[first:].copy()
         face, mode = plan.face[first:].copy(), plan.mode[first:].copy()
