@@ -875,6 +875,52 @@ def test_a_stall_in_the_middle_of_a_contact_re_plans_from_the_progress(scenario,
     assert len(replay.remaining.times) - 1 == reapproach + intervals - first
 
 
+def test_a_stall_in_a_contact_with_nothing_left_to_push_re_plans_from_its_end(scenario):
+    # human_fig4_b in friction_x0.5 (docs/decisions/0047): the box turned past the plan
+    # on face 1, and each stall re-plan left a few knots of face 1 in which the box does
+    # not move; the horizon held the pusher on the face, the progress (which follows the
+    # box) could not pass them, and the loop stalled there five times until the re-plan
+    # limit. A stall in a contact whose rest moves the reference's box less than
+    # stall_done_m re-plans from that contact's end: the re-approach goes to the next
+    from shared_autonomy_planner.trajectories import PushTrajectory
+
+    reference = two_face_reference(scenario)
+    faces = np.asarray(reference.face)
+    assert list(faces[2:8]) == [2] * 6 and faces[8] < 0 and faces[14] == 1
+    # face 2's contact (intervals 2..7) holds the box still from knot 5 on
+    boxes, pushers = reference.box_pose.copy(), reference.pusher_xy.copy()
+    boxes[6:9], pushers[6:9] = boxes[5], pushers[5]
+    velocity = reference.pusher_velocity.copy()
+    velocity[5:8] = 0.0
+    held = PushTrajectory(times=reference.times, pusher_xy=pushers, box_pose=boxes,
+                          pusher_velocity=velocity, face=reference.face,
+                          mode=reference.mode)
+    reapproach = TrackingSettings().reapproach_knots
+
+    def stalled_request(tracking, trajectory=held):
+        tracker = PushTracker(scenario, tracking=tracking)
+        tracker.start(trajectory, 5.0)
+        box, pusher = trajectory.box_pose[5], trajectory.pusher_xy[5]
+        for step in range(40):
+            cycle = tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
+            if cycle.replan is not None:
+                return cycle.replan
+        raise AssertionError('no stall')
+
+    request = stalled_request(TrackingSettings())
+    assert request.kind == 'stalled'
+    remaining = np.asarray(request.remaining.face)
+    # no face 2 left: the re-approach, the free move after face 2, then face 1
+    assert not np.any(remaining == 2), remaining
+    assert np.all(remaining[:reapproach + 6] < 0) and remaining[reapproach + 6] == 1
+    # off, the re-plan keeps the rest of face 2 (three knots holding the box)
+    kept = np.asarray(stalled_request(TrackingSettings(stall_done_m=0.0)).remaining.face)
+    assert list(kept[reapproach:reapproach + 3]) == [2, 2, 2], kept
+    # a contact whose rest still moves the box keeps it
+    moving = np.asarray(stalled_request(TrackingSettings(), reference).remaining.face)
+    assert list(moving[reapproach:reapproach + 3]) == [2, 2, 2], moving
+
+
 def test_a_box_drifting_sideways_in_the_last_contact_re_plans_early(scenario):
     # fig4_b C4 pose_noise (docs/decisions/0042): the last push moves the box on its
     # friction cone's edge; a pose measured off makes it slide, and the box drifts
