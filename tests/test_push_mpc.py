@@ -785,6 +785,50 @@ def test_a_re_plan_near_the_end_pushes_the_box_to_the_references_end(scenario):
         np.testing.assert_array_equal(remaining.face[knots:], reference.face[first:])
 
 
+def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_face(
+        scenario):
+    # human_fig4_c C4 kicks (docs/decisions/0047): kicked 2 cm sideways next to the goal,
+    # the box needs a push the last contact's face cannot give; the end push's re-plan
+    # failed under C4 and C2 and the push with it. A correction re-plan pushes on the
+    # face that points to the goal (here face 0, -x, for a box 15 mm past the end in +x),
+    # then on the last contact's face (1) to the end
+    from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+    from shared_autonomy_planner.problems.pushing.tracking import solve_replan
+
+    reference = two_face_reference(scenario)
+    end = reference.box_pose[20]
+    ending = replace(scenario, goal=replace(scenario.goal,
+                                            pose=tuple(float(v) for v in end)))
+    box = end + [0.015, 0.0, 0.0]
+    pusher = reference.pusher_xy[20] + [0.015, 0.0]
+
+    def request(tracking, progress=20.0):
+        tracker = PushTracker(ending, tracking=tracking)
+        tracker.start(reference, progress)
+        return tracker, tracker._replan_request(0.0, 'tracking_error', 'kicked', box, pusher)
+
+    tracker, asked = request(TrackingSettings())
+    knots, reapproach = tracker.tracking.correction_knots, tracker.tracking.reapproach_knots
+    assert len(asked.corrections) == 1
+    correction_scenario, motion = asked.corrections[0]
+    assert correction_scenario.horizon.intervals == len(motion.times) - 1
+    faces = np.asarray(motion.face)
+    assert list(faces[:reapproach]) == [-1] * reapproach
+    assert list(faces[reapproach:reapproach + knots]) == [0] * knots
+    assert list(faces[-knots - 1:-1]) == [1] * knots and faces[-1] < 0
+    planner = PushPlanner()
+    result = solve_replan(planner, tracker.tracking, asked)
+    assert result.outcome == 'correction', result.outcome
+    final = result.plan.trajectory.box_pose[-1]
+    assert math.dist(final[:2], end[:2]) <= ending.goal.position_tolerance
+    # off (correction_knots 0), or earlier in the reference, there is no correction, and
+    # the end push's re-plan fails under C4 and C2
+    off, refused = request(TrackingSettings(correction_knots=0))
+    assert refused.corrections == ()
+    assert solve_replan(planner, off.tracking, refused).outcome == 'failed'
+    assert request(TrackingSettings(), progress=4.0)[1].corrections == ()
+
+
 def test_a_face_found_inside_moves_every_face_still_to_come(scenario):
     # the held-out sessions in the grid's size_x0.9 (docs/decisions/0043): on a box
     # smaller than the model's the pusher pushes face 2 inside the model's box (face_shift

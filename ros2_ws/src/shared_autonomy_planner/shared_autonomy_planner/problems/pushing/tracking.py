@@ -35,7 +35,8 @@ and, at every control cycle, from the measured box pose and pusher position:
    the model's face in ``inside_cycles`` cycles (``face_inside``: a smaller box) moves
    it inwards by that depth, the faces not found yet by the same scale. A stall in the
    middle of a contact re-plans from the progress (``stall_replan_from_progress``), not
-   from the contact's start. These face offsets are
+   from the contact's start; a stall in a contact whose rest moves the reference's box
+   less than ``stall_done_m`` re-plans from that contact's end. These face offsets are
    the box's, kept for the rest of the push; in a free part the pusher is shifted by the
    offset of the next contact's face;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
@@ -89,6 +90,13 @@ class TrackingSettings:
     end_push_knots: int = 4            # contact intervals at least of a re-plan's push
     #                                   from the measured box to the reference's end
     end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
+    correction_knots: int = 5          # contact intervals of each push of a correction
+    #                                   re-plan: when a re-plan in the reference's last
+    #                                   contact fails, a push on the face that points to the
+    #                                   goal, then the last contact's face (0: off;
+    #                                   docs/decisions/0047)
+    correction_room_m: float = 0.002   # m of room to the walls, beyond the NLP's margin, a
+    #                                   correction push's contact point needs
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
@@ -131,6 +139,10 @@ class TrackingSettings:
                 raise InputError(f'{name} must be a positive number, got {value}')
         if self.reapproach_knots < 1 or self.max_replans < 0:
             raise InputError('reapproach_knots must be >= 1 and max_replans >= 0')
+        if self.correction_knots < 0 or not math.isfinite(self.correction_room_m) or \
+                self.correction_room_m < 0.0:
+            raise InputError('correction_knots must be >= 0 and correction_room_m >= 0, got '
+                             f'{self.correction_knots} and {self.correction_room_m}')
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
@@ -189,6 +201,8 @@ class ReplanRequest:
     scenario: object           # the scenario from the measured state, the remaining horizon
     remaining: PushTrajectory  # the reference's rest after a free re-approach
     allowed: bool              # fewer than max_replans so far: a plan may be solved
+    corrections: tuple = ()    # (scenario, remaining) pairs solved under C4 in turn when
+    #                            every condition failed (a correction on another face)
 
 
 @dataclass(frozen=True)
@@ -196,7 +210,7 @@ class ReplanResult:
     """What ``PushTracker.solve_replan`` found for a request."""
 
     request: ReplanRequest
-    outcome: str               # 'C4' | 'C2' | 'failed'
+    outcome: str               # 'C4' | 'C2' | 'correction' | 'failed'
     plan: object               # the successful PushPlan, or None
     time_s: float              # s the solves took
     built: int                 # problem shapes and solvers it had to build
@@ -898,9 +912,14 @@ class PushTracker:
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
+        corrections = tuple(
+            (replace(scenario, horizon=Horizon(intervals=len(motion.times) - 1,
+                                               duration=float(motion.times[-1]))), motion)
+            for motion in self._corrections(box_pose, pusher_xy))
         return ReplanRequest(time_s=float(now_s), kind=kind, detail=detail,
                              scenario=scenario, remaining=remaining,
-                             allowed=self.record.replans < self.tracking.max_replans)
+                             allowed=self.record.replans < self.tracking.max_replans,
+                             corrections=corrections)
 
     def replan_shapes(self) -> list:
         """The re-plans of the reference's contacts as they would be asked for from the
@@ -1061,6 +1080,95 @@ class PushTracker:
         return PushTrajectory(times=times, pusher_xy=pushers, box_pose=boxes,
                               pusher_velocity=velocity, face=faces, mode=modes)
 
+    def _corrections(self, box_pose, pusher_xy):
+        """In the reference's last contact (or past it), the correction re-plans to try
+        when the re-plan fails: per face other than the last contact's whose push points
+        towards the goal (its inward normal has a positive share of the box's offset to
+        the goal) and that has a contact point with ``correction_room_m`` of room to the
+        walls, a free move round the box to that point, ``correction_knots`` intervals of
+        push towards the goal along its normal, a free move round to the last contact's
+        face at the reference's contact point, and ``correction_knots`` intervals of push
+        to the reference's end box; best-pointing face first. A push near the goal can
+        need a face the reference's last contact does not push (the box kicked or slid
+        sideways): one push on the last face cannot get there (docs/decisions/0034,
+        0047). Empty when off, elsewhere in the reference, or when no face qualifies."""
+        tracking, plan, stop = self.tracking, self._reference, self._end
+        knots = tracking.correction_knots
+        rest = np.asarray(plan.face[self._interval(min(self._progress, stop - 1)):stop])
+        last = int(plan.face[stop - 1])
+        if knots == 0 or last < 0 or np.any((rest >= 0) & (rest != last)):
+            return []
+        box = np.asarray(box_pose, float)
+        target = plan.box_pose[stop]
+        offset = np.asarray(self.scenario.goal.pose[:2], float) - box[:2]
+        at = int(np.clip(round(self._progress), 0, stop))
+        last_local = rotation(-float(plan.box_pose[at, 2])) @ \
+            (plan.pusher_xy[at] - plan.box_pose[at, :2])
+        gap = self.settings.problem.contact_gap
+        margin = self.settings.problem.face_margin
+        walls = self.scenario.obstacles
+        centres = np.array([circle.center for circle in walls]).reshape(-1, 2)
+        radii = np.array([circle.radius for circle in walls])
+        grown = radii + self.settings.problem.clearance_margin + self.params.pusher_radius
+        radius = float(np.hypot(*self.params.half_size)) + self.params.pusher_radius + 0.006
+        choices = []
+        for face in range(4):
+            normal = FACE_NORMALS[face]
+            inward = -(rotation(float(box[2])) @ normal)
+            share = float(inward @ offset)
+            if face == last or share <= 0.0:
+                continue
+            tangent = np.array([-normal[1], normal[0]])
+            half = self.params.face_half_width(face) - margin
+            points = [normal * (self.params.face_depth(face) + self.params.pusher_radius + gap)
+                      + tangent * c for c in np.linspace(-half, half, 17)]
+            room = [float(np.min(np.linalg.norm(
+                centres - (box[:2] + rotation(float(box[2])) @ point), axis=1) - grown))
+                if len(radii) else math.inf for point in points]
+            best = int(np.argmax(room))
+            if room[best] >= tracking.correction_room_m:
+                choices.append((share, face, points[best]))
+        motions = []
+        for share, face, local in sorted(choices, key=lambda choice: -choice[0]):
+            moved = box.copy()
+            moved[:2] += share * -(rotation(float(box[2])) @ FACE_NORMALS[face])
+            mine = rotation(-float(box[2])) @ (np.asarray(pusher_xy, float) - box[:2])
+            pieces = [(box, _around(mine, local, radius, tracking.reapproach_knots), NO_FACE,
+                       ContactMode.NONE)]
+            pieces.append((None, (box, moved, local), face, ContactMode.STICK))
+            pieces.append((moved, _around(local, last_local, radius, 2 * knots), NO_FACE,
+                           ContactMode.NONE))
+            pieces.append((None, (moved, target, last_local), last, ContactMode.STICK))
+            boxes, pushers, faces, modes = [], [], [], []
+            for held, path, face_of, mode in pieces:
+                if held is not None:
+                    for point in path:
+                        boxes.append(held)
+                        pushers.append(held[:2] + rotation(float(held[2])) @ point)
+                else:
+                    start, end, point = path
+                    turn = math.remainder(float(end[2]) - float(start[2]), math.tau)
+                    for share_k in np.arange(knots) / knots:
+                        step = np.r_[start[:2] + share_k * (end[:2] - start[:2]),
+                                     float(start[2]) + share_k * turn]
+                        boxes.append(step)
+                        pushers.append(step[:2] + rotation(float(step[2])) @ point)
+                count = len(path) if held is not None else knots
+                faces += [face_of] * count
+                modes += [int(mode)] * count
+            boxes.append(np.asarray(target, float))
+            pushers.append(target[:2] + rotation(float(target[2])) @ last_local)
+            faces.append(NO_FACE)
+            modes.append(int(ContactMode.NONE))
+            boxes, pushers = np.array(boxes), np.array(pushers)
+            velocity = np.zeros_like(pushers)
+            velocity[:-1] = np.diff(pushers, axis=0) / self._dt
+            motions.append(PushTrajectory(times=self._dt * np.arange(len(boxes)),
+                                          pusher_xy=pushers, box_pose=boxes,
+                                          pusher_velocity=velocity, face=np.array(faces),
+                                          mode=np.array(modes)))
+        return motions
+
     def _push_to_end(self, box_pose, first):
         """The last contact (from knot ``first``) as a push of the measured box straight
         to the reference's end box, then the reference after its end (the retreat):
@@ -1096,6 +1204,20 @@ class PushTracker:
                 np.concatenate([modes, plan.mode[stop + 1:]]))
 
 
+def _around(start, end, radius, knots):
+    """``knots`` points (box frame) from ``start`` towards ``end`` (both outside the box):
+    on the circle of ``radius`` about the box's centre from the one's direction to the
+    other's, the shorter way round, entered and left along straight lines."""
+    first, last = math.atan2(start[1], start[0]), math.atan2(end[1], end[0])
+    turn = math.remainder(last - first, math.tau)
+    arc = [radius * np.array([math.cos(first + turn * k / 6), math.sin(first + turn * k / 6)])
+           for k in range(1, 6)]
+    path = np.array([start, *arc, end])
+    length = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    at = length[-1] * np.arange(knots) / knots
+    return np.column_stack([np.interp(at, length, path[:, i]) for i in range(2)])
+
+
 def prepare_replan(planner, tracking, request) -> int:
     """Build with ``planner`` (a ``PushPlanner``) the problem and solvers of ``request``'s
     first re-plan condition (``tracking.replan_conditions``) without solving; how many had
@@ -1124,6 +1246,15 @@ def solve_replan(planner, tracking, request) -> ReplanResult:
                 continue   # CasADi raises RuntimeError when an evaluation fails
             if plan.success:
                 outcome = name
+                break
+        condition = condition_from_name('C4')
+        for scenario, remaining in request.corrections if outcome == 'failed' else ():
+            try:
+                plan = planner.plan(scenario, remaining, condition)
+            except (InputError, SolveError, RuntimeError):
+                continue
+            if plan.success:
+                outcome = 'correction'
                 break
     return ReplanResult(request=request, outcome=outcome,
                         plan=plan if outcome != 'failed' else None,
