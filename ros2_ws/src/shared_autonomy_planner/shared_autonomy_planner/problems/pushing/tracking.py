@@ -1035,10 +1035,10 @@ class PushTracker:
         """The reference from the start of the contact the progress is in (from the
         progress with ``from_progress``; after that contact with ``skip_done`` when it
         has nothing left to push, ``_done_contact_end``), moved rigidly onto the measured
-        box, after a free re-approach from the measured pusher to its first point. In the last contact, when that rigid replay would end farther from
-        the reference's end than the measured box is (a re-plan near the end), the
-        contact instead pushes the measured box to the reference's end
-        (``_push_to_end``)."""
+        box, after a free re-approach from the measured pusher to its first point. In
+        the last contact, when that rigid replay would end farther from the reference's
+        end than the measured box is (a re-plan near the end), the contact instead
+        pushes the measured box to the reference's end (``_push_to_end``)."""
         plan = self._reference
         tracking = self.tracking
         first = min(int(math.floor(self._progress)), self._end - 1)
