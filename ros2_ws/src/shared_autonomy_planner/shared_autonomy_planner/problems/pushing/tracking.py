@@ -97,6 +97,8 @@ class TrackingSettings:
     #                                   docs/decisions/0047)
     correction_room_m: float = 0.002   # m of room to the walls, beyond the NLP's margin, a
     #                                   correction push's contact point needs
+    correction_second: bool = True     # the corrections are tried right after the first
+    #                                   re-plan condition (C4), before C2
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
@@ -1233,29 +1235,26 @@ def prepare_replan(planner, tracking, request) -> int:
 
 def solve_replan(planner, tracking, request) -> ReplanResult:
     """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
-    then C2 when it fails) until one succeeds; 'failed' when none does or the request is
-    not ``allowed``."""
+    then C2 when it fails), then its corrections under C4 (right after the first condition
+    with ``correction_second``), until one succeeds; 'failed' when none does or the
+    request is not ``allowed``."""
     started = time.perf_counter()
     outcome, plan, builds = 'failed', None, planner.builds
-    if request.allowed:
-        for name in tracking.replan_conditions:
-            try:
-                plan = planner.plan(request.scenario, request.remaining,
-                                    condition_from_name(name))
-            except (InputError, SolveError, RuntimeError):
-                continue   # CasADi raises RuntimeError when an evaluation fails
-            if plan.success:
-                outcome = name
-                break
-        condition = condition_from_name('C4')
-        for scenario, remaining in request.corrections if outcome == 'failed' else ():
-            try:
-                plan = planner.plan(scenario, remaining, condition)
-            except (InputError, SolveError, RuntimeError):
-                continue
-            if plan.success:
-                outcome = 'correction'
-                break
+    attempts = [(name, request.scenario, request.remaining)
+                for name in tracking.replan_conditions]
+    corrections = [('correction', scenario, remaining)
+                   for scenario, remaining in request.corrections]
+    at = 1 if tracking.correction_second else len(attempts)
+    attempts[at:at] = corrections
+    for name, scenario, remaining in attempts if request.allowed else ():
+        try:
+            plan = planner.plan(scenario, remaining,
+                                condition_from_name('C4' if name == 'correction' else name))
+        except (InputError, SolveError, RuntimeError):
+            continue   # CasADi raises RuntimeError when an evaluation fails
+        if plan.success:
+            outcome = name
+            break
     return ReplanResult(request=request, outcome=outcome,
                         plan=plan if outcome != 'failed' else None,
                         time_s=time.perf_counter() - started,
