@@ -827,6 +827,16 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
     assert refused.corrections == ()
     assert solve_replan(planner, off.tracking, refused).outcome == 'failed'
     assert request(TrackingSettings(), progress=4.0)[1].corrections == ()
+    # fig4_b C2 friction_x0.5: C2 solved the drift's re-plan with a push on the last face
+    # that half the friction could not follow; with correction_second (off by default)
+    # the correction comes before C2. 8 mm past the end: C4 fails, C2 and the
+    # correction solve
+    box = end + [0.008, 0.0, 0.0]
+    pusher = reference.pusher_xy[20] + [0.008, 0.0]
+    second, near = request(TrackingSettings(correction_second=True))
+    assert solve_replan(planner, second.tracking, near).outcome == 'correction'
+    last, near = request(TrackingSettings())
+    assert solve_replan(planner, last.tracking, near).outcome == 'C2'
 
 
 def test_a_face_found_inside_moves_every_face_still_to_come(scenario):

@@ -97,8 +97,10 @@ class TrackingSettings:
     #                                   docs/decisions/0047)
     correction_room_m: float = 0.002   # m of room to the walls, beyond the NLP's margin, a
     #                                   correction push's contact point needs
-    correction_second: bool = True     # the corrections are tried right after the first
-    #                                   re-plan condition (C4), before C2
+    correction_second: bool = False    # the corrections are tried right after the first
+    #                                   re-plan condition (C4), before C2 (off: it gains
+    #                                   fig4_b C2 friction_x0.5 and loses fig4_a C4
+    #                                   friction_x0.5; docs/decisions/0047)
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
