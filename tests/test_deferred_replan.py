@@ -112,8 +112,10 @@ def test_a_replan_stops_at_its_iteration_cap_and_goes_on_to_c2(scenario, referen
         first.summary()
     calls = 1 + tracker.settings.problem.wall_reselections
     assert cap <= first.iterations <= cap * calls
-    assert [attempt.condition for attempt in here.attempts] == ['C4', 'C2']
-    assert here.outcome in ('C2', 'failed')
+    # a failed C2 in the last contact goes on to its corrections (decision 0047)
+    assert [attempt.condition for attempt in here.attempts][:2] == ['C4', 'C2']
+    assert {attempt.condition for attempt in here.attempts[2:]} <= {'correction'}
+    assert here.outcome in ('C2', 'correction', 'failed')
     worker = ReplanWorker(tracker.settings, tracker.tracking)
     try:
         there = worker.solve(request)

@@ -785,6 +785,60 @@ def test_a_re_plan_near_the_end_pushes_the_box_to_the_references_end(scenario):
         np.testing.assert_array_equal(remaining.face[knots:], reference.face[first:])
 
 
+def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_face(
+        scenario):
+    # human_fig4_c C4 kicks (docs/decisions/0047): kicked 2 cm sideways next to the goal,
+    # the box needs a push the last contact's face cannot give; the end push's re-plan
+    # failed under C4 and C2 and the push with it. A correction re-plan pushes on the
+    # face that points to the goal (here face 0, -x, for a box 15 mm past the end in +x),
+    # then on the last contact's face (1) to the end
+    from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+    from shared_autonomy_planner.problems.pushing.tracking import solve_replan
+
+    reference = two_face_reference(scenario)
+    end = reference.box_pose[20]
+    ending = replace(scenario, goal=replace(scenario.goal,
+                                            pose=tuple(float(v) for v in end)))
+    box = end + [0.015, 0.0, 0.0]
+    pusher = reference.pusher_xy[20] + [0.015, 0.0]
+
+    def request(tracking, progress=20.0):
+        tracker = PushTracker(ending, tracking=tracking)
+        tracker.start(reference, progress)
+        return tracker, tracker._replan_request(0.0, 'tracking_error', 'kicked', box, pusher)
+
+    tracker, asked = request(TrackingSettings())
+    knots, reapproach = tracker.tracking.correction_knots, tracker.tracking.reapproach_knots
+    assert len(asked.corrections) == 1
+    correction_scenario, motion = asked.corrections[0]
+    assert correction_scenario.horizon.intervals == len(motion.times) - 1
+    faces = np.asarray(motion.face)
+    assert list(faces[:reapproach]) == [-1] * reapproach
+    assert list(faces[reapproach:reapproach + knots]) == [0] * knots
+    assert list(faces[-knots - 1:-1]) == [1] * knots and faces[-1] < 0
+    planner = PushPlanner()
+    result = solve_replan(planner, tracker.tracking, asked)
+    assert result.outcome == 'correction', result.outcome
+    final = result.plan.trajectory.box_pose[-1]
+    assert math.dist(final[:2], end[:2]) <= ending.goal.position_tolerance
+    # off (correction_knots 0), or earlier in the reference, there is no correction, and
+    # the end push's re-plan fails under C4 and C2
+    off, refused = request(TrackingSettings(correction_knots=0))
+    assert refused.corrections == ()
+    assert solve_replan(planner, off.tracking, refused).outcome == 'failed'
+    assert request(TrackingSettings(), progress=4.0)[1].corrections == ()
+    # fig4_b C2 friction_x0.5: C2 solved the drift's re-plan with a push on the last face
+    # that half the friction could not follow; with correction_second (off by default)
+    # the correction comes before C2. 8 mm past the end: C4 fails, C2 and the
+    # correction solve
+    box = end + [0.008, 0.0, 0.0]
+    pusher = reference.pusher_xy[20] + [0.008, 0.0]
+    second, near = request(TrackingSettings(correction_second=True))
+    assert solve_replan(planner, second.tracking, near).outcome == 'correction'
+    last, near = request(TrackingSettings())
+    assert solve_replan(planner, last.tracking, near).outcome == 'C2'
+
+
 def test_a_face_found_inside_moves_every_face_still_to_come(scenario):
     # the held-out sessions in the grid's size_x0.9 (docs/decisions/0043): on a box
     # smaller than the model's the pusher pushes face 2 inside the model's box (face_shift
@@ -873,6 +927,52 @@ def test_a_stall_in_the_middle_of_a_contact_re_plans_from_the_progress(scenario,
     np.testing.assert_allclose(request.remaining.box_pose[reapproach], box, atol=1e-9)
     replay = stalled_request(TrackingSettings(stall_replan_from_progress=False))
     assert len(replay.remaining.times) - 1 == reapproach + intervals - first
+
+
+def test_a_stall_in_a_contact_with_nothing_left_to_push_re_plans_from_its_end(scenario):
+    # human_fig4_b in friction_x0.5 (docs/decisions/0047): the box turned past the plan
+    # on face 1, and each stall re-plan left a few knots of face 1 in which the box does
+    # not move; the horizon held the pusher on the face, the progress (which follows the
+    # box) could not pass them, and the loop stalled there five times until the re-plan
+    # limit. A stall in a contact whose rest moves the reference's box less than
+    # stall_done_m re-plans from that contact's end: the re-approach goes to the next
+    from shared_autonomy_planner.trajectories import PushTrajectory
+
+    reference = two_face_reference(scenario)
+    faces = np.asarray(reference.face)
+    assert list(faces[2:8]) == [2] * 6 and faces[8] < 0 and faces[14] == 1
+    # face 2's contact (intervals 2..7) holds the box still from knot 5 on
+    boxes, pushers = reference.box_pose.copy(), reference.pusher_xy.copy()
+    boxes[6:9], pushers[6:9] = boxes[5], pushers[5]
+    velocity = reference.pusher_velocity.copy()
+    velocity[5:8] = 0.0
+    held = PushTrajectory(times=reference.times, pusher_xy=pushers, box_pose=boxes,
+                          pusher_velocity=velocity, face=reference.face,
+                          mode=reference.mode)
+    reapproach = TrackingSettings().reapproach_knots
+
+    def stalled_request(tracking, trajectory=held):
+        tracker = PushTracker(scenario, tracking=tracking)
+        tracker.start(trajectory, 5.0)
+        box, pusher = trajectory.box_pose[5], trajectory.pusher_xy[5]
+        for step in range(40):
+            cycle = tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
+            if cycle.replan is not None:
+                return cycle.replan
+        raise AssertionError('no stall')
+
+    request = stalled_request(TrackingSettings())
+    assert request.kind == 'stalled'
+    remaining = np.asarray(request.remaining.face)
+    # no face 2 left: the re-approach, the free move after face 2, then face 1
+    assert not np.any(remaining == 2), remaining
+    assert np.all(remaining[:reapproach + 6] < 0) and remaining[reapproach + 6] == 1
+    # off, the re-plan keeps the rest of face 2 (three knots holding the box)
+    kept = np.asarray(stalled_request(TrackingSettings(stall_done_m=0.0)).remaining.face)
+    assert list(kept[reapproach:reapproach + 3]) == [2, 2, 2], kept
+    # a contact whose rest still moves the box keeps it
+    moving = np.asarray(stalled_request(TrackingSettings(), reference).remaining.face)
+    assert list(moving[reapproach:reapproach + 3]) == [2, 2, 2], moving
 
 
 def test_a_box_drifting_sideways_in_the_last_contact_re_plans_early(scenario):

@@ -35,7 +35,8 @@ and, at every control cycle, from the measured box pose and pusher position:
    the model's face in ``inside_cycles`` cycles (``face_inside``: a smaller box) moves
    it inwards by that depth, the faces not found yet by the same scale. A stall in the
    middle of a contact re-plans from the progress (``stall_replan_from_progress``), not
-   from the contact's start. These face offsets are
+   from the contact's start; a stall in a contact whose rest moves the reference's box
+   less than ``stall_done_m`` re-plans from that contact's end. These face offsets are
    the box's, kept for the rest of the push; in a free part the pusher is shifted by the
    offset of the next contact's face;
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
@@ -90,11 +91,27 @@ class TrackingSettings:
     end_push_knots: int = 4            # contact intervals at least of a re-plan's push
     #                                   from the measured box to the reference's end
     end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
+    correction_knots: int = 5          # contact intervals of each push of a correction
+    #                                   re-plan: when a re-plan in the reference's last
+    #                                   contact fails, a push on the face that points to the
+    #                                   goal, then the last contact's face (0: off;
+    #                                   docs/decisions/0047)
+    correction_room_m: float = 0.002   # m of room to the walls, beyond the NLP's margin, a
+    #                                   correction push's contact point needs
+    correction_second: bool = False    # the corrections are tried right after the first
+    #                                   re-plan condition (C4), before C2 (off: it gains
+    #                                   fig4_b C2 friction_x0.5 and loses fig4_a C4
+    #                                   friction_x0.5; docs/decisions/0047)
     max_face_shift_m: float = 0.01     # m: a pusher this far inside the model's box, on
     #                                   the scheduled face, is taken to be on the real face
     max_replans: int = 6               # per push; more: the push failed
     stall_replan_from_progress: bool = True   # a stall in the middle of a contact
     #                                   re-plans from the progress, not the contact's start
+    stall_done_m: float = 0.001        # m: a stall in a contact whose rest moves the
+    #                                   reference's box less than this (position, and yaw
+    #                                   times the half diagonal) before a later contact
+    #                                   re-plans from that contact's end (0: off;
+    #                                   docs/decisions/0047)
     event_cycles: int = 3              # cycles in a row a condition holds: an event
     failed_solves: int = 2             # horizons in a row not solved: re-plan (0: never)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
@@ -130,10 +147,15 @@ class TrackingSettings:
                 raise InputError(f'{name} must be a positive number, got {value}')
         if self.reapproach_knots < 1 or self.max_replans < 0:
             raise InputError('reapproach_knots must be >= 1 and max_replans >= 0')
+        if self.correction_knots < 0 or not math.isfinite(self.correction_room_m) or \
+                self.correction_room_m < 0.0:
+            raise InputError('correction_knots must be >= 0 and correction_room_m >= 0, got '
+                             f'{self.correction_knots} and {self.correction_room_m}')
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
-        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m'):
+        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m',
+                     'stall_done_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -191,6 +213,8 @@ class ReplanRequest:
     scenario: object           # the scenario from the measured state, the remaining horizon
     remaining: PushTrajectory  # the reference's rest after a free re-approach
     allowed: bool              # fewer than max_replans so far: a plan may be solved
+    corrections: tuple = ()    # (scenario, remaining) pairs solved under C4 in turn when
+    #                            every condition failed (a correction on another face)
 
 
 @dataclass(frozen=True)
@@ -217,7 +241,7 @@ class ReplanResult:
     """What ``PushTracker.solve_replan`` found for a request."""
 
     request: ReplanRequest
-    outcome: str               # 'C4' | 'C2' | 'failed'
+    outcome: str               # 'C4' | 'C2' | 'correction' | 'failed'
     plan: object               # the successful PushPlan, or None
     time_s: float              # s the solves took
     built: int                 # problem shapes and solvers it had to build
@@ -911,16 +935,22 @@ class PushTracker:
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
         """The re-plan of the rest of the push from the measured state (not solved yet)."""
         remaining = self._remaining_motion(box_pose, pusher_xy,
-                                           from_progress=self._stalled_in_contact(kind))
+                                           from_progress=self._stalled_in_contact(kind),
+                                           skip_done=kind == 'stalled')
         scenario = replace(
             self.scenario,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
+        corrections = tuple(
+            (replace(scenario, horizon=Horizon(intervals=len(motion.times) - 1,
+                                               duration=float(motion.times[-1]))), motion)
+            for motion in self._corrections(box_pose, pusher_xy))
         return ReplanRequest(time_s=float(now_s), kind=kind, detail=detail,
                              scenario=scenario, remaining=remaining,
-                             allowed=self.record.replans < self.tracking.max_replans)
+                             allowed=self.record.replans < self.tracking.max_replans,
+                             corrections=corrections)
 
     def replan_shapes(self) -> list:
         """The re-plans of the reference's contacts as they would be asked for from the
@@ -1010,13 +1040,37 @@ class PushTracker:
         plan, knot = self._reference, int(math.floor(self._progress))
         return plan.face[knot] >= 0 and knot > 0 and plan.face[knot - 1] == plan.face[knot]
 
-    def _remaining_motion(self, box_pose, pusher_xy, from_progress=False):
-        """The reference from the start of the contact the progress is in, moved rigidly
-        onto the measured box, after a free re-approach from the measured pusher to its
-        first point. In the last contact, when that rigid replay would end farther from
-        the reference's end than the measured box is (a re-plan near the end), the
-        contact instead pushes the measured box to the reference's end
-        (``_push_to_end``)."""
+    def _done_contact_end(self, first):
+        """``first``, or the knot after the contact the progress is in when the rest of
+        that contact moves the reference's box less than ``stall_done_m`` (position, and
+        yaw times the box's half diagonal) and a later contact follows: nothing is left
+        to push there. A re-plan of that rest keeps a contact that holds the pusher on the
+        face with the box still; the progress cannot pass it (the box does not move), and
+        the loop stalls there again, re-plan after re-plan (human_fig4_b in friction_x0.5:
+        five stalls on face 1, then the re-plan limit; docs/decisions/0047)."""
+        plan, done = self._reference, self.tracking.stall_done_m
+        face = self._contact_face()
+        if done <= 0.0 or face < 0:
+            return first
+        stop = self._interval(self._progress)
+        while stop < self._end and plan.face[stop] == face:
+            stop += 1
+        if not np.any(np.asarray(plan.face[stop:self._end]) >= 0):
+            return first   # the last contact: its end push (_push_to_end) is the re-plan's
+        boxes, _ = self._at([self._progress, float(stop)])
+        scale = float(np.hypot(*self.params.half_size))
+        moved = max(math.dist(boxes[0, :2], boxes[1, :2]),
+                    scale * abs(math.remainder(float(boxes[1, 2] - boxes[0, 2]), math.tau)))
+        return stop if moved < done else first
+
+    def _remaining_motion(self, box_pose, pusher_xy, from_progress=False, skip_done=False):
+        """The reference from the start of the contact the progress is in (from the
+        progress with ``from_progress``; after that contact with ``skip_done`` when it
+        has nothing left to push, ``_done_contact_end``), moved rigidly onto the measured
+        box, after a free re-approach from the measured pusher to its first point. In
+        the last contact, when that rigid replay would end farther from the reference's
+        end than the measured box is (a re-plan near the end), the contact instead
+        pushes the measured box to the reference's end (``_push_to_end``)."""
         plan = self._reference
         tracking = self.tracking
         first = min(int(math.floor(self._progress)), self._end - 1)
@@ -1024,6 +1078,8 @@ class PushTracker:
         while not from_progress and first > 0 and plan.face[first - 1] >= 0 and \
                 plan.face[first - 1] == plan.face[first]:
             first -= 1
+        if skip_done:
+            first = self._done_contact_end(first)
         box = plan.box_pose[first:].copy()
         pusher = plan.pusher_xy[first:].copy()
         face, mode = plan.face[first:].copy(), plan.mode[first:].copy()
@@ -1055,6 +1111,95 @@ class PushTracker:
         velocity[:-1] = np.diff(pushers, axis=0) / dt
         return PushTrajectory(times=times, pusher_xy=pushers, box_pose=boxes,
                               pusher_velocity=velocity, face=faces, mode=modes)
+
+    def _corrections(self, box_pose, pusher_xy):
+        """In the reference's last contact (or past it), the correction re-plans to try
+        when the re-plan fails: per face other than the last contact's whose push points
+        towards the goal (its inward normal has a positive share of the box's offset to
+        the goal) and that has a contact point with ``correction_room_m`` of room to the
+        walls, a free move round the box to that point, ``correction_knots`` intervals of
+        push towards the goal along its normal, a free move round to the last contact's
+        face at the reference's contact point, and ``correction_knots`` intervals of push
+        to the reference's end box; best-pointing face first. A push near the goal can
+        need a face the reference's last contact does not push (the box kicked or slid
+        sideways): one push on the last face cannot get there (docs/decisions/0034,
+        0047). Empty when off, elsewhere in the reference, or when no face qualifies."""
+        tracking, plan, stop = self.tracking, self._reference, self._end
+        knots = tracking.correction_knots
+        rest = np.asarray(plan.face[self._interval(min(self._progress, stop - 1)):stop])
+        last = int(plan.face[stop - 1])
+        if knots == 0 or last < 0 or np.any((rest >= 0) & (rest != last)):
+            return []
+        box = np.asarray(box_pose, float)
+        target = plan.box_pose[stop]
+        offset = np.asarray(self.scenario.goal.pose[:2], float) - box[:2]
+        at = int(np.clip(round(self._progress), 0, stop))
+        last_local = rotation(-float(plan.box_pose[at, 2])) @ \
+            (plan.pusher_xy[at] - plan.box_pose[at, :2])
+        gap = self.settings.problem.contact_gap
+        margin = self.settings.problem.face_margin
+        walls = self.scenario.obstacles
+        centres = np.array([circle.center for circle in walls]).reshape(-1, 2)
+        radii = np.array([circle.radius for circle in walls])
+        grown = radii + self.settings.problem.clearance_margin + self.params.pusher_radius
+        radius = float(np.hypot(*self.params.half_size)) + self.params.pusher_radius + 0.006
+        choices = []
+        for face in range(4):
+            normal = FACE_NORMALS[face]
+            inward = -(rotation(float(box[2])) @ normal)
+            share = float(inward @ offset)
+            if face == last or share <= 0.0:
+                continue
+            tangent = np.array([-normal[1], normal[0]])
+            half = self.params.face_half_width(face) - margin
+            points = [normal * (self.params.face_depth(face) + self.params.pusher_radius + gap)
+                      + tangent * c for c in np.linspace(-half, half, 17)]
+            room = [float(np.min(np.linalg.norm(
+                centres - (box[:2] + rotation(float(box[2])) @ point), axis=1) - grown))
+                if len(radii) else math.inf for point in points]
+            best = int(np.argmax(room))
+            if room[best] >= tracking.correction_room_m:
+                choices.append((share, face, points[best]))
+        motions = []
+        for share, face, local in sorted(choices, key=lambda choice: -choice[0]):
+            moved = box.copy()
+            moved[:2] += share * -(rotation(float(box[2])) @ FACE_NORMALS[face])
+            mine = rotation(-float(box[2])) @ (np.asarray(pusher_xy, float) - box[:2])
+            pieces = [(box, _around(mine, local, radius, tracking.reapproach_knots), NO_FACE,
+                       ContactMode.NONE)]
+            pieces.append((None, (box, moved, local), face, ContactMode.STICK))
+            pieces.append((moved, _around(local, last_local, radius, 2 * knots), NO_FACE,
+                           ContactMode.NONE))
+            pieces.append((None, (moved, target, last_local), last, ContactMode.STICK))
+            boxes, pushers, faces, modes = [], [], [], []
+            for held, path, face_of, mode in pieces:
+                if held is not None:
+                    for point in path:
+                        boxes.append(held)
+                        pushers.append(held[:2] + rotation(float(held[2])) @ point)
+                else:
+                    start, end, point = path
+                    turn = math.remainder(float(end[2]) - float(start[2]), math.tau)
+                    for share_k in np.arange(knots) / knots:
+                        step = np.r_[start[:2] + share_k * (end[:2] - start[:2]),
+                                     float(start[2]) + share_k * turn]
+                        boxes.append(step)
+                        pushers.append(step[:2] + rotation(float(step[2])) @ point)
+                count = len(path) if held is not None else knots
+                faces += [face_of] * count
+                modes += [int(mode)] * count
+            boxes.append(np.asarray(target, float))
+            pushers.append(target[:2] + rotation(float(target[2])) @ last_local)
+            faces.append(NO_FACE)
+            modes.append(int(ContactMode.NONE))
+            boxes, pushers = np.array(boxes), np.array(pushers)
+            velocity = np.zeros_like(pushers)
+            velocity[:-1] = np.diff(pushers, axis=0) / self._dt
+            motions.append(PushTrajectory(times=self._dt * np.arange(len(boxes)),
+                                          pusher_xy=pushers, box_pose=boxes,
+                                          pusher_velocity=velocity, face=np.array(faces),
+                                          mode=np.array(modes)))
+        return motions
 
     def _push_to_end(self, box_pose, first):
         """The last contact (from knot ``first``) as a push of the measured box straight
@@ -1091,6 +1236,20 @@ class PushTracker:
                 np.concatenate([modes, plan.mode[stop + 1:]]))
 
 
+def _around(start, end, radius, knots):
+    """``knots`` points (box frame) from ``start`` towards ``end`` (both outside the box):
+    on the circle of ``radius`` about the box's centre from the one's direction to the
+    other's, the shorter way round, entered and left along straight lines."""
+    first, last = math.atan2(start[1], start[0]), math.atan2(end[1], end[0])
+    turn = math.remainder(last - first, math.tau)
+    arc = [radius * np.array([math.cos(first + turn * k / 6), math.sin(first + turn * k / 6)])
+           for k in range(1, 6)]
+    path = np.array([start, *arc, end])
+    length = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    at = length[-1] * np.arange(knots) / knots
+    return np.column_stack([np.interp(at, length, path[:, i]) for i in range(2)])
+
+
 def replan_settings(settings, tracking) -> PushSettings:
     """The ``PushSettings`` a re-plan's planner solves with: ``settings`` with IPOPT's
     iterations capped at ``tracking.replan_max_iter`` (0: as they are). A re-plan that
@@ -1118,29 +1277,35 @@ def prepare_replan(planner, tracking, request) -> int:
 
 def solve_replan(planner, tracking, request) -> ReplanResult:
     """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
-    then C2 when it fails) until one succeeds; 'failed' when none does or the request is
-    not ``allowed``."""
+    then C2 when it fails), then its corrections under C4 (right after the first condition
+    with ``correction_second``), until one succeeds; 'failed' when none does or the
+    request is not ``allowed``."""
     started, cpu = time.perf_counter(), time.thread_time()
     outcome, plan, builds, attempts = 'failed', None, planner.builds, []
-    if request.allowed:
-        for name in tracking.replan_conditions:
-            tried, built = time.perf_counter(), planner.builds
-            try:
-                plan = planner.plan(request.scenario, request.remaining,
-                                    condition_from_name(name))
-                stats, said = plan.stats, 'ok' if plan.success else plan.failure_reason
-            except (InputError, SolveError, RuntimeError) as error:
-                # CasADi raises RuntimeError when an evaluation fails
-                plan, stats = None, getattr(error, 'stats', None)
-                said = f'{type(error).__name__}: {error}'.splitlines()[0]
-            attempts.append(ReplanAttempt(
-                condition=name, outcome=said,
-                iterations=stats.iterations if stats is not None else -1,
-                solve_s=stats.solve_time_s if stats is not None else 0.0,
-                wall_s=time.perf_counter() - tried, built=planner.builds - built))
-            if plan is not None and plan.success:
-                outcome = name
-                break
+    tries = [(name, request.scenario, request.remaining)
+             for name in tracking.replan_conditions]
+    corrections = [('correction', scenario, remaining)
+                   for scenario, remaining in request.corrections]
+    at = 1 if tracking.correction_second else len(tries)
+    tries[at:at] = corrections
+    for name, scenario, remaining in tries if request.allowed else ():
+        tried, built = time.perf_counter(), planner.builds
+        try:
+            plan = planner.plan(scenario, remaining,
+                                condition_from_name('C4' if name == 'correction' else name))
+            stats, said = plan.stats, 'ok' if plan.success else plan.failure_reason
+        except (InputError, SolveError, RuntimeError) as error:
+            # CasADi raises RuntimeError when an evaluation fails
+            plan, stats = None, getattr(error, 'stats', None)
+            said = f'{type(error).__name__}: {error}'.splitlines()[0]
+        attempts.append(ReplanAttempt(
+            condition=name, outcome=said,
+            iterations=stats.iterations if stats is not None else -1,
+            solve_s=stats.solve_time_s if stats is not None else 0.0,
+            wall_s=time.perf_counter() - tried, built=planner.builds - built))
+        if plan is not None and plan.success:
+            outcome = name
+            break
     return ReplanResult(request=request, outcome=outcome,
                         plan=plan if outcome != 'failed' else None,
                         time_s=time.perf_counter() - started,
