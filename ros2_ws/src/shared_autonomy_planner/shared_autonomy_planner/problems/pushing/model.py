@@ -56,13 +56,25 @@ class PushModel:
         # to the rounded rectangle (Minkowski sum) that exact clearance means
         box_local = symbolic_rotation(q[2]).T @ (point - q[:2])
         radius = ca.SX.sym('radius')
-        scaled = (box_local / (ca.DM(params.half_size) + radius)) ** 2
-        exponent = self.exponent / 2
-        clearance = (scaled[0] ** exponent + scaled[1] ** exponent) ** (1.0 / self.exponent)
         self.box_clearance = ca.Function(
-            'box_clearance', [q, point, radius], [clearance - 1.0], ['q', 'point', 'radius'],
-            ['clearance'])
+            'box_clearance', [q, point, radius],
+            [self._outline_clearance(box_local, ca.DM(params.half_size) + radius)],
+            ['q', 'point', 'radius'], ['clearance'])
+        # the same outline round another box in q's frame: centre ``c`` and half sizes ``h``
+        # (radius included), e.g. the box as the closed loop has found its faces
+        centre, half = ca.SX.sym('c', 2), ca.SX.sym('h', 2)
+        self.outline_clearance = ca.Function(
+            'outline_clearance', [q, point, centre, half],
+            [self._outline_clearance(box_local - centre, half)],
+            ['q', 'point', 'c', 'h'], ['clearance'])
         self._face_as_input(q, p, u, force, twist, local, limit)
+
+    def _outline_clearance(self, local, half):
+        """The superellipse clearance (0 on the outline, negative inside) of a point at
+        ``local`` in a box's frame from the box's outline of half sizes ``half``."""
+        scaled = (local / half) ** 2
+        exponent = self.exponent / 2
+        return (scaled[0] ** exponent + scaled[1] ** exponent) ** (1.0 / self.exponent) - 1.0
 
     def _face_as_input(self, q, p, u, force, twist, local, limit):
         """The per-face Functions with the face as an input (its outward normal ``n`` and

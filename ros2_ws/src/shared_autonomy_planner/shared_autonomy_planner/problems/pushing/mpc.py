@@ -19,7 +19,9 @@ fatrop structure) serves every schedule.
 
 Cost: tracking of the reference (box, pusher, pusher velocity) at every knot, the least
 force, and a terminal cost towards the goal. Rows everywhere: the speed limit, the pusher
-inside the workspace (bounds), the pusher outside the box on free knots, pusher and box
+inside the workspace (bounds), the pusher outside the box on free knots (the box's
+outline a parameter: the model's, or the faces as the closed loop has found them,
+docs/decisions/0048), pusher and box
 clear of the ``slots`` nearest wall circles (the same circles at every knot of a
 horizon; a measured box or pusher already inside a circle's margin may come no nearer
 to it, docs/decisions/0031). Variables and rows are in stage order (x_0, u_0, x_1,
@@ -143,6 +145,9 @@ class HorizonReference:
     schedule: Schedule
     goal: np.ndarray           # (3,)
     goal_share: float = 1.0    # terminal cost: 0 towards the last reference knot, 1 the goal
+    outline: np.ndarray | None = None   # (4,): centre x, y and half sizes x, y (m, the box
+    #                            frame) of the box the pusher keeps outside on free knots
+    #                            (the faces as the loop has found them); None: the model's
 
 
 @dataclass(frozen=True)
@@ -276,6 +281,7 @@ class PushMpc:
         slide = builder.parameter('slide', n)
         centers = builder.parameter('centers', (2, slots))
         radii = builder.parameter('radii', slots)
+        outline = builder.parameter('outline', 4)
         mu = params.mu_p
         scenario = self.scenario
         speed, limit = scenario.pusher.max_speed, settings.max_normal_force
@@ -343,9 +349,8 @@ class PushMpc:
                 face_rows(x, j - 1, j, 'end')
                 if j < n:
                     face_rows(x, j, j, 'start')
-                builder.constraint('outside',
-                                   model.box_clearance(x[:3], x[3:], params.pusher_radius),
-                                   stage=j)
+                builder.constraint('outside', model.outline_clearance(
+                    x[:3], x[3:], outline[:2], outline[2:] + params.pusher_radius), stage=j)
                 if slots:
                     builder.constraint('walls', wall_rows(x), 0.0, np.inf, stage=j)
             if j == n:
@@ -505,12 +510,14 @@ class PushMpc:
                          np.where(modes == ContactMode.SLIDE_NEG, -1.0, 0.0))
         slide = slide * contact
         centers, radii = self._walls(reference)
+        outline = np.array([0.0, 0.0, *self.params.half_size]) if reference.outline is None \
+            else np.asarray(reference.outline, float)
         return {'dt': reference.dt, 'v_max': self.scenario.pusher.max_speed,
                 'x_now': measured, 'goal': reference.goal, 'goal_share': reference.goal_share,
                 'x_ref': np.hstack([reference.box_pose, reference.pusher_xy]).T,
                 'v_ref': np.asarray(reference.pusher_velocity).T, 'normal': normals.T,
                 'depth': depths, 'contact': contact, 'slide': slide, 'centers': centers.T,
-                'radii': radii}
+                'radii': radii, 'outline': outline}
 
     def _walls(self, reference):
         """The ``slots`` wall circles nearest to the reference's boxes and pushers."""

@@ -59,6 +59,7 @@ from shared_autonomy_planner.problems.pushing.mpc import (
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
+    project_out_of_box,
     PushParams,
     rotation,
 )
@@ -95,6 +96,13 @@ class TrackingSettings:
     max_replans: int = 6               # per push; more: the push failed
     stall_replan_from_progress: bool = True   # a stall in the middle of a contact
     #                                   re-plans from the progress, not the contact's start
+    free_clear_of_found_faces: bool = True   # the horizon's free knots keep the pusher
+    #                                   outside every face found outside the model's
+    #                                   (face offsets), not the model's box only (False:
+    #                                   the model's box; docs/decisions/0048)
+    found_face_clearance_m: float = 0.002   # m those free knots keep off such a face
+    #                                   beyond it (its place is learned to within a gap's
+    #                                   spread; a pusher touching a real face drags it)
     event_cycles: int = 3              # cycles in a row a condition holds: an event
     failed_solves: int = 2             # horizons in a row not solved: re-plan (0: never)
     stall_s: float = 1.0               # s in a scheduled contact without progress: stalled
@@ -133,7 +141,8 @@ class TrackingSettings:
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
-        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m'):
+        for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m',
+                     'found_face_clearance_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -276,6 +285,8 @@ class PushTracker:
         #                                cycles in a scheduled contact
         self._measured = []            # the last measured box positions (noise estimate)
         self._drift_kept = False       # a drift's re-plan failed on this reference
+        self._free_path = None         # (reference, outline, pushers, velocities) of
+        #                                _free_pushers
 
     @property
     def reference(self) -> PushTrajectory | None:
@@ -398,25 +409,60 @@ class PushTracker:
         reference the offset of the face its next contact pushes shifts the pusher, so
         that the approach ends on that real face.
         """
+        face, offset = self._shifted_face(box_pose, pusher_xy)
+        if offset == 0.0:
+            return np.zeros(2)
+        return -offset * (rotation(float(box_pose[2])) @ FACE_NORMALS[face])
+
+    def _shifted_face(self, box_pose, pusher_xy):
+        """(face, offset m outward) by which ``face_shift`` moves the pusher: the face the
+        reference pushes now or, in a free part, the face of its next contact (-1 and 0:
+        none)."""
         face = self._contact_face()
         if face < 0:
             # a free part: the approach ends on the real face of the next contact, not
             # inside a box found larger than the model's (its offset only)
             face = self._next_face()
-            offset = float(self._offsets[face]) if face >= 0 else 0.0
-        else:
-            gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
-            if abs(coordinates[face]) > self.params.face_half_width(face):
-                return np.zeros(2)
-            offset = float(self._offsets[face])
-            depth = -float(gaps[face])
-            if 0.0 < depth <= self.tracking.max_face_shift_m:
-                offset = min(offset, -depth)
-        if offset == 0.0:
-            return np.zeros(2)
-        yaw = float(box_pose[2])
-        rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-        return -offset * (rotation @ FACE_NORMALS[face])
+            return face, float(self._offsets[face]) if face >= 0 else 0.0
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        if abs(coordinates[face]) > self.params.face_half_width(face):
+            return -1, 0.0
+        offset = float(self._offsets[face])
+        depth = -float(gaps[face])
+        if 0.0 < depth <= self.tracking.max_face_shift_m:
+            offset = min(offset, -depth)
+        return face, offset
+
+    def free_outline(self, box_pose, pusher_xy) -> np.ndarray | None:
+        """The outline of the box the horizon's free knots keep the pusher outside, as the
+        MPC sees it (from the pusher ``face_shift`` moves): (centre x, y, half sizes x, y)
+        in the box frame, m; None for the model's box. Each face lies where this push
+        has found it (``face_offsets``, learned or assumed) when that is outside the
+        model's, ``found_face_clearance_m`` beyond it (a pusher that touches the real
+        face moving along it drags the box), the model's face otherwise (the reference's
+        free moves are planned round the model's box); the face the shift puts on the
+        model's face (the next contact's, or the one pushed now) is the model's.
+        Without it the free moves of a box found larger (a re-plan's re-approach, the
+        retreat after a contact) keep clear of the model's faces only, and graze a real
+        face that lies outside (docs/decisions/0048)."""
+        if not self.tracking.free_clear_of_found_faces or not np.any(self._offsets > 0.0):
+            return None
+        shifted, offset = self._shifted_face(box_pose, pusher_xy)
+        offsets = self._offsets.copy()
+        moved = np.zeros(2) if shifted < 0 else -offset * FACE_NORMALS[shifted]
+        if shifted >= 0:
+            offsets[shifted] = offset
+        depths = np.array([self.params.face_depth(face) for face in range(4)])
+        margins = np.where(offsets > 0.0, self.tracking.found_face_clearance_m, 0.0)
+        if shifted >= 0:
+            margins[shifted] = 0.0
+        # a face f seen from the moved pusher: its depth plus its offset plus the move
+        # along its normal; never inside the model's face
+        extents = np.maximum(depths + offsets + margins + FACE_NORMALS @ moved, depths)
+        if np.allclose(extents, depths, rtol=0.0, atol=1e-9):
+            return None
+        return np.array([(extents[0] - extents[2]) / 2.0, (extents[1] - extents[3]) / 2.0,
+                         (extents[0] + extents[2]) / 2.0, (extents[1] + extents[3]) / 2.0])
 
     def cycle(self, now_s, box_pose, pusher_xy, replan=True, executed=True,
               defer_replan=False, learn_faces=True) -> CycleResult:
@@ -451,7 +497,9 @@ class PushTracker:
             inside = self._learn_inside_face(now_s, box_pose, pusher_xy)
         learned = learned if learned is not None else inside
         shift = self.face_shift(box_pose, pusher_xy)
-        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan)
+        outline = self.free_outline(box_pose, pusher_xy)
+        result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan,
+                             outline)
         if learned is not None and result.event is None:
             result = replace(result, event=learned)
         if result.solution is not None and np.any(shift):
@@ -460,9 +508,10 @@ class PushTracker:
                                                       pusher_xy=solution.pusher_xy - shift))
         return result
 
-    def _cycle(self, now_s, box_pose, pusher_xy, replan, defer_replan=False):
-        """A cycle from the (shifted) pusher; the solution is in the model's frame."""
-        self._progress = self._advance(box_pose, pusher_xy)
+    def _cycle(self, now_s, box_pose, pusher_xy, replan, defer_replan=False, outline=None):
+        """A cycle from the (shifted) pusher; the solution is in the model's frame;
+        ``outline``: the free knots' box (``free_outline``)."""
+        self._progress = self._advance(box_pose, pusher_xy, outline)
         error_m, error_yaw = self._tracking_error(box_pose)
         self.record.max_tracking_error_m = max(self.record.max_tracking_error_m, error_m)
         event = None
@@ -502,7 +551,7 @@ class PushTracker:
                                    solution=None, tracking_error_m=error_m, event=event,
                                    reason=f'{kind} ({detail}) and the re-plan failed')
             error_m = 0.0
-        horizon = self.horizon_reference(box_pose, pusher_xy)
+        horizon = self.horizon_reference(box_pose, pusher_xy, outline)
         warm = None
         if self._previous is not None:
             solution, solved_at, _ = self._previous
@@ -533,14 +582,15 @@ class PushTracker:
 
     # --- progress and horizon ---------------------------------------------------------
 
-    def _advance(self, box_pose, pusher_xy):
-        """The progress that best explains the measured state, ahead of the last one."""
+    def _advance(self, box_pose, pusher_xy, outline=None):
+        """The progress that best explains the measured state, ahead of the last one
+        (the reference's free pushers outside ``outline``, ``_free_pushers``)."""
         tracking = self.tracking
         last = float(self._end)
         candidates = np.arange(self._progress, min(self._progress + tracking.progress_window,
                                                    last) + 1e-9,
                                tracking.progress_resolution)
-        boxes, pushers = self._at(candidates)
+        boxes, pushers = self._at(candidates, outline)
         scale = float(np.hypot(*self.params.half_size))
         yaw = np.array([math.remainder(float(b) - float(box_pose[2]), math.tau)
                         for b in boxes[:, 2]])
@@ -606,15 +656,47 @@ class PushTracker:
         waiting = solution.pusher_xy[int(ahead[0])]
         return math.dist(waiting, pusher_xy) <= self.tracking.waiting_m
 
-    def _at(self, positions):
-        """Reference boxes and pushers at fractional knot positions (held past the end)."""
+    def _at(self, positions, outline=None):
+        """Reference boxes and pushers at fractional knot positions (held past the end);
+        the pushers of free knots outside ``outline`` (``_free_pushers``)."""
         plan = self._reference
         index = np.arange(self._intervals + 1)
         at = np.clip(np.asarray(positions, float), 0.0, float(self._end))
         boxes = np.column_stack([np.interp(at, index, plan.box_pose[:, i]) for i in range(3)])
-        pushers = np.column_stack([np.interp(at, index, plan.pusher_xy[:, i])
-                                   for i in range(2)])
+        path = self._free_pushers(outline)[0]
+        pushers = np.column_stack([np.interp(at, index, path[:, i]) for i in range(2)])
         return boxes, pushers
+
+    def _free_pushers(self, outline):
+        """The reference's pushers and pusher velocities with the pusher of every free knot
+        (one that neither ends nor starts a contact interval) moved out of the box
+        ``outline`` (``free_outline``; None: the reference's own) at that knot's box, to
+        the nearest place outside it: the path the horizon's free knots may take, which
+        the progress is measured along (a pusher kept off a path that runs inside a face
+        found outside the model's would not look as if it moved on)."""
+        plan = self._reference
+        if outline is None:
+            return plan.pusher_xy, plan.pusher_velocity
+        key = np.asarray(outline, float).tobytes()
+        if self._free_path is not None and self._free_path[0] is plan and \
+                self._free_path[1] == key:
+            return self._free_path[2:]
+        faces = np.asarray(plan.face, int)
+        touching = faces >= 0
+        touching[1:] |= faces[:-1] >= 0
+        known = replace(self.params, half_size=(float(outline[2]), float(outline[3])))
+        pushers = plan.pusher_xy.copy()
+        for knot in np.flatnonzero(~touching):
+            box = plan.box_pose[knot]
+            centre = box[:2] + rotation(float(box[2])) @ np.asarray(outline[:2], float)
+            pushers[knot] = project_out_of_box((*centre, float(box[2])), pushers[knot], known)
+        velocity = plan.pusher_velocity.copy()
+        moved = np.flatnonzero(np.any(pushers != plan.pusher_xy, axis=1))
+        changed = np.unique(np.concatenate([moved, moved - 1]))
+        changed = changed[(changed >= 0) & (changed < len(velocity) - 1)]
+        velocity[changed] = (pushers[changed + 1] - pushers[changed]) / self._dt
+        self._free_path = (plan, key, pushers, velocity)
+        return pushers, velocity
 
     def _intervals_at(self, positions):
         """The reference intervals that hold the midpoints of the horizon intervals
@@ -626,15 +708,17 @@ class PushTracker:
         """``_intervals_at`` of one position, as an int."""
         return int(self._intervals_at(position))
 
-    def horizon_reference(self, box_pose, pusher_xy) -> HorizonReference:
-        """The horizon at the current progress: reference knots and contact schedule."""
+    def horizon_reference(self, box_pose, pusher_xy, outline=None) -> HorizonReference:
+        """The horizon at the current progress: reference knots and contact schedule;
+        ``outline``: the box its free knots keep the pusher outside (``free_outline``;
+        None: the model's)."""
         n = self.mpc.settings.intervals
         plan = self._reference
         positions = self._progress + np.arange(n + 1)
-        boxes, pushers = self._at(positions)
+        boxes, pushers = self._at(positions, outline)
         intervals = self._intervals_at(positions[:-1])
         past_end = positions[:-1] >= self._end
-        velocity = plan.pusher_velocity[intervals].copy()
+        velocity = self._free_pushers(outline)[1][intervals].copy()
         velocity[past_end] = 0.0
         face = plan.face[intervals].astype(int)
         mode = plan.mode[intervals].astype(int)
@@ -651,7 +735,8 @@ class PushTracker:
                                 pusher_velocity=velocity, schedule=Schedule(face, mode),
                                 goal=np.array(self.scenario.goal.pose),
                                 goal_share=float(np.clip(positions[-1] - self._end + 1.0,
-                                                         0.0, 1.0)))
+                                                         0.0, 1.0)),
+                                outline=outline)
 
     def _tracking_error(self, box_pose):
         boxes, _ = self._at([self._progress])
