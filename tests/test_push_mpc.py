@@ -27,6 +27,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
     PushParams,
+    to_box_frame,
 )
 from shared_autonomy_planner.problems.pushing.scenario import (
     box_circle_distances,
@@ -950,3 +951,90 @@ def test_a_drifts_failed_re_plan_keeps_the_reference(scenario):
                            defer_replan=True) for step in range(5)]
     assert all(cycle.replan is None and cycle.event is None for cycle in found), found
     assert tracker.lateral_drift_m(box) > tracker.tracking.drift_m
+
+
+def retreat_reference(scenario):
+    """The model's own push of the straight box on face 1 (-y, 3 cm, at its centre), a
+    free retreat that slides along face 1 at the contact band to the -x, +y corner and
+    down along face 2, then a push on face 2 (+x, 3 cm): fig4's shape, whose free moves
+    run along a face just pushed."""
+    from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
+
+    params = PushParams.from_scenario(scenario)
+    (a, b), radius, dt = params.half_size, params.pusher_radius, scenario.horizon.dt
+    box, pusher = np.array(scenario.box.start), np.array(scenario.pusher.start)
+    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
+
+    def move(target, intervals, face=NO_FACE, mode=ContactMode.NONE):
+        nonlocal box, pusher
+        velocity = (np.asarray(target) - pusher) / (intervals * dt)
+        for _ in range(intervals):
+            box, pusher = fine_push_step(box, pusher, velocity, dt, params)
+            boxes.append(box)
+            pushers.append(pusher)
+            velocities.append(velocity)
+            faces.append(face)
+            modes.append(mode)
+
+    band = 0.0009
+    move(pusher + [0.0, b + radius + 0.02], 4)
+    move(box[:2] + [0.0, b + radius + 0.02], 3)
+    move(box[:2] + [0.0, b + radius + band], 1)
+    move(pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
+    move(box[:2] + [-(a + radius + band), b + radius + band], 3)
+    move(box[:2] + [-(a + radius + band), 0.0], 3)
+    move(pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
+    return PushTrajectory.from_intervals(dt * np.arange(len(boxes)), np.array(pushers),
+                                         np.array(boxes), np.array(velocities),
+                                         np.array(faces), np.array(modes, dtype=int))
+
+
+def test_free_moves_keep_clear_of_a_face_found_outside(scenario):
+    # MuJoCo's size_x1.1 (docs/decisions/0045 and 0048): face 1 found 4.5 mm outside the
+    # model's, the free retreat after its push slides along the model's face 1, inside
+    # the real box, and turns it. A free knot keeps the pusher outside every face found
+    # outside the model's (and found_face_clearance_m beyond it), and the progress moves
+    # on along the free part with a pusher kept there
+    reference = retreat_reference(scenario)
+    params = PushParams.from_scenario(scenario)
+    (a, b), radius = params.half_size, params.pusher_radius
+    assert list(reference.face[[7, 8, 13, 14, 19, 20, 25]]) == [-1, 1, 1, -1, -1, 2, 2]
+    gap = 0.005   # the real face 1 is 5 mm outside the model's: the pusher pushes there
+
+    def retreat(tracking):
+        """(the least clearance, m, of the horizons' free pushers from the real face 1
+        along its length, the progress) after the face is learned and 10 cycles of the
+        free part with the box at rest."""
+        tracker = PushTracker(scenario, mpc_settings=MpcSettings(solver='rti'),
+                              tracking=tracking)
+        tracker.start(reference, 11.5)
+        now = 0.0
+        for step in range(5):
+            box = reference.box_pose[12] + [0.0, -0.001 * step, 0.0]
+            tracker.cycle(now, box, box[:2] + [0.0, b + radius + gap], replan=False)
+            now += 0.1
+        np.testing.assert_allclose(tracker.face_offsets, [gap] * 4, atol=2e-4)
+        box = reference.box_pose[14]
+        pusher = box[:2] + [0.0, b + radius + gap]
+        least = math.inf
+        for _ in range(10):
+            cycle = tracker.cycle(now, box, pusher, replan=False)
+            assert cycle.ok, cycle.reason
+            path = cycle.solution.pusher_xy
+            local = np.array([to_box_frame(knot, point) for knot, point in
+                              zip(cycle.solution.box_pose, path, strict=True)])
+            along = (np.abs(local[:, 0]) <= a) & (local[:, 1] > 0.0)   # over face 1
+            along[0] = False   # the measured pusher
+            if np.any(along):
+                least = min(least, float(np.min(local[along, 1] - (b + gap + radius))))
+            pusher = np.array([np.interp(0.1 / cycle.solution.dt, np.arange(len(path)),
+                                         path[:, i]) for i in range(2)])
+            now += 0.1
+        return least, tracker.progress
+
+    least, progress = retreat(TrackingSettings())
+    assert least >= TrackingSettings().found_face_clearance_m - 5e-4, least
+    assert progress >= 18.0, progress
+    # the model's box only: the free pushers run inside the real face 1
+    least, _ = retreat(TrackingSettings(free_clear_of_found_faces=False))
+    assert least < -0.003, least

@@ -37,7 +37,9 @@ and, at every control cycle, from the measured box pose and pusher position:
    middle of a contact re-plans from the progress (``stall_replan_from_progress``), not
    from the contact's start. These face offsets are
    the box's, kept for the rest of the push; in a free part the pusher is shifted by the
-   offset of the next contact's face;
+   offset of the next contact's face, and the horizon's free knots keep the pusher
+   outside every face found outside the model's (``free_outline``, with
+   ``found_face_clearance_m``; the reference's free pushers moved out of it);
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
    solution shifted by the time elapsed since it.
 """
@@ -440,8 +442,9 @@ class PushTracker:
         has found it (``face_offsets``, learned or assumed) when that is outside the
         model's, ``found_face_clearance_m`` beyond it (a pusher that touches the real
         face moving along it drags the box), the model's face otherwise (the reference's
-        free moves are planned round the model's box); the face the shift puts on the
-        model's face (the next contact's, or the one pushed now) is the model's.
+        free moves are planned round the model's box). The face the shift puts on the
+        model's face is the model's, in a free part without the clearance (the approach
+        ends on the next contact's face), in a contact with it (the retreat after it).
         Without it the free moves of a box found larger (a re-plan's re-approach, the
         retreat after a contact) keep clear of the model's faces only, and graze a real
         face that lies outside (docs/decisions/0048)."""
@@ -454,8 +457,8 @@ class PushTracker:
             offsets[shifted] = offset
         depths = np.array([self.params.face_depth(face) for face in range(4)])
         margins = np.where(offsets > 0.0, self.tracking.found_face_clearance_m, 0.0)
-        if shifted >= 0:
-            margins[shifted] = 0.0
+        if shifted >= 0 and self._contact_face() < 0:
+            margins[shifted] = 0.0   # the approach ends on the next contact's face
         # a face f seen from the moved pusher: its depth plus its offset plus the move
         # along its normal; never inside the model's face
         extents = np.maximum(depths + offsets + margins + FACE_NORMALS @ moved, depths)
