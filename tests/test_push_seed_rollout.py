@@ -182,3 +182,21 @@ def test_only_a_seed_that_breaks_the_box_rows_is_rolled_out():
     assert plans[0].success and plans[1].success
     np.testing.assert_array_equal(plans[0].trajectory.box_pose, plans[1].trajectory.box_pose)
     assert plans[0].stats.iterations == plans[1].stats.iterations
+
+
+@pytest.mark.parametrize('name', ['human_wall_b', 'human_fig4_a'])
+def test_box_defect_is_the_largest_box_row_residual_interval_by_interval(name):
+    """``box_defect`` evaluates the model once per face over its intervals (CasADi map):
+    it gives exactly the largest box dynamics residual of the model's functions called
+    interval by interval, on the human seed and on its rolled-out seed."""
+    scenario, nlp, pattern, seed = _human_seed(name)
+    gap = PushSettings().problem.contact_gap
+    rolled = rolled_seed(seed, pattern, nlp.model, gap, scenario.pusher.start)
+    for candidate, forces in ((seed, _seed_forces(seed, nlp.params, pattern)),
+                              (rolled.seed, rolled.forces)):
+        expected = _row_residuals(candidate, forces, pattern, nlp.model, gap)['box_dynamics']
+        assert box_defect(candidate, forces, pattern, nlp.model) == expected
+    # an all-free pattern has no twist: the defect is the box's own move
+    free = [(-1, ContactMode.NONE)] * len(pattern)
+    moved = np.abs(np.diff(seed.box_pose, axis=0)).max()
+    assert box_defect(seed, np.zeros((len(pattern), 4, 2)), free, nlp.model) == moved

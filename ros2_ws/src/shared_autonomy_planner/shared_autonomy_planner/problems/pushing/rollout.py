@@ -80,18 +80,23 @@ def interval_solver(model) -> tuple[ca.Function, ca.Function]:
 
 def box_defect(seed, forces, pattern, model) -> float:
     """The largest residual of the box dynamics rows (implicit midpoint, m or rad) at
-    ``seed`` with ``forces`` (K, 4, 2) on ``pattern``'s faces."""
+    ``seed`` with ``forces`` (K, 4, 2) on ``pattern``'s faces.
+
+    The model's functions run once per face over all its intervals (CasADi ``map``),
+    not once per interval: the same operations per column, so the same figure, for a
+    tenth of the calls from Python."""
     box, pusher = seed.box_pose, seed.pusher_xy
     dt = np.diff(seed.times)
-    worst = 0.0
-    for k, (face, _) in enumerate(pattern):
-        middle_q, middle_p = 0.5 * (box[k] + box[k + 1]), 0.5 * (pusher[k] + pusher[k + 1])
-        twist = np.zeros(3) if face < 0 else model.body_twist[face](middle_q, middle_p,
-                                                                     forces[k, face])
-        step = box[k + 1] - box[k] - dt[k] * np.array(model.world_twist(middle_q,
-                                                                        twist)).ravel()
-        worst = max(worst, float(np.abs(step).max()))
-    return worst
+    middle_q, middle_p = 0.5 * (box[:-1] + box[1:]), 0.5 * (pusher[:-1] + pusher[1:])
+    faces = np.array([face for face, _ in pattern], dtype=int)
+    twist = np.zeros((len(faces), 3))
+    for face in np.unique(faces[faces >= 0]):
+        rows = np.flatnonzero(faces == face)
+        twist[rows] = np.array(model.body_twist[face].map(len(rows))(
+            middle_q[rows].T, middle_p[rows].T, forces[rows, face].T)).T
+    world = np.array(model.world_twist.map(len(faces))(middle_q.T, twist.T)).T
+    step = box[1:] - box[:-1] - dt[:, None] * world
+    return float(np.abs(step).max(initial=0.0))
 
 
 def rolled_seed(seed, pattern, model, contact_gap: float, pusher_start,
