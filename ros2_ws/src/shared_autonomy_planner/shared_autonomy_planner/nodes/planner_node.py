@@ -14,7 +14,7 @@ publishing it and says 'ready' again with ``warm`` true, so that the first demon
 meets no solver's first call either (decision 0041).
 """
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 import math
 import os
 import queue
@@ -123,6 +123,19 @@ EXECUTIONS = ('open_loop', 'mpc')
 # stalled box does not move, so the state the re-plan starts from stays (decision 0039)
 TRACKED_REPLANS = ('stalled',)
 STATUS_NAME = 'planner'
+
+
+@dataclass(frozen=True)
+class PlanOutputs:
+    """A solved plan's messages and arm motion (``PlannerNode._plan_outputs``); the arm's
+    fields are None when there was no robot description."""
+
+    plan_message: JointTrajectory
+    kinematics: object        # the arm's kinematics the motion was solved with
+    arm_motion: object        # push_execution.ArmMotion
+    arm_message: JointTrajectory
+    arm_time_s: float         # wall seconds of the IK and the arm message
+    arm_cpu_s: float          # and the worker thread's CPU seconds of them
 
 
 class PlannerNode(Node):
@@ -336,23 +349,16 @@ class PlannerNode(Node):
 
     def _warm_up_plan(self, demonstration):
         """Plan ``demonstration`` (the operator's, or None for a straight seed) as a
-        demonstration would be, without publishing, then its arm motion when the robot
-        description is there: the solvers' first calls, the IK's and the messages' first
-        uses happen now, not at the first demonstration (decision 0041)."""
+        demonstration would be, and build its messages and arm motion (``_plan_outputs``,
+        the arm when the robot description is there) without publishing: the solvers'
+        first calls, the IK's and the messages' first uses happen now, not at the first
+        demonstration (decision 0041)."""
         started = time.monotonic()
         try:
             plan, _ = self._plan(self._scenario_now(), demonstration)
-            joint_trajectory_message(plan.trajectory.to_joint_trajectory(), frame_id='table')
             parts = [f'plan {"solved" if plan.success else "not solved"} '
                      f'({plan.stats.iterations} iterations)']
-            with self._kinematics_ready:
-                kinematics = self._kinematics
-            if kinematics is not None and plan.success:
-                motion = arm_motion_for_push(kinematics, plan.trajectory,
-                                             dict(kinematics.home_positions),
-                                             self._motion_settings)
-                joint_trajectory_message(arm_joint_trajectory(
-                    motion.joint_names, motion.times, motion.positions, motion.velocities))
+            if plan.success and self._plan_outputs(plan, publish=False).arm_motion is not None:
                 parts.append('arm motion')
             self._warm = ('true', f'{" and ".join(parts)} in '
                                   f'{time.monotonic() - started:.2f} s')
@@ -361,6 +367,46 @@ class PlannerNode(Node):
             self.get_logger().warning(f'no warm-up plan at start-up: {error}')
             return
         self.get_logger().info(f'warmed up: {self._warm[1]}')
+
+    def _plan_outputs(self, plan, publish):
+        """What a solved ``plan`` becomes (``PlanOutputs``): its /planner/plan message,
+        then its arm motion (``arm_motion_for_push`` from the arm's last joint states; in
+        mpc the approach only, the loop tracks the rest) and that motion's
+        /arm_controller/joint_trajectory message. With ``publish`` each message is
+        published once built and the arm waits for /robot_description (up to
+        ``robot_description_timeout_s``); without it (the warm-up) nothing is published
+        and the arm is left out when there is no description yet. The arm is also left
+        out (None) when the wait ends without one. Raises the IK's ``KinematicsError``
+        and ``InputError``."""
+        plan_message = joint_trajectory_message(plan.trajectory.to_joint_trajectory(),
+                                                frame_id='table')
+        if publish:
+            self._plan_publisher.publish(plan_message)
+            kinematics = self._wait_for_kinematics()
+        else:
+            with self._kinematics_ready:
+                kinematics = self._kinematics
+        if kinematics is None:
+            return PlanOutputs(plan_message, None, None, None, 0.0, 0.0)
+        started, started_cpu = time.monotonic(), time.thread_time()
+        arm_motion = arm_motion_for_push(kinematics, plan.trajectory, self._joint_positions,
+                                         self._motion_settings)
+        if self._execution == 'mpc':
+            # the approach from above, then the loop tracks the plan from the table
+            arrive = int(np.searchsorted(arm_motion.times, arm_motion.push_start_s)) + 1
+            arm_motion = replace(arm_motion, times=arm_motion.times[:arrive],
+                                  positions=arm_motion.positions[:arrive],
+                                  velocities=np.vstack([arm_motion.velocities[:arrive - 1],
+                                                        np.zeros((1, len(
+                                                            arm_motion.joint_names)))]))
+        arm_message = joint_trajectory_message(arm_joint_trajectory(
+            arm_motion.joint_names, arm_motion.times, arm_motion.positions,
+            arm_motion.velocities))
+        outputs = PlanOutputs(plan_message, kinematics, arm_motion, arm_message,
+                              time.monotonic() - started, time.thread_time() - started_cpu)
+        if publish:
+            self._arm_publisher.publish(arm_message)
+        return outputs
 
     def _plan_and_publish(self, motion, received):
         self._publish_status(True, 'solving', stage='solving')
@@ -391,37 +437,23 @@ class PlannerNode(Node):
             self._fail(f'{reason}; {self._repair_text}' if self._repair_text else reason,
                        plan.stats)
             return
-        self._plan_publisher.publish(joint_trajectory_message(
-            plan.trajectory.to_joint_trajectory(), frame_id='table'))
-        kinematics = self._wait_for_kinematics()
-        if kinematics is None:
-            self._fail('no /robot_description received: cannot map the plan to the arm',
-                       plan.stats)
-            return
-        arm_started, arm_started_cpu = time.monotonic(), time.thread_time()
         try:
-            arm_motion = arm_motion_for_push(kinematics, plan.trajectory, self._joint_positions,
-                                             self._motion_settings)
+            outputs = self._plan_outputs(plan, publish=True)
         except KinematicsError as error:
             self._fail(f'arm cannot reach the plan: {error}', plan.stats)
             return
         except InputError as error:
             self._fail(f'arm motion rejected: {error}', plan.stats)
             return
-        if self._execution == 'mpc':
-            # the approach from above, then the loop tracks the plan from the table
-            arrive = int(np.searchsorted(arm_motion.times, arm_motion.push_start_s)) + 1
-            arm_motion = replace(arm_motion, times=arm_motion.times[:arrive],
-                                  positions=arm_motion.positions[:arrive],
-                                  velocities=np.vstack([arm_motion.velocities[:arrive - 1],
-                                                        np.zeros((1, len(
-                                                            arm_motion.joint_names)))]))
-        self._arm_publisher.publish(joint_trajectory_message(arm_joint_trajectory(
-            arm_motion.joint_names, arm_motion.times, arm_motion.positions,
-            arm_motion.velocities)))
+        if outputs.arm_motion is None:
+            self._fail('no /robot_description received: cannot map the plan to the arm',
+                       plan.stats)
+            return
+        arm_motion = outputs.arm_motion
         latency = time.monotonic() - received
         if self._execution == 'mpc':
-            self._start_loop(plan, kinematics, time.monotonic() + arm_motion.push_start_s)
+            self._start_loop(plan, outputs.kinematics,
+                             time.monotonic() + arm_motion.push_start_s)
         # in mpc the push is done when the loop says so; this is its approach
         self._publish_status(True, 'trajectory published', plan.stats,
                              stage='tracking' if self._execution == 'mpc' else 'done',
@@ -433,8 +465,9 @@ class PlannerNode(Node):
                              plan_time_s=plan_time,
                              # this thread's CPU: what the machine's load leaves out
                              plan_cpu_s=plan_cpu,
-                             arm_time_s=time.monotonic() - arm_started,
-                             arm_cpu_s=time.thread_time() - arm_started_cpu,
+                             # the IK and the arm message
+                             arm_time_s=outputs.arm_time_s,
+                             arm_cpu_s=outputs.arm_cpu_s,
                              latency_s=latency)
         self.get_logger().info(
             f'{self._condition.name}: {plan.stats.iterations} iterations, '
