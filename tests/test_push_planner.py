@@ -410,6 +410,32 @@ def test_c4_from_a_human_seed_starts_its_constraint_multipliers_at_zero():
     assert free.starts['seed']['ipopt']['warm_start_init_point'] == 'yes'
 
 
+def test_c4_from_a_human_seed_ends_its_barrier_problems_at_the_setting(fig4_short,
+                                                                      demonstration):
+    """Fixed modes from a human seed: IPOPT's barrier_tol_factor comes from
+    ``solver.warm_barrier_tol_factor`` (decision 0046), and only in that start profile;
+    a looser one changes the solve (fewer or as many iterations) and keeps the plan checked
+    and within 0.1 mm of the other."""
+    pattern = ((NO_FACE, ContactMode.NONE),) * 3 + ((1, ContactMode.STICK),) * 3
+    solver = PushSettings().solver
+    fixed = solver_choice('ipopt', FixedContacts(pattern), solver)
+    assert fixed.starts['seed']['ipopt']['barrier_tol_factor'] == solver.warm_barrier_tol_factor
+    assert 'barrier_tol_factor' not in fixed.starts['step']['ipopt']
+    assert 'barrier_tol_factor' not in fixed.starts['cold']['ipopt']
+    assert 'barrier_tol_factor' not in \
+        solver_choice('ipopt', FreeContacts(), solver).starts['seed']['ipopt']
+    plans = [plan_push(fig4_short, demonstration, condition_from_name('C4'),
+                       settings=replace(PushSettings(), solver=replace(
+                           solver, warm_barrier_tol_factor=factor)))
+             for factor in (10.0, 1000.0)]
+    assert all(plan.success for plan in plans), [plan.failure_reason for plan in plans]
+    assert plans[1].stats.iterations <= plans[0].stats.iterations
+    assert plans[1].stats.cost != plans[0].stats.cost   # the option reaches IPOPT
+    np.testing.assert_allclose(plans[1].trajectory.pusher_xy, plans[0].trajectory.pusher_xy,
+                               atol=1e-4)
+    np.testing.assert_array_equal(plans[1].trajectory.face, plans[0].trajectory.face)
+
+
 def test_ipopt_gets_the_mumps_settings_and_plans_c4_as_with_its_defaults(fig4_short,
                                                                          demonstration):
     """IPOPT's MUMPS runs without its permuting scaling and scaling (decision 0037): the

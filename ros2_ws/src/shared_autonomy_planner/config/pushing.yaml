@@ -32,6 +32,7 @@ solver:
   warm_mu_init: 1.0e-4           # from a human seed, fixed modes
   free_warm_mu_init: 1.0e-3      # from a human seed, free modes
   warm_constr_mult_init_max: 0.0 # fixed modes from a seed: least-squares multipliers off
+  warm_barrier_tol_factor: 10.0   # fixed modes from a seed: IPOPT barrier_tol_factor (decision 0046)
   warm_bound_push: 1.0e-4
   free_warm_start_point: true    # free modes from a seed: IPOPT warm_start_init_point
   warm_mult_bound_push: 1.0e-2   # its floor of the bound multipliers

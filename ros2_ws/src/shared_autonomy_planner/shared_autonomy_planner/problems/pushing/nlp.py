@@ -204,6 +204,7 @@ def solver_choice(plugin: str, treatment, solver) -> SolverChoice:
     seed = dict(warm)
     if not relaxed:
         seed['constr_mult_init_max'] = solver.warm_constr_mult_init_max
+        seed['barrier_tol_factor'] = solver.warm_barrier_tol_factor
     # only a seed: from a previous solution (C1's homotopy) the warm start point with its
     # multipliers costs IPOPT iterations instead of saving them (docs/solvers.md)
     if relaxed and solver.free_warm_start_point:

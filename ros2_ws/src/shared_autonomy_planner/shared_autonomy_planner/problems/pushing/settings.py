@@ -76,6 +76,10 @@ class SolverSettings:
     # start at zero, as the free modes' warm start point has them; IPOPT's default 1000
     # kept the estimate at an infeasible seed; decision 0029)
     warm_constr_mult_init_max: float = 0.0
+    # fixed modes from a human seed: a barrier problem ends at this factor times its mu
+    # (IPOPT barrier_tol_factor, default 10); the plan still ends at ipopt_tol
+    # (decision 0046)
+    warm_barrier_tol_factor: float = 10.0
     warm_bound_push: float = 1e-4
     # free modes from a human seed: IPOPT keeps the seed (warm_start_init_point) instead
     # of estimating the constraint multipliers by least squares and setting every bound
