@@ -30,27 +30,47 @@ def fine_push_step(box, pusher, velocity, dt, params, substeps=20):
     return box, pusher
 
 
+class ModelPush:
+    """The model's own push of ``scenario``'s box, built move by move: each move drives
+    the pusher at one velocity for some intervals (``fine_push_step``); ``box`` and
+    ``pusher`` are where the last move left them."""
+
+    def __init__(self, scenario):
+        self.params = PushParams.from_scenario(scenario)
+        self.dt = scenario.horizon.dt
+        self.box, self.pusher = np.array(scenario.box.start), np.array(scenario.pusher.start)
+        self._boxes, self._pushers = [self.box], [self.pusher]
+        self._velocities, self._faces, self._modes = [], [], []
+
+    def step(self, velocity, intervals, face=NO_FACE, mode=ContactMode.NONE):
+        """The pusher at ``velocity`` for ``intervals``, on ``face`` in ``mode``."""
+        for _ in range(intervals):
+            self.box, self.pusher = fine_push_step(self.box, self.pusher, velocity,
+                                                   self.dt, self.params)
+            self._boxes.append(self.box)
+            self._pushers.append(self.pusher)
+            self._velocities.append(velocity)
+            self._faces.append(face)
+            self._modes.append(mode)
+
+    def move(self, target, intervals, face=NO_FACE, mode=ContactMode.NONE):
+        """The pusher straight to ``target`` in ``intervals`` at one velocity."""
+        self.step((np.asarray(target) - self.pusher) / (intervals * self.dt), intervals,
+                  face, mode)
+
+    def trajectory(self) -> PushTrajectory:
+        return PushTrajectory.from_intervals(
+            self.dt * np.arange(len(self._boxes)), np.array(self._pushers),
+            np.array(self._boxes), np.array(self._velocities), np.array(self._faces),
+            np.array(self._modes, dtype=int))
+
+
 def straight_reference(scenario) -> PushTrajectory:
     """The model's own straight push: two free intervals, then 7 cm on face 2 (stick)."""
-    params = PushParams.from_scenario(scenario)
+    push = ModelPush(scenario)
     intervals, dt = scenario.horizon.intervals, scenario.horizon.dt
-    box = np.array(scenario.box.start)
-    pusher = np.array(scenario.pusher.start)
-    contact_x = box[0] - params.half_size[0] - params.pusher_radius - 0.0009
-    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
-    for k in range(intervals):
-        if k < 2:
-            velocity = np.array([(contact_x - scenario.pusher.start[0]) / (2 * dt), 0.0])
-            face, mode = NO_FACE, ContactMode.NONE
-        else:
-            velocity = np.array([0.07 / ((intervals - 2) * dt), 0.0])
-            face, mode = 2, ContactMode.STICK
-        box, pusher = fine_push_step(box, pusher, velocity, dt, params)
-        boxes.append(box)
-        pushers.append(pusher)
-        velocities.append(velocity)
-        faces.append(face)
-        modes.append(mode)
-    return PushTrajectory.from_intervals(dt * np.arange(intervals + 1), np.array(pushers),
-                                         np.array(boxes), np.array(velocities),
-                                         np.array(faces), np.array(modes, dtype=int))
+    contact_x = push.box[0] - push.params.half_size[0] - push.params.pusher_radius - 0.0009
+    push.step(np.array([(contact_x - scenario.pusher.start[0]) / (2 * dt), 0.0]), 2)
+    push.step(np.array([0.07 / ((intervals - 2) * dt), 0.0]), intervals - 2, 2,
+              ContactMode.STICK)
+    return push.trajectory()

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from straight_push import fine_push_step, STRAIGHT, straight_reference
+from straight_push import ModelPush, STRAIGHT, straight_reference
 
 from shared_autonomy_planner.errors import InputError
 from shared_autonomy_planner.problems.pushing.closed_loop import (
@@ -34,6 +34,7 @@ from shared_autonomy_planner.problems.pushing.scenario import (
     load_push_scenario,
 )
 from shared_autonomy_planner.problems.pushing.tracking import PushTracker, TrackingSettings
+from shared_autonomy_planner.trajectories import ContactMode
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -585,38 +586,20 @@ def two_face_reference(scenario, slide_m=0.0):
     its -x, +y corner, then a push on face 1 (-y, 3 cm): two contacts on two faces. With
     ``slide_m`` the approach reaches face 1 ``slide_m`` short of its centre and its last
     free interval slides along the face to the centre (fig4's approach to its face 2)."""
-    from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
-
-    params = PushParams.from_scenario(scenario)
-    (a, b), radius, dt = params.half_size, params.pusher_radius, scenario.horizon.dt
-    box, pusher = np.array(scenario.box.start), np.array(scenario.pusher.start)
-    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
-
-    def move(target, intervals, face=NO_FACE, mode=ContactMode.NONE):
-        nonlocal box, pusher
-        velocity = (np.asarray(target) - pusher) / (intervals * dt)
-        for _ in range(intervals):
-            box, pusher = fine_push_step(box, pusher, velocity, dt, params)
-            boxes.append(box)
-            pushers.append(pusher)
-            velocities.append(velocity)
-            faces.append(face)
-            modes.append(mode)
-
+    push = ModelPush(scenario)
+    (a, b), radius = push.params.half_size, push.params.pusher_radius
     band = 0.0009
-    move(box[:2] + [-(a + radius + band), 0.0], 2)
-    move(pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
-    move(pusher + [-0.02, 0.0], 2)
-    move(pusher + [0.0, b + radius + 0.02], 2)
+    push.move(push.box[:2] + [-(a + radius + band), 0.0], 2)
+    push.move(push.pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
+    push.move(push.pusher + [-0.02, 0.0], 2)
+    push.move(push.pusher + [0.0, b + radius + 0.02], 2)
     if slide_m:
-        move(box[:2] + [-slide_m, b + radius + band], 1)
-        move(box[:2] + [0.0, b + radius + band], 1)
+        push.move(push.box[:2] + [-slide_m, b + radius + band], 1)
+        push.move(push.box[:2] + [0.0, b + radius + band], 1)
     else:
-        move(box[:2] + [0.0, b + radius + band], 2)
-    move(pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
-    return PushTrajectory.from_intervals(dt * np.arange(len(boxes)), np.array(pushers),
-                                         np.array(boxes), np.array(velocities),
-                                         np.array(faces), np.array(modes, dtype=int))
+        push.move(push.box[:2] + [0.0, b + radius + band], 2)
+    push.move(push.pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
+    return push.trajectory()
 
 
 def test_a_face_found_outside_moves_every_face_still_to_come(scenario):
@@ -1058,35 +1041,17 @@ def retreat_reference(scenario):
     free retreat that slides along face 1 at the contact band to the -x, +y corner and
     down along face 2, then a push on face 2 (+x, 3 cm): fig4's shape, whose free moves
     run along a face just pushed."""
-    from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
-
-    params = PushParams.from_scenario(scenario)
-    (a, b), radius, dt = params.half_size, params.pusher_radius, scenario.horizon.dt
-    box, pusher = np.array(scenario.box.start), np.array(scenario.pusher.start)
-    boxes, pushers, velocities, faces, modes = [box], [pusher], [], [], []
-
-    def move(target, intervals, face=NO_FACE, mode=ContactMode.NONE):
-        nonlocal box, pusher
-        velocity = (np.asarray(target) - pusher) / (intervals * dt)
-        for _ in range(intervals):
-            box, pusher = fine_push_step(box, pusher, velocity, dt, params)
-            boxes.append(box)
-            pushers.append(pusher)
-            velocities.append(velocity)
-            faces.append(face)
-            modes.append(mode)
-
+    push = ModelPush(scenario)
+    (a, b), radius = push.params.half_size, push.params.pusher_radius
     band = 0.0009
-    move(pusher + [0.0, b + radius + 0.02], 4)
-    move(box[:2] + [0.0, b + radius + 0.02], 3)
-    move(box[:2] + [0.0, b + radius + band], 1)
-    move(pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
-    move(box[:2] + [-(a + radius + band), b + radius + band], 3)
-    move(box[:2] + [-(a + radius + band), 0.0], 3)
-    move(pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
-    return PushTrajectory.from_intervals(dt * np.arange(len(boxes)), np.array(pushers),
-                                         np.array(boxes), np.array(velocities),
-                                         np.array(faces), np.array(modes, dtype=int))
+    push.move(push.pusher + [0.0, b + radius + 0.02], 4)
+    push.move(push.box[:2] + [0.0, b + radius + 0.02], 3)
+    push.move(push.box[:2] + [0.0, b + radius + band], 1)
+    push.move(push.pusher + [0.0, -0.03], 6, 1, ContactMode.STICK)
+    push.move(push.box[:2] + [-(a + radius + band), b + radius + band], 3)
+    push.move(push.box[:2] + [-(a + radius + band), 0.0], 3)
+    push.move(push.pusher + [0.03, 0.0], 6, 2, ContactMode.STICK)
+    return push.trajectory()
 
 
 def test_free_moves_keep_clear_of_a_face_found_outside(scenario):
