@@ -882,6 +882,19 @@ def test_a_face_found_inside_moves_every_face_still_to_come(scenario):
     assert not events
 
 
+def stall_request(scenario, trajectory, knot, tracking):
+    """The re-plan request of a tracker started on ``trajectory`` at ``knot`` whose box
+    and pusher stay at that knot's until it says stalled."""
+    tracker = PushTracker(scenario, tracking=tracking)
+    tracker.start(trajectory, float(knot))
+    box, pusher = trajectory.box_pose[knot], trajectory.pusher_xy[knot]
+    for step in range(40):
+        cycle = tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
+        if cycle.replan is not None:
+            return cycle.replan
+    raise AssertionError('no stall')
+
+
 def test_a_stall_in_the_middle_of_a_contact_re_plans_from_the_progress(scenario,
                                                                        reference):
     # human_fig4_b in size_x0.9 (docs/decisions/0043): the smaller box turned faster than
@@ -889,27 +902,19 @@ def test_a_stall_in_the_middle_of_a_contact_re_plans_from_the_progress(scenario,
     # progress stalled in the middle of the contact. The re-plan replayed the whole
     # contact from its start on the measured box, pushed and turned the box the
     # contact's length again and stalled again; from the progress it pushes the rest
-    box, pusher = reference.box_pose[4], reference.pusher_xy[4]
+    box = reference.box_pose[4]
     faces = np.asarray(reference.face)
     first = int(np.flatnonzero(faces >= 0)[0])
     assert first < 4 and faces[4] == faces[first]
     intervals = len(reference.times) - 1
 
-    def stalled_request(tracking):
-        tracker = PushTracker(scenario, tracking=tracking)
-        tracker.start(reference, 4.0)
-        for step in range(40):
-            cycle = tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
-            if cycle.replan is not None:
-                return cycle.replan
-        raise AssertionError('no stall')
-
-    request = stalled_request(TrackingSettings())
+    request = stall_request(scenario, reference, 4, TrackingSettings())
     assert request.kind == 'stalled'
     reapproach = TrackingSettings().reapproach_knots
     assert len(request.remaining.times) - 1 == reapproach + intervals - 4
     np.testing.assert_allclose(request.remaining.box_pose[reapproach], box, atol=1e-9)
-    replay = stalled_request(TrackingSettings(stall_replan_from_progress=False))
+    replay = stall_request(scenario, reference, 4,
+                           TrackingSettings(stall_replan_from_progress=False))
     assert len(replay.remaining.times) - 1 == reapproach + intervals - first
 
 
@@ -935,27 +940,19 @@ def test_a_stall_in_a_contact_with_nothing_left_to_push_re_plans_from_its_end(sc
                           mode=reference.mode)
     reapproach = TrackingSettings().reapproach_knots
 
-    def stalled_request(tracking, trajectory=held):
-        tracker = PushTracker(scenario, tracking=tracking)
-        tracker.start(trajectory, 5.0)
-        box, pusher = trajectory.box_pose[5], trajectory.pusher_xy[5]
-        for step in range(40):
-            cycle = tracker.cycle(0.1 * step, box, pusher, defer_replan=True)
-            if cycle.replan is not None:
-                return cycle.replan
-        raise AssertionError('no stall')
-
-    request = stalled_request(TrackingSettings())
+    request = stall_request(scenario, held, 5, TrackingSettings())
     assert request.kind == 'stalled'
     remaining = np.asarray(request.remaining.face)
     # no face 2 left: the re-approach, the free move after face 2, then face 1
     assert not np.any(remaining == 2), remaining
     assert np.all(remaining[:reapproach + 6] < 0) and remaining[reapproach + 6] == 1
     # off, the re-plan keeps the rest of face 2 (three knots holding the box)
-    kept = np.asarray(stalled_request(TrackingSettings(stall_done_m=0.0)).remaining.face)
+    kept = np.asarray(stall_request(scenario, held, 5,
+                                    TrackingSettings(stall_done_m=0.0)).remaining.face)
     assert list(kept[reapproach:reapproach + 3]) == [2, 2, 2], kept
     # a contact whose rest still moves the box keeps it
-    moving = np.asarray(stalled_request(TrackingSettings(), reference).remaining.face)
+    moving = np.asarray(stall_request(scenario, reference, 5,
+                                      TrackingSettings()).remaining.face)
     assert list(moving[reapproach:reapproach + 3]) == [2, 2, 2], moving
 
 
