@@ -791,7 +791,9 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
         tracker.start(reference, progress)
         return tracker, tracker._replan_request(0.0, 'tracking_error', 'kicked', box, pusher)
 
-    tracker, asked = request(TrackingSettings())
+    # on (decision 0047's 5 knots; off by default since decision 0050)
+    correcting = TrackingSettings(correction_knots=5)
+    tracker, asked = request(correcting)
     knots, reapproach = tracker.tracking.correction_knots, tracker.tracking.reapproach_knots
     assert len(asked.corrections) == 1
     correction_scenario, motion = asked.corrections[0]
@@ -810,16 +812,17 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
     off, refused = request(TrackingSettings(correction_knots=0))
     assert refused.corrections == ()
     assert solve_replan(planner, off.tracking, refused).outcome == 'failed'
-    assert request(TrackingSettings(), progress=4.0)[1].corrections == ()
+    assert request(correcting, progress=4.0)[1].corrections == ()
+    assert request(TrackingSettings())[1].corrections == ()
     # fig4_b C2 friction_x0.5: C2 solved the drift's re-plan with a push on the last face
     # that half the friction could not follow; with correction_second (off by default)
     # the correction comes before C2. 8 mm past the end: C4 fails, C2 and the
     # correction solve
     box = end + [0.008, 0.0, 0.0]
     pusher = reference.pusher_xy[20] + [0.008, 0.0]
-    second, near = request(TrackingSettings(correction_second=True))
+    second, near = request(replace(correcting, correction_second=True))
     assert solve_replan(planner, second.tracking, near).outcome == 'correction'
-    last, near = request(TrackingSettings())
+    last, near = request(correcting)
     assert solve_replan(planner, last.tracking, near).outcome == 'C2'
 
 

@@ -94,11 +94,12 @@ class TrackingSettings:
     end_push_knots: int = 4            # contact intervals at least of a re-plan's push
     #                                   from the measured box to the reference's end
     end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
-    correction_knots: int = 5          # contact intervals of each push of a correction
+    correction_knots: int = 0          # contact intervals of each push of a correction
     #                                   re-plan: when a re-plan in the reference's last
     #                                   contact fails, a push on the face that points to the
-    #                                   goal, then the last contact's face (0: off;
-    #                                   docs/decisions/0047)
+    #                                   goal, then the last contact's face (0: off, the
+    #                                   default: on merged main it lost three MuJoCo worlds
+    #                                   and gained none; 5 is decision 0047's)
     correction_room_m: float = 0.002   # m of room to the walls, beyond the NLP's margin, a
     #                                   correction push's contact point needs
     correction_second: bool = False    # the corrections are tried right after the first
