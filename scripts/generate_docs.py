@@ -12,6 +12,7 @@ Usage, from the repository root with env.sh sourced:
 import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 import importlib
 import json
 import math
@@ -212,9 +213,9 @@ def _graph_fresh(results: dict) -> str:
             f"load average {min(load):.0f}-{max(load):.0f}{later})")
 
 
-def _graph_mpc(results: dict) -> str:
+def _graph_mpc(results: dict, rate_hz: float = 20.0) -> str:
     rows = [row for row in results['conditions']
-            if row['condition'] == 'C4' and row['mpc_rate_hz'] == 20.0]
+            if row['condition'] == 'C4' and row['mpc_rate_hz'] == rate_hz]
     return '; '.join(f"{row['mpc_solver']} {row['reached']} / {row['runs']} reached, loop "
                      f"{row['loop_rate_hz_p50']:.1f} Hz p50 (load "
                      f"{row['load_average_1min_end']:.0f})" for row in rows)
@@ -249,13 +250,19 @@ RESULT_ROWS = (
               _mujoco_rate, '> 1x real time'),
     ResultRow('C4 on imperfect keyboard demonstrations, checked plans', 'repair.json', _repair,
               '>= 95 %, median <= 40'),
-    ResultRow('closed loop (MPC, 10 Hz) vs open loop in changed worlds, reached',
-              'closed_loop.json', _closed_loop, '>= 95 %; p95 <= 20 ms'),
+    ResultRow('closed loop (MPC, 10 Hz) vs open loop in changed worlds, model physics, '
+              'reached', 'closed_loop.json', _closed_loop, '>= 95 %; p95 <= 20 ms'),
+    ResultRow('the same grid under MuJoCo physics, reached', 'closed_loop_mujoco.json',
+              _closed_loop, '>= 95 %; p95 <= 20 ms'),
+    ResultRow('closed loop on six held-out keyboard sessions (C4, model physics), reached',
+              'closed_loop_heldout.json', _closed_loop, 'as the grid'),
     ResultRow("MPC horizon solve (rti, the planner's default; fig4_a C4 horizons, warm)",
               'mpc_profile.json',
               _mpc_profile, 'p95 <= 20 ms'),
     ResultRow('graph closed loop at 20 Hz (C4, warm runs): pushes reached, loop rate',
               'graph_mpc.json', _graph_mpc, '>= 20 Hz'),
+    ResultRow('graph closed loop at 50 Hz (C4, warm runs): pushes reached, loop rate',
+              'graph_mpc_50hz.json', partial(_graph_mpc, rate_hz=50.0), '50 Hz (stretch)'),
     ResultRow('key_joy: stop after releasing a held key, median', 'key_joy.json', _key_joy,
               'no 0.6 s overshoot'),
     ResultRow('graph, end of demonstration -> arm trajectory p50, C4 / C2', 'graph.json',
