@@ -202,7 +202,8 @@ def test_a_kick_during_the_push_is_reported_as_a_replan_and_recovered(mpc_graph)
     graph.demonstrate(straight_reference(scenario))
     graph.wait(graph.watcher.planner_finished, RUN_TIMEOUT_S, 'the end of the push')
     result = graph.watcher.planner_result()
-    assert result['stage'] == 'done', (result['failure_reason'], result['events'])
+    assert result['stage'] == 'done', (result['failure_reason'], result['events'],
+                                       result.get('replan_attempts'))
     # the kick is seen as an event and the rest of the push is planned again
     assert int(result['replan_events']) >= 1, result
     first = result['events'].split('; ')[0]
