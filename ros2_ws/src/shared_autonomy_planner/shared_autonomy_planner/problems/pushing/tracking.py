@@ -420,7 +420,7 @@ class PushTracker:
         ahead = faces[faces >= 0]
         return int(ahead[0]) if len(ahead) else -1
 
-    def face_shift(self, box_pose, pusher_xy) -> np.ndarray:
+    def face_shift(self, box_pose, pusher_xy, shifted_face=None) -> np.ndarray:
         """The shift (world frame, m) from the measured pusher to the pusher the model
         sees on the face the reference pushes now, or zeros.
 
@@ -433,9 +433,11 @@ class PushTracker:
         in this push (a stall: inwards; ``face_outside``: outwards, a larger box) shift
         the pusher the same way, the deeper of the two inwards. In a free part of the
         reference the offset of the face its next contact pushes shifts the pusher, so
-        that the approach ends on that real face.
+        that the approach ends on that real face. ``shifted_face``: ``_shifted_face`` of this
+        state when the caller has it (the cycle computes it once for this and
+        ``free_outline``).
         """
-        face, offset = self._shifted_face(box_pose, pusher_xy)
+        face, offset = shifted_face or self._shifted_face(box_pose, pusher_xy)
         if offset == 0.0:
             return np.zeros(2)
         return -offset * (rotation(float(box_pose[2])) @ FACE_NORMALS[face])
@@ -459,7 +461,7 @@ class PushTracker:
             offset = min(offset, -depth)
         return face, offset
 
-    def free_outline(self, box_pose, pusher_xy) -> np.ndarray | None:
+    def free_outline(self, box_pose, pusher_xy, shifted_face=None) -> np.ndarray | None:
         """The outline of the box the horizon's free knots keep the pusher outside, as the
         MPC sees it (from the pusher ``face_shift`` moves): (centre x, y, half sizes x, y)
         in the box frame, m; None for the model's box. Each face lies where this push
@@ -471,10 +473,10 @@ class PushTracker:
         ends on the next contact's face), in a contact with it (the retreat after it).
         Without it the free moves of a box found larger (a re-plan's re-approach, the
         retreat after a contact) keep clear of the model's faces only, and graze a real
-        face that lies outside (docs/decisions/0048)."""
+        face that lies outside (docs/decisions/0048). ``shifted_face``: as ``face_shift``'s."""
         if not self.tracking.free_clear_of_found_faces or not np.any(self._offsets > 0.0):
             return None
-        shifted, offset = self._shifted_face(box_pose, pusher_xy)
+        shifted, offset = shifted_face or self._shifted_face(box_pose, pusher_xy)
         offsets = self._offsets.copy()
         moved = np.zeros(2) if shifted < 0 else -offset * FACE_NORMALS[shifted]
         if shifted >= 0:
@@ -523,8 +525,9 @@ class PushTracker:
             learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
             inside = self._learn_inside_face(now_s, box_pose, pusher_xy)
         learned = learned if learned is not None else inside
-        shift = self.face_shift(box_pose, pusher_xy)
-        outline = self.free_outline(box_pose, pusher_xy)
+        shifted_face = self._shifted_face(box_pose, pusher_xy)   # once for both
+        shift = self.face_shift(box_pose, pusher_xy, shifted_face)
+        outline = self.free_outline(box_pose, pusher_xy, shifted_face)
         result = self._cycle(now_s, box_pose, pusher_xy + shift, replan, defer_replan,
                              outline)
         if learned is not None and result.event is None:
