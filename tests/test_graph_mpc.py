@@ -185,9 +185,18 @@ def test_half_friction_and_the_box_off_open_loop_misses_mpc_reaches(mpc_graph):
     assert np.linalg.norm(executed_box[-1, :2] - executed_box[0, :2]) > 0.05, executed_box[[0, -1]]
 
 
-# The approach takes about 2 s from the first arm trajectory (the disturbance clock's
-# start), the push 3 s after it: a kick 1.5 s into the push.
-KICK_WORLD = {'disturbances': [{'t': 3.5, 'dx': 0.0, 'dy': 0.015, 'dyaw': 0.1}]}
+# The approach takes 2 s from the first arm trajectory (the disturbance clock's start:
+# push_start_s, the travel's 1 s minimum and the 1 s descent), then the loop cycles at
+# 0, 0.5, 1.0, ... s (2 Hz) and the contact starts 0.4 s into it. The kick comes half a
+# period off those cycles, 0.75 s into the loop: the cycle of 1.0 s sees it (one that
+# comes up to 0.25 s earlier or 0.75 s later is seen at 0.5 s or 1.5 s), so which cycle
+# re-plans does not depend on DDS or scheduling timing, and the re-plan is of the whole
+# contact from the kicked box (C4: 9-39 iterations for kicks 0.3-1.45 s into the
+# ROS-free loop at 2 Hz). At 3.5 s the kick fell on the cycle of 1.5 s and was seen half
+# a period later: the box, pushed on, 3 cm from the reference's end and 17 mm sideways,
+# is the last contact's push to the end, which C4 cannot plan and C2 plans from some of
+# those states only (docs/closed-loop.md, "The kick test's timing"; a CI run failed it).
+KICK_WORLD = {'disturbances': [{'t': 2.75, 'dx': 0.0, 'dy': 0.015, 'dyaw': 0.1}]}
 
 
 @pytest.mark.parametrize('mpc_graph', [(STRAIGHT, KICK_WORLD, MPC_SLOW)], indirect=True)
@@ -208,15 +217,21 @@ def test_a_kick_during_the_push_is_reported_as_a_replan_and_recovered(mpc_graph)
     assert int(result['replan_events']) >= 1, result
     first = result['events'].split('; ')[0]
     assert first.split(' at ')[0] in ('tracking_error', 'lost_contact'), result['events']
-    assert first.endswith(': C4') or first.endswith(': C2'), result['events']
+    # with the human's modes: C4 re-plans the whole contact from a box kicked this early
+    assert first.endswith(': C4'), (result['events'], result.get('replan_attempts'))
     # a tracking status during the loop said so too
     assert any(int(values.get('replan_events') or 0) >= 1 for values in graph.statuses()
                if values.get('stage') == 'tracking')
-    # the re-plan (its first, which builds its problem) was solved off the loop
-    # (decision 0039): the loop went on cycling while the arm held, each event says
-    # how long its re-plan took, and horizons came again after the hold
-    assert float(result['replan_time_s']) > 0.0, result
-    assert int(result['hold_cycles']) >= 1, result
+    # the re-plan was solved off the loop (decision 0039): each event says how long its
+    # re-plan took, one that outlasted the loop's periods had the loop cycle on while the
+    # arm held, and horizons came again after the hold. This one finds its problem built
+    # ahead (the first contact's, at the loop's start) and takes about 0.1 s, under the
+    # 0.5 s period, so no cycle need come during it (the kick at 3.5 s had a push to the
+    # end to build, a C4 to fail and a C2: 3.5-9 s)
+    replan_s = float(result['replan_time_s'])
+    assert replan_s > 0.0, result
+    period = 1.0 / dict(MPC_SLOW)['mpc_rate']
+    assert int(result['hold_cycles']) >= 1 or replan_s <= 2.0 * period, result
     # the tracking periods' rate leaves the hold out, and each re-plan says what each
     # condition it tried did (decision 0049)
     assert float(result['tracking_rate_hz']) > 0.0, result
