@@ -521,6 +521,27 @@ def test_pose_noise_fires_no_event_on_the_nominal_world(scenario, reference, see
         assert noisy.events
 
 
+@pytest.mark.parametrize('factor', [1.0, 0.0])
+def test_one_noisy_pose_of_a_box_just_outside_the_goal_is_not_the_goal(scenario, reference,
+                                                                      factor):
+    # MuJoCo fig4_a C2 pose_noise: past the reference's end the box stood 10.3 mm from the
+    # goal (tolerance 10 mm) and the loop ended on the first pose measured 9.4 mm from it.
+    # The goal test keeps goal_noise_factor times the measured noise inside the tolerance
+    # (decision 0052): a box at rest 10.3 mm off, measured 1 and 3 mm farther in turn
+    # (noise estimate 1.2 mm), then once 9.4 mm off, is not done; 7 mm off it is
+    tracker = PushTracker(scenario, tracking=TrackingSettings(goal_noise_factor=factor))
+    tracker.start(reference, progress=len(reference.times) - 1)   # past the end
+    goal = np.asarray(scenario.goal.pose, float)
+    pusher = reference.pusher_xy[-1] - [0.0103, 0.0]
+    for now, extra in enumerate([0.001, 0.003, 0.001, 0.003, 0.001]):
+        measured = goal + [0.0103 + extra, 0.0, 0.0]
+        assert not tracker.cycle(0.1 * now, measured, pusher, replan=False).at_goal
+    # the median of both axes' second differences (4 mm in x, 0 in y): 2 mm
+    assert tracker.noise_m == pytest.approx(0.002 / (0.6745 * math.sqrt(6.0)))
+    assert tracker.at_goal(goal + [0.0094, 0.0, 0.0]) == (factor == 0.0)
+    assert tracker.at_goal(goal + [0.007, 0.0, 0.0])
+
+
 def test_cached_row_bounds_and_face_tables_are_those_of_the_schedule(scenario, reference):
     # the loop caches a schedule's row bounds and looks faces up in tables: the same
     # values as built per interval, the same horizon solved either way

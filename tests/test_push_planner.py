@@ -596,3 +596,28 @@ def test_a_plan_from_a_box_inside_a_walls_margin_comes_no_nearer_to_the_wall(lif
                   for box in boxes) - wall['radius']
     assert nearest > distance - 1e-4
     assert math.dist(boxes[-1][:2], scenario.goal.pose[:2]) <= scenario.goal.position_tolerance
+
+
+def test_a_plan_from_a_pusher_measured_inside_the_box_is_checked_after_its_start():
+    # a re-plan starts from the measured box and pusher; under pose noise the box can be
+    # measured a mm into the pusher that touches it (MuJoCo fig4_b C2 pose_noise: 1.1 mm,
+    # its first re-plan solved under C4 and C2 and both were refused by the check's
+    # pusher_box_overlap at knot 0, which no plan can change). The check counts the
+    # pusher in the box after the start only (decision 0052) and reports the start's
+    scenario = load_push_scenario(SHORT_STRAIGHT)
+    params = PushParams.from_scenario(scenario)
+    touching = scenario.box.start[0] - params.half_size[0] - params.pusher_radius
+    inside = (touching + 0.001, scenario.pusher.start[1])
+    scenario = replace(scenario, pusher=replace(scenario.pusher, start=inside))
+    plan = PushPlanner().plan(scenario, straight_reference(scenario), condition_from_name('C4'))
+    assert plan.stats.converged
+    assert plan.success, plan.failure_reason
+    assert plan.check.value('start_pusher_box_overlap') == pytest.approx(0.001, abs=1e-9)
+    assert plan.check.value('pusher_box_overlap') <= CheckSettings().clearance_tol
+    # the same pusher 1 mm inside the box at a later knot is still refused
+    pusher = plan.trajectory.pusher_xy.copy()
+    pusher[1] = inside
+    report = check_plan(scenario, params, replace(plan.trajectory, pusher_xy=pusher),
+                        CheckSettings())
+    assert not report.passed
+    assert report.value('pusher_box_overlap') == pytest.approx(0.001, abs=1e-6)

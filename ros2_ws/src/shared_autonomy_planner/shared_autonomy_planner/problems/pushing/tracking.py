@@ -141,6 +141,11 @@ class TrackingSettings:
     noise_window: int = 10             # measured box positions the noise is estimated from
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
+    goal_noise_factor: float = 1.0     # of the measured noise (noise_m) the box position
+    #                                   must be inside the goal tolerance for the push to
+    #                                   be done (0: the tolerance itself; a box 0.3 mm
+    #                                   outside was judged done from one noisy pose,
+    #                                   docs/decisions/0052)
     replan_conditions: tuple = ('C4', 'C2')
     replan_max_iter: int = 1000        # IPOPT iterations at most per solver call of a
     #                                   re-plan (0: the planner's own ipopt_max_iter); a
@@ -166,7 +171,7 @@ class TrackingSettings:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
         for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m',
-                     'stall_done_m', 'found_face_clearance_m'):
+                     'stall_done_m', 'found_face_clearance_m', 'goal_noise_factor'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
@@ -399,13 +404,16 @@ class PushTracker:
 
     def at_goal(self, box_pose) -> bool:
         """Within ``stop_fraction`` of the goal tolerance, or within the tolerance once the
-        reference is done."""
+        reference is done; the position also ``goal_noise_factor`` times the measured noise
+        (``noise_m``) inside the tolerance: one noisy pose of a box just outside it is not
+        the goal."""
         goal = self.scenario.goal
         distance = math.dist(box_pose[:2], goal.pose[:2])
         yaw = abs(math.remainder(float(box_pose[2]) - goal.pose[2], math.tau))
         share = 1.0 if self._progress >= self._end - 1e-9 else self.tracking.stop_fraction
-        return distance <= share * goal.position_tolerance and \
-            yaw <= share * goal.yaw_tolerance
+        reach = min(share * goal.position_tolerance,
+                    goal.position_tolerance - self.tracking.goal_noise_factor * self.noise_m)
+        return distance <= reach and yaw <= share * goal.yaw_tolerance
 
     def _contact_face(self):
         """The face the reference pushes at the progress, or -1 (free, or done)."""
