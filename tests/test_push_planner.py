@@ -603,7 +603,7 @@ def test_a_plan_from_a_pusher_measured_inside_the_box_is_checked_after_its_start
     # measured a mm into the pusher that touches it (MuJoCo fig4_b C2 pose_noise: 1.1 mm,
     # its first re-plan solved under C4 and C2 and both were refused by the check's
     # pusher_box_overlap at knot 0, which no plan can change). The check counts the
-    # pusher in the box after the start only (decision 0052) and reports the start's
+    # pusher in the box after the start only (decision 0052)
     scenario = load_push_scenario(SHORT_STRAIGHT)
     params = PushParams.from_scenario(scenario)
     touching = scenario.box.start[0] - params.half_size[0] - params.pusher_radius
@@ -612,7 +612,9 @@ def test_a_plan_from_a_pusher_measured_inside_the_box_is_checked_after_its_start
     plan = PushPlanner().plan(scenario, straight_reference(scenario), condition_from_name('C4'))
     assert plan.stats.converged
     assert plan.success, plan.failure_reason
-    assert plan.check.value('start_pusher_box_overlap') == pytest.approx(0.001, abs=1e-9)
+    start = plan.trajectory
+    assert params.pusher_radius - box_circle_distance(
+        start.box_pose[0], params.half_size, start.pusher_xy[0]) == pytest.approx(0.001)
     assert plan.check.value('pusher_box_overlap') <= CheckSettings().clearance_tol
     # the same pusher 1 mm inside the box at a later knot is still refused
     pusher = plan.trajectory.pusher_xy.copy()

@@ -12,8 +12,8 @@ own error), and the whole planned pusher path is rolled out open loop from the s
 tolerance, and so must the planned final box. Forces are checked against the friction
 cone, clearances against the exact box rectangle and the wall circles (a wall overlap
 beyond the start's own: a re-plan may start from a measured box that touches a wall; the
-pusher in the box after the start only: the start's is the measurement's, reported
-alone), the pusher against the workspace and its speed limit.
+pusher in the box after the start only: the start's is the measurement's), the pusher
+against the workspace and its speed limit.
 """
 
 from dataclasses import asdict, dataclass
@@ -113,7 +113,6 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
     # the start is given, not planned (the NLP has no pusher-box row at knot 0): a re-plan
     # from a noisy measured box can find the pusher measured inside it, which no plan can
     # change, so only the knots after the start count (docs/decisions/0052)
-    start_overlap = params.pusher_radius - box_circle_distance(start_box, half, start_pusher)
     for k, (box_k, pusher_k) in enumerate(zip(box.tolist(), pusher.tolist(), strict=True)):
         if k > 0:
             box_overlap = max(box_overlap, params.pusher_radius
@@ -123,7 +122,6 @@ def check_plan(scenario, params, plan, settings) -> CheckReport:
                            - box_start)
             wall_pusher = max(wall_pusher, radius + params.pusher_radius
                               - math.dist(pusher_k, center) - pusher_start)
-    add('start_pusher_box_overlap', start_overlap, None)
     add('pusher_box_overlap', box_overlap, settings.clearance_tol)
     add('box_wall_overlap', wall_box, settings.clearance_tol)
     add('pusher_wall_overlap', wall_pusher, settings.clearance_tol)
