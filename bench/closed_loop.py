@@ -243,6 +243,8 @@ def run_task(task):
            'replan_attempts': [[asdict(attempt) for attempt in e.replan_attempts]
                                for e in closed.events],
            'duration_s': closed.duration_s,
+           # the pusher-box friction the re-plans planned with at the end (decision 0051)
+           'replan_friction': tracker.friction,
            'cycles': len(times), 'failed_cycles': closed.failed_cycles,
            'fallback_cycles': closed.fallback_cycles,
            'solve_p50_s': percentile(times, 50), 'solve_p95_s': percentile(times, 95),

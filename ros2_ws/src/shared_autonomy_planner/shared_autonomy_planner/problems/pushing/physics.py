@@ -143,6 +143,21 @@ def body_twist(face, face_coordinate, force, params) -> np.ndarray:
     return np.array(_body_twist(face, lever, f_n, f_t, params))
 
 
+def force_of_twist(face, face_coordinate, twist_body, params) -> np.ndarray:
+    """The force (f_n, f_t) on ``face`` at ``face_coordinate`` whose ``body_twist`` best
+    explains ``twist_body`` (vx, vy, omega; any common scale, e.g. a displacement over
+    some time): ``body_twist``'s ``L J_c^T f = V`` solved for ``f`` by least squares (three
+    rows, two unknowns; the spin row scaled by ``c`` to metres). A sliding contact's
+    ``|f_t| / f_n`` is the friction coefficient that holds it on its cone's edge."""
+    lever = _spin_lever(face, float(face_coordinate), params)
+    radius = params.limit_radius
+    vx, vy, omega = as_floats(twist_body)
+    rows = np.array([[1.0, 0.0], [0.0, 1.0], [lever[0] / radius, lever[1] / radius]])
+    direction = np.linalg.lstsq(rows, np.array([vx, vy, radius * omega]), rcond=None)[0]
+    normal_in = -FACE_NORMALS[face]
+    return np.array([float(direction @ normal_in), float(direction @ FACE_TANGENTS[face])])
+
+
 def slip_velocity(face, face_coordinate, velocity_box, twist_body, params) -> float:
     """Pusher velocity along ``t_i`` relative to the contact point of a box moving with
     ``twist_body`` (box frame), m/s."""

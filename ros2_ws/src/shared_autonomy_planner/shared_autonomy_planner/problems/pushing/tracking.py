@@ -62,6 +62,7 @@ from shared_autonomy_planner.problems.pushing.mpc import (
 from shared_autonomy_planner.problems.pushing.physics import (
     face_gaps,
     FACE_NORMALS,
+    force_of_twist,
     project_out_of_box,
     PushParams,
     rotation,
@@ -138,6 +139,18 @@ class TrackingSettings:
     inside_cycles: int = 3             # cycles of a pusher inside the model's face: the
     #                                   real face is inside (a smaller box; 0: never)
     inside_min_m: float = 0.002        # m inside the model's face at least (plus 3 noise)
+    # the pusher-box friction the re-plans plan with (docs/decisions/0051): a pusher that
+    # slides ``slip_m`` (plus 3 noise) along a face within ``slip_s`` of a contact the
+    # reference sticks on, while the box moves, is on the real cone's edge;
+    # the force that explains the box's motion then gives the real coefficient, and the
+    # re-plans use it once it is lower than the model's (never below ``friction_floor``
+    # of it; ``slip_m`` 0: off, every re-plan plans with the model's)
+    slip_m: float = 0.002
+    slip_s: float = 0.2
+    friction_floor: float = 0.25
+    slip_replan: bool = True           # the push's first lowering (by a tenth of the
+    #                                   model's or more) re-plans at once, a 'slip' event
+    #                                   (False: the next event's re-plan uses it)
     noise_window: int = 10             # measured box positions the noise is estimated from
     noise_factor: float = 1.0          # of the noise added to the lost and tracking bounds
     stop_fraction: float = 0.6         # of the goal tolerance: the push is done
@@ -157,7 +170,7 @@ class TrackingSettings:
                      'max_face_shift_m', 'stall_s',
                      'stall_knots', 'stall_shift_step_m', 'stall_end_m',
                      'outside_min_m', 'outside_spread_m', 'outside_travel_m',
-                     'inside_min_m'):
+                     'inside_min_m', 'slip_s'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise InputError(f'{name} must be a positive number, got {value}')
@@ -171,10 +184,13 @@ class TrackingSettings:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
         for name in ('noise_factor', 'max_stall_shift_m', 'waiting_m', 'drift_m',
-                     'stall_done_m', 'found_face_clearance_m', 'goal_noise_factor'):
+                     'stall_done_m', 'found_face_clearance_m', 'goal_noise_factor',
+                     'slip_m'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise InputError(f'{name} must be a number >= 0, got {value}')
+        if not 0.0 < self.friction_floor <= 1.0:
+            raise InputError(f'friction_floor must be in (0, 1], got {self.friction_floor}')
         if self.replan_max_iter < 0:
             raise InputError(f'replan_max_iter must be >= 0, got {self.replan_max_iter}')
         if self.event_cycles < 1 or self.outside_cycles < 2 or self.noise_window < 3 or \
@@ -318,6 +334,10 @@ class PushTracker:
         self._drift_kept = False       # a drift's re-plan failed on this reference
         self._free_path = None         # (reference, outline, pushers, velocities) of
         #                                _free_pushers
+        self._friction = self.params.mu_p   # the pusher-box friction the re-plans use
+        self._slipped = False
+        self._slip_history = []        # (face, clock, coordinate, box pose) of the last
+        #                                cycles on a face the reference sticks on
 
     @property
     def reference(self) -> PushTrajectory | None:
@@ -348,6 +368,14 @@ class PushTracker:
         self._offsets = np.zeros(4)
         self._found = np.zeros(4, bool)
         self._measured = []
+        self._friction = self.params.mu_p
+
+    @property
+    def friction(self) -> float:
+        """The pusher-box friction coefficient the re-plans plan with: the model's, or
+        lower once a pusher was seen sliding on a face the reference sticks on
+        (``_learn_friction``); learned anew for each push."""
+        return self._friction
 
     def prime(self) -> bool:
         """Solve the horizon at the reference's first knot now, before the loop's first
@@ -396,6 +424,7 @@ class PushTracker:
         self._stall_anchor = None
         self._contact_history = []
         self._inside_history = []
+        self._slip_history = []
         self._drift_kept = False
         # the reference ends with its last contact: a retreat after it is not tracked, and
         # a box short of the goal there is pushed on with that contact
@@ -532,6 +561,7 @@ class PushTracker:
         if learn_faces:
             learned = self._learn_outside_face(now_s, box_pose, pusher_xy)
             inside = self._learn_inside_face(now_s, box_pose, pusher_xy)
+        self._learn_friction(now_s, box_pose, pusher_xy)
         learned = learned if learned is not None else inside
         shifted_face = self._shifted_face(box_pose, pusher_xy)   # once for both
         shift = self.face_shift(box_pose, pusher_xy, shifted_face)
@@ -559,6 +589,9 @@ class PushTracker:
         kind, detail = self._persistent(kind, detail, now_s)
         if kind is None:
             kind, detail = self._stall(now_s, box_pose, pusher_xy)
+        if kind is None and self._slipped and self.tracking.slip_replan:
+            kind, detail = 'slip', f'friction {self._friction:.3f} learned'
+        self._slipped = False
         if kind is None and 0 < self.tracking.failed_solves <= self._failed_in_row:
             # the reference cannot be tracked from here (a kicked box whose pusher is back
             # on the face, no other condition holding): plan the rest again
@@ -1031,13 +1064,69 @@ class PushTracker:
         return self._face_found(now_s, face, -float(np.mean(depths)), 'face_inside',
                                 f'pusher {1000 * np.mean(depths):.1f} mm inside face {face}')
 
+    def _learn_friction(self, now_s, box_pose, pusher_xy):
+        """Lower the re-plans' friction (``friction``) when the pusher has slid along a
+        face the reference sticks on: over the last ``slip_s`` of such a contact, with
+        the pusher on the face (within ``lost_contact_m``) and inside its ends and the
+        box moved at every cycle (by more than 3 noise levels), the pusher's coordinate
+        along the face moved ``slip_m`` plus 3 noise levels and the box as far. A sliding
+        contact's force lies on the real cone's edge, so the force that explains the
+        box's motion over that window (``physics.force_of_twist``) gives the real
+        coefficient, ``|f_t| / f_n``; it is kept when lower than the one known, never
+        below ``friction_floor`` of the model's. A fixed-mode re-plan with the model's
+        coefficient asks for the same stick again, and the pusher slides again (MuJoCo's
+        half friction: the tool slid from 10 to 4 mm off face 1's centre where the plan
+        sticks at 12 mm, then from 17 to 8 mm after the re-plan at 20 mm;
+        docs/decisions/0051)."""
+        tracking = self.tracking
+        face = self._contact_face()
+        if tracking.slip_m <= 0.0 or face < 0 or \
+                int(self._reference.mode[self._interval(self._progress)]) != \
+                int(ContactMode.STICK):
+            self._slip_history = []
+            return
+        gaps, coordinates = face_gaps(box_pose, pusher_xy, self.params)
+        noise = 3.0 * self.noise_m
+        # a box that has not moved since the last cycle (0.1 mm: the push not begun, or
+        # held) is not pushed: the window starts at a cycle the box moved into
+        moved = len(self._measured) > 1 and \
+            math.dist(self._measured[-2], box_pose[:2]) > noise + 1e-4
+        if abs(gaps[face]) > tracking.lost_contact_m or not moved or \
+                abs(coordinates[face]) > self.params.face_half_width(face):
+            self._slip_history = []
+            return
+        history = [entry for entry in self._slip_history if entry[0] == face]
+        history.append((face, float(now_s), float(coordinates[face]),
+                        np.array(box_pose, float)))
+        while len(history) > 2 and history[1][1] <= now_s - tracking.slip_s + 1e-9:
+            history.pop(0)
+        self._slip_history = history
+        (_, since, first, start), (_, _, last, end) = history[0], history[-1]
+        bound = tracking.slip_m + noise
+        if now_s - since < tracking.slip_s - 1e-9 or abs(last - first) < bound or \
+                math.dist(start[:2], end[:2]) < bound:
+            return
+        turn = math.remainder(float(end[2] - start[2]), math.tau)
+        twist = np.r_[rotation(-(float(start[2]) + 0.5 * turn)) @ (end[:2] - start[:2]), turn]
+        f_n, f_t = force_of_twist(face, 0.5 * (first + last), twist, self.params)
+        if f_n <= 0.0:
+            return
+        floor = tracking.friction_floor * self.params.mu_p
+        lowered = max(floor, min(self._friction, abs(f_t) / f_n))
+        if self._friction - lowered >= 0.1 * self.params.mu_p and \
+                self._friction == self.params.mu_p:
+            self._slipped = True
+        self._friction = lowered
+
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
-        """The re-plan of the rest of the push from the measured state (not solved yet)."""
+        """The re-plan of the rest of the push from the measured state (not solved yet),
+        with the friction learned so far (``friction``)."""
         remaining = self._remaining_motion(box_pose, pusher_xy,
                                            from_progress=self._stalled_in_contact(kind),
                                            skip_done=kind == 'stalled')
         scenario = replace(
             self.scenario,
+            friction=replace(self.scenario.friction, pusher_box=self._friction),
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
@@ -1118,7 +1207,7 @@ class PushTracker:
                               replan_time_s=result.time_s, built=result.built,
                               replan_cpu_s=result.cpu_s, replan_attempts=result.attempts)
         self.record.events.append(event)
-        if event.replan == 'failed' and request.kind in ('stalled', 'drift',
+        if event.replan == 'failed' and request.kind in ('stalled', 'drift', 'slip',
                                                           'solve_failed') and \
                 self.record.replans <= self.tracking.max_replans:
             # a stall is not a danger: when its re-plan fails the reference is kept; a
