@@ -66,6 +66,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     project_out_of_box,
     PushParams,
     rotation,
+    slip_velocity,
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
 from shared_autonomy_planner.problems.pushing.scenario import Horizon
@@ -336,8 +337,8 @@ class PushTracker:
         #                                _free_pushers
         self._friction = self.params.mu_p   # the pusher-box friction the re-plans use
         self._slipped = False
-        self._slip_history = []        # (face, clock, coordinate, box pose) of the last
-        #                                cycles on a face the reference sticks on
+        self._slip_history = []        # (face, clock, coordinate, box pose, pusher) of
+        #                                the last cycles on a face the reference sticks on
 
     @property
     def reference(self) -> PushTrajectory | None:
@@ -1068,8 +1069,9 @@ class PushTracker:
         """Lower the re-plans' friction (``friction``) when the pusher has slid along a
         face the reference sticks on: over the last ``slip_s`` of such a contact, with
         the pusher on the face (within ``lost_contact_m``) and inside its ends and the
-        box moved at every cycle (by more than 3 noise levels), the pusher's coordinate
-        along the face moved ``slip_m`` plus 3 noise levels and the box as far. A sliding
+        box moved at every cycle (by more than 3 noise levels), the pusher slid along the
+        face (``physics.slip_velocity``: its motion less the contact point's, in the box
+        frame) ``slip_m`` plus 3 noise levels and the box moved as far. A sliding
         contact's force lies on the real cone's edge, so the force that explains the
         box's motion over that window (``physics.force_of_twist``) gives the real
         coefficient, ``|f_t| / f_n``; it is kept when lower than the one known, never
@@ -1097,18 +1099,25 @@ class PushTracker:
             return
         history = [entry for entry in self._slip_history if entry[0] == face]
         history.append((face, float(now_s), float(coordinates[face]),
-                        np.array(box_pose, float)))
+                        np.array(box_pose, float), np.array(pusher_xy, float)))
         while len(history) > 2 and history[1][1] <= now_s - tracking.slip_s + 1e-9:
             history.pop(0)
         self._slip_history = history
-        (_, since, first, start), (_, _, last, end) = history[0], history[-1]
+        (_, since, first, start, pushed), (_, _, last, end, pusher) = history[0], history[-1]
+        # over the window, the box's body twist and the pusher's motion in the box frame
+        # (both as displacements): the pusher's slide along the face is its motion less
+        # the contact point's (a turning box moves the coordinate of a sticking round
+        # pusher by its radius times the turn, which is no slide)
+        turn = math.remainder(float(end[2] - start[2]), math.tau)
+        to_box = rotation(-(float(start[2]) + 0.5 * turn))
+        twist = np.r_[to_box @ (end[:2] - start[:2]), turn]
+        coordinate = 0.5 * (first + last)
+        slide = slip_velocity(face, coordinate, to_box @ (pusher - pushed), twist, self.params)
         bound = tracking.slip_m + noise
-        if now_s - since < tracking.slip_s - 1e-9 or abs(last - first) < bound or \
+        if now_s - since < tracking.slip_s - 1e-9 or abs(slide) < bound or \
                 math.dist(start[:2], end[:2]) < bound:
             return
-        turn = math.remainder(float(end[2] - start[2]), math.tau)
-        twist = np.r_[rotation(-(float(start[2]) + 0.5 * turn)) @ (end[:2] - start[:2]), turn]
-        f_n, f_t = force_of_twist(face, 0.5 * (first + last), twist, self.params)
+        f_n, f_t = force_of_twist(face, coordinate, twist, self.params)
         if f_n <= 0.0:
             return
         floor = tracking.friction_floor * self.params.mu_p
