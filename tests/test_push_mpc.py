@@ -1124,3 +1124,61 @@ def test_free_moves_keep_clear_of_a_face_found_outside(scenario):
     # the model's box only: the free pushers run inside the real face 1
     least, _ = retreat(TrackingSettings(free_clear_of_found_faces=False))
     assert least < -0.003, least
+
+
+
+def off_centre_reference(scenario):
+    """The straight box pushed 10 cm along +x on face 2 in 8 intervals, 20 mm off its
+    centre, sticking: the model's friction (0.3) holds it (|f_t| / f_n 0.28 at the
+    start), half of it does not."""
+    push = ModelPush(scenario)
+    (a, _), radius = push.params.half_size, push.params.pusher_radius
+    push.move(push.box[:2] + [-(a + radius + 0.0009), -0.02], 2)
+    push.move(push.pusher + [0.1, 0.0], 8, 2, ContactMode.STICK)
+    return push.trajectory()
+
+
+def replay_and_learn(tracker, reference, world, cycles, defer_replan=False):
+    """The reference's pusher path replayed in ``world`` (open loop) at 10 Hz, a tracker
+    cycle (no re-plan solved) at each: the last cycle's result."""
+    tracker.start(reference)
+    now = 0.0
+    for _ in range(cycles):
+        box, pusher = world.measure()
+        cycle = tracker.cycle(now, box, pusher, replan=defer_replan,
+                              defer_replan=defer_replan)
+        if cycle.replan is not None:
+            return cycle
+        now += 0.1
+        world.step_to([np.interp(now, reference.times, reference.pusher_xy[:, i])
+                       for i in range(2)], 0.1)
+    return cycle
+
+
+def test_a_pusher_sliding_where_the_reference_sticks_lowers_the_re_plans_friction(
+        scenario):
+    # MuJoCo's friction_x0.5 (docs/decisions/0051): the plan sticks 12 mm off face 1's
+    # centre, the tool slides to 4 mm, and every re-plan with the model's friction asked
+    # for the same stick again; the slide and the box's motion give the real friction.
+    # This push slides 1.2 mm per 0.2 s at half the friction, under the default slip_m
+    reference = off_centre_reference(scenario)
+    tracking = TrackingSettings(slip_m=0.0005)
+    lowered = PushTracker(scenario, tracking=tracking)
+    replay_and_learn(lowered, reference, PushWorld(scenario, WorldSpec(mu_p=0.15)), 9)
+    assert lowered.friction == pytest.approx(0.15, abs=0.01), lowered.friction
+    # the model's friction: the box turns, the pusher's coordinate on the face moves,
+    # but it does not slide
+    for mu, settings in ((None, tracking), (0.15, replace(tracking, slip_m=0.0))):
+        kept = PushTracker(scenario, tracking=settings)
+        replay_and_learn(kept, reference, PushWorld(scenario, WorldSpec(mu_p=mu)), 9)
+        assert kept.friction == 0.3, (mu, kept.friction)
+    # the first lowering re-plans at once (a 'slip' event), and plans with it
+    tracker = PushTracker(scenario, tracking=tracking)
+    cycle = replay_and_learn(tracker, reference, PushWorld(scenario, WorldSpec(mu_p=0.15)),
+                             9, defer_replan=True)
+    assert cycle.replan is not None and cycle.replan.kind == 'slip', cycle
+    assert cycle.replan.scenario.friction.pusher_box == tracker.friction < 0.2
+    off = PushTracker(scenario, tracking=replace(tracking, slip_replan=False))
+    cycle = replay_and_learn(off, reference, PushWorld(scenario, WorldSpec(mu_p=0.15)), 9,
+                             defer_replan=True)
+    assert cycle.replan is None and off.friction < 0.2, (cycle.replan, off.friction)

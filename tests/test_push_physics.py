@@ -15,6 +15,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     contact_point,
     FACE_NORMALS,
     FACE_TANGENTS,
+    force_of_twist,
     limit_surface_matrix,
     limit_surface_radius,
     push_step,
@@ -126,6 +127,24 @@ def test_projection_out_of_a_corner_keeps_the_pusher_radius_from_the_corner():
     corner = np.array([0.045, 0.045])
     result = push_step(np.zeros(3), corner + 0.02, [-0.19, -0.19], 0.1, PARAMS)
     assert np.linalg.norm(result.pusher_xy - corner) == pytest.approx(0.008, abs=1e-12)
+
+
+def test_the_force_of_a_twist_is_the_force_that_gives_it():
+    # force_of_twist inverts body_twist at any scale (a displacement over a window), and a
+    # sliding push's force gives the friction coefficient (decision 0051)
+    rng = np.random.default_rng(7)
+    for face in range(4):
+        for _ in range(10):
+            coordinate = rng.uniform(-0.04, 0.04)
+            force = np.array([rng.uniform(0.01, 0.05), rng.normal(0.0, 0.01)])
+            twist = 0.1 * body_twist(face, coordinate, force, PARAMS)
+            np.testing.assert_allclose(force_of_twist(face, coordinate, twist, PARAMS),
+                                       0.1 * force, rtol=1e-9, atol=1e-15)
+        velocity = -0.05 * FACE_NORMALS[face] + 0.1 * FACE_TANGENTS[face]
+        force, mode = contact_force(face, 0.02, velocity, PARAMS)
+        assert mode is not ContactMode.STICK
+        f_n, f_t = force_of_twist(face, 0.02, body_twist(face, 0.02, force, PARAMS), PARAMS)
+        assert abs(f_t) / f_n == pytest.approx(PARAMS.mu_p, rel=1e-9)
 
 
 def test_the_closed_forms_equal_the_matrix_model():
