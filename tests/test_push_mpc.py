@@ -1160,9 +1160,10 @@ def test_a_pusher_sliding_where_the_reference_sticks_lowers_the_re_plans_frictio
     # MuJoCo's friction_x0.5 (docs/decisions/0051): the plan sticks 12 mm off face 1's
     # centre, the tool slides to 4 mm, and every re-plan with the model's friction asked
     # for the same stick again; the slide and the box's motion give the real friction.
-    # This push slides 1.2 mm per 0.2 s at half the friction, under the default slip_m
+    # This push slides 1.2 mm per 0.2 s at half the friction, under the default slip_m;
+    # the floor is lowered so that the estimate, not the floor, is what is checked
     reference = off_centre_reference(scenario)
-    tracking = TrackingSettings(slip_m=0.0005)
+    tracking = TrackingSettings(slip_m=0.0005, friction_floor=0.25)
     lowered = PushTracker(scenario, tracking=tracking)
     replay_and_learn(lowered, reference, PushWorld(scenario, WorldSpec(mu_p=0.15)), 9)
     assert lowered.friction == pytest.approx(0.15, abs=0.01), lowered.friction

@@ -40,7 +40,10 @@ and, at every control cycle, from the measured box pose and pusher position:
    the box's, kept for the rest of the push; in a free part the pusher is shifted by the
    offset of the next contact's face, and the horizon's free knots keep the pusher
    outside every face found outside the model's (``free_outline``, with
-   ``found_face_clearance_m``; the reference's free pushers moved out of it);
+   ``found_face_clearance_m``; the reference's free pushers moved out of it). A pusher
+   that slides along a face the reference sticks on (``slip_m`` in ``slip_s``) shows the
+   real friction: the re-plans plan with it (``friction``), and its first lowering
+   re-plans at once (*slip*, ``slip_replan``);
 4. solves the receding-horizon problem (mpc.PushMpc), warm-started from the previous
    solution shifted by the time elapsed since it.
 """
@@ -145,10 +148,12 @@ class TrackingSettings:
     # reference sticks on, while the box moves, is on the real cone's edge;
     # the force that explains the box's motion then gives the real coefficient, and the
     # re-plans use it once it is lower than the model's (never below ``friction_floor``
-    # of it; ``slip_m`` 0: off, every re-plan plans with the model's)
+    # of it: the estimate reads the model's limit surface, and MuJoCo's box read 0.11 at
+    # 0.15 and 0.085 at 0.3 with its centre of mass 1 cm off; 0.25 lost a MuJoCo world;
+    # ``slip_m`` 0: off, every re-plan plans with the model's)
     slip_m: float = 0.002
     slip_s: float = 0.2
-    friction_floor: float = 0.25
+    friction_floor: float = 0.5
     slip_replan: bool = True           # the push's first lowering (by a tenth of the
     #                                   model's or more) re-plans at once, a 'slip' event
     #                                   (False: the next event's re-plan uses it)
@@ -206,14 +211,14 @@ class TrackingEvent:
 
     time_s: float
     kind: str                  # 'lost_contact' | 'tracking_error' | 'drift' |
-    #                            'stalled' | 'solve_failed' | 'face_outside' |
-    #                            'face_inside'
+    #                            'stalled' | 'solve_failed' | 'slip' |
+    #                            'face_outside' | 'face_inside'
     detail: str
     replan: str                # 'C4' | 'C2' | 'failed' | 'face_shift' (no re-plan) |
-    #                            'kept' (a stall's, a drift's or a failed solve's
-    #                            re-plan failed:
-    #                            the reference is kept) | 'stale' (a deferred re-plan
-    #                            while the box moved on: dropped, the reference kept)
+    #                            'kept' (a stall's, a drift's, a slip's or a failed
+    #                            solve's re-plan failed: the reference is kept) |
+    #                            'stale' (a deferred re-plan while the box moved on:
+    #                            dropped, the reference kept)
     replan_time_s: float
     built: int = 0             # problem shapes and solvers the re-plan had to build
     replan_cpu_s: float = 0.0  # CPU s of the thread that solved the re-plan
