@@ -94,6 +94,11 @@ class TrackingSettings:
     end_push_knots: int = 4            # contact intervals at least of a re-plan's push
     #                                   from the measured box to the reference's end
     end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
+    end_goal_fraction: float = 0.6     # of the goal's position tolerance a re-plan made in
+    #                                   (or past) the reference's last contact plans
+    #                                   within: its end box nearer the goal's centre, room
+    #                                   for the world's error in the last push (1: the
+    #                                   whole tolerance, as before; docs/decisions/0053)
     correction_knots: int = 0          # contact intervals of each push of a correction
     #                                   re-plan: when a re-plan in the reference's last
     #                                   contact fails, a push on the face that points to the
@@ -167,6 +172,8 @@ class TrackingSettings:
                 self.correction_room_m < 0.0:
             raise InputError('correction_knots must be >= 0 and correction_room_m >= 0, got '
                              f'{self.correction_knots} and {self.correction_room_m}')
+        if not 0.0 < self.end_goal_fraction <= 1.0:
+            raise InputError(f'end_goal_fraction must be in (0, 1], got {self.end_goal_fraction}')
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
@@ -1032,12 +1039,21 @@ class PushTracker:
                                 f'pusher {1000 * np.mean(depths):.1f} mm inside face {face}')
 
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
-        """The re-plan of the rest of the push from the measured state (not solved yet)."""
+        """The re-plan of the rest of the push from the measured state (not solved yet).
+        Its pusher starts outside the model's box: a face offset learned a little larger
+        than the real face's (fig4_b C4 in MuJoCo's size_x1.1: 5.1 mm for 4.5) moves the
+        pusher on that face into the model's box, and the plan's check then fails on the
+        start's own overlap (docs/decisions/0053)."""
+        pusher_xy = project_out_of_box(box_pose, pusher_xy, self.params)
         remaining = self._remaining_motion(box_pose, pusher_xy,
                                            from_progress=self._stalled_in_contact(kind),
                                            skip_done=kind == 'stalled')
+        goal = self.scenario.goal
+        if self._in_last_contact():
+            goal = replace(goal, position_tolerance=self.tracking.end_goal_fraction
+                           * goal.position_tolerance)
         scenario = replace(
-            self.scenario,
+            self.scenario, goal=goal,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
@@ -1211,6 +1227,14 @@ class PushTracker:
         return PushTrajectory(times=times, pusher_xy=pushers, box_pose=boxes,
                               pusher_velocity=velocity, face=faces, mode=modes)
 
+    def _in_last_contact(self):
+        """Whether the progress is in the reference's last contact, in the free part just
+        before it, or past the reference's end (no other contact is left)."""
+        plan, stop = self._reference, self._end
+        rest = np.asarray(plan.face[self._interval(min(self._progress, stop - 1)):stop])
+        return int(plan.face[stop - 1]) >= 0 and not np.any((rest >= 0) &
+                                                          (rest != plan.face[stop - 1]))
+
     def _corrections(self, box_pose, pusher_xy):
         """In the reference's last contact (or past it), the correction re-plans to try
         when the re-plan fails: per face other than the last contact's whose push points
@@ -1225,9 +1249,8 @@ class PushTracker:
         0047). Empty when off, elsewhere in the reference, or when no face qualifies."""
         tracking, plan, stop = self.tracking, self._reference, self._end
         knots = tracking.correction_knots
-        rest = np.asarray(plan.face[self._interval(min(self._progress, stop - 1)):stop])
         last = int(plan.face[stop - 1])
-        if knots == 0 or last < 0 or np.any((rest >= 0) & (rest != last)):
+        if knots == 0 or not self._in_last_contact():
             return []
         box = np.asarray(box_pose, float)
         target = plan.box_pose[stop]
