@@ -812,8 +812,10 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
         tracker.start(reference, progress)
         return tracker, tracker._replan_request(0.0, 'tracking_error', 'kicked', box, pusher)
 
-    # on (decision 0047's 5 knots; off by default since decision 0050)
-    correcting = TrackingSettings(correction_knots=5)
+    # on (decision 0047's 5 knots; off by default since decision 0050), with the whole
+    # goal tolerance: within end_goal_fraction's 0.6 of it C2 solves this end push
+    # (decision 0053)
+    correcting = TrackingSettings(correction_knots=5, end_goal_fraction=1.0)
     tracker, asked = request(correcting)
     knots, reapproach = tracker.tracking.correction_knots, tracker.tracking.reapproach_knots
     assert len(asked.corrections) == 1
@@ -830,7 +832,7 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
     assert math.dist(final[:2], end[:2]) <= ending.goal.position_tolerance
     # off (correction_knots 0), or earlier in the reference, there is no correction, and
     # the end push's re-plan fails under C4 and C2
-    off, refused = request(TrackingSettings(correction_knots=0))
+    off, refused = request(TrackingSettings(correction_knots=0, end_goal_fraction=1.0))
     assert refused.corrections == ()
     assert solve_replan(planner, off.tracking, refused).outcome == 'failed'
     assert request(correcting, progress=4.0)[1].corrections == ()
@@ -1124,3 +1126,56 @@ def test_free_moves_keep_clear_of_a_face_found_outside(scenario):
     # the model's box only: the free pushers run inside the real face 1
     least, _ = retreat(TrackingSettings(free_clear_of_found_faces=False))
     assert least < -0.003, least
+
+
+def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box(scenario,
+                                                                                 reference):
+    # MuJoCo's fig4_a C2 friction_x0.75 and fig4_a/fig4_b C4 size_x1.1 (docs/decisions/
+    # 0053): the drift re-plans of the last push planned to the corner of the NLP's goal
+    # box, 7 mm from the goal; the world's last push fell 3-6 mm short of the plan and
+    # the box stopped 10-13.5 mm off, past the reference's end, where no push on that
+    # face gets nearer. A re-plan in the last contact plans within end_goal_fraction of
+    # the tolerance. And a face offset learned larger than the real face's (5.1 mm for
+    # 4.5) had put the re-plan's pusher 0.66 mm inside the model's box: the plan's check
+    # failed on its own start. The re-plan's pusher starts on the model's face
+    from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+    from shared_autonomy_planner.problems.pushing.tracking import solve_replan
+
+    params = PushParams.from_scenario(scenario)
+    tolerance = scenario.goal.position_tolerance
+    progress = 12
+    assert list(reference.face[progress:-1]) == [2] * 4   # the last (and only) contact
+    # the box 5.5 mm beside the reference, the pusher 0.8 mm inside the model's face 2
+    box = reference.box_pose[progress] + [0.0, 0.0055, 0.0]
+    pusher = reference.pusher_xy[progress] + [0.0017, 0.0055]
+    assert face_gaps(box, pusher, params)[0][2] < -0.0007
+
+    def replan(tracking, at=progress):
+        tracker = PushTracker(scenario, tracking=tracking)
+        tracker.start(reference, float(at))
+        request = tracker._replan_request(0.0, 'drift', 'beside the path', box, pusher)
+        return request, solve_replan(PushPlanner(), tracking, request)
+
+    request, result = replan(TrackingSettings())
+    assert TrackingSettings().end_goal_fraction == 0.6
+    assert request.scenario.goal.position_tolerance == pytest.approx(0.6 * tolerance)
+    start = np.asarray(request.scenario.pusher.start)
+    assert face_gaps(box, start, params)[0][2] == pytest.approx(0.0, abs=1e-9)
+    assert result.outcome == 'C4', [attempt.summary() for attempt in result.attempts]
+    final = result.plan.trajectory.box_pose[-1]
+    goal = np.asarray(scenario.goal.pose)
+    # within the NLP's goal box of the tighter tolerance (0.7 of it per axis / sqrt 2)
+    assert np.all(np.abs(final[:2] - goal[:2]) <= 0.7 * 0.6 * tolerance / math.sqrt(2) + 1e-5)
+    # with the whole tolerance the plan ends at its goal box's edge, 4.9 mm beside
+    whole, planned = replan(TrackingSettings(end_goal_fraction=1.0))
+    assert whole.scenario.goal.position_tolerance == tolerance
+    assert planned.outcome == 'C4'
+    assert abs(planned.plan.trajectory.box_pose[-1, 1] - goal[1]) > 0.004
+    # earlier in the reference (a contact follows) the re-plan keeps the whole tolerance
+    two = two_face_reference(scenario)
+    tracker = PushTracker(scenario)
+    tracker.start(two, 4.0)
+    early = tracker._replan_request(0.0, 'drift', 'early', two.box_pose[4], two.pusher_xy[4])
+    assert early.scenario.goal.position_tolerance == tolerance
+    with pytest.raises(InputError, match='end_goal_fraction'):
+        TrackingSettings(end_goal_fraction=0.0)
