@@ -238,6 +238,10 @@ class ReplanRequest:
     allowed: bool              # fewer than max_replans so far: a plan may be solved
     corrections: tuple = ()    # (scenario, remaining) pairs solved under C4 in turn when
     #                            every condition failed (a correction on another face)
+    whole_goal: object = None  # ``scenario`` with the goal's whole tolerance, solved under
+    #                            every condition again when they failed on the tighter
+    #                            goal of the last contact (end_goal_fraction; None: the
+    #                            scenario's goal is the whole one)
 
 
 @dataclass(frozen=True)
@@ -1048,16 +1052,18 @@ class PushTracker:
         remaining = self._remaining_motion(box_pose, pusher_xy,
                                            from_progress=self._stalled_in_contact(kind),
                                            skip_done=kind == 'stalled')
-        goal = self.scenario.goal
-        if self._in_last_contact():
-            goal = replace(goal, position_tolerance=self.tracking.end_goal_fraction
-                           * goal.position_tolerance)
-        scenario = replace(
-            self.scenario, goal=goal,
+        whole = replace(
+            self.scenario,
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
+        scenario = whole
+        if self._in_last_contact() and self.tracking.end_goal_fraction < 1.0:
+            goal = self.scenario.goal
+            scenario = replace(whole, goal=replace(
+                goal, position_tolerance=self.tracking.end_goal_fraction
+                * goal.position_tolerance))
         corrections = tuple(
             (replace(scenario, horizon=Horizon(intervals=len(motion.times) - 1,
                                                duration=float(motion.times[-1]))), motion)
@@ -1065,7 +1071,8 @@ class PushTracker:
         return ReplanRequest(time_s=float(now_s), kind=kind, detail=detail,
                              scenario=scenario, remaining=remaining,
                              allowed=self.record.replans < self.tracking.max_replans,
-                             corrections=corrections)
+                             corrections=corrections,
+                             whole_goal=whole if scenario is not whole else None)
 
     def replan_shapes(self) -> list:
         """The re-plans of the reference's contacts as they would be asked for from the
@@ -1399,13 +1406,17 @@ def prepare_replan(planner, tracking, request) -> int:
 
 def solve_replan(planner, tracking, request) -> ReplanResult:
     """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
-    then C2 when it fails), then its corrections under C4 (right after the first condition
-    with ``correction_second``), until one succeeds; 'failed' when none does or the
-    request is not ``allowed``."""
+    then C2 when it fails), then, for a request on the last contact's tighter goal, the
+    same conditions on the goal's whole tolerance (``whole_goal``: a box that cannot reach
+    the tighter goal box is still planned to the whole one, decision 0053), then its
+    corrections under C4 (right after the first condition with ``correction_second``),
+    until one succeeds; 'failed' when none does or the request is not ``allowed``."""
     started, cpu = time.perf_counter(), time.thread_time()
     outcome, plan, builds, attempts = 'failed', None, planner.builds, []
-    tries = [(name, request.scenario, request.remaining)
-             for name in tracking.replan_conditions]
+    goals = (request.scenario,) if request.whole_goal is None else \
+        (request.scenario, request.whole_goal)
+    tries = [(name, scenario, request.remaining)
+             for scenario in goals for name in tracking.replan_conditions]
     corrections = [('correction', scenario, remaining)
                    for scenario, remaining in request.corrections]
     at = 1 if tracking.correction_second else len(tries)
