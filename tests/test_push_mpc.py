@@ -1171,11 +1171,26 @@ def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box
     assert whole.scenario.goal.position_tolerance == tolerance
     assert planned.outcome == 'C4'
     assert abs(planned.plan.trajectory.box_pose[-1, 1] - goal[1]) > 0.004
+    # a box already 4.5 mm past the end and beside it cannot be pushed back into the
+    # tighter goal box: C4 fails there, and C4 on the whole tolerance (the request's
+    # whole_goal) keeps it where it is (C4 alone here: C2 takes 1000 iterations to fail)
+    past = np.asarray(scenario.goal.pose) + [0.0045, 0.0045, 0.0]
+    only_c4 = TrackingSettings(replan_conditions=('C4',))
+    tracker = PushTracker(scenario, tracking=only_c4)
+    tracker.start(reference, 14.0)
+    request = tracker._replan_request(0.0, 'stalled', 'past the end', past,
+                                      reference.pusher_xy[14] + past[:2]
+                                      - reference.box_pose[14, :2])
+    assert request.whole_goal.goal.position_tolerance == tolerance
+    result = solve_replan(PushPlanner(), only_c4, request)
+    assert [attempt.outcome == 'ok' for attempt in result.attempts] == [False, True]
+    assert result.outcome == 'C4'
+    assert request.whole_goal is not None and whole.whole_goal is None
     # earlier in the reference (a contact follows) the re-plan keeps the whole tolerance
     two = two_face_reference(scenario)
     tracker = PushTracker(scenario)
     tracker.start(two, 4.0)
     early = tracker._replan_request(0.0, 'drift', 'early', two.box_pose[4], two.pusher_xy[4])
-    assert early.scenario.goal.position_tolerance == tolerance
+    assert early.scenario.goal.position_tolerance == tolerance and early.whole_goal is None
     with pytest.raises(InputError, match='end_goal_fraction'):
         TrackingSettings(end_goal_fraction=0.0)
