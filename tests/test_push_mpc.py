@@ -1156,8 +1156,7 @@ def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box
         request = tracker._replan_request(0.0, 'drift', 'beside the path', box, pusher)
         return request, solve_replan(PushPlanner(), tracking, request)
 
-    request, result = replan(TrackingSettings())
-    assert TrackingSettings().end_goal_fraction == 0.6
+    request, result = replan(TrackingSettings(end_goal_fraction=0.6))
     assert request.scenario.goal.position_tolerance == pytest.approx(0.6 * tolerance)
     start = np.asarray(request.scenario.pusher.start)
     assert face_gaps(box, start, params)[0][2] == pytest.approx(0.0, abs=1e-9)
@@ -1175,7 +1174,7 @@ def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box
     # tighter goal box: C4 fails there, and C4 on the whole tolerance (the request's
     # whole_goal) keeps it where it is (C4 alone here: C2 takes 1000 iterations to fail)
     past = np.asarray(scenario.goal.pose) + [0.0045, 0.0045, 0.0]
-    only_c4 = TrackingSettings(replan_conditions=('C4',))
+    only_c4 = TrackingSettings(replan_conditions=('C4',), end_goal_fraction=0.6)
     tracker = PushTracker(scenario, tracking=only_c4)
     tracker.start(reference, 14.0)
     request = tracker._replan_request(0.0, 'stalled', 'past the end', past,
@@ -1188,9 +1187,15 @@ def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box
     assert request.whole_goal is not None and whole.whole_goal is None
     # earlier in the reference (a contact follows) the re-plan keeps the whole tolerance
     two = two_face_reference(scenario)
-    tracker = PushTracker(scenario)
+    tracker = PushTracker(scenario, tracking=TrackingSettings(end_goal_fraction=0.6))
     tracker.start(two, 4.0)
     early = tracker._replan_request(0.0, 'drift', 'early', two.box_pose[4], two.pusher_xy[4])
     assert early.scenario.goal.position_tolerance == tolerance and early.whole_goal is None
     with pytest.raises(InputError, match='end_goal_fraction'):
         TrackingSettings(end_goal_fraction=0.0)
+    # off by default (1: the whole tolerance; docs/decisions/0053), the pusher still
+    # starts on the model's face
+    default, _ = replan(TrackingSettings())
+    assert default.scenario.goal.position_tolerance == tolerance and default.whole_goal is None
+    assert face_gaps(box, np.asarray(default.scenario.pusher.start), params)[0][2] == \
+        pytest.approx(0.0, abs=1e-9)

@@ -94,11 +94,14 @@ class TrackingSettings:
     end_push_knots: int = 4            # contact intervals at least of a re-plan's push
     #                                   from the measured box to the reference's end
     end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
-    end_goal_fraction: float = 0.6     # of the goal's position tolerance a re-plan made in
+    end_goal_fraction: float = 1.0     # of the goal's position tolerance a re-plan made in
     #                                   (or past) the reference's last contact plans
-    #                                   within: its end box nearer the goal's centre, room
-    #                                   for the world's error in the last push (1: the
-    #                                   whole tolerance, as before; docs/decisions/0053)
+    #                                   within, the whole tolerance tried next when it
+    #                                   fails: its end box nearer the goal's centre, room
+    #                                   for the world's error in the last push (1: off, the
+    #                                   default; 0.6 gains MuJoCo and model worlds and loses
+    #                                   held-out human_fig4_c friction_x0.5;
+    #                                   docs/decisions/0053)
     correction_knots: int = 0          # contact intervals of each push of a correction
     #                                   re-plan: when a re-plan in the reference's last
     #                                   contact fails, a push on the face that points to the
