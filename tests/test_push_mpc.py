@@ -1128,27 +1128,22 @@ def test_free_moves_keep_clear_of_a_face_found_outside(scenario):
     assert least < -0.003, least
 
 
-def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box(scenario,
-                                                                                 reference):
-    # MuJoCo's fig4_a C2 friction_x0.75 and fig4_a/fig4_b C4 size_x1.1 (docs/decisions/
-    # 0053): the drift re-plans of the last push planned to the corner of the NLP's goal
-    # box, 7 mm from the goal; the world's last push fell 3-6 mm short of the plan and
-    # the box stopped 10-13.5 mm off, past the reference's end, where no push on that
-    # face gets nearer. A re-plan in the last contact plans within end_goal_fraction of
-    # the tolerance. And a face offset learned larger than the real face's (5.1 mm for
-    # 4.5) had put the re-plan's pusher 0.66 mm inside the model's box: the plan's check
-    # failed on its own start. The re-plan's pusher starts on the model's face
+def test_a_re_plan_in_the_last_contact_can_aim_nearer_the_goal(scenario, reference):
+    # MuJoCo's fig4_a C2 friction_x0.75 and fig4_a C4 size_x1.1 (docs/decisions/0053):
+    # the drift re-plans of the last push planned to the corner of the NLP's goal box,
+    # 7 mm from the goal; the world's last push fell 3-7 mm short of the plan and the box
+    # stopped 10.1-10.4 mm off, past the reference's end, where no push on that face gets
+    # nearer. With end_goal_fraction (off by default) a re-plan in the last contact plans
+    # within that fraction of the tolerance
     from shared_autonomy_planner.problems.pushing.planner import PushPlanner
     from shared_autonomy_planner.problems.pushing.tracking import solve_replan
 
-    params = PushParams.from_scenario(scenario)
     tolerance = scenario.goal.position_tolerance
     progress = 12
     assert list(reference.face[progress:-1]) == [2] * 4   # the last (and only) contact
-    # the box 5.5 mm beside the reference, the pusher 0.8 mm inside the model's face 2
+    # the box 5.5 mm beside the reference, the pusher on its face 2
     box = reference.box_pose[progress] + [0.0, 0.0055, 0.0]
-    pusher = reference.pusher_xy[progress] + [0.0017, 0.0055]
-    assert face_gaps(box, pusher, params)[0][2] < -0.0007
+    pusher = reference.pusher_xy[progress] + [0.0, 0.0055]
 
     def replan(tracking, at=progress):
         tracker = PushTracker(scenario, tracking=tracking)
@@ -1158,8 +1153,6 @@ def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box
 
     request, result = replan(TrackingSettings(end_goal_fraction=0.6))
     assert request.scenario.goal.position_tolerance == pytest.approx(0.6 * tolerance)
-    start = np.asarray(request.scenario.pusher.start)
-    assert face_gaps(box, start, params)[0][2] == pytest.approx(0.0, abs=1e-9)
     assert result.outcome == 'C4', [attempt.summary() for attempt in result.attempts]
     final = result.plan.trajectory.box_pose[-1]
     goal = np.asarray(scenario.goal.pose)
@@ -1193,9 +1186,8 @@ def test_a_re_plan_in_the_last_contact_aims_nearer_the_goal_from_outside_the_box
     assert early.scenario.goal.position_tolerance == tolerance and early.whole_goal is None
     with pytest.raises(InputError, match='end_goal_fraction'):
         TrackingSettings(end_goal_fraction=0.0)
-    # off by default (1: the whole tolerance; docs/decisions/0053), the pusher still
-    # starts on the model's face
-    default, _ = replan(TrackingSettings())
-    assert default.scenario.goal.position_tolerance == tolerance and default.whole_goal is None
-    assert face_gaps(box, np.asarray(default.scenario.pusher.start), params)[0][2] == \
-        pytest.approx(0.0, abs=1e-9)
+    # off by default (1: the whole tolerance; docs/decisions/0053)
+    default = PushTracker(scenario)
+    default.start(reference, float(progress))
+    asked = default._replan_request(0.0, 'drift', 'beside the path', box, pusher)
+    assert asked.scenario.goal.position_tolerance == tolerance and asked.whole_goal is None

@@ -67,7 +67,7 @@ from shared_autonomy_planner.problems.pushing.physics import (
     rotation,
 )
 from shared_autonomy_planner.problems.pushing.planner import PushPlanner
-from shared_autonomy_planner.problems.pushing.scenario import box_circle_distance, Horizon
+from shared_autonomy_planner.problems.pushing.scenario import Horizon
 from shared_autonomy_planner.problems.pushing.settings import PushSettings
 from shared_autonomy_planner.trajectories import ContactMode, NO_FACE, PushTrajectory
 
@@ -1046,17 +1046,7 @@ class PushTracker:
                                 f'pusher {1000 * np.mean(depths):.1f} mm inside face {face}')
 
     def _replan_request(self, now_s, kind, detail, box_pose, pusher_xy):
-        """The re-plan of the rest of the push from the measured state (not solved yet).
-        A pusher that overlaps the model's box by more than the plan check's clearance
-        tolerance starts on its face instead: a face offset learned a little larger than
-        the real face's (fig4_b C4 in MuJoCo's size_x1.1: 5.1 mm for 4.5) moves the pusher
-        on that face into the model's box, and every plan's check then fails on the
-        start's own overlap. A smaller overlap, which the check accepts, is left as it is
-        (docs/decisions/0053)."""
-        overlap = self.params.pusher_radius - box_circle_distance(
-            box_pose, self.scenario.box.half_size, pusher_xy)
-        if overlap > self.settings.check.clearance_tol:
-            pusher_xy = project_out_of_box(box_pose, pusher_xy, self.params)
+        """The re-plan of the rest of the push from the measured state (not solved yet)."""
         remaining = self._remaining_motion(box_pose, pusher_xy,
                                            from_progress=self._stalled_in_contact(kind),
                                            skip_done=kind == 'stalled')
