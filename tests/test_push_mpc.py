@@ -812,8 +812,10 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
         tracker.start(reference, progress)
         return tracker, tracker._replan_request(0.0, 'tracking_error', 'kicked', box, pusher)
 
-    # on (decision 0047's 5 knots; off by default since decision 0050)
-    correcting = TrackingSettings(correction_knots=5)
+    # on (decision 0047's 5 knots; off by default since decision 0050), with the whole
+    # goal tolerance: within end_goal_fraction's 0.6 of it C2 solves this end push
+    # (decision 0053)
+    correcting = TrackingSettings(correction_knots=5, end_goal_fraction=1.0)
     tracker, asked = request(correcting)
     knots, reapproach = tracker.tracking.correction_knots, tracker.tracking.reapproach_knots
     assert len(asked.corrections) == 1
@@ -830,7 +832,7 @@ def test_a_re_plan_near_the_end_that_one_push_cannot_make_corrects_on_another_fa
     assert math.dist(final[:2], end[:2]) <= ending.goal.position_tolerance
     # off (correction_knots 0), or earlier in the reference, there is no correction, and
     # the end push's re-plan fails under C4 and C2
-    off, refused = request(TrackingSettings(correction_knots=0))
+    off, refused = request(TrackingSettings(correction_knots=0, end_goal_fraction=1.0))
     assert refused.corrections == ()
     assert solve_replan(planner, off.tracking, refused).outcome == 'failed'
     assert request(correcting, progress=4.0)[1].corrections == ()
@@ -1183,3 +1185,68 @@ def test_a_pusher_sliding_where_the_reference_sticks_lowers_the_re_plans_frictio
     cycle = replay_and_learn(off, reference, PushWorld(scenario, WorldSpec(mu_p=0.15)), 9,
                              defer_replan=True)
     assert cycle.replan is None and off.friction < 0.2, (cycle.replan, off.friction)
+
+
+def test_a_re_plan_in_the_last_contact_can_aim_nearer_the_goal(scenario, reference):
+    # MuJoCo's fig4_a C2 friction_x0.75 and fig4_a C4 size_x1.1 (docs/decisions/0053):
+    # the drift re-plans of the last push planned to the corner of the NLP's goal box,
+    # 7 mm from the goal; the world's last push fell 3-7 mm short of the plan and the box
+    # stopped 10.1-10.4 mm off, past the reference's end, where no push on that face gets
+    # nearer. With end_goal_fraction (off by default) a re-plan in the last contact plans
+    # within that fraction of the tolerance
+    from shared_autonomy_planner.problems.pushing.planner import PushPlanner
+    from shared_autonomy_planner.problems.pushing.tracking import solve_replan
+
+    tolerance = scenario.goal.position_tolerance
+    progress = 12
+    assert list(reference.face[progress:-1]) == [2] * 4   # the last (and only) contact
+    # the box 5.5 mm beside the reference, the pusher on its face 2
+    box = reference.box_pose[progress] + [0.0, 0.0055, 0.0]
+    pusher = reference.pusher_xy[progress] + [0.0, 0.0055]
+
+    def replan(tracking, at=progress):
+        tracker = PushTracker(scenario, tracking=tracking)
+        tracker.start(reference, float(at))
+        request = tracker._replan_request(0.0, 'drift', 'beside the path', box, pusher)
+        return request, solve_replan(PushPlanner(), tracking, request)
+
+    request, result = replan(TrackingSettings(end_goal_fraction=0.6))
+    assert request.scenario.goal.position_tolerance == pytest.approx(0.6 * tolerance)
+    assert result.outcome == 'C4', [attempt.summary() for attempt in result.attempts]
+    final = result.plan.trajectory.box_pose[-1]
+    goal = np.asarray(scenario.goal.pose)
+    # within the NLP's goal box of the tighter tolerance (0.7 of it per axis / sqrt 2)
+    assert np.all(np.abs(final[:2] - goal[:2]) <= 0.7 * 0.6 * tolerance / math.sqrt(2) + 1e-5)
+    # with the whole tolerance the plan ends at its goal box's edge, 4.9 mm beside
+    whole, planned = replan(TrackingSettings(end_goal_fraction=1.0))
+    assert whole.scenario.goal.position_tolerance == tolerance
+    assert planned.outcome == 'C4'
+    assert abs(planned.plan.trajectory.box_pose[-1, 1] - goal[1]) > 0.004
+    # a box already 4.5 mm past the end and beside it cannot be pushed back into the
+    # tighter goal box: C4 fails there, and C4 on the whole tolerance (the request's
+    # whole_goal) keeps it where it is (C4 alone here: C2 takes 1000 iterations to fail)
+    past = np.asarray(scenario.goal.pose) + [0.0045, 0.0045, 0.0]
+    only_c4 = TrackingSettings(replan_conditions=('C4',), end_goal_fraction=0.6)
+    tracker = PushTracker(scenario, tracking=only_c4)
+    tracker.start(reference, 14.0)
+    request = tracker._replan_request(0.0, 'stalled', 'past the end', past,
+                                      reference.pusher_xy[14] + past[:2]
+                                      - reference.box_pose[14, :2])
+    assert request.whole_goal.goal.position_tolerance == tolerance
+    result = solve_replan(PushPlanner(), only_c4, request)
+    assert [attempt.outcome == 'ok' for attempt in result.attempts] == [False, True]
+    assert result.outcome == 'C4'
+    assert request.whole_goal is not None and whole.whole_goal is None
+    # earlier in the reference (a contact follows) the re-plan keeps the whole tolerance
+    two = two_face_reference(scenario)
+    tracker = PushTracker(scenario, tracking=TrackingSettings(end_goal_fraction=0.6))
+    tracker.start(two, 4.0)
+    early = tracker._replan_request(0.0, 'drift', 'early', two.box_pose[4], two.pusher_xy[4])
+    assert early.scenario.goal.position_tolerance == tolerance and early.whole_goal is None
+    with pytest.raises(InputError, match='end_goal_fraction'):
+        TrackingSettings(end_goal_fraction=0.0)
+    # off by default (1: the whole tolerance; docs/decisions/0053)
+    default = PushTracker(scenario)
+    default.start(reference, float(progress))
+    asked = default._replan_request(0.0, 'drift', 'beside the path', box, pusher)
+    assert asked.scenario.goal.position_tolerance == tolerance and asked.whole_goal is None

@@ -99,6 +99,14 @@ class TrackingSettings:
     end_push_knots: int = 4            # contact intervals at least of a re-plan's push
     #                                   from the measured box to the reference's end
     end_push_speed: float = 0.5        # of the pusher's max_speed: that push's pusher
+    end_goal_fraction: float = 1.0     # of the goal's position tolerance a re-plan made in
+    #                                   (or past) the reference's last contact plans
+    #                                   within, the whole tolerance tried next when it
+    #                                   fails: its end box nearer the goal's centre, room
+    #                                   for the world's error in the last push (1: off, the
+    #                                   default; 0.6 gains MuJoCo and model worlds and loses
+    #                                   held-out human_fig4_c friction_x0.5;
+    #                                   docs/decisions/0053)
     correction_knots: int = 0          # contact intervals of each push of a correction
     #                                   re-plan: when a re-plan in the reference's last
     #                                   contact fails, a push on the face that points to the
@@ -186,6 +194,8 @@ class TrackingSettings:
                 self.correction_room_m < 0.0:
             raise InputError('correction_knots must be >= 0 and correction_room_m >= 0, got '
                              f'{self.correction_knots} and {self.correction_room_m}')
+        if not 0.0 < self.end_goal_fraction <= 1.0:
+            raise InputError(f'end_goal_fraction must be in (0, 1], got {self.end_goal_fraction}')
         if self.end_push_knots < 1 or not 0.0 < self.end_push_speed <= 1.0:
             raise InputError('end_push_knots must be >= 1 and end_push_speed in (0, 1], got '
                              f'{self.end_push_knots} and {self.end_push_speed}')
@@ -253,6 +263,10 @@ class ReplanRequest:
     allowed: bool              # fewer than max_replans so far: a plan may be solved
     corrections: tuple = ()    # (scenario, remaining) pairs solved under C4 in turn when
     #                            every condition failed (a correction on another face)
+    whole_goal: object = None  # ``scenario`` with the goal's whole tolerance, solved under
+    #                            every condition again when they failed on the tighter
+    #                            goal of the last contact (end_goal_fraction; None: the
+    #                            scenario's goal is the whole one)
 
 
 @dataclass(frozen=True)
@@ -1138,13 +1152,19 @@ class PushTracker:
         remaining = self._remaining_motion(box_pose, pusher_xy,
                                            from_progress=self._stalled_in_contact(kind),
                                            skip_done=kind == 'stalled')
-        scenario = replace(
+        whole = replace(
             self.scenario,
             friction=replace(self.scenario.friction, pusher_box=self._friction),
             box=replace(self.scenario.box, start=tuple(float(v) for v in box_pose)),
             pusher=replace(self.scenario.pusher, start=tuple(float(v) for v in pusher_xy)),
             horizon=Horizon(intervals=len(remaining.times) - 1,
                             duration=float(remaining.times[-1])))
+        scenario = whole
+        if self._in_last_contact() and self.tracking.end_goal_fraction < 1.0:
+            goal = self.scenario.goal
+            scenario = replace(whole, goal=replace(
+                goal, position_tolerance=self.tracking.end_goal_fraction
+                * goal.position_tolerance))
         corrections = tuple(
             (replace(scenario, horizon=Horizon(intervals=len(motion.times) - 1,
                                                duration=float(motion.times[-1]))), motion)
@@ -1152,7 +1172,8 @@ class PushTracker:
         return ReplanRequest(time_s=float(now_s), kind=kind, detail=detail,
                              scenario=scenario, remaining=remaining,
                              allowed=self.record.replans < self.tracking.max_replans,
-                             corrections=corrections)
+                             corrections=corrections,
+                             whole_goal=whole if scenario is not whole else None)
 
     def replan_shapes(self) -> list:
         """The re-plans of the reference's contacts as they would be asked for from the
@@ -1314,6 +1335,14 @@ class PushTracker:
         return PushTrajectory(times=times, pusher_xy=pushers, box_pose=boxes,
                               pusher_velocity=velocity, face=faces, mode=modes)
 
+    def _in_last_contact(self):
+        """Whether the progress is in the reference's last contact, in the free part just
+        before it, or past the reference's end (no other contact is left)."""
+        plan, stop = self._reference, self._end
+        rest = np.asarray(plan.face[self._interval(min(self._progress, stop - 1)):stop])
+        return int(plan.face[stop - 1]) >= 0 and not np.any((rest >= 0) &
+                                                          (rest != plan.face[stop - 1]))
+
     def _corrections(self, box_pose, pusher_xy):
         """In the reference's last contact (or past it), the correction re-plans to try
         when the re-plan fails: per face other than the last contact's whose push points
@@ -1328,9 +1357,8 @@ class PushTracker:
         0047). Empty when off, elsewhere in the reference, or when no face qualifies."""
         tracking, plan, stop = self.tracking, self._reference, self._end
         knots = tracking.correction_knots
-        rest = np.asarray(plan.face[self._interval(min(self._progress, stop - 1)):stop])
         last = int(plan.face[stop - 1])
-        if knots == 0 or last < 0 or np.any((rest >= 0) & (rest != last)):
+        if knots == 0 or not self._in_last_contact():
             return []
         box = np.asarray(box_pose, float)
         target = plan.box_pose[stop]
@@ -1479,13 +1507,17 @@ def prepare_replan(planner, tracking, request) -> int:
 
 def solve_replan(planner, tracking, request) -> ReplanResult:
     """Solve ``request`` with ``planner`` under ``tracking.replan_conditions`` in turn (C4,
-    then C2 when it fails), then its corrections under C4 (right after the first condition
-    with ``correction_second``), until one succeeds; 'failed' when none does or the
-    request is not ``allowed``."""
+    then C2 when it fails), then, for a request on the last contact's tighter goal, the
+    same conditions on the goal's whole tolerance (``whole_goal``: a box that cannot reach
+    the tighter goal box is still planned to the whole one, decision 0053), then its
+    corrections under C4 (right after the first condition with ``correction_second``),
+    until one succeeds; 'failed' when none does or the request is not ``allowed``."""
     started, cpu = time.perf_counter(), time.thread_time()
     outcome, plan, builds, attempts = 'failed', None, planner.builds, []
-    tries = [(name, request.scenario, request.remaining)
-             for name in tracking.replan_conditions]
+    goals = (request.scenario,) if request.whole_goal is None else \
+        (request.scenario, request.whole_goal)
+    tries = [(name, scenario, request.remaining)
+             for scenario in goals for name in tracking.replan_conditions]
     corrections = [('correction', scenario, remaining)
                    for scenario, remaining in request.corrections]
     at = 1 if tracking.correction_second else len(tries)
